@@ -1,0 +1,15 @@
+//! omni-keeper: a robot goalkeeper that learns from synthetic omnidirectional
+//! camera images (a hyperbolic mirror over an upward camera with a servoed zoom).
+//!
+//! Data flows one way, one module per stage:
+//! [`scene`] → [`render`] (on [`gpu`]) → image → [`perception`] → features →
+//! [`state`] → [`learn`] agent → action → [`sim`]; [`geometry`] is the analytic
+//! oracle the renderer is tested against, and [`servo`] closes the zoom loop.
+
+pub mod geometry;
+pub mod learn;
+pub mod perception;
+pub mod scene;
+pub mod servo;
+pub mod sim;
+pub mod state;

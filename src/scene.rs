@@ -1,0 +1,576 @@
+//! Scene configuration: every number of SPEC §2–§9, loaded from TOML.
+//!
+//! Each section has defaults equal to the SPEC's (so `Scene::default()` is the
+//! paper's set-up); a scene file overrides any of them. Unknown keys are
+//! rejected so that a typo is never silently ignored, and [`Scene::validate`]
+//! rejects physically impossible values, naming the key and the value.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::geometry::{Mirror, OmniCamera, Pose, Sensor};
+
+/// What can go wrong when loading or checking a scene.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum SceneError {
+    /// The scene file could not be read.
+    #[error("cannot read scene file {path}: {source}")]
+    Read {
+        path: String,
+        source: std::io::Error,
+    },
+    /// The file is not valid TOML or holds an unknown key or a wrong type.
+    #[error("scene file {path}: {message}")]
+    Parse { path: String, message: String },
+    /// A value is physically impossible or out of its allowed range.
+    #[error("scene key `{key}` = {value}: {reason}")]
+    Invalid {
+        key: &'static str,
+        value: String,
+        reason: String,
+    },
+}
+
+fn invalid(
+    key: &'static str,
+    value: impl std::fmt::Display,
+    reason: impl Into<String>,
+) -> SceneError {
+    SceneError::Invalid {
+        key,
+        value: value.to_string(),
+        reason: reason.into(),
+    }
+}
+
+/// An sRGB colour, 0–255 per channel.
+pub type Rgb = [u8; 3];
+
+/// SPEC §2: the hyperbolic mirror.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct MirrorConfig {
+    /// a² of the hyperboloid (mm²).
+    pub a2_mm2: f64,
+    /// b² of the hyperboloid (mm²).
+    pub b2_mm2: f64,
+    /// Height of the hyperboloid centre above the floor (mm).
+    pub height_mm: f64,
+    /// Rim radius of the mirror (mm); beyond it the black holder is seen.
+    pub rim_radius_mm: f64,
+}
+
+impl Default for MirrorConfig {
+    fn default() -> Self {
+        Self {
+            a2_mm2: 233.3,
+            b2_mm2: 1135.7,
+            height_mm: 250.0,
+            rim_radius_mm: 9.0,
+        }
+    }
+}
+
+/// SPEC §3: the camera under the mirror.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct CameraConfig {
+    /// Image width (px).
+    pub width_px: u32,
+    /// Image height (px).
+    pub height_px: u32,
+    /// Square pixel pitch (mm); 0.0075 is a 1/3" NTSC CCD.
+    pub pixel_pitch_mm: f64,
+    /// Start focal length (mm).
+    pub focal_mm: f64,
+    /// Zoom range, shortest focal length (mm).
+    pub zoom_min_mm: f64,
+    /// Zoom range, longest focal length (mm).
+    pub zoom_max_mm: f64,
+    /// Supersamples per pixel along each axis (2 → 2×2).
+    pub supersampling: u32,
+    /// Gaussian sensor noise, standard deviation in 8-bit levels (0 = none).
+    pub noise_sigma: f64,
+    /// Seed of the sensor noise.
+    pub noise_seed: u64,
+}
+
+impl Default for CameraConfig {
+    fn default() -> Self {
+        Self {
+            width_px: 640,
+            height_px: 480,
+            pixel_pitch_mm: 0.0075,
+            focal_mm: 10.0,
+            zoom_min_mm: 5.0,
+            zoom_max_mm: 40.0,
+            supersampling: 2,
+            noise_sigma: 0.0,
+            noise_seed: 0,
+        }
+    }
+}
+
+/// SPEC §1 and §4: the half field, its lines and colours.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct FieldConfig {
+    /// Field width along the goal line (mm); the field spans `x ∈ [−w/2, w/2]`.
+    pub width_mm: f64,
+    /// Field length from the goal line into the field (mm): `y ∈ [0, length]`.
+    pub length_mm: f64,
+    /// Width of the painted white lines (mm).
+    pub line_width_mm: f64,
+    /// Goal area (penalty box) width along the goal line (mm).
+    pub goal_area_width_mm: f64,
+    /// Goal area depth into the field (mm).
+    pub goal_area_depth_mm: f64,
+    pub carpet_color: Rgb,
+    pub line_color: Rgb,
+    /// Floor outside the field.
+    pub floor_color: Rgb,
+    /// Background: walls and sky beyond everything.
+    pub sky_color: Rgb,
+}
+
+impl Default for FieldConfig {
+    fn default() -> Self {
+        Self {
+            width_mm: 4575.0,
+            length_mm: 4110.0,
+            line_width_mm: 50.0,
+            goal_area_width_mm: 2500.0,
+            goal_area_depth_mm: 500.0,
+            carpet_color: [40, 140, 50],
+            line_color: [235, 235, 235],
+            floor_color: [120, 120, 120],
+            sky_color: [150, 150, 150],
+        }
+    }
+}
+
+/// SPEC §4: the goal, behind the goal line, mouth centred on `x = 0`.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct GoalConfig {
+    /// Mouth width (mm).
+    pub width_mm: f64,
+    /// Height (mm).
+    pub height_mm: f64,
+    /// Depth behind the goal line (mm).
+    pub depth_mm: f64,
+    /// Inside of the goal (back wall, side walls, roof underside).
+    pub color: Rgb,
+    /// Outside faces of the goal walls.
+    pub outer_color: Rgb,
+}
+
+impl Default for GoalConfig {
+    fn default() -> Self {
+        Self {
+            width_mm: 1500.0,
+            height_mm: 600.0,
+            depth_mm: 450.0,
+            color: [30, 60, 200],
+            outer_color: [220, 220, 220],
+        }
+    }
+}
+
+/// SPEC §4 and §7: the ball.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct BallConfig {
+    /// Radius (mm); the ball rests on the floor, centre at this height.
+    pub radius_mm: f64,
+    pub color: Rgb,
+    /// Rolling speed towards the goal (mm/s).
+    pub speed_mm_s: f64,
+}
+
+impl Default for BallConfig {
+    fn default() -> Self {
+        Self {
+            radius_mm: 100.0,
+            color: [210, 30, 25],
+            speed_mm_s: 600.0,
+        }
+    }
+}
+
+/// SPEC §4 and §7: the robot body and drive.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct RobotConfig {
+    /// Body cylinder radius (mm).
+    pub radius_mm: f64,
+    /// Body cylinder height (mm).
+    pub height_mm: f64,
+    pub color: Rgb,
+    /// Wheel speed when driven forward or backward (mm/s).
+    pub wheel_speed_mm_s: f64,
+    /// Distance between the two wheels (mm).
+    pub track_mm: f64,
+}
+
+impl Default for RobotConfig {
+    fn default() -> Self {
+        Self {
+            radius_mm: 200.0,
+            height_mm: 150.0,
+            color: [45, 45, 50],
+            wheel_speed_mm_s: 500.0,
+            track_mm: 300.0,
+        }
+    }
+}
+
+/// SPEC §4: ambient plus one directional light, Lambertian.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct LightConfig {
+    /// Ambient fraction of the albedo (0–1).
+    pub ambient: f64,
+    /// Direct light strength (0–1).
+    pub diffuse: f64,
+    /// Direction towards the light, world frame (need not be unit length).
+    pub direction: [f64; 3],
+    /// Whether the ball and robot cast shadows.
+    pub shadows: bool,
+}
+
+impl Default for LightConfig {
+    fn default() -> Self {
+        Self {
+            ambient: 0.45,
+            diffuse: 0.55,
+            direction: [0.3, 0.5, 1.0],
+            shadows: true,
+        }
+    }
+}
+
+/// The whole scene: one TOML file, one section per table.
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct Scene {
+    pub mirror: MirrorConfig,
+    pub camera: CameraConfig,
+    pub field: FieldConfig,
+    pub goal: GoalConfig,
+    pub ball: BallConfig,
+    pub robot: RobotConfig,
+    pub light: LightConfig,
+    pub perception: crate::perception::PerceptionConfig,
+    pub servo: crate::servo::ServoConfig,
+    pub sim: crate::sim::SimConfig,
+    pub state: crate::state::StateConfig,
+    pub learning: crate::learn::LearnConfig,
+}
+
+/// The default scene file, shipped in `assets/scenes/default.toml`.
+pub const DEFAULT_SCENE_TOML: &str = include_str!("../assets/scenes/default.toml");
+
+impl Scene {
+    /// Loads and validates a scene file.
+    pub fn load(path: &Path) -> Result<Self, SceneError> {
+        let text = std::fs::read_to_string(path).map_err(|source| SceneError::Read {
+            path: path.display().to_string(),
+            source,
+        })?;
+        Self::from_toml(&text, &path.display().to_string())
+    }
+
+    /// Parses and validates scene TOML; `origin` names the source in messages.
+    pub fn from_toml(text: &str, origin: &str) -> Result<Self, SceneError> {
+        let scene: Scene = toml::from_str(text).map_err(|e| SceneError::Parse {
+            path: origin.to_string(),
+            message: e.message().to_string() + &span_hint(text, e.span()),
+        })?;
+        scene.validate()?;
+        Ok(scene)
+    }
+
+    /// The mirror geometry of this scene.
+    pub fn mirror(&self) -> Mirror {
+        Mirror {
+            a2: self.mirror.a2_mm2,
+            b2: self.mirror.b2_mm2,
+            height: self.mirror.height_mm,
+            rim_radius: self.mirror.rim_radius_mm,
+        }
+    }
+
+    /// The sensor of this scene.
+    pub fn sensor(&self) -> Sensor {
+        Sensor {
+            width: self.camera.width_px,
+            height: self.camera.height_px,
+            pitch: self.camera.pixel_pitch_mm,
+        }
+    }
+
+    /// The omni camera at focal length `focal` (mm), checked against the zoom range.
+    pub fn camera_at(&self, focal: f64) -> Result<OmniCamera, SceneError> {
+        self.check_focal(focal)?;
+        Ok(OmniCamera {
+            mirror: self.mirror(),
+            sensor: self.sensor(),
+            focal,
+        })
+    }
+
+    /// Rejects a focal length outside the zoom range.
+    pub fn check_focal(&self, focal: f64) -> Result<(), SceneError> {
+        let (lo, hi) = (self.camera.zoom_min_mm, self.camera.zoom_max_mm);
+        if !focal.is_finite() || focal < lo || focal > hi {
+            return Err(invalid(
+                "camera.focal_mm",
+                focal,
+                format!("focal length outside the zoom range [{lo}, {hi}] mm"),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Half the field width (mm).
+    pub fn half_width(&self) -> f64 {
+        self.field.width_mm / 2.0
+    }
+
+    /// Rejects a ball position (mm) that is off the field or inside the robot.
+    pub fn check_ball(&self, pose: &Pose, ball: [f64; 2]) -> Result<(), SceneError> {
+        let hw = self.half_width();
+        if !ball[0].is_finite()
+            || !ball[1].is_finite()
+            || ball[0].abs() > hw
+            || ball[1] < 0.0
+            || ball[1] > self.field.length_mm
+        {
+            return Err(invalid(
+                "ball",
+                format!("({}, {})", ball[0], ball[1]),
+                format!(
+                    "ball outside the field x ∈ [{}, {hw}], y ∈ [0, {}] mm",
+                    -hw, self.field.length_mm
+                ),
+            ));
+        }
+        let d = pose.ground_distance(nalgebra::Vector2::new(ball[0], ball[1]));
+        let min = self.robot.radius_mm + self.ball.radius_mm;
+        if d < min - 1e-9 {
+            return Err(invalid(
+                "ball",
+                format!("({}, {})", ball[0], ball[1]),
+                format!("ball overlaps the robot body: centre distance {d:.1} mm < {min} mm"),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Rejects a robot pose (mm, rad) that is not finite or off the floor area.
+    pub fn check_robot(&self, pose: &Pose) -> Result<(), SceneError> {
+        let hw = self.half_width();
+        if !(pose.x.is_finite() && pose.y.is_finite() && pose.heading.is_finite()) {
+            return Err(invalid(
+                "robot",
+                format!("({}, {}, {})", pose.x, pose.y, pose.heading),
+                "pose must be finite",
+            ));
+        }
+        if pose.x.abs() > hw || pose.y < 0.0 || pose.y > self.field.length_mm {
+            return Err(invalid(
+                "robot",
+                format!("({}, {})", pose.x, pose.y),
+                format!(
+                    "robot outside the field x ∈ [{}, {hw}], y ∈ [0, {}] mm",
+                    -hw, self.field.length_mm
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Checks every value for physical sense.
+    pub fn validate(&self) -> Result<(), SceneError> {
+        fn pos(key: &'static str, v: f64) -> Result<(), SceneError> {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(invalid(key, v, "must be a finite number > 0"))
+            }
+        }
+        fn unit(key: &'static str, v: f64) -> Result<(), SceneError> {
+            if v.is_finite() && (0.0..=1.0).contains(&v) {
+                Ok(())
+            } else {
+                Err(invalid(key, v, "must be in [0, 1]"))
+            }
+        }
+        let m = &self.mirror;
+        pos("mirror.a2_mm2", m.a2_mm2)?;
+        pos("mirror.b2_mm2", m.b2_mm2)?;
+        pos("mirror.height_mm", m.height_mm)?;
+        pos("mirror.rim_radius_mm", m.rim_radius_mm)?;
+        // The rim must leave the horizon in view, else the mirror sees no field edge
+        // and eq. 1 is undefined above the rim.
+        let mirror = self.mirror();
+        if mirror.max_elevation() <= 0.0 {
+            return Err(invalid(
+                "mirror.rim_radius_mm",
+                m.rim_radius_mm,
+                format!(
+                    "the rim must lie above the mirror focus (elevation {:.2}° ≤ 0)",
+                    mirror.max_elevation().to_degrees()
+                ),
+            ));
+        }
+        let c = &self.camera;
+        if c.width_px == 0 || c.width_px > 16384 {
+            return Err(invalid(
+                "camera.width_px",
+                c.width_px,
+                "must be in 1..=16384",
+            ));
+        }
+        if c.height_px == 0 || c.height_px > 16384 {
+            return Err(invalid(
+                "camera.height_px",
+                c.height_px,
+                "must be in 1..=16384",
+            ));
+        }
+        pos("camera.pixel_pitch_mm", c.pixel_pitch_mm)?;
+        pos("camera.zoom_min_mm", c.zoom_min_mm)?;
+        pos("camera.zoom_max_mm", c.zoom_max_mm)?;
+        if c.zoom_min_mm > c.zoom_max_mm {
+            return Err(invalid(
+                "camera.zoom_min_mm",
+                c.zoom_min_mm,
+                format!("greater than camera.zoom_max_mm = {}", c.zoom_max_mm),
+            ));
+        }
+        self.check_focal(c.focal_mm)?;
+        if c.supersampling == 0 || c.supersampling > 8 {
+            return Err(invalid(
+                "camera.supersampling",
+                c.supersampling,
+                "must be in 1..=8 (samples per axis)",
+            ));
+        }
+        if !c.noise_sigma.is_finite() || c.noise_sigma < 0.0 {
+            return Err(invalid(
+                "camera.noise_sigma",
+                c.noise_sigma,
+                "must be a finite number ≥ 0",
+            ));
+        }
+        let f = &self.field;
+        pos("field.width_mm", f.width_mm)?;
+        pos("field.length_mm", f.length_mm)?;
+        if !f.line_width_mm.is_finite() || f.line_width_mm < 0.0 {
+            return Err(invalid(
+                "field.line_width_mm",
+                f.line_width_mm,
+                "must be a finite number ≥ 0",
+            ));
+        }
+        if !(f.goal_area_width_mm.is_finite()
+            && f.goal_area_width_mm >= 0.0
+            && f.goal_area_width_mm <= f.width_mm)
+        {
+            return Err(invalid(
+                "field.goal_area_width_mm",
+                f.goal_area_width_mm,
+                "must be in [0, field.width_mm]",
+            ));
+        }
+        if !(f.goal_area_depth_mm.is_finite()
+            && f.goal_area_depth_mm >= 0.0
+            && f.goal_area_depth_mm <= f.length_mm)
+        {
+            return Err(invalid(
+                "field.goal_area_depth_mm",
+                f.goal_area_depth_mm,
+                "must be in [0, field.length_mm]",
+            ));
+        }
+        let g = &self.goal;
+        pos("goal.width_mm", g.width_mm)?;
+        pos("goal.height_mm", g.height_mm)?;
+        pos("goal.depth_mm", g.depth_mm)?;
+        if g.width_mm > f.width_mm {
+            return Err(invalid(
+                "goal.width_mm",
+                g.width_mm,
+                format!("wider than the field ({} mm)", f.width_mm),
+            ));
+        }
+        let b = &self.ball;
+        pos("ball.radius_mm", b.radius_mm)?;
+        if !b.speed_mm_s.is_finite() || b.speed_mm_s < 0.0 {
+            return Err(invalid(
+                "ball.speed_mm_s",
+                b.speed_mm_s,
+                "must be a finite number ≥ 0",
+            ));
+        }
+        let r = &self.robot;
+        pos("robot.radius_mm", r.radius_mm)?;
+        pos("robot.height_mm", r.height_mm)?;
+        pos("robot.track_mm", r.track_mm)?;
+        if !r.wheel_speed_mm_s.is_finite() || r.wheel_speed_mm_s < 0.0 {
+            return Err(invalid(
+                "robot.wheel_speed_mm_s",
+                r.wheel_speed_mm_s,
+                "must be a finite number ≥ 0",
+            ));
+        }
+        if r.height_mm >= m.height_mm {
+            return Err(invalid(
+                "robot.height_mm",
+                r.height_mm,
+                format!(
+                    "the body must stay below the mirror (mirror.height_mm = {})",
+                    m.height_mm
+                ),
+            ));
+        }
+        let l = &self.light;
+        unit("light.ambient", l.ambient)?;
+        unit("light.diffuse", l.diffuse)?;
+        let d = l.direction;
+        if d.iter().any(|v| !v.is_finite()) || d[2] <= 0.0 {
+            return Err(invalid(
+                "light.direction",
+                format!("{d:?}"),
+                "must be finite and point upwards (z > 0)",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// " (line L)" for a TOML error span, so a message points into the file.
+fn span_hint(text: &str, span: Option<std::ops::Range<usize>>) -> String {
+    match span {
+        Some(s) => format!(
+            " (line {})",
+            text[..s.start.min(text.len())].lines().count().max(1)
+        ),
+        None => String::new(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_file_equals_builtin_defaults() {
+        let s = Scene::from_toml(DEFAULT_SCENE_TOML, "default.toml").unwrap();
+        assert_eq!(s, Scene::default());
+    }
+}
