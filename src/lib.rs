@@ -6,9 +6,14 @@
 //! [`state`] → [`learn`] agent → action → [`sim`]; [`geometry`] is the analytic
 //! oracle the renderer is tested against, and [`servo`] closes the zoom loop.
 
+pub mod app;
 pub mod geometry;
+pub mod gpu;
+pub mod io;
+pub mod labels;
 pub mod learn;
 pub mod perception;
+pub mod render;
 pub mod scene;
 pub mod servo;
 pub mod sim;

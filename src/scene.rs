@@ -335,6 +335,19 @@ impl Scene {
         Ok(())
     }
 
+    /// The same camera at another resolution, keeping the sensor's physical
+    /// size (so the same field of view): the pixel pitch scales by the width
+    /// ratio, as binning does.
+    pub fn resized(&self, width: u32, height: u32) -> Result<Scene, SceneError> {
+        let mut s = self.clone();
+        s.camera.pixel_pitch_mm =
+            self.camera.pixel_pitch_mm * self.camera.width_px as f64 / width.max(1) as f64;
+        s.camera.width_px = width;
+        s.camera.height_px = height;
+        s.validate()?;
+        Ok(s)
+    }
+
     /// Half the field width (mm).
     pub fn half_width(&self) -> f64 {
         self.field.width_mm / 2.0

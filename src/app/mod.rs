@@ -1,0 +1,39 @@
+//! The subcommands of `omnikeeper`, as library functions with their options.
+//!
+//! `src/main.rs` only parses the command line into these structs and maps an
+//! error to a message and an exit code; tests call the same functions.
+
+pub mod args;
+pub mod render;
+
+pub use args::{parse_ball, parse_robot, parse_size};
+pub use render::{RenderArgs, RenderOutcome, info, render};
+
+use std::path::Path;
+
+use crate::scene::{DEFAULT_SCENE_TOML, Scene, SceneError};
+
+/// Errors of the subcommands: the module errors they wrap.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum AppError {
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+    #[error(transparent)]
+    Gpu(#[from] crate::gpu::GpuError),
+    #[error(transparent)]
+    Render(#[from] crate::render::RenderError),
+    #[error(transparent)]
+    Io(#[from] crate::io::IoError),
+    /// A command-line value is out of range.
+    #[error("{0}")]
+    BadArgument(String),
+}
+
+/// Loads the scene file, or the built-in default scene when none is given.
+pub fn load_scene(path: Option<&Path>) -> Result<Scene, SceneError> {
+    match path {
+        Some(p) => Scene::load(p),
+        None => Scene::from_toml(DEFAULT_SCENE_TOML, "built-in default scene"),
+    }
+}

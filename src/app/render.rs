@@ -1,0 +1,115 @@
+//! `omnikeeper render` and `omnikeeper info`.
+
+use std::path::PathBuf;
+
+use crate::app::{AppError, load_scene, parse_ball, parse_robot, parse_size};
+use crate::geometry::Pose;
+use crate::gpu::{AdapterSummary, GpuContext};
+use crate::labels::{FrameLabels, frame_labels};
+use crate::render::{Frame, FrameSpec, Renderer};
+use crate::scene::Scene;
+
+/// Options of `omnikeeper render`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct RenderArgs {
+    /// Scene file (TOML); the built-in default scene when omitted.
+    #[arg(long)]
+    pub scene: Option<PathBuf>,
+    /// Robot pose X,Y,HEADING_DEG: mm, mm, degrees counter-clockwise from world +x.
+    #[arg(long, value_parser = parse_robot, default_value = "0,500,90", allow_hyphen_values = true)]
+    pub robot: (f64, f64, f64),
+    /// Ball centre X,Y on the floor (mm).
+    #[arg(long, value_parser = parse_ball, default_value = "600,1800", allow_hyphen_values = true)]
+    pub ball: [f64; 2],
+    /// Focal length (mm); the scene's start value when omitted.
+    #[arg(long)]
+    pub focal: Option<f64>,
+    /// Image size WxH (px); the sensor keeps its physical size (pitch scales).
+    #[arg(long, value_parser = parse_size)]
+    pub size: Option<(u32, u32)>,
+    /// Supersamples per pixel along each axis (N → N×N).
+    #[arg(long)]
+    pub spp: Option<u32>,
+    /// Gaussian sensor noise σ (8-bit levels).
+    #[arg(long)]
+    pub noise: Option<f64>,
+    /// Seed of the sensor noise.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u32,
+    /// Output PNG.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Also write the ground-truth labels (JSON).
+    #[arg(long)]
+    pub labels: Option<PathBuf>,
+    /// Also write the per-pixel object-id mask (greyscale PNG, ids in README).
+    #[arg(long)]
+    pub gt_mask: Option<PathBuf>,
+}
+
+/// What `render` produced.
+pub struct RenderOutcome {
+    pub adapter: AdapterSummary,
+    pub frame: Frame,
+    pub labels: FrameLabels,
+}
+
+impl RenderArgs {
+    /// The scene with this command's overrides applied, validated.
+    pub fn scene(&self) -> Result<Scene, AppError> {
+        let mut scene = load_scene(self.scene.as_deref())?;
+        if let Some((w, h)) = self.size {
+            scene = scene.resized(w, h)?;
+        }
+        if let Some(n) = self.spp {
+            scene.camera.supersampling = n;
+        }
+        if let Some(s) = self.noise {
+            scene.camera.noise_sigma = s;
+        }
+        if let Some(f) = self.focal {
+            scene.camera.focal_mm = f;
+        }
+        scene.validate()?;
+        Ok(scene)
+    }
+
+    /// The frame to render, checked against the scene.
+    pub fn frame(&self, scene: &Scene) -> Result<FrameSpec, AppError> {
+        let pose = Pose::new(self.robot.0, self.robot.1, self.robot.2);
+        scene.check_robot(&pose)?;
+        scene.check_ball(&pose, self.ball)?;
+        Ok(FrameSpec {
+            pose,
+            ball: self.ball,
+            focal_mm: scene.camera.focal_mm,
+            noise_seed: self.seed,
+        })
+    }
+}
+
+/// Renders one frame to PNG, with optional labels and ground-truth mask.
+pub fn render(ctx: &GpuContext, args: &RenderArgs) -> Result<RenderOutcome, AppError> {
+    let scene = args.scene()?;
+    let spec = args.frame(&scene)?;
+    let mut renderer = Renderer::new(ctx, &scene)?;
+    let frame = renderer.render_one(&spec)?;
+    let labels = frame_labels(&scene, &spec.pose, spec.ball, spec.focal_mm)?;
+    crate::io::save_png(&args.output, &frame.rgb)?;
+    if let Some(p) = &args.labels {
+        crate::io::save_json(p, &labels)?;
+    }
+    if let Some(p) = &args.gt_mask {
+        crate::io::save_png(p, &frame.ids)?;
+    }
+    Ok(RenderOutcome {
+        adapter: ctx.summary(),
+        frame,
+        labels,
+    })
+}
+
+/// The adapter in use, for `omnikeeper info`.
+pub fn info(ctx: &GpuContext) -> AdapterSummary {
+    ctx.summary()
+}

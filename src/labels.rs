@@ -1,0 +1,209 @@
+//! Ground truth for a frame, from the analytic model (never from the renderer):
+//! where the ball and the goal-mouth centre project (SPEC §2 eq. 1), whether
+//! they are in view, and the **analytic mask** of the ball (SPEC §5): every
+//! pixel centre back-projected through the inverse of eq. 1, intersected with
+//! the ball sphere, the robot body occluding.
+
+use nalgebra::{Vector2, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::geometry::{OmniCamera, Pose, ray_cylinder, ray_sphere};
+use crate::scene::Scene;
+
+/// Projection of one scene point.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PointLabel {
+    /// Column (px, continuous; pixel `i` covers `[i, i+1)`).
+    pub u: f64,
+    /// Row (px, continuous).
+    pub v: f64,
+    /// Distance from the image centre (px).
+    pub r_px: f64,
+    /// Angle counter-clockwise from image-up (deg), in (−180, 180].
+    pub theta_deg: f64,
+    /// Inside the image and within the mirror rim.
+    pub in_frame: bool,
+    /// The line of sight from the mirror focus is blocked by the robot body.
+    pub hidden_by_robot: bool,
+    /// `in_frame && !hidden_by_robot`.
+    pub visible: bool,
+}
+
+/// The analytic ball mask, summarised.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct MaskStats {
+    /// Pixels whose centre ray hits the ball (px).
+    pub area_px: u32,
+    /// Centroid of those pixel centres (px); (0, 0) when empty.
+    pub centroid_u: f64,
+    pub centroid_v: f64,
+    /// Polar form of the centroid about the image centre (px, deg).
+    pub centroid_r_px: f64,
+    pub centroid_theta_deg: f64,
+}
+
+/// Robot pose in the labels file.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PoseLabel {
+    pub x_mm: f64,
+    pub y_mm: f64,
+    pub heading_deg: f64,
+}
+
+/// Everything known about a rendered frame.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FrameLabels {
+    pub width_px: u32,
+    pub height_px: u32,
+    pub focal_mm: f64,
+    pub robot: PoseLabel,
+    /// Ball centre on the floor, world (mm).
+    pub ball_world_mm: [f64; 2],
+    /// Ground distance robot centre → ball centre (mm).
+    pub ball_distance_mm: f64,
+    /// Projection of the ball centre.
+    pub ball: PointLabel,
+    /// The ball's analytic mask (compare blob centroids with this, not with `ball`).
+    pub ball_mask: MaskStats,
+    /// Projection of the goal-mouth centre `(0, 0, goal height / 2)`.
+    pub goal: PointLabel,
+}
+
+fn wrap_deg(t: f64) -> f64 {
+    let mut d = t.to_degrees();
+    while d <= -180.0 {
+        d += 360.0;
+    }
+    while d > 180.0 {
+        d -= 360.0;
+    }
+    d
+}
+
+/// Whether the straight line from the mirror focus to `p` (world mm) passes
+/// through the robot body first.
+fn hidden_by_robot(scene: &Scene, cam: &OmniCamera, pose: &Pose, p: Vector3<f64>) -> bool {
+    let o = cam.focus_world(pose);
+    let d = p - o;
+    let dist = d.norm();
+    let d = d / dist;
+    ray_cylinder(
+        o,
+        d,
+        Vector2::new(pose.x, pose.y),
+        scene.robot.radius_mm,
+        scene.robot.height_mm,
+    )
+    .is_some_and(|t| t < dist)
+}
+
+/// Label of a world point (mm).
+pub fn point_label(
+    scene: &Scene,
+    cam: &OmniCamera,
+    pose: &Pose,
+    p: Vector3<f64>,
+) -> Option<PointLabel> {
+    let ip = cam.project_world(pose, p)?;
+    let in_frame = ip.within_rim && ip.in_frame(cam.sensor.width, cam.sensor.height);
+    let hidden = hidden_by_robot(scene, cam, pose, p);
+    Some(PointLabel {
+        u: ip.u,
+        v: ip.v,
+        r_px: ip.r_px,
+        theta_deg: wrap_deg(ip.theta),
+        in_frame,
+        hidden_by_robot: hidden,
+        visible: in_frame && !hidden,
+    })
+}
+
+/// The analytic ball mask: `mask[j * W + i]` is true where pixel `(i, j)`'s
+/// centre ray hits the ball before the robot body.
+pub fn ball_mask(scene: &Scene, cam: &OmniCamera, pose: &Pose, ball: [f64; 2]) -> Vec<bool> {
+    let (w, h) = (cam.sensor.width, cam.sensor.height);
+    let o = cam.focus_world(pose);
+    let centre = Vector3::new(ball[0], ball[1], scene.ball.radius_mm);
+    let axis = Vector2::new(pose.x, pose.y);
+    let (s, c) = pose.heading.sin_cos();
+    let mut mask = vec![false; (w * h) as usize];
+    for j in 0..h {
+        for i in 0..w {
+            let Some(d) = cam.back_project(i as f64 + 0.5, j as f64 + 0.5) else {
+                continue;
+            };
+            let dw = Vector3::new(c * d.x - s * d.y, s * d.x + c * d.y, d.z);
+            let Some(tb) = ray_sphere(o, dw, centre, scene.ball.radius_mm) else {
+                continue;
+            };
+            let blocked = ray_cylinder(o, dw, axis, scene.robot.radius_mm, scene.robot.height_mm)
+                .is_some_and(|tr| tr < tb);
+            mask[(j * w + i) as usize] = !blocked;
+        }
+    }
+    mask
+}
+
+/// Area and centroid of a pixel mask.
+pub fn mask_stats(mask: &[bool], width: u32, height: u32) -> MaskStats {
+    let (mut n, mut su, mut sv) = (0u32, 0.0, 0.0);
+    for (k, _) in mask.iter().enumerate().filter(|(_, m)| **m) {
+        n += 1;
+        su += (k as u32 % width) as f64 + 0.5;
+        sv += (k as u32 / width) as f64 + 0.5;
+    }
+    let (u, v) = if n > 0 {
+        (su / n as f64, sv / n as f64)
+    } else {
+        (0.0, 0.0)
+    };
+    let (dx, dy) = (u - width as f64 / 2.0, v - height as f64 / 2.0);
+    MaskStats {
+        area_px: n,
+        centroid_u: u,
+        centroid_v: v,
+        centroid_r_px: if n > 0 { dx.hypot(dy) } else { 0.0 },
+        centroid_theta_deg: if n > 0 {
+            wrap_deg((-dx).atan2(-dy))
+        } else {
+            0.0
+        },
+    }
+}
+
+/// All labels of the frame a robot at `pose` sees of a ball at `ball` (mm).
+pub fn frame_labels(
+    scene: &Scene,
+    pose: &Pose,
+    ball: [f64; 2],
+    focal: f64,
+) -> Result<FrameLabels, crate::scene::SceneError> {
+    let cam = scene.camera_at(focal)?;
+    let ball_p = Vector3::new(ball[0], ball[1], scene.ball.radius_mm);
+    let goal_p = Vector3::new(0.0, 0.0, scene.goal.height_mm / 2.0);
+    let off = PointLabel {
+        u: 0.0,
+        v: 0.0,
+        r_px: 0.0,
+        theta_deg: 0.0,
+        in_frame: false,
+        hidden_by_robot: false,
+        visible: false,
+    };
+    let mask = ball_mask(scene, &cam, pose, ball);
+    Ok(FrameLabels {
+        width_px: cam.sensor.width,
+        height_px: cam.sensor.height,
+        focal_mm: focal,
+        robot: PoseLabel {
+            x_mm: pose.x,
+            y_mm: pose.y,
+            heading_deg: pose.heading.to_degrees(),
+        },
+        ball_world_mm: ball,
+        ball_distance_mm: pose.ground_distance(Vector2::new(ball[0], ball[1])),
+        ball: point_label(scene, &cam, pose, ball_p).unwrap_or(off),
+        ball_mask: mask_stats(&mask, cam.sensor.width, cam.sensor.height),
+        goal: point_label(scene, &cam, pose, goal_p).unwrap_or(off),
+    })
+}

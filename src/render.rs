@@ -1,0 +1,637 @@
+//! The GPU renderer: a compute shader (`shaders/omni.wgsl`) ray-traces the
+//! field through the hyperbolic mirror, for a batch of environments in one
+//! dispatch.
+//!
+//! The CPU side builds the uniforms from a [`Scene`], owns every buffer
+//! (created once, grown only when a larger batch arrives) and reads back either
+//! whole frames ([`Renderer::render`]) or just a few numbers per environment
+//! ([`Renderer::render_moments`]): the batched perception that keeps the
+//! pixels on the GPU.
+
+use bytemuck::{Pod, Zeroable};
+use image::{GrayImage, RgbImage};
+
+use crate::geometry::Pose;
+use crate::gpu::{GpuContext, GpuError, read_buffer};
+use crate::scene::{Rgb, Scene, SceneError};
+
+/// WGSL source of the renderer.
+pub const SHADER_SOURCE: &str = include_str!("../shaders/omni.wgsl");
+
+/// What can go wrong while rendering.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum RenderError {
+    /// A GPU-level failure.
+    #[error(transparent)]
+    Gpu(#[from] GpuError),
+    /// A frame asks for something the scene does not allow.
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+    /// An empty batch.
+    #[error("a render batch needs at least one frame")]
+    EmptyBatch,
+}
+
+/// Per-pixel object ids of the ground-truth mask (the alpha byte of the GPU
+/// output): the object hit by the pixel-centre ray.
+pub mod object_id {
+    /// Sky, walls, anything beyond the scene.
+    pub const NONE: u8 = 0;
+    /// Outside the mirror rim: the black mirror holder.
+    pub const HOLDER: u8 = 1;
+    /// Carpet or the grey floor around the field.
+    pub const FLOOR: u8 = 2;
+    /// A white field line.
+    pub const LINE: u8 = 3;
+    /// The inside of the goal (painted blue).
+    pub const GOAL: u8 = 4;
+    pub const BALL: u8 = 5;
+    /// The robot's own body.
+    pub const ROBOT: u8 = 6;
+    /// The outer faces of the goal's walls.
+    pub const GOAL_OUTER: u8 = 7;
+    /// Names, indexed by id.
+    pub const NAMES: [&str; 8] = [
+        "none",
+        "holder",
+        "floor",
+        "line",
+        "goal",
+        "ball",
+        "robot",
+        "goal_outer",
+    ];
+}
+
+/// One frame to render.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FrameSpec {
+    /// Robot pose (mm, rad).
+    pub pose: Pose,
+    /// Ball centre on the floor plane, world x, y (mm); it rests on the floor.
+    pub ball: [f64; 2],
+    /// Focal length (mm).
+    pub focal_mm: f64,
+    /// Seed of this frame's sensor noise (used when the scene's noise σ > 0).
+    pub noise_seed: u32,
+}
+
+/// A rendered frame read back to the CPU.
+#[derive(Debug, Clone)]
+pub struct Frame {
+    pub rgb: RgbImage,
+    /// Object id per pixel (see [`object_id`]), row-major.
+    pub ids: GrayImage,
+}
+
+/// Colour-blob moments of one environment, from the batched GPU perception:
+/// counts and centroids of all ball-red and goal-blue pixels (one component
+/// assumed), and the smallest image radius of the blue pixels.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct BlobMoments {
+    /// Ball-red pixel count.
+    pub red_count: u32,
+    /// Centroid of the red pixels (px, continuous; pixel centres at i + 0.5).
+    pub red_centroid: (f64, f64),
+    pub blue_count: u32,
+    pub blue_centroid: (f64, f64),
+    /// Smallest distance (px) of a blue pixel centre from the image centre.
+    pub blue_min_radius: f64,
+}
+
+/// Uniforms; keep in sync with `struct Params` in `shaders/omni.wgsl`
+/// (`tests/shaders.rs` checks the size against naga's layout).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+pub struct Params {
+    pub a2: f32,
+    pub b2: f32,
+    pub c: f32,
+    pub mirror_h: f32,
+    pub rim_r2: f32,
+    pub tan_g_rim: f32,
+    pub pitch: f32,
+    pub n_sub: u32,
+    pub width: u32,
+    pub height: u32,
+    pub cx: f32,
+    pub cy: f32,
+    pub noise_sigma: f32,
+    pub flags: u32,
+    pub n_envs: u32,
+    pub _pad0: u32,
+    pub field_hw: f32,
+    pub field_len: f32,
+    pub line_w: f32,
+    pub ga_hw: f32,
+    pub ga_depth: f32,
+    pub goal_hw: f32,
+    pub goal_h: f32,
+    pub goal_d: f32,
+    pub ball_r: f32,
+    pub robot_r: f32,
+    pub robot_h: f32,
+    pub ambient: f32,
+    pub diffuse: f32,
+    pub shadows: u32,
+    pub _pad1: u32,
+    pub _pad2: u32,
+    pub light_dir: [f32; 4],
+    pub carpet: [f32; 4],
+    pub line: [f32; 4],
+    pub floor: [f32; 4],
+    pub sky: [f32; 4],
+    pub goal_in: [f32; 4],
+    pub goal_out: [f32; 4],
+    pub ball: [f32; 4],
+    pub robot: [f32; 4],
+    pub red_rule: [f32; 4],
+    pub blue_rule: [f32; 4],
+}
+
+/// Per-environment input; keep in sync with `struct Env` in the shader.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+pub struct EnvGpu {
+    pub robot: [f32; 4],
+    pub ball: [f32; 4],
+    pub seed: [u32; 4],
+}
+
+/// Per-environment output of the batched perception; keep in sync with
+/// `struct Feature` in the shader.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+pub struct FeatureGpu {
+    pub red_n: u32,
+    pub red_su: u32,
+    pub red_su_hi: u32,
+    pub red_sv: u32,
+    pub red_sv_hi: u32,
+    pub blue_n: u32,
+    pub blue_su: u32,
+    pub blue_su_hi: u32,
+    pub blue_sv: u32,
+    pub blue_sv_hi: u32,
+    pub blue_rmin: u32,
+    pub _pad: u32,
+}
+
+impl FeatureGpu {
+    const CLEARED: Self = Self {
+        red_n: 0,
+        red_su: 0,
+        red_su_hi: 0,
+        red_sv: 0,
+        red_sv_hi: 0,
+        blue_n: 0,
+        blue_su: 0,
+        blue_su_hi: 0,
+        blue_sv: 0,
+        blue_sv_hi: 0,
+        blue_rmin: u32::MAX,
+        _pad: 0,
+    };
+
+    fn moments(&self) -> BlobMoments {
+        // Fixed point of the shader: FIX units per px.
+        const FIX: f64 = 16.0;
+        let wide = |lo: u32, hi: u32| ((hi as u64) << 32 | lo as u64) as f64 / FIX;
+        let mean = |n: u32, s: f64| if n > 0 { s / n as f64 } else { f64::NAN };
+        BlobMoments {
+            red_count: self.red_n,
+            red_centroid: (
+                mean(self.red_n, wide(self.red_su, self.red_su_hi)),
+                mean(self.red_n, wide(self.red_sv, self.red_sv_hi)),
+            ),
+            blue_count: self.blue_n,
+            blue_centroid: (
+                mean(self.blue_n, wide(self.blue_su, self.blue_su_hi)),
+                mean(self.blue_n, wide(self.blue_sv, self.blue_sv_hi)),
+            ),
+            blue_min_radius: if self.blue_n > 0 {
+                self.blue_rmin as f64 / FIX
+            } else {
+                f64::NAN
+            },
+        }
+    }
+}
+
+const FLAG_WRITE_IMAGE: u32 = 1;
+const FLAG_FEATURES: u32 = 2;
+const WORKGROUP: u32 = 8;
+
+fn albedo(c: Rgb) -> [f32; 4] {
+    [
+        c[0] as f32 / 255.0,
+        c[1] as f32 / 255.0,
+        c[2] as f32 / 255.0,
+        1.0,
+    ]
+}
+
+// Placeholder GPU colour rules (min channel sum, min share of the dominant
+// channel, min margin over the others); replaced by the segmenter's own rules
+// once perception lands.
+const RED_RULE: [f32; 4] = [40.0, 0.5, 30.0, 0.0];
+const BLUE_RULE: [f32; 4] = [40.0, 0.45, 30.0, 0.0];
+
+impl Params {
+    /// The uniforms of a scene.
+    pub fn from_scene(scene: &Scene) -> Self {
+        let m = scene.mirror();
+        let s = scene.sensor();
+        let (cx, cy) = s.centre();
+        let l = scene.light.direction;
+        let ln = (l[0] * l[0] + l[1] * l[1] + l[2] * l[2]).sqrt();
+        Params {
+            a2: m.a2 as f32,
+            b2: m.b2 as f32,
+            c: m.c() as f32,
+            mirror_h: m.height as f32,
+            rim_r2: (m.rim_radius * m.rim_radius) as f32,
+            tan_g_rim: m.tan_gamma_rim() as f32,
+            pitch: s.pitch as f32,
+            n_sub: scene.camera.supersampling,
+            width: s.width,
+            height: s.height,
+            cx: cx as f32,
+            cy: cy as f32,
+            noise_sigma: scene.camera.noise_sigma as f32,
+            flags: 0,
+            n_envs: 0,
+            _pad0: 0,
+            field_hw: scene.half_width() as f32,
+            field_len: scene.field.length_mm as f32,
+            line_w: scene.field.line_width_mm as f32,
+            ga_hw: (scene.field.goal_area_width_mm / 2.0) as f32,
+            ga_depth: scene.field.goal_area_depth_mm as f32,
+            goal_hw: (scene.goal.width_mm / 2.0) as f32,
+            goal_h: scene.goal.height_mm as f32,
+            goal_d: scene.goal.depth_mm as f32,
+            ball_r: scene.ball.radius_mm as f32,
+            robot_r: scene.robot.radius_mm as f32,
+            robot_h: scene.robot.height_mm as f32,
+            ambient: scene.light.ambient as f32,
+            diffuse: scene.light.diffuse as f32,
+            shadows: scene.light.shadows as u32,
+            _pad1: 0,
+            _pad2: 0,
+            light_dir: [
+                (l[0] / ln) as f32,
+                (l[1] / ln) as f32,
+                (l[2] / ln) as f32,
+                0.0,
+            ],
+            carpet: albedo(scene.field.carpet_color),
+            line: albedo(scene.field.line_color),
+            floor: albedo(scene.field.floor_color),
+            sky: albedo(scene.field.sky_color),
+            goal_in: albedo(scene.goal.color),
+            goal_out: albedo(scene.goal.outer_color),
+            ball: albedo(scene.ball.color),
+            robot: albedo(scene.robot.color),
+            red_rule: RED_RULE,
+            blue_rule: BLUE_RULE,
+        }
+    }
+}
+
+/// Buffers sized for a batch; recreated only when a larger batch arrives.
+struct Buffers {
+    envs: usize,
+    env_buf: wgpu::Buffer,
+    out_buf: wgpu::Buffer,
+    feat_buf: wgpu::Buffer,
+    out_staging: wgpu::Buffer,
+    feat_staging: wgpu::Buffer,
+    bind_group: wgpu::BindGroup,
+}
+
+/// The renderer: pipeline, uniforms and buffers, made once and reused.
+pub struct Renderer {
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+    pipeline: wgpu::ComputePipeline,
+    layout: wgpu::BindGroupLayout,
+    params_buf: wgpu::Buffer,
+    params: Params,
+    scene: Scene,
+    buffers: Option<Buffers>,
+    max_binding: u64,
+    // Reused host-side scratch: no allocation per frame.
+    env_scratch: Vec<EnvGpu>,
+    bytes: Vec<u8>,
+    moments: Vec<BlobMoments>,
+}
+
+impl Renderer {
+    /// Compiles the pipeline and creates the uniforms for `scene`.
+    pub fn new(ctx: &GpuContext, scene: &Scene) -> Result<Self, RenderError> {
+        scene.validate()?;
+        let device = ctx.device.clone();
+        let (pipeline, layout, params_buf) =
+            crate::gpu::scoped(&device, "creating the render pipeline", || {
+                let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                    label: Some("omni.wgsl"),
+                    source: wgpu::ShaderSource::Wgsl(SHADER_SOURCE.into()),
+                });
+                let storage = |binding, read_only| wgpu::BindGroupLayoutEntry {
+                    binding,
+                    visibility: wgpu::ShaderStages::COMPUTE,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Storage { read_only },
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                    count: None,
+                };
+                let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                    label: Some("omni layout"),
+                    entries: &[
+                        wgpu::BindGroupLayoutEntry {
+                            binding: 0,
+                            visibility: wgpu::ShaderStages::COMPUTE,
+                            ty: wgpu::BindingType::Buffer {
+                                ty: wgpu::BufferBindingType::Uniform,
+                                has_dynamic_offset: false,
+                                min_binding_size: wgpu::BufferSize::new(size_of::<Params>() as u64),
+                            },
+                            count: None,
+                        },
+                        storage(1, true),
+                        storage(2, false),
+                        storage(3, false),
+                    ],
+                });
+                let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                    label: Some("omni pipeline layout"),
+                    bind_group_layouts: &[Some(&layout)],
+                    immediate_size: 0,
+                });
+                let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                    label: Some("omni pipeline"),
+                    layout: Some(&pl),
+                    module: &module,
+                    entry_point: Some("main"),
+                    compilation_options: Default::default(),
+                    cache: None,
+                });
+                let params_buf = device.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some("omni params"),
+                    size: size_of::<Params>() as u64,
+                    usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+                    mapped_at_creation: false,
+                });
+                (pipeline, layout, params_buf)
+            })?;
+        let limits = device.limits();
+        Ok(Self {
+            device,
+            queue: ctx.queue.clone(),
+            pipeline,
+            layout,
+            params_buf,
+            params: Params::from_scene(scene),
+            scene: scene.clone(),
+            buffers: None,
+            max_binding: limits
+                .max_storage_buffer_binding_size
+                .min(limits.max_buffer_size),
+            env_scratch: Vec::new(),
+            bytes: Vec::new(),
+            moments: Vec::new(),
+        })
+    }
+
+    /// The scene being rendered.
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+
+    /// Switches to another scene (same pipeline; buffers regrow if the image grew).
+    pub fn set_scene(&mut self, scene: &Scene) -> Result<(), RenderError> {
+        scene.validate()?;
+        if scene.camera.width_px != self.scene.camera.width_px
+            || scene.camera.height_px != self.scene.camera.height_px
+        {
+            self.buffers = None;
+        }
+        self.params = Params::from_scene(scene);
+        self.scene = scene.clone();
+        Ok(())
+    }
+
+    fn pixels(&self) -> u64 {
+        self.params.width as u64 * self.params.height as u64
+    }
+
+    fn ensure_buffers(&mut self, envs: usize) -> Result<(), RenderError> {
+        if self.buffers.as_ref().is_some_and(|b| b.envs >= envs) {
+            return Ok(());
+        }
+        let out_size = self.pixels() * 4 * envs as u64;
+        if out_size > self.max_binding {
+            return Err(GpuError::TooLarge {
+                what: "the frame batch",
+                needed: out_size,
+                limit: self.max_binding,
+            }
+            .into());
+        }
+        let env_size = (size_of::<EnvGpu>() * envs) as u64;
+        let feat_size = (size_of::<FeatureGpu>() * envs) as u64;
+        let d = &self.device;
+        let buf = |label, size, usage| {
+            d.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size,
+                usage,
+                mapped_at_creation: false,
+            })
+        };
+        use wgpu::BufferUsages as U;
+        let env_buf = buf("omni envs", env_size, U::STORAGE | U::COPY_DST);
+        let out_buf = buf("omni frames", out_size, U::STORAGE | U::COPY_SRC);
+        let feat_buf = buf(
+            "omni features",
+            feat_size,
+            U::STORAGE | U::COPY_SRC | U::COPY_DST,
+        );
+        let out_staging = buf("omni frames staging", out_size, U::MAP_READ | U::COPY_DST);
+        let feat_staging = buf(
+            "omni features staging",
+            feat_size,
+            U::MAP_READ | U::COPY_DST,
+        );
+        let bind_group = d.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("omni bind group"),
+            layout: &self.layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: self.params_buf.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: env_buf.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: out_buf.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: feat_buf.as_entire_binding(),
+                },
+            ],
+        });
+        self.buffers = Some(Buffers {
+            envs,
+            env_buf,
+            out_buf,
+            feat_buf,
+            out_staging,
+            feat_staging,
+            bind_group,
+        });
+        Ok(())
+    }
+
+    /// Uploads the batch and records the dispatch plus the copy of what is to
+    /// be read back; submits it. `flags` picks image output and/or moments.
+    fn dispatch(&mut self, frames: &[FrameSpec], flags: u32) -> Result<(), RenderError> {
+        if frames.is_empty() {
+            return Err(RenderError::EmptyBatch);
+        }
+        for f in frames {
+            self.scene.check_focal(f.focal_mm)?;
+        }
+        self.ensure_buffers(frames.len())?;
+        let r = self.scene.ball.radius_mm as f32;
+        self.env_scratch.clear();
+        self.env_scratch.extend(frames.iter().map(|f| {
+            let (s, c) = f.pose.heading.sin_cos();
+            EnvGpu {
+                robot: [f.pose.x as f32, f.pose.y as f32, c as f32, s as f32],
+                ball: [f.ball[0] as f32, f.ball[1] as f32, r, f.focal_mm as f32],
+                seed: [f.noise_seed, 0, 0, 0],
+            }
+        }));
+        let mut params = self.params;
+        params.flags = flags;
+        params.n_envs = frames.len() as u32;
+        let b = self.buffers.as_ref().expect("buffers were just ensured");
+        self.queue
+            .write_buffer(&self.params_buf, 0, bytemuck::bytes_of(&params));
+        self.queue
+            .write_buffer(&b.env_buf, 0, bytemuck::cast_slice(&self.env_scratch));
+        let n = frames.len();
+        if flags & FLAG_FEATURES != 0 {
+            // Clearing is a small upload, cheaper than a separate clear pass on
+            // CPU drivers; the host copy is reused.
+            self.bytes.clear();
+            for _ in 0..n {
+                self.bytes
+                    .extend_from_slice(bytemuck::bytes_of(&FeatureGpu::CLEARED));
+            }
+            self.queue.write_buffer(&b.feat_buf, 0, &self.bytes);
+        }
+        let mut enc = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("omni render"),
+            });
+        {
+            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("omni trace"),
+                timestamp_writes: None,
+            });
+            pass.set_pipeline(&self.pipeline);
+            pass.set_bind_group(0, &b.bind_group, &[]);
+            pass.dispatch_workgroups(
+                params.width.div_ceil(WORKGROUP),
+                params.height.div_ceil(WORKGROUP),
+                n as u32,
+            );
+        }
+        if flags & FLAG_WRITE_IMAGE != 0 {
+            enc.copy_buffer_to_buffer(
+                &b.out_buf,
+                0,
+                &b.out_staging,
+                0,
+                self.pixels() * 4 * n as u64,
+            );
+        }
+        if flags & FLAG_FEATURES != 0 {
+            enc.copy_buffer_to_buffer(
+                &b.feat_buf,
+                0,
+                &b.feat_staging,
+                0,
+                (size_of::<FeatureGpu>() * n) as u64,
+            );
+        }
+        self.queue.submit([enc.finish()]);
+        Ok(())
+    }
+
+    /// Renders a batch and reads every frame back.
+    pub fn render(&mut self, frames: &[FrameSpec]) -> Result<Vec<Frame>, RenderError> {
+        self.dispatch(frames, FLAG_WRITE_IMAGE)?;
+        let (w, h) = (self.params.width, self.params.height);
+        let len = self.pixels() * 4 * frames.len() as u64;
+        let b = self.buffers.as_ref().expect("buffers exist after dispatch");
+        read_buffer(&self.device, &b.out_staging, len, &mut self.bytes)?;
+        let px = (w * h) as usize;
+        Ok(self
+            .bytes
+            .chunks_exact(px * 4)
+            .map(|chunk| {
+                let mut rgb = Vec::with_capacity(px * 3);
+                let mut ids = Vec::with_capacity(px);
+                for p in chunk.chunks_exact(4) {
+                    rgb.extend_from_slice(&p[..3]);
+                    ids.push(p[3]);
+                }
+                Frame {
+                    rgb: RgbImage::from_raw(w, h, rgb).expect("sizes match"),
+                    ids: GrayImage::from_raw(w, h, ids).expect("sizes match"),
+                }
+            })
+            .collect())
+    }
+
+    /// Renders one frame.
+    pub fn render_one(&mut self, frame: &FrameSpec) -> Result<Frame, RenderError> {
+        Ok(self
+            .render(std::slice::from_ref(frame))?
+            .pop()
+            .expect("one frame in, one out"))
+    }
+
+    /// Renders a batch without writing the frames: only the per-environment
+    /// colour-blob moments come back (a few numbers each).
+    pub fn render_moments(&mut self, frames: &[FrameSpec]) -> Result<&[BlobMoments], RenderError> {
+        self.dispatch(frames, FLAG_FEATURES)?;
+        let n = frames.len();
+        let b = self.buffers.as_ref().expect("buffers exist after dispatch");
+        read_buffer(
+            &self.device,
+            &b.feat_staging,
+            (size_of::<FeatureGpu>() * n) as u64,
+            &mut self.bytes,
+        )?;
+        self.moments.clear();
+        // The host byte buffer has no alignment guarantee: read unaligned.
+        self.moments.extend(
+            self.bytes
+                .chunks_exact(size_of::<FeatureGpu>())
+                .map(|c| bytemuck::pod_read_unaligned::<FeatureGpu>(c).moments()),
+        );
+        Ok(&self.moments)
+    }
+}
