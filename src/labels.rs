@@ -127,8 +127,10 @@ pub fn ball_mask(scene: &Scene, cam: &OmniCamera, pose: &Pose, ball: [f64; 2]) -
     let axis = Vector2::new(pose.x, pose.y);
     let (s, c) = pose.heading.sin_cos();
     let mut mask = vec![false; (w * h) as usize];
-    for j in 0..h {
-        for i in 0..w {
+    let (i0, i1, j0, j1) =
+        ball_bbox(cam, pose, centre, scene.ball.radius_mm).unwrap_or((0, w, 0, h));
+    for j in j0..j1 {
+        for i in i0..i1 {
             let Some(d) = cam.back_project(i as f64 + 0.5, j as f64 + 0.5) else {
                 continue;
             };
@@ -142,6 +144,42 @@ pub fn ball_mask(scene: &Scene, cam: &OmniCamera, pose: &Pose, ball: [f64; 2]) -
         }
     }
     mask
+}
+
+/// Pixel bounding box `[i0, i1) × [j0, j1)` that holds the ball's image:
+/// the projections of a dense set of points on the sphere, grown by 2 px
+/// (the largest gap between neighbouring projected samples is well under
+/// that at any focal length in range). `None` when a point has no image.
+fn ball_bbox(
+    cam: &OmniCamera,
+    pose: &Pose,
+    centre: Vector3<f64>,
+    radius: f64,
+) -> Option<(u32, u32, u32, u32)> {
+    let (mut u0, mut u1, mut v0, mut v1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+    const N: usize = 48;
+    for a in 0..=N {
+        let polar = std::f64::consts::PI * a as f64 / N as f64;
+        for b in 0..(2 * N) {
+            let az = std::f64::consts::PI * b as f64 / N as f64;
+            let p = centre
+                + radius
+                    * Vector3::new(polar.sin() * az.cos(), polar.sin() * az.sin(), polar.cos());
+            let ip = cam.project_world(pose, p)?;
+            u0 = u0.min(ip.u);
+            u1 = u1.max(ip.u);
+            v0 = v0.min(ip.v);
+            v1 = v1.max(ip.v);
+        }
+    }
+    let (w, h) = (cam.sensor.width as f64, cam.sensor.height as f64);
+    let clamp = |x: f64, hi: f64| x.clamp(0.0, hi) as u32;
+    Some((
+        clamp(u0 - 2.0, w),
+        clamp(u1 + 3.0, w),
+        clamp(v0 - 2.0, h),
+        clamp(v1 + 3.0, h),
+    ))
 }
 
 /// Area and centroid of a pixel mask.
