@@ -3,11 +3,11 @@
 // is intersected with the hyperboloid, reflected about its normal and traced
 // into the field (floor and lines, goal, ball, robot body, ball shadow).
 //
-// One invocation per pixel; the z dimension of the dispatch is the
-// environment index of the batch. Output: one u32 per pixel, RGBA8 with the
-// object id (see `ID_*`) of the pixel-centre ray in the alpha byte. Optionally
-// (flag FLAG_FEATURES) the colour-blob moments of each environment are
-// accumulated for the batched perception (see `Feature` below).
+// The z dimension of a dispatch is the environment index of the batch. Two
+// entry points: `render_image` writes one u32 per pixel, RGBA8 with the object
+// id (see `ID_*`) of the pixel-centre ray in the alpha byte; `render_features`
+// writes no frame, only the colour-blob moments of each environment for the
+// batched perception (see `Feature` below).
 //
 // Units: mm for the scene, mm on the sensor; the mirror frame has X along the
 // robot heading, Y to its left, Z up, origin at the hyperboloid centre.
@@ -28,7 +28,7 @@ struct Params {
     cx: f32,            // principal point (px, continuous)
     cy: f32,
     noise_sigma: f32,   // 8-bit levels
-    flags: u32,
+    flags: u32,         // reserved
     n_envs: u32,
     _pad0: u32,
     field_hw: f32,      // half field width (mm)
@@ -99,9 +99,6 @@ const ID_BALL: u32 = 5u;
 const ID_ROBOT: u32 = 6u;
 const ID_GOAL_OUTER: u32 = 7u;
 
-const FLAG_WRITE_IMAGE: u32 = 1u;
-const FLAG_FEATURES: u32 = 2u;
-
 const BIG: f32 = 1e30;
 
 struct Hit {
@@ -160,32 +157,6 @@ fn ray_cylinder(o: vec3<f32>, d: vec3<f32>, axis: vec2<f32>, r: f32, h: f32, n: 
         }
     }
     return best;
-}
-
-// Axis-aligned rectangle in the plane `coord[axis] = k`, bounded in the two
-// other coordinates. Returns t or BIG.
-fn ray_rect(o: vec3<f32>, d: vec3<f32>, axis: u32, k: f32, lo: vec2<f32>, hi: vec2<f32>) -> f32 {
-    let dn = d[axis];
-    if abs(dn) < 1e-12 {
-        return BIG;
-    }
-    let t = (k - o[axis]) / dn;
-    if t <= 0.0 {
-        return BIG;
-    }
-    let p = o + t * d;
-    var q: vec2<f32>;
-    if axis == 0u {
-        q = p.yz;
-    } else if axis == 1u {
-        q = p.xz;
-    } else {
-        q = p.xy;
-    }
-    if all(q >= lo) && all(q <= hi) {
-        return t;
-    }
-    return BIG;
 }
 
 fn floor_albedo(x: f32, y: f32, id: ptr<function, u32>) -> vec3<f32> {
@@ -252,37 +223,53 @@ fn trace_scene(o: vec3<f32>, d: vec3<f32>, e: Env) -> Hit {
         h.albedo = P.robot.xyz;
     }
     // Goal: back wall, two side walls, roof; the inside faces are painted.
+    // Most rays miss its bounding box: test that first.
     let gw = P.goal_hw;
     let gd = P.goal_d;
     let gh = P.goal_h;
-    let tback = ray_rect(o, d, 1u, -gd, vec2<f32>(-gw, 0.0), vec2<f32>(gw, gh));
-    if tback < h.t {
-        h.t = tback;
-        let inside = o.y > -gd;
-        h.id = select(ID_GOAL_OUTER, ID_GOAL, inside);
-        h.n = vec3<f32>(0.0, select(-1.0, 1.0, inside), 0.0);
-        h.albedo = select(P.goal_out.xyz, P.goal_in.xyz, inside);
-    }
-    for (var s = 0; s < 2; s++) {
-        let xw = select(-gw, gw, s == 1);
-        let tside = ray_rect(o, d, 0u, xw, vec2<f32>(-gd, 0.0), vec2<f32>(0.0, gh));
-        if tside < h.t {
-            h.t = tside;
-            // Inside face: the side of the wall towards the goal's axis.
-            let inside = (o.x < xw) == (s == 1);
+    let inv_d = 1.0 / d;
+    let ta = (vec3<f32>(-gw, -gd, 0.0) - o) * inv_d;
+    let tb2 = (vec3<f32>(gw, 0.0, gh) - o) * inv_d;
+    let tmin = min(ta, tb2);
+    let tmax = max(ta, tb2);
+    let t_enter = max(max(tmin.x, tmin.y), tmin.z);
+    let t_exit = min(min(tmax.x, tmax.y), tmax.z);
+    if t_exit >= max(t_enter, 0.0) && t_enter < h.t {
+        // Back wall y = −depth.
+        let tback = (-gd - o.y) * inv_d.y;
+        let pb = o + tback * d;
+        if tback > 0.0 && tback < h.t && abs(pb.x) <= gw && pb.z >= 0.0 && pb.z <= gh {
+            h.t = tback;
+            let inside = o.y > -gd;
             h.id = select(ID_GOAL_OUTER, ID_GOAL, inside);
-            let sx = select(1.0, -1.0, s == 1);
-            h.n = vec3<f32>(select(-sx, sx, inside), 0.0, 0.0);
+            h.n = vec3<f32>(0.0, select(-1.0, 1.0, inside), 0.0);
             h.albedo = select(P.goal_out.xyz, P.goal_in.xyz, inside);
         }
-    }
-    let troof = ray_rect(o, d, 2u, gh, vec2<f32>(-gw, -gd), vec2<f32>(gw, 0.0));
-    if troof < h.t {
-        h.t = troof;
-        let inside = o.z < gh;
-        h.id = select(ID_GOAL_OUTER, ID_GOAL, inside);
-        h.n = vec3<f32>(0.0, 0.0, select(1.0, -1.0, inside));
-        h.albedo = select(P.goal_out.xyz, P.goal_in.xyz, inside);
+        // Side walls x = ±half width; the inside face looks towards x = 0.
+        let xw = select(-gw, gw, d.x > 0.0);
+        let xs = select(gw, -gw, d.x > 0.0);
+        for (var k = 0; k < 2; k++) {
+            let wx = select(xs, xw, k == 0);
+            let tside = (wx - o.x) * inv_d.x;
+            let ps = o + tside * d;
+            if tside > 0.0 && tside < h.t && ps.y >= -gd && ps.y <= 0.0 && ps.z >= 0.0 && ps.z <= gh {
+                h.t = tside;
+                let inside = abs(o.x) < gw;
+                h.id = select(ID_GOAL_OUTER, ID_GOAL, inside);
+                h.n = vec3<f32>(select(sign(wx), -sign(wx), inside), 0.0, 0.0);
+                h.albedo = select(P.goal_out.xyz, P.goal_in.xyz, inside);
+            }
+        }
+        // Roof z = height.
+        let troof = (gh - o.z) * inv_d.z;
+        let pr = o + troof * d;
+        if troof > 0.0 && troof < h.t && abs(pr.x) <= gw && pr.y >= -gd && pr.y <= 0.0 {
+            h.t = troof;
+            let inside = o.z < gh;
+            h.id = select(ID_GOAL_OUTER, ID_GOAL, inside);
+            h.n = vec3<f32>(0.0, 0.0, select(1.0, -1.0, inside));
+            h.albedo = select(P.goal_out.xyz, P.goal_in.xyz, inside);
+        }
     }
     return h;
 }
@@ -400,108 +387,109 @@ fn is_colour(c: vec3<f32>, dominant: u32, rule: vec4<f32>) -> bool {
     return v >= rule.y * sum && v - other_max >= rule.z;
 }
 
-const FIX: f32 = 16.0;
+// One pixel: supersampled colour (8-bit, noise added) and the id of the
+// sample nearest its centre.
+fn pixel_colour(x: u32, y: u32, e: Env, env_seed: u32, id_out: ptr<function, u32>) -> vec3<u32> {
+    let n = P.n_sub;
+    let inv = 1.0 / f32(n);
+    var acc = vec3<f32>(0.0);
+    for (var j = 0u; j < n; j++) {
+        for (var i = 0u; i < n; i++) {
+            var id = ID_NONE;
+            let sx = f32(x) + (f32(i) + 0.5) * inv;
+            let sy = f32(y) + (f32(j) + 0.5) * inv;
+            acc += trace_sample(sx, sy, e, &id);
+            if i == n / 2u && j == n / 2u {
+                *id_out = id;
+            }
+        }
+    }
+    var col = acc * (inv * inv) * 255.0;
+    if P.noise_sigma > 0.0 {
+        let pixel = y * P.width + x;
+        col += P.noise_sigma * vec3<f32>(gauss(env_seed, pixel, 0u), gauss(env_seed, pixel, 1u), gauss(env_seed, pixel, 2u));
+    }
+    return vec3<u32>(clamp(round(col), vec3<f32>(0.0), vec3<f32>(255.0)));
+}
 
-var<workgroup> wg_red_atomic: array<atomic<u32>, 3>;
-var<workgroup> wg_blue_atomic: array<atomic<u32>, 4>;
-
+// Frames: one invocation per pixel, RGBA8 + id written to `out_px`.
 @compute @workgroup_size(8, 8, 1)
-fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation_index) lid: u32) {
+fn render_image(@builtin(global_invocation_id) gid: vec3<u32>) {
+    if gid.x >= P.width || gid.y >= P.height {
+        return;
+    }
     let env_i = gid.z;
     let e = envs[env_i];
-    let inside = gid.x < P.width && gid.y < P.height;
-    let want_features = (P.flags & FLAG_FEATURES) != 0u;
-    if want_features && lid == 0u {
-        for (var k = 0; k < 3; k++) {
-            atomicStore(&wg_red_atomic[k], 0u);
-            atomicStore(&wg_blue_atomic[k], 0u);
-        }
-        atomicStore(&wg_blue_atomic[3], 0xffffffffu);
+    var id = ID_NONE;
+    let q = pixel_colour(gid.x, gid.y, e, e.seed.x, &id);
+    out_px[(env_i * P.height + gid.y) * P.width + gid.x] = q.r | (q.g << 8u) | (q.b << 16u) | (id << 24u);
+}
+
+const FIX: f32 = 16.0;
+// Pixels per invocation of the batched perception: sums are kept in
+// registers over the strip and only strips with ball or goal pixels touch
+// the global atomics (no workgroup barriers: they are costly on CPU drivers).
+const STRIP: u32 = 8u;
+
+fn add_wide(env_i: u32, which: u32, v: u32) {
+    // 64-bit sums as (lo, hi) pairs: carry when lo wraps.
+    if which == 0u {
+        if atomicAdd(&feats[env_i].red_su, v) > 0xffffffffu - v { atomicAdd(&feats[env_i].red_su_hi, 1u); }
+    } else if which == 1u {
+        if atomicAdd(&feats[env_i].red_sv, v) > 0xffffffffu - v { atomicAdd(&feats[env_i].red_sv_hi, 1u); }
+    } else if which == 2u {
+        if atomicAdd(&feats[env_i].blue_su, v) > 0xffffffffu - v { atomicAdd(&feats[env_i].blue_su_hi, 1u); }
+    } else {
+        if atomicAdd(&feats[env_i].blue_sv, v) > 0xffffffffu - v { atomicAdd(&feats[env_i].blue_sv_hi, 1u); }
     }
-    if want_features {
-        workgroupBarrier();
+}
+
+// Batched perception: classify each pixel as ball-red / goal-blue with the
+// segmenter's rules and accumulate the moments; frames are not written.
+@compute @workgroup_size(8, 8, 1)
+fn render_features(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let y = gid.y;
+    let x0 = gid.x * STRIP;
+    if x0 >= P.width || y >= P.height {
+        return;
     }
-    if inside {
-        let n = P.n_sub;
-        let inv = 1.0 / f32(n);
-        var acc = vec3<f32>(0.0);
-        var centre_id = ID_NONE;
-        for (var j = 0u; j < n; j++) {
-            for (var i = 0u; i < n; i++) {
-                var id = ID_NONE;
-                let sx = f32(gid.x) + (f32(i) + 0.5) * inv;
-                let sy = f32(gid.y) + (f32(j) + 0.5) * inv;
-                acc += trace_sample(sx, sy, e, &id);
-                // The id is that of the sample nearest the pixel centre.
-                if i == n / 2u && j == n / 2u {
-                    centre_id = id;
-                }
-            }
-        }
-        var col = acc * (inv * inv) * 255.0;
-        let pixel = gid.y * P.width + gid.x;
-        if P.noise_sigma > 0.0 {
-            col += P.noise_sigma * vec3<f32>(gauss(e.seed.x, pixel, 0u), gauss(e.seed.x, pixel, 1u), gauss(e.seed.x, pixel, 2u));
-        }
-        let q = vec3<u32>(clamp(round(col), vec3<f32>(0.0), vec3<f32>(255.0)));
-        if (P.flags & FLAG_WRITE_IMAGE) != 0u {
-            out_px[env_i * P.width * P.height + pixel] = q.r | (q.g << 8u) | (q.b << 16u) | (centre_id << 24u);
-        }
-        if want_features {
-            let qc = vec3<f32>(q);
-            // Pixel centre, fixed point.
-            let fu = u32((f32(gid.x) + 0.5) * FIX);
-            let fv = u32((f32(gid.y) + 0.5) * FIX);
-            if is_colour(qc, 0u, P.red_rule) {
-                atomicAdd(&wg_red_atomic[0], 1u);
-                atomicAdd(&wg_red_atomic[1], fu);
-                atomicAdd(&wg_red_atomic[2], fv);
-            } else if is_colour(qc, 2u, P.blue_rule) {
-                let du = f32(gid.x) + 0.5 - P.cx;
-                let dv = f32(gid.y) + 0.5 - P.cy;
-                atomicAdd(&wg_blue_atomic[0], 1u);
-                atomicAdd(&wg_blue_atomic[1], fu);
-                atomicAdd(&wg_blue_atomic[2], fv);
-                atomicMin(&wg_blue_atomic[3], u32(sqrt(du * du + dv * dv) * FIX));
-            }
+    let env_i = gid.z;
+    let e = envs[env_i];
+    var rn = 0u;
+    var rsu = 0u;
+    var rsv = 0u;
+    var bn = 0u;
+    var bsu = 0u;
+    var bsv = 0u;
+    var brmin = 0xffffffffu;
+    let x1 = min(x0 + STRIP, P.width);
+    for (var x = x0; x < x1; x++) {
+        var id = ID_NONE;
+        let qc = vec3<f32>(pixel_colour(x, y, e, e.seed.x, &id));
+        let fu = u32((f32(x) + 0.5) * FIX);
+        let fv = u32((f32(y) + 0.5) * FIX);
+        if is_colour(qc, 0u, P.red_rule) {
+            rn += 1u;
+            rsu += fu;
+            rsv += fv;
+        } else if is_colour(qc, 2u, P.blue_rule) {
+            let du = f32(x) + 0.5 - P.cx;
+            let dv = f32(y) + 0.5 - P.cy;
+            bn += 1u;
+            bsu += fu;
+            bsv += fv;
+            brmin = min(brmin, u32(sqrt(du * du + dv * dv) * FIX));
         }
     }
-    if want_features {
-        workgroupBarrier();
-        if lid == 0u {
-            let red_n = atomicLoad(&wg_red_atomic[0]);
-            if red_n > 0u {
-                atomicAdd(&feats[env_i].red_n, red_n);
-                {
-                    let v = atomicLoad(&wg_red_atomic[1]);
-                    if atomicAdd(&feats[env_i].red_su, v) > 0xffffffffu - v {
-                        atomicAdd(&feats[env_i].red_su_hi, 1u);
-                    }
-                }
-                {
-                    let v = atomicLoad(&wg_red_atomic[2]);
-                    if atomicAdd(&feats[env_i].red_sv, v) > 0xffffffffu - v {
-                        atomicAdd(&feats[env_i].red_sv_hi, 1u);
-                    }
-                }
-            }
-            let blue_n = atomicLoad(&wg_blue_atomic[0]);
-            if blue_n > 0u {
-                atomicAdd(&feats[env_i].blue_n, blue_n);
-                {
-                    let v = atomicLoad(&wg_blue_atomic[1]);
-                    if atomicAdd(&feats[env_i].blue_su, v) > 0xffffffffu - v {
-                        atomicAdd(&feats[env_i].blue_su_hi, 1u);
-                    }
-                }
-                {
-                    let v = atomicLoad(&wg_blue_atomic[2]);
-                    if atomicAdd(&feats[env_i].blue_sv, v) > 0xffffffffu - v {
-                        atomicAdd(&feats[env_i].blue_sv_hi, 1u);
-                    }
-                }
-                atomicMin(&feats[env_i].blue_rmin, atomicLoad(&wg_blue_atomic[3]));
-            }
-        }
+    if rn > 0u {
+        atomicAdd(&feats[env_i].red_n, rn);
+        add_wide(env_i, 0u, rsu);
+        add_wide(env_i, 1u, rsv);
+    }
+    if bn > 0u {
+        atomicAdd(&feats[env_i].blue_n, bn);
+        add_wide(env_i, 2u, bsu);
+        add_wide(env_i, 3u, bsv);
+        atomicMin(&feats[env_i].blue_rmin, brmin);
     }
 }

@@ -260,12 +260,7 @@ impl OmniCamera {
 
 /// Distance `t` along a unit ray `o + t d` to the first hit with a sphere, if
 /// any in front of the origin.
-pub fn ray_sphere(
-    o: Vector3<f64>,
-    d: Vector3<f64>,
-    centre: Vector3<f64>,
-    radius: f64,
-) -> Option<f64> {
+pub fn ray_sphere(o: Vector3<f64>, d: Vector3<f64>, centre: Vector3<f64>, radius: f64) -> Option<f64> {
     let oc = o - centre;
     let b = oc.dot(&d);
     let cc = oc.dot(&oc) - radius * radius;
@@ -288,13 +283,7 @@ pub fn ray_sphere(
 /// Distance `t` to the first hit of a ray with a closed upright cylinder
 /// (side and top cap) of the given axis position (mm), radius and height
 /// (base on the floor).
-pub fn ray_cylinder(
-    o: Vector3<f64>,
-    d: Vector3<f64>,
-    axis: Vector2<f64>,
-    radius: f64,
-    height: f64,
-) -> Option<f64> {
+pub fn ray_cylinder(o: Vector3<f64>, d: Vector3<f64>, axis: Vector2<f64>, radius: f64, height: f64) -> Option<f64> {
     let mut best: Option<f64> = None;
     let ox = o.x - axis.x;
     let oy = o.y - axis.y;
@@ -332,17 +321,8 @@ mod tests {
 
     fn paper_camera(focal: f64) -> OmniCamera {
         OmniCamera {
-            mirror: Mirror {
-                a2: 233.3,
-                b2: 1135.7,
-                height: 250.0,
-                rim_radius: 9.0,
-            },
-            sensor: Sensor {
-                width: 640,
-                height: 480,
-                pitch: 0.0075,
-            },
+            mirror: Mirror { a2: 233.3, b2: 1135.7, height: 250.0, rim_radius: 9.0 },
+            sensor: Sensor { width: 640, height: 480, pitch: 0.0075 },
             focal,
         }
     }
@@ -362,18 +342,10 @@ mod tests {
     fn project_then_back_project_round_trips() {
         let cam = paper_camera(10.0);
         let pose = Pose::new(100.0, 500.0, 0.7);
-        for (x, y) in [
-            (900.0, 1300.0),
-            (-400.0, 200.0),
-            (2000.0, 3000.0),
-            (-1500.0, 600.0),
-        ] {
+        for (x, y) in [(900.0, 1300.0), (-400.0, 200.0), (2000.0, 3000.0), (-1500.0, 600.0)] {
             let p = cam.project_world(&pose, Vector3::new(x, y, 0.0)).unwrap();
             let g = cam.back_project_to_floor(&pose, p.u, p.v).unwrap();
-            assert!(
-                (g.x - x).abs() < 1e-6 && (g.y - y).abs() < 1e-6,
-                "{x},{y} -> {g:?}"
-            );
+            assert!((g.x - x).abs() < 1e-6 && (g.y - y).abs() < 1e-6, "{x},{y} -> {g:?}");
         }
     }
 }

@@ -15,26 +15,16 @@ pub enum GpuError {
     NoAdapter(String),
     /// The adapter refused to create a device.
     #[error("GPU adapter {adapter} could not create a device: {source}")]
-    Device {
-        adapter: String,
-        source: wgpu::RequestDeviceError,
-    },
+    Device { adapter: String, source: wgpu::RequestDeviceError },
     /// A validation or out-of-memory error reported by wgpu.
     #[error("GPU error in {context}: {message}")]
-    Validation {
-        context: &'static str,
-        message: String,
-    },
+    Validation { context: &'static str, message: String },
     /// Mapping a buffer for read-back failed.
     #[error("GPU read-back failed: {0}")]
     Map(String),
     /// The request exceeds what the device allows.
     #[error("{what} needs {needed} bytes but the GPU allows at most {limit}")]
-    TooLarge {
-        what: &'static str,
-        needed: u64,
-        limit: u64,
-    },
+    TooLarge { what: &'static str, needed: u64, limit: u64 },
 }
 
 /// Name and backend of the adapter in use.
@@ -48,11 +38,7 @@ pub struct AdapterSummary {
 
 impl std::fmt::Display for AdapterSummary {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(
-            f,
-            "{} ({}, {}, {})",
-            self.name, self.backend, self.device_type, self.driver
-        )
+        write!(f, "{} ({}, {}, {})", self.name, self.backend, self.device_type, self.driver)
     }
 }
 
@@ -76,10 +62,7 @@ impl GpuContext {
         let mut desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
         if std::env::var_os("WGPU_BACKEND").is_none() {
             // Vulkan first (real GPUs and lavapipe), GL as a fallback.
-            desc.backends = wgpu::Backends::VULKAN
-                | wgpu::Backends::GL
-                | wgpu::Backends::METAL
-                | wgpu::Backends::DX12;
+            desc.backends = wgpu::Backends::VULKAN | wgpu::Backends::GL | wgpu::Backends::METAL | wgpu::Backends::DX12;
         }
         let instance = wgpu::Instance::new(desc);
         // WGPU_ADAPTER_NAME picks an adapter by name; otherwise prefer a real GPU.
@@ -107,17 +90,8 @@ impl GpuContext {
                 trace: wgpu::Trace::Off,
             })
             .await
-            .map_err(|source| GpuError::Device {
-                adapter: info.name.clone(),
-                source,
-            })?;
-        Ok(Self {
-            instance,
-            adapter,
-            device,
-            queue,
-            info,
-        })
+            .map_err(|source| GpuError::Device { adapter: info.name.clone(), source })?;
+        Ok(Self { instance, adapter, device, queue, info })
     }
 
     /// The adapter's name, backend, type and driver.
@@ -126,57 +100,37 @@ impl GpuContext {
             name: self.info.name.clone(),
             backend: format!("{:?}", self.info.backend),
             device_type: format!("{:?}", self.info.device_type),
-            driver: format!("{} {}", self.info.driver, self.info.driver_info)
-                .trim()
-                .to_string(),
+            driver: format!("{} {}", self.info.driver, self.info.driver_info).trim().to_string(),
         }
     }
 }
 
 /// Runs `f` inside a validation + out-of-memory error scope and turns a
 /// captured error into [`GpuError::Validation`] instead of wgpu's default panic.
-pub fn scoped<T>(
-    device: &wgpu::Device,
-    context: &'static str,
-    f: impl FnOnce() -> T,
-) -> Result<T, GpuError> {
+pub fn scoped<T>(device: &wgpu::Device, context: &'static str, f: impl FnOnce() -> T) -> Result<T, GpuError> {
     let oom = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
     let val = device.push_error_scope(wgpu::ErrorFilter::Validation);
     let out = f();
     let e1 = pollster::block_on(val.pop());
     let e2 = pollster::block_on(oom.pop());
     match e1.or(e2) {
-        Some(e) => Err(GpuError::Validation {
-            context,
-            message: e.to_string(),
-        }),
+        Some(e) => Err(GpuError::Validation { context, message: e.to_string() }),
         None => Ok(out),
     }
 }
 
 /// Blocks until `buffer` (MAP_READ) is mapped, copies `len` bytes out into
 /// `dst` and unmaps it. `dst` is the caller's, so no allocation per call.
-pub fn read_buffer(
-    device: &wgpu::Device,
-    buffer: &wgpu::Buffer,
-    len: u64,
-    dst: &mut Vec<u8>,
-) -> Result<(), GpuError> {
+pub fn read_buffer(device: &wgpu::Device, buffer: &wgpu::Buffer, len: u64, dst: &mut Vec<u8>) -> Result<(), GpuError> {
     let slice = buffer.slice(..len);
     let (tx, rx) = mpsc::channel();
     slice.map_async(wgpu::MapMode::Read, move |r| {
         let _ = tx.send(r);
     });
-    device
-        .poll(wgpu::PollType::wait_indefinitely())
-        .map_err(|e| GpuError::Map(e.to_string()))?;
-    rx.recv()
-        .map_err(|e| GpuError::Map(e.to_string()))?
-        .map_err(|e| GpuError::Map(e.to_string()))?;
+    device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| GpuError::Map(e.to_string()))?;
+    rx.recv().map_err(|e| GpuError::Map(e.to_string()))?.map_err(|e| GpuError::Map(e.to_string()))?;
     {
-        let view = slice
-            .get_mapped_range()
-            .map_err(|e| GpuError::Map(e.to_string()))?;
+        let view = slice.get_mapped_range().map_err(|e| GpuError::Map(e.to_string()))?;
         dst.clear();
         dst.extend_from_slice(&view);
     }

@@ -10,34 +10,22 @@ use std::path::{Path, PathBuf};
 pub enum IoError {
     /// The file or its temporary sibling could not be written or renamed.
     #[error("cannot write {path}: {source}")]
-    Write {
-        path: String,
-        source: std::io::Error,
-    },
+    Write { path: String, source: std::io::Error },
     /// The image could not be encoded.
     #[error("cannot encode {path}: {source}")]
-    Encode {
-        path: String,
-        source: image::ImageError,
-    },
+    Encode { path: String, source: image::ImageError },
     /// The file exists and overwriting was not asked for.
     #[error("{path} exists; pass --force to overwrite it")]
     Exists { path: String },
 }
 
 fn tmp_path(path: &Path) -> PathBuf {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     path.with_file_name(format!(".{name}.tmp{}", std::process::id()))
 }
 
 fn write_err(path: &Path) -> impl FnOnce(std::io::Error) -> IoError + '_ {
-    move |source| IoError::Write {
-        path: path.display().to_string(),
-        source,
-    }
+    move |source| IoError::Write { path: path.display().to_string(), source }
 }
 
 /// Writes `bytes` to `path` atomically (temp file in the same folder, fsync, rename).
@@ -58,9 +46,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), IoError> {
 /// Refuses to replace an existing file unless `force`.
 pub fn check_overwrite(path: &Path, force: bool) -> Result<(), IoError> {
     if !force && path.exists() {
-        return Err(IoError::Exists {
-            path: path.display().to_string(),
-        });
+        return Err(IoError::Exists { path: path.display().to_string() });
     }
     Ok(())
 }
@@ -73,14 +59,8 @@ where
     C: std::ops::Deref<Target = [P::Subpixel]>,
 {
     let mut bytes = Vec::new();
-    img.write_to(
-        &mut std::io::Cursor::new(&mut bytes),
-        image::ImageFormat::Png,
-    )
-    .map_err(|source| IoError::Encode {
-        path: path.display().to_string(),
-        source,
-    })?;
+    img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
+        .map_err(|source| IoError::Encode { path: path.display().to_string(), source })?;
     write_atomic(path, &bytes)
 }
 

@@ -87,23 +87,12 @@ fn hidden_by_robot(scene: &Scene, cam: &OmniCamera, pose: &Pose, p: Vector3<f64>
     let d = p - o;
     let dist = d.norm();
     let d = d / dist;
-    ray_cylinder(
-        o,
-        d,
-        Vector2::new(pose.x, pose.y),
-        scene.robot.radius_mm,
-        scene.robot.height_mm,
-    )
-    .is_some_and(|t| t < dist)
+    ray_cylinder(o, d, Vector2::new(pose.x, pose.y), scene.robot.radius_mm, scene.robot.height_mm)
+        .is_some_and(|t| t < dist)
 }
 
 /// Label of a world point (mm).
-pub fn point_label(
-    scene: &Scene,
-    cam: &OmniCamera,
-    pose: &Pose,
-    p: Vector3<f64>,
-) -> Option<PointLabel> {
+pub fn point_label(scene: &Scene, cam: &OmniCamera, pose: &Pose, p: Vector3<f64>) -> Option<PointLabel> {
     let ip = cam.project_world(pose, p)?;
     let in_frame = ip.within_rim && ip.in_frame(cam.sensor.width, cam.sensor.height);
     let hidden = hidden_by_robot(scene, cam, pose, p);
@@ -127,8 +116,7 @@ pub fn ball_mask(scene: &Scene, cam: &OmniCamera, pose: &Pose, ball: [f64; 2]) -
     let axis = Vector2::new(pose.x, pose.y);
     let (s, c) = pose.heading.sin_cos();
     let mut mask = vec![false; (w * h) as usize];
-    let (i0, i1, j0, j1) =
-        ball_bbox(cam, pose, centre, scene.ball.radius_mm).unwrap_or((0, w, 0, h));
+    let (i0, i1, j0, j1) = ball_bbox(cam, pose, centre, scene.ball.radius_mm).unwrap_or((0, w, 0, h));
     for j in j0..j1 {
         for i in i0..i1 {
             let Some(d) = cam.back_project(i as f64 + 0.5, j as f64 + 0.5) else {
@@ -138,8 +126,8 @@ pub fn ball_mask(scene: &Scene, cam: &OmniCamera, pose: &Pose, ball: [f64; 2]) -
             let Some(tb) = ray_sphere(o, dw, centre, scene.ball.radius_mm) else {
                 continue;
             };
-            let blocked = ray_cylinder(o, dw, axis, scene.robot.radius_mm, scene.robot.height_mm)
-                .is_some_and(|tr| tr < tb);
+            let blocked =
+                ray_cylinder(o, dw, axis, scene.robot.radius_mm, scene.robot.height_mm).is_some_and(|tr| tr < tb);
             mask[(j * w + i) as usize] = !blocked;
         }
     }
@@ -150,21 +138,14 @@ pub fn ball_mask(scene: &Scene, cam: &OmniCamera, pose: &Pose, ball: [f64; 2]) -
 /// the projections of a dense set of points on the sphere, grown by 2 px
 /// (the largest gap between neighbouring projected samples is well under
 /// that at any focal length in range). `None` when a point has no image.
-fn ball_bbox(
-    cam: &OmniCamera,
-    pose: &Pose,
-    centre: Vector3<f64>,
-    radius: f64,
-) -> Option<(u32, u32, u32, u32)> {
+fn ball_bbox(cam: &OmniCamera, pose: &Pose, centre: Vector3<f64>, radius: f64) -> Option<(u32, u32, u32, u32)> {
     let (mut u0, mut u1, mut v0, mut v1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
     const N: usize = 48;
     for a in 0..=N {
         let polar = std::f64::consts::PI * a as f64 / N as f64;
         for b in 0..(2 * N) {
             let az = std::f64::consts::PI * b as f64 / N as f64;
-            let p = centre
-                + radius
-                    * Vector3::new(polar.sin() * az.cos(), polar.sin() * az.sin(), polar.cos());
+            let p = centre + radius * Vector3::new(polar.sin() * az.cos(), polar.sin() * az.sin(), polar.cos());
             let ip = cam.project_world(pose, p)?;
             u0 = u0.min(ip.u);
             u1 = u1.max(ip.u);
@@ -174,12 +155,7 @@ fn ball_bbox(
     }
     let (w, h) = (cam.sensor.width as f64, cam.sensor.height as f64);
     let clamp = |x: f64, hi: f64| x.clamp(0.0, hi) as u32;
-    Some((
-        clamp(u0 - 2.0, w),
-        clamp(u1 + 3.0, w),
-        clamp(v0 - 2.0, h),
-        clamp(v1 + 3.0, h),
-    ))
+    Some((clamp(u0 - 2.0, w), clamp(u1 + 3.0, w), clamp(v0 - 2.0, h), clamp(v1 + 3.0, h)))
 }
 
 /// Area and centroid of a pixel mask.
@@ -190,22 +166,14 @@ pub fn mask_stats(mask: &[bool], width: u32, height: u32) -> MaskStats {
         su += (k as u32 % width) as f64 + 0.5;
         sv += (k as u32 / width) as f64 + 0.5;
     }
-    let (u, v) = if n > 0 {
-        (su / n as f64, sv / n as f64)
-    } else {
-        (0.0, 0.0)
-    };
+    let (u, v) = if n > 0 { (su / n as f64, sv / n as f64) } else { (0.0, 0.0) };
     let (dx, dy) = (u - width as f64 / 2.0, v - height as f64 / 2.0);
     MaskStats {
         area_px: n,
         centroid_u: u,
         centroid_v: v,
         centroid_r_px: if n > 0 { dx.hypot(dy) } else { 0.0 },
-        centroid_theta_deg: if n > 0 {
-            wrap_deg((-dx).atan2(-dy))
-        } else {
-            0.0
-        },
+        centroid_theta_deg: if n > 0 { wrap_deg((-dx).atan2(-dy)) } else { 0.0 },
     }
 }
 
@@ -233,11 +201,7 @@ pub fn frame_labels(
         width_px: cam.sensor.width,
         height_px: cam.sensor.height,
         focal_mm: focal,
-        robot: PoseLabel {
-            x_mm: pose.x,
-            y_mm: pose.y,
-            heading_deg: pose.heading.to_degrees(),
-        },
+        robot: PoseLabel { x_mm: pose.x, y_mm: pose.y, heading_deg: pose.heading.to_degrees() },
         ball_world_mm: ball,
         ball_distance_mm: pose.ground_distance(Vector2::new(ball[0], ball[1])),
         ball: point_label(scene, &cam, pose, ball_p).unwrap_or(off),

@@ -14,9 +14,6 @@ pub struct LearnConfig {
 
 impl Default for LearnConfig {
     fn default() -> Self {
-        Self {
-            alpha: 0.25,
-            gamma: 0.99,
-        }
+        Self { alpha: 0.25, gamma: 0.99 }
     }
 }

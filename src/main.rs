@@ -9,11 +9,7 @@ use omni_keeper::app;
 use omni_keeper::gpu::GpuContext;
 
 #[derive(Parser)]
-#[command(
-    name = "omnikeeper",
-    version,
-    about = "A robot goalkeeper that learns from omnidirectional camera images"
-)]
+#[command(name = "omnikeeper", version, about = "A robot goalkeeper that learns from omnidirectional camera images")]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -35,8 +31,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         }
         Command::Render(args) => {
             let ctx = GpuContext::new()?;
-            let out = app::render(&ctx, &args)
-                .with_context(|| format!("rendering {}", args.output.display()))?;
+            let out = app::render(&ctx, &args).with_context(|| format!("rendering {}", args.output.display()))?;
             let b = &out.labels.ball;
             println!(
                 "wrote {} ({}x{}, f = {} mm) on {}; ball at r = {:.1} px, θ = {:.1}°{}",

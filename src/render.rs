@@ -52,16 +52,7 @@ pub mod object_id {
     /// The outer faces of the goal's walls.
     pub const GOAL_OUTER: u8 = 7;
     /// Names, indexed by id.
-    pub const NAMES: [&str; 8] = [
-        "none",
-        "holder",
-        "floor",
-        "line",
-        "goal",
-        "ball",
-        "robot",
-        "goal_outer",
-    ];
+    pub const NAMES: [&str; 8] = ["none", "holder", "floor", "line", "goal", "ball", "robot", "goal_outer"];
 }
 
 /// One frame to render.
@@ -210,26 +201,26 @@ impl FeatureGpu {
                 mean(self.blue_n, wide(self.blue_su, self.blue_su_hi)),
                 mean(self.blue_n, wide(self.blue_sv, self.blue_sv_hi)),
             ),
-            blue_min_radius: if self.blue_n > 0 {
-                self.blue_rmin as f64 / FIX
-            } else {
-                f64::NAN
-            },
+            blue_min_radius: if self.blue_n > 0 { self.blue_rmin as f64 / FIX } else { f64::NAN },
         }
     }
 }
 
-const FLAG_WRITE_IMAGE: u32 = 1;
-const FLAG_FEATURES: u32 = 2;
 const WORKGROUP: u32 = 8;
+/// Pixels per invocation of `render_features` (`STRIP` in the shader).
+const STRIP: u32 = 8;
+
+/// Which entry point a dispatch runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Output {
+    /// `render_image`: frames into the frame buffer.
+    Image,
+    /// `render_features`: only per-environment moments.
+    Moments,
+}
 
 fn albedo(c: Rgb) -> [f32; 4] {
-    [
-        c[0] as f32 / 255.0,
-        c[1] as f32 / 255.0,
-        c[2] as f32 / 255.0,
-        1.0,
-    ]
+    [c[0] as f32 / 255.0, c[1] as f32 / 255.0, c[2] as f32 / 255.0, 1.0]
 }
 
 // Placeholder GPU colour rules (min channel sum, min share of the dominant
@@ -279,12 +270,7 @@ impl Params {
             shadows: scene.light.shadows as u32,
             _pad1: 0,
             _pad2: 0,
-            light_dir: [
-                (l[0] / ln) as f32,
-                (l[1] / ln) as f32,
-                (l[2] / ln) as f32,
-                0.0,
-            ],
+            light_dir: [(l[0] / ln) as f32, (l[1] / ln) as f32, (l[2] / ln) as f32, 0.0],
             carpet: albedo(scene.field.carpet_color),
             line: albedo(scene.field.line_color),
             floor: albedo(scene.field.floor_color),
@@ -314,7 +300,8 @@ struct Buffers {
 pub struct Renderer {
     device: wgpu::Device,
     queue: wgpu::Queue,
-    pipeline: wgpu::ComputePipeline,
+    image_pipeline: wgpu::ComputePipeline,
+    features_pipeline: wgpu::ComputePipeline,
     layout: wgpu::BindGroupLayout,
     params_buf: wgpu::Buffer,
     params: Params,
@@ -332,7 +319,7 @@ impl Renderer {
     pub fn new(ctx: &GpuContext, scene: &Scene) -> Result<Self, RenderError> {
         scene.validate()?;
         let device = ctx.device.clone();
-        let (pipeline, layout, params_buf) =
+        let (image_pipeline, features_pipeline, layout, params_buf) =
             crate::gpu::scoped(&device, "creating the render pipeline", || {
                 let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
                     label: Some("omni.wgsl"),
@@ -371,35 +358,36 @@ impl Renderer {
                     bind_group_layouts: &[Some(&layout)],
                     immediate_size: 0,
                 });
-                let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                    label: Some("omni pipeline"),
-                    layout: Some(&pl),
-                    module: &module,
-                    entry_point: Some("main"),
-                    compilation_options: Default::default(),
-                    cache: None,
-                });
+                let pipeline = |entry| {
+                    device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                        label: Some(entry),
+                        layout: Some(&pl),
+                        module: &module,
+                        entry_point: Some(entry),
+                        compilation_options: Default::default(),
+                        cache: None,
+                    })
+                };
                 let params_buf = device.create_buffer(&wgpu::BufferDescriptor {
                     label: Some("omni params"),
                     size: size_of::<Params>() as u64,
                     usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
                     mapped_at_creation: false,
                 });
-                (pipeline, layout, params_buf)
+                (pipeline("render_image"), pipeline("render_features"), layout, params_buf)
             })?;
         let limits = device.limits();
         Ok(Self {
             device,
             queue: ctx.queue.clone(),
-            pipeline,
+            image_pipeline,
+            features_pipeline,
             layout,
             params_buf,
             params: Params::from_scene(scene),
             scene: scene.clone(),
             buffers: None,
-            max_binding: limits
-                .max_storage_buffer_binding_size
-                .min(limits.max_buffer_size),
+            max_binding: limits.max_storage_buffer_binding_size.min(limits.max_buffer_size),
             env_scratch: Vec::new(),
             bytes: Vec::new(),
             moments: Vec::new(),
@@ -414,8 +402,7 @@ impl Renderer {
     /// Switches to another scene (same pipeline; buffers regrow if the image grew).
     pub fn set_scene(&mut self, scene: &Scene) -> Result<(), RenderError> {
         scene.validate()?;
-        if scene.camera.width_px != self.scene.camera.width_px
-            || scene.camera.height_px != self.scene.camera.height_px
+        if scene.camera.width_px != self.scene.camera.width_px || scene.camera.height_px != self.scene.camera.height_px
         {
             self.buffers = None;
         }
@@ -434,75 +421,39 @@ impl Renderer {
         }
         let out_size = self.pixels() * 4 * envs as u64;
         if out_size > self.max_binding {
-            return Err(GpuError::TooLarge {
-                what: "the frame batch",
-                needed: out_size,
-                limit: self.max_binding,
-            }
-            .into());
+            return Err(
+                GpuError::TooLarge { what: "the frame batch", needed: out_size, limit: self.max_binding }.into()
+            );
         }
         let env_size = (size_of::<EnvGpu>() * envs) as u64;
         let feat_size = (size_of::<FeatureGpu>() * envs) as u64;
         let d = &self.device;
         let buf = |label, size, usage| {
-            d.create_buffer(&wgpu::BufferDescriptor {
-                label: Some(label),
-                size,
-                usage,
-                mapped_at_creation: false,
-            })
+            d.create_buffer(&wgpu::BufferDescriptor { label: Some(label), size, usage, mapped_at_creation: false })
         };
         use wgpu::BufferUsages as U;
         let env_buf = buf("omni envs", env_size, U::STORAGE | U::COPY_DST);
         let out_buf = buf("omni frames", out_size, U::STORAGE | U::COPY_SRC);
-        let feat_buf = buf(
-            "omni features",
-            feat_size,
-            U::STORAGE | U::COPY_SRC | U::COPY_DST,
-        );
+        let feat_buf = buf("omni features", feat_size, U::STORAGE | U::COPY_SRC | U::COPY_DST);
         let out_staging = buf("omni frames staging", out_size, U::MAP_READ | U::COPY_DST);
-        let feat_staging = buf(
-            "omni features staging",
-            feat_size,
-            U::MAP_READ | U::COPY_DST,
-        );
+        let feat_staging = buf("omni features staging", feat_size, U::MAP_READ | U::COPY_DST);
         let bind_group = d.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("omni bind group"),
             layout: &self.layout,
             entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: self.params_buf.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: env_buf.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: out_buf.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 3,
-                    resource: feat_buf.as_entire_binding(),
-                },
+                wgpu::BindGroupEntry { binding: 0, resource: self.params_buf.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 1, resource: env_buf.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 2, resource: out_buf.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 3, resource: feat_buf.as_entire_binding() },
             ],
         });
-        self.buffers = Some(Buffers {
-            envs,
-            env_buf,
-            out_buf,
-            feat_buf,
-            out_staging,
-            feat_staging,
-            bind_group,
-        });
+        self.buffers = Some(Buffers { envs, env_buf, out_buf, feat_buf, out_staging, feat_staging, bind_group });
         Ok(())
     }
 
     /// Uploads the batch and records the dispatch plus the copy of what is to
-    /// be read back; submits it. `flags` picks image output and/or moments.
-    fn dispatch(&mut self, frames: &[FrameSpec], flags: u32) -> Result<(), RenderError> {
+    /// be read back; submits it.
+    fn dispatch(&mut self, frames: &[FrameSpec], output: Output) -> Result<(), RenderError> {
         if frames.is_empty() {
             return Err(RenderError::EmptyBatch);
         }
@@ -521,59 +472,38 @@ impl Renderer {
             }
         }));
         let mut params = self.params;
-        params.flags = flags;
         params.n_envs = frames.len() as u32;
         let b = self.buffers.as_ref().expect("buffers were just ensured");
-        self.queue
-            .write_buffer(&self.params_buf, 0, bytemuck::bytes_of(&params));
-        self.queue
-            .write_buffer(&b.env_buf, 0, bytemuck::cast_slice(&self.env_scratch));
+        self.queue.write_buffer(&self.params_buf, 0, bytemuck::bytes_of(&params));
+        self.queue.write_buffer(&b.env_buf, 0, bytemuck::cast_slice(&self.env_scratch));
         let n = frames.len();
-        if flags & FLAG_FEATURES != 0 {
+        if output == Output::Moments {
             // Clearing is a small upload, cheaper than a separate clear pass on
             // CPU drivers; the host copy is reused.
             self.bytes.clear();
             for _ in 0..n {
-                self.bytes
-                    .extend_from_slice(bytemuck::bytes_of(&FeatureGpu::CLEARED));
+                self.bytes.extend_from_slice(bytemuck::bytes_of(&FeatureGpu::CLEARED));
             }
             self.queue.write_buffer(&b.feat_buf, 0, &self.bytes);
         }
-        let mut enc = self
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some("omni render"),
-            });
+        let mut enc =
+            self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("omni render") });
         {
-            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                label: Some("omni trace"),
-                timestamp_writes: None,
-            });
-            pass.set_pipeline(&self.pipeline);
+            let mut pass = enc
+                .begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("omni trace"), timestamp_writes: None });
             pass.set_bind_group(0, &b.bind_group, &[]);
-            pass.dispatch_workgroups(
-                params.width.div_ceil(WORKGROUP),
-                params.height.div_ceil(WORKGROUP),
-                n as u32,
-            );
+            let (pipeline, columns) = match output {
+                Output::Image => (&self.image_pipeline, params.width),
+                Output::Moments => (&self.features_pipeline, params.width.div_ceil(STRIP)),
+            };
+            pass.set_pipeline(pipeline);
+            pass.dispatch_workgroups(columns.div_ceil(WORKGROUP), params.height.div_ceil(WORKGROUP), n as u32);
         }
-        if flags & FLAG_WRITE_IMAGE != 0 {
-            enc.copy_buffer_to_buffer(
-                &b.out_buf,
-                0,
-                &b.out_staging,
-                0,
-                self.pixels() * 4 * n as u64,
-            );
+        if output == Output::Image {
+            enc.copy_buffer_to_buffer(&b.out_buf, 0, &b.out_staging, 0, self.pixels() * 4 * n as u64);
         }
-        if flags & FLAG_FEATURES != 0 {
-            enc.copy_buffer_to_buffer(
-                &b.feat_buf,
-                0,
-                &b.feat_staging,
-                0,
-                (size_of::<FeatureGpu>() * n) as u64,
-            );
+        if output == Output::Moments {
+            enc.copy_buffer_to_buffer(&b.feat_buf, 0, &b.feat_staging, 0, (size_of::<FeatureGpu>() * n) as u64);
         }
         self.queue.submit([enc.finish()]);
         Ok(())
@@ -581,7 +511,7 @@ impl Renderer {
 
     /// Renders a batch and reads every frame back.
     pub fn render(&mut self, frames: &[FrameSpec]) -> Result<Vec<Frame>, RenderError> {
-        self.dispatch(frames, FLAG_WRITE_IMAGE)?;
+        self.dispatch(frames, Output::Image)?;
         let (w, h) = (self.params.width, self.params.height);
         let len = self.pixels() * 4 * frames.len() as u64;
         let b = self.buffers.as_ref().expect("buffers exist after dispatch");
@@ -607,24 +537,16 @@ impl Renderer {
 
     /// Renders one frame.
     pub fn render_one(&mut self, frame: &FrameSpec) -> Result<Frame, RenderError> {
-        Ok(self
-            .render(std::slice::from_ref(frame))?
-            .pop()
-            .expect("one frame in, one out"))
+        Ok(self.render(std::slice::from_ref(frame))?.pop().expect("one frame in, one out"))
     }
 
     /// Renders a batch without writing the frames: only the per-environment
     /// colour-blob moments come back (a few numbers each).
     pub fn render_moments(&mut self, frames: &[FrameSpec]) -> Result<&[BlobMoments], RenderError> {
-        self.dispatch(frames, FLAG_FEATURES)?;
+        self.dispatch(frames, Output::Moments)?;
         let n = frames.len();
         let b = self.buffers.as_ref().expect("buffers exist after dispatch");
-        read_buffer(
-            &self.device,
-            &b.feat_staging,
-            (size_of::<FeatureGpu>() * n) as u64,
-            &mut self.bytes,
-        )?;
+        read_buffer(&self.device, &b.feat_staging, (size_of::<FeatureGpu>() * n) as u64, &mut self.bytes)?;
         self.moments.clear();
         // The host byte buffer has no alignment guarantee: read unaligned.
         self.moments.extend(

@@ -17,32 +17,17 @@ use crate::geometry::{Mirror, OmniCamera, Pose, Sensor};
 pub enum SceneError {
     /// The scene file could not be read.
     #[error("cannot read scene file {path}: {source}")]
-    Read {
-        path: String,
-        source: std::io::Error,
-    },
+    Read { path: String, source: std::io::Error },
     /// The file is not valid TOML or holds an unknown key or a wrong type.
     #[error("scene file {path}: {message}")]
     Parse { path: String, message: String },
     /// A value is physically impossible or out of its allowed range.
     #[error("scene key `{key}` = {value}: {reason}")]
-    Invalid {
-        key: &'static str,
-        value: String,
-        reason: String,
-    },
+    Invalid { key: &'static str, value: String, reason: String },
 }
 
-fn invalid(
-    key: &'static str,
-    value: impl std::fmt::Display,
-    reason: impl Into<String>,
-) -> SceneError {
-    SceneError::Invalid {
-        key,
-        value: value.to_string(),
-        reason: reason.into(),
-    }
+fn invalid(key: &'static str, value: impl std::fmt::Display, reason: impl Into<String>) -> SceneError {
+    SceneError::Invalid { key, value: value.to_string(), reason: reason.into() }
 }
 
 /// An sRGB colour, 0–255 per channel.
@@ -64,12 +49,7 @@ pub struct MirrorConfig {
 
 impl Default for MirrorConfig {
     fn default() -> Self {
-        Self {
-            a2_mm2: 233.3,
-            b2_mm2: 1135.7,
-            height_mm: 250.0,
-            rim_radius_mm: 9.0,
-        }
+        Self { a2_mm2: 233.3, b2_mm2: 1135.7, height_mm: 250.0, rim_radius_mm: 9.0 }
     }
 }
 
@@ -169,13 +149,7 @@ pub struct GoalConfig {
 
 impl Default for GoalConfig {
     fn default() -> Self {
-        Self {
-            width_mm: 1500.0,
-            height_mm: 600.0,
-            depth_mm: 450.0,
-            color: [30, 60, 200],
-            outer_color: [220, 220, 220],
-        }
+        Self { width_mm: 1500.0, height_mm: 600.0, depth_mm: 450.0, color: [30, 60, 200], outer_color: [220, 220, 220] }
     }
 }
 
@@ -192,11 +166,7 @@ pub struct BallConfig {
 
 impl Default for BallConfig {
     fn default() -> Self {
-        Self {
-            radius_mm: 100.0,
-            color: [210, 30, 25],
-            speed_mm_s: 600.0,
-        }
+        Self { radius_mm: 100.0, color: [210, 30, 25], speed_mm_s: 600.0 }
     }
 }
 
@@ -217,13 +187,7 @@ pub struct RobotConfig {
 
 impl Default for RobotConfig {
     fn default() -> Self {
-        Self {
-            radius_mm: 200.0,
-            height_mm: 150.0,
-            color: [45, 45, 50],
-            wheel_speed_mm_s: 500.0,
-            track_mm: 300.0,
-        }
+        Self { radius_mm: 200.0, height_mm: 150.0, color: [45, 45, 50], wheel_speed_mm_s: 500.0, track_mm: 300.0 }
     }
 }
 
@@ -243,12 +207,7 @@ pub struct LightConfig {
 
 impl Default for LightConfig {
     fn default() -> Self {
-        Self {
-            ambient: 0.45,
-            diffuse: 0.55,
-            direction: [0.3, 0.5, 1.0],
-            shadows: true,
-        }
+        Self { ambient: 0.45, diffuse: 0.55, direction: [0.3, 0.5, 1.0], shadows: true }
     }
 }
 
@@ -276,10 +235,8 @@ pub const DEFAULT_SCENE_TOML: &str = include_str!("../assets/scenes/default.toml
 impl Scene {
     /// Loads and validates a scene file.
     pub fn load(path: &Path) -> Result<Self, SceneError> {
-        let text = std::fs::read_to_string(path).map_err(|source| SceneError::Read {
-            path: path.display().to_string(),
-            source,
-        })?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|source| SceneError::Read { path: path.display().to_string(), source })?;
         Self::from_toml(&text, &path.display().to_string())
     }
 
@@ -305,21 +262,13 @@ impl Scene {
 
     /// The sensor of this scene.
     pub fn sensor(&self) -> Sensor {
-        Sensor {
-            width: self.camera.width_px,
-            height: self.camera.height_px,
-            pitch: self.camera.pixel_pitch_mm,
-        }
+        Sensor { width: self.camera.width_px, height: self.camera.height_px, pitch: self.camera.pixel_pitch_mm }
     }
 
     /// The omni camera at focal length `focal` (mm), checked against the zoom range.
     pub fn camera_at(&self, focal: f64) -> Result<OmniCamera, SceneError> {
         self.check_focal(focal)?;
-        Ok(OmniCamera {
-            mirror: self.mirror(),
-            sensor: self.sensor(),
-            focal,
-        })
+        Ok(OmniCamera { mirror: self.mirror(), sensor: self.sensor(), focal })
     }
 
     /// Rejects a focal length outside the zoom range.
@@ -340,8 +289,7 @@ impl Scene {
     /// ratio, as binning does.
     pub fn resized(&self, width: u32, height: u32) -> Result<Scene, SceneError> {
         let mut s = self.clone();
-        s.camera.pixel_pitch_mm =
-            self.camera.pixel_pitch_mm * self.camera.width_px as f64 / width.max(1) as f64;
+        s.camera.pixel_pitch_mm = self.camera.pixel_pitch_mm * self.camera.width_px as f64 / width.max(1) as f64;
         s.camera.width_px = width;
         s.camera.height_px = height;
         s.validate()?;
@@ -365,10 +313,7 @@ impl Scene {
             return Err(invalid(
                 "ball",
                 format!("({}, {})", ball[0], ball[1]),
-                format!(
-                    "ball outside the field x ∈ [{}, {hw}], y ∈ [0, {}] mm",
-                    -hw, self.field.length_mm
-                ),
+                format!("ball outside the field x ∈ [{}, {hw}], y ∈ [0, {}] mm", -hw, self.field.length_mm),
             ));
         }
         let d = pose.ground_distance(nalgebra::Vector2::new(ball[0], ball[1]));
@@ -387,20 +332,13 @@ impl Scene {
     pub fn check_robot(&self, pose: &Pose) -> Result<(), SceneError> {
         let hw = self.half_width();
         if !(pose.x.is_finite() && pose.y.is_finite() && pose.heading.is_finite()) {
-            return Err(invalid(
-                "robot",
-                format!("({}, {}, {})", pose.x, pose.y, pose.heading),
-                "pose must be finite",
-            ));
+            return Err(invalid("robot", format!("({}, {}, {})", pose.x, pose.y, pose.heading), "pose must be finite"));
         }
         if pose.x.abs() > hw || pose.y < 0.0 || pose.y > self.field.length_mm {
             return Err(invalid(
                 "robot",
                 format!("({}, {})", pose.x, pose.y),
-                format!(
-                    "robot outside the field x ∈ [{}, {hw}], y ∈ [0, {}] mm",
-                    -hw, self.field.length_mm
-                ),
+                format!("robot outside the field x ∈ [{}, {hw}], y ∈ [0, {}] mm", -hw, self.field.length_mm),
             ));
         }
         Ok(())
@@ -409,18 +347,10 @@ impl Scene {
     /// Checks every value for physical sense.
     pub fn validate(&self) -> Result<(), SceneError> {
         fn pos(key: &'static str, v: f64) -> Result<(), SceneError> {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(invalid(key, v, "must be a finite number > 0"))
-            }
+            if v.is_finite() && v > 0.0 { Ok(()) } else { Err(invalid(key, v, "must be a finite number > 0")) }
         }
         fn unit(key: &'static str, v: f64) -> Result<(), SceneError> {
-            if v.is_finite() && (0.0..=1.0).contains(&v) {
-                Ok(())
-            } else {
-                Err(invalid(key, v, "must be in [0, 1]"))
-            }
+            if v.is_finite() && (0.0..=1.0).contains(&v) { Ok(()) } else { Err(invalid(key, v, "must be in [0, 1]")) }
         }
         let m = &self.mirror;
         pos("mirror.a2_mm2", m.a2_mm2)?;
@@ -442,18 +372,10 @@ impl Scene {
         }
         let c = &self.camera;
         if c.width_px == 0 || c.width_px > 16384 {
-            return Err(invalid(
-                "camera.width_px",
-                c.width_px,
-                "must be in 1..=16384",
-            ));
+            return Err(invalid("camera.width_px", c.width_px, "must be in 1..=16384"));
         }
         if c.height_px == 0 || c.height_px > 16384 {
-            return Err(invalid(
-                "camera.height_px",
-                c.height_px,
-                "must be in 1..=16384",
-            ));
+            return Err(invalid("camera.height_px", c.height_px, "must be in 1..=16384"));
         }
         pos("camera.pixel_pitch_mm", c.pixel_pitch_mm)?;
         pos("camera.zoom_min_mm", c.zoom_min_mm)?;
@@ -467,88 +389,47 @@ impl Scene {
         }
         self.check_focal(c.focal_mm)?;
         if c.supersampling == 0 || c.supersampling > 8 {
-            return Err(invalid(
-                "camera.supersampling",
-                c.supersampling,
-                "must be in 1..=8 (samples per axis)",
-            ));
+            return Err(invalid("camera.supersampling", c.supersampling, "must be in 1..=8 (samples per axis)"));
         }
         if !c.noise_sigma.is_finite() || c.noise_sigma < 0.0 {
-            return Err(invalid(
-                "camera.noise_sigma",
-                c.noise_sigma,
-                "must be a finite number ≥ 0",
-            ));
+            return Err(invalid("camera.noise_sigma", c.noise_sigma, "must be a finite number ≥ 0"));
         }
         let f = &self.field;
         pos("field.width_mm", f.width_mm)?;
         pos("field.length_mm", f.length_mm)?;
         if !f.line_width_mm.is_finite() || f.line_width_mm < 0.0 {
-            return Err(invalid(
-                "field.line_width_mm",
-                f.line_width_mm,
-                "must be a finite number ≥ 0",
-            ));
+            return Err(invalid("field.line_width_mm", f.line_width_mm, "must be a finite number ≥ 0"));
         }
-        if !(f.goal_area_width_mm.is_finite()
-            && f.goal_area_width_mm >= 0.0
-            && f.goal_area_width_mm <= f.width_mm)
-        {
-            return Err(invalid(
-                "field.goal_area_width_mm",
-                f.goal_area_width_mm,
-                "must be in [0, field.width_mm]",
-            ));
+        if !(f.goal_area_width_mm.is_finite() && f.goal_area_width_mm >= 0.0 && f.goal_area_width_mm <= f.width_mm) {
+            return Err(invalid("field.goal_area_width_mm", f.goal_area_width_mm, "must be in [0, field.width_mm]"));
         }
-        if !(f.goal_area_depth_mm.is_finite()
-            && f.goal_area_depth_mm >= 0.0
-            && f.goal_area_depth_mm <= f.length_mm)
-        {
-            return Err(invalid(
-                "field.goal_area_depth_mm",
-                f.goal_area_depth_mm,
-                "must be in [0, field.length_mm]",
-            ));
+        if !(f.goal_area_depth_mm.is_finite() && f.goal_area_depth_mm >= 0.0 && f.goal_area_depth_mm <= f.length_mm) {
+            return Err(invalid("field.goal_area_depth_mm", f.goal_area_depth_mm, "must be in [0, field.length_mm]"));
         }
         let g = &self.goal;
         pos("goal.width_mm", g.width_mm)?;
         pos("goal.height_mm", g.height_mm)?;
         pos("goal.depth_mm", g.depth_mm)?;
         if g.width_mm > f.width_mm {
-            return Err(invalid(
-                "goal.width_mm",
-                g.width_mm,
-                format!("wider than the field ({} mm)", f.width_mm),
-            ));
+            return Err(invalid("goal.width_mm", g.width_mm, format!("wider than the field ({} mm)", f.width_mm)));
         }
         let b = &self.ball;
         pos("ball.radius_mm", b.radius_mm)?;
         if !b.speed_mm_s.is_finite() || b.speed_mm_s < 0.0 {
-            return Err(invalid(
-                "ball.speed_mm_s",
-                b.speed_mm_s,
-                "must be a finite number ≥ 0",
-            ));
+            return Err(invalid("ball.speed_mm_s", b.speed_mm_s, "must be a finite number ≥ 0"));
         }
         let r = &self.robot;
         pos("robot.radius_mm", r.radius_mm)?;
         pos("robot.height_mm", r.height_mm)?;
         pos("robot.track_mm", r.track_mm)?;
         if !r.wheel_speed_mm_s.is_finite() || r.wheel_speed_mm_s < 0.0 {
-            return Err(invalid(
-                "robot.wheel_speed_mm_s",
-                r.wheel_speed_mm_s,
-                "must be a finite number ≥ 0",
-            ));
+            return Err(invalid("robot.wheel_speed_mm_s", r.wheel_speed_mm_s, "must be a finite number ≥ 0"));
         }
         if r.height_mm >= m.height_mm {
             return Err(invalid(
                 "robot.height_mm",
                 r.height_mm,
-                format!(
-                    "the body must stay below the mirror (mirror.height_mm = {})",
-                    m.height_mm
-                ),
+                format!("the body must stay below the mirror (mirror.height_mm = {})", m.height_mm),
             ));
         }
         let l = &self.light;
@@ -556,11 +437,7 @@ impl Scene {
         unit("light.diffuse", l.diffuse)?;
         let d = l.direction;
         if d.iter().any(|v| !v.is_finite()) || d[2] <= 0.0 {
-            return Err(invalid(
-                "light.direction",
-                format!("{d:?}"),
-                "must be finite and point upwards (z > 0)",
-            ));
+            return Err(invalid("light.direction", format!("{d:?}"), "must be finite and point upwards (z > 0)"));
         }
         Ok(())
     }
@@ -569,10 +446,7 @@ impl Scene {
 /// " (line L)" for a TOML error span, so a message points into the file.
 fn span_hint(text: &str, span: Option<std::ops::Range<usize>>) -> String {
     match span {
-        Some(s) => format!(
-            " (line {})",
-            text[..s.start.min(text.len())].lines().count().max(1)
-        ),
+        Some(s) => format!(" (line {})", text[..s.start.min(text.len())].lines().count().max(1)),
         None => String::new(),
     }
 }

@@ -16,10 +16,6 @@ pub struct ServoConfig {
 
 impl Default for ServoConfig {
     fn default() -> Self {
-        Self {
-            gain_mm_per_px: 0.06,
-            target_radius_px: 120.0,
-            rate_limit_mm_per_frame: 1.5,
-        }
+        Self { gain_mm_per_px: 0.06, target_radius_px: 120.0, rate_limit_mm_per_frame: 1.5 }
     }
 }

@@ -14,9 +14,6 @@ pub struct SimConfig {
 
 impl Default for SimConfig {
     fn default() -> Self {
-        Self {
-            dt_s: 1.0 / 30.0,
-            time_limit_s: 10.0,
-        }
+        Self { dt_s: 1.0 / 30.0, time_limit_s: 10.0 }
     }
 }

@@ -20,10 +20,7 @@ fn scene_1spp() -> Scene {
 /// in [ambient, 1], so R ≥ 1.5·max(G, B) holds everywhere on it and nowhere
 /// on the green, grey, white or blue surfaces.
 fn red_pixels(f: &Frame) -> Vec<bool> {
-    f.rgb
-        .pixels()
-        .map(|p| p[0] > 30 && p[0] as f32 >= 1.5 * p[1].max(p[2]) as f32)
-        .collect()
+    f.rgb.pixels().map(|p| p[0] > 30 && p[0] as f32 >= 1.5 * p[1].max(p[2]) as f32).collect()
 }
 
 fn ball_at(pose: &Pose, dist: f64, azimuth_deg: f64) -> [f64; 2] {
@@ -45,8 +42,7 @@ fn save_failure(name: &str, f: &Frame, expected: &[bool]) {
             _ => [0, 0, 0],
         })
     });
-    diff.save(dir.join(format!("{name}-difference.png")))
-        .unwrap();
+    diff.save(dir.join(format!("{name}-difference.png"))).unwrap();
 }
 
 #[test]
@@ -65,12 +61,7 @@ fn ball_masks_match_the_analytic_model() {
                 let azimuths = [0.0, 45.0, 90.0, 180.0, -135.0, -60.0];
                 let specs: Vec<FrameSpec> = azimuths
                     .iter()
-                    .map(|&az| FrameSpec {
-                        pose,
-                        ball: ball_at(&pose, dist, az),
-                        focal_mm: f,
-                        noise_seed: 0,
-                    })
+                    .map(|&az| FrameSpec { pose, ball: ball_at(&pose, dist, az), focal_mm: f, noise_seed: 0 })
                     .collect();
                 let frames = r.render(&specs).unwrap();
                 for ((az, spec), frame) in azimuths.iter().zip(&specs).zip(&frames) {
@@ -80,15 +71,8 @@ fn ball_masks_match_the_analytic_model() {
                     let red = red_pixels(frame);
                     let got = mask_stats(&red, 640, 480);
                     // The object ids agree with the colour test.
-                    let by_id: Vec<bool> = frame
-                        .ids
-                        .pixels()
-                        .map(|p| p[0] == object_id::BALL)
-                        .collect();
-                    assert_eq!(
-                        by_id, red,
-                        "ids vs colour, f {f} d {dist} az {az} h {heading}"
-                    );
+                    let by_id: Vec<bool> = frame.ids.pixels().map(|p| p[0] == object_id::BALL).collect();
+                    assert_eq!(by_id, red, "ids vs colour, f {f} d {dist} az {az} h {heading}");
                     let differ = red.iter().zip(&expected).filter(|(a, b)| a != b).count();
                     // Bound: pixel centres within f32 rounding of the ball's
                     // outline may flip; 2 % of the area plus 2 px covers that.
@@ -96,14 +80,10 @@ fn ball_masks_match_the_analytic_model() {
                     let name = format!("mask-f{f}-d{dist}-az{az}-h{heading}");
                     if differ > allowed {
                         save_failure(&name, frame, &expected);
-                        panic!(
-                            "{name}: {differ} pixels differ (allowed {allowed}, area {})",
-                            e.area_px
-                        );
+                        panic!("{name}: {differ} pixels differ (allowed {allowed}, area {})", e.area_px);
                     }
                     if e.area_px > 0 {
-                        let dc =
-                            (got.centroid_u - e.centroid_u).hypot(got.centroid_v - e.centroid_v);
+                        let dc = (got.centroid_u - e.centroid_u).hypot(got.centroid_v - e.centroid_v);
                         worst_centroid = worst_centroid.max(dc);
                         if dc > 0.5 {
                             save_failure(&name, frame, &expected);
@@ -153,39 +133,19 @@ fn horizon_and_rim_radii_at_10mm() {
     let mut r = Renderer::new(&ctx, &scene).unwrap();
     // Facing into the field from its middle: ahead, the floor runs to the horizon.
     let pose = Pose::new(0.0, 1500.0, std::f64::consts::FRAC_PI_2);
-    let frame = r
-        .render_one(&FrameSpec {
-            pose,
-            ball: [2000.0, 300.0],
-            focal_mm: 10.0,
-            noise_seed: 0,
-        })
-        .unwrap();
+    let frame = r.render_one(&FrameSpec { pose, ball: [2000.0, 300.0], focal_mm: 10.0, noise_seed: 0 }).unwrap();
     // SPEC §3: horizon ≈ 125 px, rim ≈ 158 px; the analytic values are the reference.
     let (hz, rim) = (cam.horizon_radius_px(), cam.rim_radius_px());
-    assert!(
-        (hz - 124.7).abs() < 0.1 && (rim - 157.7).abs() < 0.2,
-        "analytic {hz} {rim}"
-    );
+    assert!((hz - 124.7).abs() < 0.1 && (rim - 157.7).abs() < 0.2, "analytic {hz} {rim}");
     for theta in [0.0f64, 0.3, -0.3] {
-        let horizon = transition_radius(
-            &frame,
-            theta,
-            &[object_id::FLOOR, object_id::LINE, object_id::ROBOT],
-        );
+        let horizon = transition_radius(&frame, theta, &[object_id::FLOOR, object_id::LINE, object_id::ROBOT]);
         // Pixel-centre sampling resolves the edge to ±0.5 px along the scan.
-        assert!(
-            (horizon - hz).abs() < 1.0,
-            "horizon at θ {theta}: {horizon:.2} px vs {hz:.2}"
-        );
+        assert!((horizon - hz).abs() < 1.0, "horizon at θ {theta}: {horizon:.2} px vs {hz:.2}");
     }
     for theta in [0.0f64, 1.0, 2.0, 3.0, -1.5] {
         let not_holder = [0u8, 2, 3, 4, 5, 6, 7];
         let rr = transition_radius(&frame, theta, &not_holder);
-        assert!(
-            (rr - rim).abs() < 1.0,
-            "rim at θ {theta}: {rr:.2} px vs {rim:.2}"
-        );
+        assert!((rr - rim).abs() < 1.0, "rim at θ {theta}: {rr:.2} px vs {rim:.2}");
     }
 }
 
@@ -202,33 +162,14 @@ fn orientation_ahead_left_is_upper_left_and_rotation_turns_the_image() {
     let mut r = Renderer::new(&ctx, &scene).unwrap();
     let pose = Pose::new(0.0, 2000.0, 0.3);
     let ball = ball_at(&pose, 1200.0, 40.0);
-    let f = r
-        .render_one(&FrameSpec {
-            pose,
-            ball,
-            focal_mm: 10.0,
-            noise_seed: 0,
-        })
-        .unwrap();
+    let f = r.render_one(&FrameSpec { pose, ball, focal_mm: 10.0, noise_seed: 0 }).unwrap();
     let s = mask_stats(&red_pixels(&f), 640, 480);
-    assert!(
-        s.centroid_u < 320.0 && s.centroid_v < 240.0,
-        "ahead-left ball at ({}, {})",
-        s.centroid_u,
-        s.centroid_v
-    );
+    assert!(s.centroid_u < 320.0 && s.centroid_v < 240.0, "ahead-left ball at ({}, {})", s.centroid_u, s.centroid_v);
     let (_, t0) = red_centroid_polar(&f);
     assert!((t0 - 40.0).abs() < 1.0, "θ {t0}");
     // Rotating the robot by +90° turns the ball's image angle by −90°.
     let turned = Pose::new(pose.x, pose.y, pose.heading + std::f64::consts::FRAC_PI_2);
-    let f2 = r
-        .render_one(&FrameSpec {
-            pose: turned,
-            ball,
-            focal_mm: 10.0,
-            noise_seed: 0,
-        })
-        .unwrap();
+    let f2 = r.render_one(&FrameSpec { pose: turned, ball, focal_mm: 10.0, noise_seed: 0 }).unwrap();
     let (_, t1) = red_centroid_polar(&f2);
     assert!((t1 - (t0 - 90.0)).abs() < 0.5, "θ {t0} → {t1}");
 }
@@ -240,43 +181,23 @@ fn doubling_focal_length_doubles_image_radius() {
     let mut r = Renderer::new(&ctx, &scene).unwrap();
     let pose = Pose::new(-300.0, 1800.0, 1.0);
     let ball = ball_at(&pose, 900.0, 120.0);
-    let (r6, t6) = red_centroid_polar(
-        &r.render_one(&FrameSpec {
-            pose,
-            ball,
-            focal_mm: 6.0,
-            noise_seed: 0,
-        })
-        .unwrap(),
-    );
-    let (r12, t12) = red_centroid_polar(
-        &r.render_one(&FrameSpec {
-            pose,
-            ball,
-            focal_mm: 12.0,
-            noise_seed: 0,
-        })
-        .unwrap(),
-    );
+    let (r6, t6) = red_centroid_polar(&r.render_one(&FrameSpec { pose, ball, focal_mm: 6.0, noise_seed: 0 }).unwrap());
+    let (r12, t12) =
+        red_centroid_polar(&r.render_one(&FrameSpec { pose, ball, focal_mm: 12.0, noise_seed: 0 }).unwrap());
     // Single viewpoint: the image at 2f is the image at f scaled by 2. The
     // centroids of the sampled masks agree to sub-pixel sampling error.
     assert!((r12 - 2.0 * r6).abs() < 0.5, "r {r6} → {r12}");
     assert!((t12 - t6).abs() < 0.5);
     let cam = scene.camera_at(6.0).unwrap();
-    let p = cam
-        .project_world(&pose, nalgebra::Vector3::new(ball[0], ball[1], 100.0))
-        .unwrap();
+    let p = cam.project_world(&pose, nalgebra::Vector3::new(ball[0], ball[1], 100.0)).unwrap();
     let cam2 = scene.camera_at(12.0).unwrap();
-    let p2 = cam2
-        .project_world(&pose, nalgebra::Vector3::new(ball[0], ball[1], 100.0))
-        .unwrap();
+    let p2 = cam2.project_world(&pose, nalgebra::Vector3::new(ball[0], ball[1], 100.0)).unwrap();
     assert!((p2.r_px - 2.0 * p.r_px).abs() < 1e-9);
 }
 
 fn png_bytes(img: &image::RgbImage) -> Vec<u8> {
     let mut v = Vec::new();
-    img.write_to(&mut std::io::Cursor::new(&mut v), image::ImageFormat::Png)
-        .unwrap();
+    img.write_to(&mut std::io::Cursor::new(&mut v), image::ImageFormat::Png).unwrap();
     v
 }
 
@@ -284,33 +205,16 @@ fn png_bytes(img: &image::RgbImage) -> Vec<u8> {
 fn same_inputs_same_bytes_and_noise_follows_its_seed() {
     let Some(ctx) = common::gpu() else { return };
     let mut scene = Scene::default();
-    let spec = FrameSpec {
-        pose: Pose::new(200.0, 900.0, 1.2),
-        ball: [700.0, 2000.0],
-        focal_mm: 10.0,
-        noise_seed: 5,
-    };
+    let spec = FrameSpec { pose: Pose::new(200.0, 900.0, 1.2), ball: [700.0, 2000.0], focal_mm: 10.0, noise_seed: 5 };
     let mut r = Renderer::new(&ctx, &scene).unwrap();
     let a = png_bytes(&r.render_one(&spec).unwrap().rgb);
-    let b = png_bytes(
-        &Renderer::new(&ctx, &scene)
-            .unwrap()
-            .render_one(&spec)
-            .unwrap()
-            .rgb,
-    );
+    let b = png_bytes(&Renderer::new(&ctx, &scene).unwrap().render_one(&spec).unwrap().rgb);
     assert_eq!(a, b);
     scene.camera.noise_sigma = 10.0;
     let mut r = Renderer::new(&ctx, &scene).unwrap();
     let n1 = r.render_one(&spec).unwrap().rgb;
     let n2 = r.render_one(&spec).unwrap().rgb;
-    let n3 = r
-        .render_one(&FrameSpec {
-            noise_seed: 6,
-            ..spec
-        })
-        .unwrap()
-        .rgb;
+    let n3 = r.render_one(&FrameSpec { noise_seed: 6, ..spec }).unwrap().rgb;
     assert_eq!(png_bytes(&n1), png_bytes(&n2));
     assert_ne!(png_bytes(&n1), png_bytes(&n3));
     // The noise has the asked-for spread: σ of (noisy − clean) over pixels
@@ -329,10 +233,7 @@ fn same_inputs_same_bytes_and_noise_follows_its_seed() {
     }
     let mean = s / n;
     let sd = (s2 / n - mean * mean).sqrt();
-    assert!(
-        mean.abs() < 0.2 && (sd - 10.0).abs() < 0.3,
-        "noise mean {mean}, σ {sd}"
-    );
+    assert!(mean.abs() < 0.2 && (sd - 10.0).abs() < 0.3, "noise mean {mean}, σ {sd}");
 }
 
 #[test]

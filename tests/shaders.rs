@@ -5,14 +5,11 @@ use omni_keeper::render::{EnvGpu, FeatureGpu, Params, SHADER_SOURCE};
 use wgpu::naga;
 
 fn module() -> (naga::Module, naga::valid::ModuleInfo) {
-    let module = naga::front::wgsl::parse_str(SHADER_SOURCE)
+    let module =
+        naga::front::wgsl::parse_str(SHADER_SOURCE).unwrap_or_else(|e| panic!("{}", e.emit_to_string(SHADER_SOURCE)));
+    let info = naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::all())
+        .validate(&module)
         .unwrap_or_else(|e| panic!("{}", e.emit_to_string(SHADER_SOURCE)));
-    let info = naga::valid::Validator::new(
-        naga::valid::ValidationFlags::all(),
-        naga::valid::Capabilities::all(),
-    )
-    .validate(&module)
-    .unwrap_or_else(|e| panic!("{}", e.emit_to_string(SHADER_SOURCE)));
     (module, info)
 }
 
@@ -35,15 +32,7 @@ fn omni_shader_validates() {
 #[test]
 fn struct_sizes_match_rust() {
     let (m, _) = module();
-    assert_eq!(
-        wgsl_size(&m, "Params") as usize,
-        size_of::<Params>(),
-        "Params"
-    );
+    assert_eq!(wgsl_size(&m, "Params") as usize, size_of::<Params>(), "Params");
     assert_eq!(wgsl_size(&m, "Env") as usize, size_of::<EnvGpu>(), "Env");
-    assert_eq!(
-        wgsl_size(&m, "Feature") as usize,
-        size_of::<FeatureGpu>(),
-        "Feature"
-    );
+    assert_eq!(wgsl_size(&m, "Feature") as usize, size_of::<FeatureGpu>(), "Feature");
 }

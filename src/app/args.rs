@@ -14,37 +14,21 @@ pub fn parse_ball(s: &str) -> Result<[f64; 2], String> {
 
 /// `WxH` (px).
 pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
-    let (w, h) = s
-        .split_once(['x', 'X'])
-        .ok_or_else(|| format!("size `{s}`: expected WxH, e.g. 640x480"))?;
-    let p = |t: &str| {
-        t.trim()
-            .parse::<u32>()
-            .ok()
-            .filter(|v| (1..=16384).contains(v))
-    };
+    let (w, h) = s.split_once(['x', 'X']).ok_or_else(|| format!("size `{s}`: expected WxH, e.g. 640x480"))?;
+    let p = |t: &str| t.trim().parse::<u32>().ok().filter(|v| (1..=16384).contains(v));
     match (p(w), p(h)) {
         (Some(w), Some(h)) => Ok((w, h)),
-        _ => Err(format!(
-            "size `{s}`: width and height must be integers in 1..=16384"
-        )),
+        _ => Err(format!("size `{s}`: width and height must be integers in 1..=16384")),
     }
 }
 
 fn parse_list(s: &str, n: usize, what: &str) -> Result<Vec<f64>, String> {
     let v: Vec<f64> = s
         .split(',')
-        .map(|t| {
-            t.trim()
-                .parse::<f64>()
-                .map_err(|_| format!("`{s}`: `{}` is not a number; expected {what}", t.trim()))
-        })
+        .map(|t| t.trim().parse::<f64>().map_err(|_| format!("`{s}`: `{}` is not a number; expected {what}", t.trim())))
         .collect::<Result<_, _>>()?;
     if v.len() != n {
-        return Err(format!(
-            "`{s}`: expected {n} comma-separated numbers {what}, got {}",
-            v.len()
-        ));
+        return Err(format!("`{s}`: expected {n} comma-separated numbers {what}, got {}", v.len()));
     }
     if let Some(bad) = v.iter().find(|x| !x.is_finite()) {
         return Err(format!("`{s}`: {bad} is not a finite number"));
@@ -64,11 +48,7 @@ mod tests {
         assert!((h - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
         assert_eq!(parse_size("160x120").unwrap(), (160, 120));
         assert!(parse_ball("1,2,3").unwrap_err().contains("expected 2"));
-        assert!(
-            parse_robot("a,b,c")
-                .unwrap_err()
-                .contains("`a` is not a number")
-        );
+        assert!(parse_robot("a,b,c").unwrap_err().contains("`a` is not a number"));
         assert!(parse_size("0x10").is_err());
         assert!(parse_ball("nan,1").is_err());
     }

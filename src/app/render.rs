@@ -79,12 +79,7 @@ impl RenderArgs {
         let pose = Pose::new(self.robot.0, self.robot.1, self.robot.2);
         scene.check_robot(&pose)?;
         scene.check_ball(&pose, self.ball)?;
-        Ok(FrameSpec {
-            pose,
-            ball: self.ball,
-            focal_mm: scene.camera.focal_mm,
-            noise_seed: self.seed,
-        })
+        Ok(FrameSpec { pose, ball: self.ball, focal_mm: scene.camera.focal_mm, noise_seed: self.seed })
     }
 }
 
@@ -102,11 +97,7 @@ pub fn render(ctx: &GpuContext, args: &RenderArgs) -> Result<RenderOutcome, AppE
     if let Some(p) = &args.gt_mask {
         crate::io::save_png(p, &frame.ids)?;
     }
-    Ok(RenderOutcome {
-        adapter: ctx.summary(),
-        frame,
-        labels,
-    })
+    Ok(RenderOutcome { adapter: ctx.summary(), frame, labels })
 }
 
 /// The adapter in use, for `omnikeeper info`.
