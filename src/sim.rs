@@ -1,15 +1,53 @@
-//! Field simulation (SPEC §7): ball rolling at the goal, two-wheel robot.
+//! Field simulation (SPEC §7): a ball rolling at the goal and a two-wheel robot.
+//!
+//! Pure kinematics on the floor plane, world frame of SPEC §1 (mm, s, rad): origin
+//! at the centre of the goal mouth, `x` along the goal line, `y` into the field.
+//! This module knows nothing of images. All numbers come from a [`Scene`]
+//! ([`Field::new`]); a step takes all its state explicitly
+//! ([`Field::step`]`(&mut World, Action)`), and randomness only enters through
+//! the rng handed to [`Field::reset`], so a trial is deterministic for a seed.
+//!
+//! Model:
+//! - Ball: a point of radius `ball.radius_mm` moving at constant velocity; it
+//!   starts uniformly on the half circle of radius [`SimConfig::start_radius_mm`]
+//!   around the goal centre (`y > 0`) and rolls at `ball.speed_mm_s` towards a
+//!   uniform random point of the goal mouth. There is no friction, bounce or
+//!   deflection: touching the robot ends the trial.
+//! - Robot: differential drive, wheel speeds `±robot.wheel_speed_mm_s` or 0,
+//!   track `robot.track_mm`, integrated exactly along its arc each step. Its body
+//!   (a disc of `robot.radius_mm`) is kept inside the field, which also keeps it
+//!   out of the goal (the goal lies behind the line, `y < 0`).
+//! - Events per step, earliest first (a tie goes to the block): the ball touches
+//!   the body ([`Outcome::Blocked`]), its centre crosses the goal line inside the
+//!   mouth ([`Outcome::Goal`]), its centre leaves the field anywhere else
+//!   ([`Outcome::Out`]); otherwise [`Outcome::Timeout`] at the time limit.
 
+use std::f64::consts::PI;
+
+use nalgebra::Vector2;
+use rand::Rng;
 use serde::{Deserialize, Serialize};
+
+use crate::geometry::Pose;
+use crate::scene::Scene;
 
 /// Simulation timing and start distributions.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct SimConfig {
-    /// Time step (s); 1/30 is video rate.
+    /// Time step (s), default 1/30: video rate, one perception and control
+    /// cycle per frame (SPEC §7).
     pub dt_s: f64,
-    /// A trial ends after this long (s).
+    /// A trial ends after this long (s), default 10. The longest default roll
+    /// (corner of the start circle to the far post, ≈ 3.0 m at 600 mm/s) takes
+    /// ≈ 5.1 s, so with the defaults this limit only catches a stalled set-up.
     pub time_limit_s: f64,
+    /// Radius (mm) of the start circle around the goal centre: the ball starts
+    /// on its half with `y > 0`, the robot anywhere inside it. `None` (default)
+    /// means half the field width (2287.5 mm at the defaults), the circle through
+    /// the two field corners on the goal line (SPEC §7).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub start_radius_mm: Option<f64>,
 }
 
 impl Default for SimConfig {
@@ -17,6 +55,798 @@ impl Default for SimConfig {
         Self {
             dt_s: 1.0 / 30.0,
             time_limit_s: 10.0,
+            start_radius_mm: None,
         }
+    }
+}
+
+/// What can go wrong in the simulation.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum SimError {
+    /// A simulation parameter is impossible.
+    #[error("sim parameter `{key}` = {value}: {reason}")]
+    Invalid {
+        key: &'static str,
+        value: String,
+        reason: String,
+    },
+    /// Rejection sampling found no start with the robot inside the field and
+    /// clear of the ball.
+    #[error(
+        "no valid start found in {tries} tries (robot must lie inside the field and clear of the ball)"
+    )]
+    NoValidStart { tries: u32 },
+    /// A hand-placed start is impossible.
+    #[error("invalid start: {reason}")]
+    InvalidStart { reason: String },
+    /// [`Field::step`] was called on a trial that has already ended.
+    #[error("the trial has already ended ({outcome:?})")]
+    Finished { outcome: Outcome },
+}
+
+fn invalid(
+    key: &'static str,
+    value: impl std::fmt::Display,
+    reason: impl Into<String>,
+) -> SimError {
+    SimError::Invalid {
+        key,
+        value: value.to_string(),
+        reason: reason.into(),
+    }
+}
+
+/// How a trial stands after a step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Outcome {
+    /// The trial goes on.
+    Running,
+    /// The ball touched the robot body: success, reward +1.
+    Blocked,
+    /// The ball's centre crossed the goal line inside the mouth: failure, reward −1.
+    Goal,
+    /// The ball's centre left the field elsewhere: neither, reward 0.
+    Out,
+    /// The time limit passed: neither, reward 0.
+    Timeout,
+}
+
+impl Outcome {
+    /// Reward of SPEC §9: +1 on a block, −1 on a goal, 0 otherwise.
+    pub fn reward(self) -> f64 {
+        match self {
+            Outcome::Blocked => 1.0,
+            Outcome::Goal => -1.0,
+            _ => 0.0,
+        }
+    }
+
+    /// Whether the trial has ended.
+    pub fn is_terminal(self) -> bool {
+        self != Outcome::Running
+    }
+}
+
+/// Command of one wheel.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Wheel {
+    /// `+wheel_speed_mm_s`.
+    Forward,
+    /// 0.
+    Stop,
+    /// `−wheel_speed_mm_s`.
+    Backward,
+}
+
+impl Wheel {
+    /// The three commands, in index order 0, 1, 2.
+    pub const ALL: [Wheel; 3] = [Wheel::Forward, Wheel::Stop, Wheel::Backward];
+
+    /// +1, 0 or −1.
+    pub fn sign(self) -> f64 {
+        match self {
+            Wheel::Forward => 1.0,
+            Wheel::Stop => 0.0,
+            Wheel::Backward => -1.0,
+        }
+    }
+
+    fn index(self) -> usize {
+        match self {
+            Wheel::Forward => 0,
+            Wheel::Stop => 1,
+            Wheel::Backward => 2,
+        }
+    }
+}
+
+/// Number of actions: (left, right) ∈ {forward, stop, backward}² (SPEC §7).
+pub const NUM_ACTIONS: usize = 9;
+
+/// One of the 9 actions: a command per wheel, held for one step.
+///
+/// Index `3 · left + right` with forward = 0, stop = 1, backward = 2; so 0 is
+/// straight ahead, 4 is standing still, 8 is straight back, 2 (left forward,
+/// right back) turns clockwise in place, 6 counter-clockwise.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Action {
+    pub left: Wheel,
+    pub right: Wheel,
+}
+
+impl Action {
+    /// Both wheels stopped (index 4).
+    pub const STOP: Action = Action {
+        left: Wheel::Stop,
+        right: Wheel::Stop,
+    };
+
+    /// All 9 actions in index order.
+    pub fn all() -> [Action; NUM_ACTIONS] {
+        std::array::from_fn(|i| Action::from_index(i).expect("index < 9"))
+    }
+
+    /// The action of index `i` (< [`NUM_ACTIONS`]).
+    pub fn from_index(i: usize) -> Option<Action> {
+        (i < NUM_ACTIONS).then(|| Action {
+            left: Wheel::ALL[i / 3],
+            right: Wheel::ALL[i % 3],
+        })
+    }
+
+    /// Dense index in `0..9`.
+    pub fn index(self) -> usize {
+        3 * self.left.index() + self.right.index()
+    }
+
+    /// Left and right wheel ground speeds (mm/s) at `wheel_speed` (mm/s).
+    pub fn wheel_speeds(self, wheel_speed: f64) -> (f64, f64) {
+        (
+            self.left.sign() * wheel_speed,
+            self.right.sign() * wheel_speed,
+        )
+    }
+}
+
+/// Differential-drive kinematics, integrated exactly over `dt` (s): with
+/// `v = (v_l + v_r)/2` (mm/s) and `ω = (v_r − v_l)/track` (rad/s, CCW) held
+/// constant, the robot moves along a circular arc (a straight line if `ω = 0`).
+/// Returns the new pose, heading wrapped to (−π, π].
+pub fn drive(pose: &Pose, v_left: f64, v_right: f64, track: f64, dt: f64) -> Pose {
+    let v = 0.5 * (v_left + v_right);
+    let omega = (v_right - v_left) / track;
+    let phi0 = pose.heading;
+    let phi1 = phi0 + omega * dt;
+    let (dx, dy) = if (omega * dt).abs() < 1e-12 {
+        (v * dt * phi0.cos(), v * dt * phi0.sin())
+    } else {
+        let rho = v / omega;
+        (
+            rho * (phi1.sin() - phi0.sin()),
+            -rho * (phi1.cos() - phi0.cos()),
+        )
+    };
+    Pose::new(pose.x + dx, pose.y + dy, wrap_pi(phi1))
+}
+
+/// Wraps an angle (rad) into (−π, π].
+fn wrap_pi(a: f64) -> f64 {
+    let w = a.rem_euclid(2.0 * PI); // [0, 2π)
+    if w > PI { w - 2.0 * PI } else { w }
+}
+
+/// The state of one trial.
+#[derive(Debug, Clone, PartialEq)]
+pub struct World {
+    /// Robot pose (mm, rad).
+    pub robot: Pose,
+    /// Ball centre on the floor plane (mm).
+    pub ball: Vector2<f64>,
+    /// Ball velocity (mm/s).
+    pub ball_velocity: Vector2<f64>,
+    /// Steps taken so far.
+    pub steps: u32,
+    /// How the trial stands.
+    pub outcome: Outcome,
+}
+
+impl World {
+    /// Simulated time since the start (s) at step length `dt` (s).
+    pub fn time_s(&self, dt: f64) -> f64 {
+        self.steps as f64 * dt
+    }
+}
+
+/// The result of one step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Step {
+    pub outcome: Outcome,
+    /// [`Outcome::reward`] of this step's outcome.
+    pub reward: f64,
+}
+
+/// The field, goal, ball and robot parameters of a scene, checked once.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Field {
+    /// Half the field width (mm): the field spans `x ∈ [−half_width, half_width]`.
+    pub half_width: f64,
+    /// Field length (mm): `y ∈ [0, length]`.
+    pub length: f64,
+    /// Half the goal mouth (mm): the mouth spans `x ∈ [−mouth_half, mouth_half]`, `y = 0`.
+    pub mouth_half: f64,
+    /// Ball radius (mm).
+    pub ball_radius: f64,
+    /// Ball rolling speed (mm/s).
+    pub ball_speed: f64,
+    /// Robot body radius (mm).
+    pub robot_radius: f64,
+    /// Wheel ground speed when driven (mm/s).
+    pub wheel_speed: f64,
+    /// Wheel track (mm).
+    pub track: f64,
+    /// Time step (s).
+    pub dt: f64,
+    /// Steps after which a running trial times out: `⌈time_limit / dt⌉`.
+    pub max_steps: u32,
+    /// Start circle radius (mm).
+    pub start_radius: f64,
+}
+
+/// Most tries of the start rejection sampling in [`Field::reset`]; at the
+/// defaults about 20 % of draws are rejected, so this is never reached.
+pub const MAX_START_TRIES: u32 = 10_000;
+
+impl Field {
+    /// Takes the field, goal, ball, robot and sim sections of `scene` and checks
+    /// what the simulation needs beyond [`Scene::validate`].
+    pub fn new(scene: &Scene) -> Result<Self, SimError> {
+        let sim = &scene.sim;
+        let pos = |key: &'static str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(v)
+            } else {
+                Err(invalid(key, v, "must be a finite number > 0"))
+            }
+        };
+        let dt = pos("sim.dt_s", sim.dt_s)?;
+        let limit = pos("sim.time_limit_s", sim.time_limit_s)?;
+        let half_width = pos("field.width_mm", scene.field.width_mm)? / 2.0;
+        let length = pos("field.length_mm", scene.field.length_mm)?;
+        let robot_radius = pos("robot.radius_mm", scene.robot.radius_mm)?;
+        let start_radius = match sim.start_radius_mm {
+            Some(r) => pos("sim.start_radius_mm", r)?,
+            None => half_width,
+        };
+        if 2.0 * robot_radius >= (2.0 * half_width).min(length) {
+            return Err(invalid(
+                "robot.radius_mm",
+                robot_radius,
+                format!(
+                    "the body does not fit in the field ({} × {length} mm)",
+                    2.0 * half_width
+                ),
+            ));
+        }
+        let steps = (limit / dt - 1e-9).ceil();
+        if steps > u32::MAX as f64 {
+            return Err(invalid(
+                "sim.time_limit_s",
+                limit,
+                format!("more than 2³² steps of {dt} s"),
+            ));
+        }
+        Ok(Self {
+            half_width,
+            length,
+            mouth_half: pos("goal.width_mm", scene.goal.width_mm)? / 2.0,
+            ball_radius: pos("ball.radius_mm", scene.ball.radius_mm)?,
+            ball_speed: scene.ball.speed_mm_s,
+            robot_radius,
+            wheel_speed: scene.robot.wheel_speed_mm_s,
+            track: pos("robot.track_mm", scene.robot.track_mm)?,
+            dt,
+            max_steps: (steps as u32).max(1),
+            start_radius,
+        })
+    }
+
+    /// Whether the robot body at `(x, y)` (mm) lies wholly inside the field.
+    pub fn robot_fits(&self, x: f64, y: f64) -> bool {
+        let r = self.robot_radius;
+        x.abs() <= self.half_width - r && (r..=self.length - r).contains(&y)
+    }
+
+    /// Clamps a robot position (mm) so the body lies inside the field.
+    fn clamp_robot(&self, pose: Pose) -> Pose {
+        let r = self.robot_radius;
+        Pose::new(
+            pose.x.clamp(-self.half_width + r, self.half_width - r),
+            pose.y.clamp(r, self.length - r),
+            pose.heading,
+        )
+    }
+
+    /// Whether a ball centre (mm) lies on the field.
+    fn ball_on_field(&self, b: Vector2<f64>) -> bool {
+        b.x.abs() <= self.half_width && (0.0..=self.length).contains(&b.y)
+    }
+
+    /// Whether the ball (centre, mm) touches or overlaps the robot body.
+    pub fn touching(&self, robot: &Pose, ball: Vector2<f64>) -> bool {
+        robot.ground_distance(ball) <= self.robot_radius + self.ball_radius
+    }
+
+    /// Velocity (mm/s) of a ball at `ball` rolling at the ball speed towards the
+    /// goal-line point `(target_x, 0)` (mm).
+    pub fn aim(&self, ball: Vector2<f64>, target_x: f64) -> Vector2<f64> {
+        let d = Vector2::new(target_x, 0.0) - ball;
+        let n = d.norm();
+        if n > 0.0 {
+            d * (self.ball_speed / n)
+        } else {
+            Vector2::zeros()
+        }
+    }
+
+    /// A random start (SPEC §7): ball angle uniform in (0, π) on the start half
+    /// circle; robot area-uniform in the start disc (`r = R·√u`, angle in
+    /// [0, π)), heading uniform in [−π, π); the ball aimed at a uniform point of
+    /// the mouth. Draws are rejected and redrawn (all of them) while the ball is
+    /// off the field, the robot body is not wholly inside the field, or the two
+    /// touch. The rng is drawn in a fixed order, so a seed fixes the start.
+    pub fn reset<R: Rng + ?Sized>(&self, rng: &mut R) -> Result<World, SimError> {
+        let big_r = self.start_radius;
+        for _ in 0..MAX_START_TRIES {
+            let a_ball: f64 = rng.random_range(0.0..PI);
+            let r_robot = big_r * rng.random::<f64>().sqrt();
+            let a_robot: f64 = rng.random_range(0.0..PI);
+            let heading: f64 = rng.random_range(-PI..PI);
+            let target_x: f64 = rng.random_range(-self.mouth_half..=self.mouth_half);
+            let ball = Vector2::new(big_r * a_ball.cos(), big_r * a_ball.sin());
+            let robot = Pose::new(r_robot * a_robot.cos(), r_robot * a_robot.sin(), heading);
+            if a_ball <= 0.0
+                || ball.y <= 0.0
+                || !self.ball_on_field(ball)
+                || !self.robot_fits(robot.x, robot.y)
+                || self.touching(&robot, ball)
+            {
+                continue;
+            }
+            return Ok(World {
+                robot,
+                ball,
+                ball_velocity: self.aim(ball, target_x),
+                steps: 0,
+                outcome: Outcome::Running,
+            });
+        }
+        Err(SimError::NoValidStart {
+            tries: MAX_START_TRIES,
+        })
+    }
+
+    /// A hand-placed start, checked: ball centre on the field (`y > 0`), robot
+    /// body inside the field, the two not touching.
+    pub fn place(
+        &self,
+        robot: Pose,
+        ball: Vector2<f64>,
+        ball_velocity: Vector2<f64>,
+    ) -> Result<World, SimError> {
+        let bad = |reason: String| Err(SimError::InvalidStart { reason });
+        if !(robot.x.is_finite() && robot.y.is_finite() && robot.heading.is_finite()) {
+            return bad(format!(
+                "robot pose ({}, {}, {}) not finite",
+                robot.x, robot.y, robot.heading
+            ));
+        }
+        if !self.robot_fits(robot.x, robot.y) {
+            return bad(format!(
+                "robot body at ({}, {}) mm, radius {} mm, not inside the field",
+                robot.x, robot.y, self.robot_radius
+            ));
+        }
+        if !(ball.iter().all(|v| v.is_finite()) && ball.y > 0.0 && self.ball_on_field(ball)) {
+            return bad(format!(
+                "ball at ({}, {}) mm not on the field (y > 0)",
+                ball.x, ball.y
+            ));
+        }
+        if !ball_velocity.iter().all(|v| v.is_finite()) {
+            return bad(format!("ball velocity {ball_velocity:?} not finite"));
+        }
+        if self.touching(&robot, ball) {
+            return bad(format!(
+                "ball at ({}, {}) mm touches the robot at ({}, {}) mm",
+                ball.x, ball.y, robot.x, robot.y
+            ));
+        }
+        Ok(World {
+            robot: Pose::new(robot.x, robot.y, wrap_pi(robot.heading)),
+            ball,
+            ball_velocity,
+            steps: 0,
+            outcome: Outcome::Running,
+        })
+    }
+
+    /// Advances `world` by one time step under `action`.
+    ///
+    /// The robot drives along its exact arc ([`drive`]) and is then clamped into
+    /// the field; the ball moves on its straight line. Contact is found with a
+    /// swept test on the relative motion over the step (the robot's path taken as
+    /// the chord of its arc, which departs from the arc by under 0.1 mm at the
+    /// defaults), so a fast step cannot tunnel through the body. The earliest
+    /// event of the step wins; the ball is left where it happened.
+    pub fn step(&self, world: &mut World, action: Action) -> Result<Step, SimError> {
+        if world.outcome.is_terminal() {
+            return Err(SimError::Finished {
+                outcome: world.outcome,
+            });
+        }
+        let (vl, vr) = action.wheel_speeds(self.wheel_speed);
+        let r0 = world.robot;
+        let r1 = self.clamp_robot(drive(&r0, vl, vr, self.track, self.dt));
+        let b0 = world.ball;
+        let b1 = b0 + world.ball_velocity * self.dt;
+
+        // Earliest event as a fraction of the step in [0, 1].
+        let mut event: Option<(f64, Outcome)> = None;
+        let mut consider = |t: f64, o: Outcome| {
+            if event.is_none_or(|(te, _)| t < te) {
+                event = Some((t, o));
+            }
+        };
+        // Swept contact: p(t) = p0 + t·d, first t with |p| ≤ D.
+        let p0 = b0 - Vector2::new(r0.x, r0.y);
+        let d = (b1 - b0) - Vector2::new(r1.x - r0.x, r1.y - r0.y);
+        let reach = self.robot_radius + self.ball_radius;
+        let c = p0.norm_squared() - reach * reach;
+        if c <= 0.0 {
+            consider(0.0, Outcome::Blocked);
+        } else {
+            let a = d.norm_squared();
+            let b = p0.dot(&d);
+            let disc = b * b - a * c;
+            if a > 0.0 && b < 0.0 && disc >= 0.0 {
+                let t = (-b - disc.sqrt()) / a;
+                if t <= 1.0 {
+                    consider(t, Outcome::Blocked);
+                }
+            }
+        }
+        // The ball centre crossing the goal line, the side lines, the far line.
+        if b1.y < 0.0 && b0.y >= 0.0 {
+            let t = b0.y / (b0.y - b1.y);
+            let x = b0.x + t * (b1.x - b0.x);
+            let o = if x.abs() <= self.mouth_half {
+                Outcome::Goal
+            } else {
+                Outcome::Out
+            };
+            consider(t, o);
+        }
+        let hw = self.half_width;
+        if b1.x.abs() > hw {
+            let edge = hw * b1.x.signum();
+            let t = ((edge - b0.x) / (b1.x - b0.x)).clamp(0.0, 1.0);
+            consider(t, Outcome::Out);
+        }
+        if b1.y > self.length {
+            let t = ((self.length - b0.y) / (b1.y - b0.y)).clamp(0.0, 1.0);
+            consider(t, Outcome::Out);
+        }
+
+        world.robot = r1;
+        world.steps += 1;
+        world.outcome = match event {
+            Some((t, o)) => {
+                world.ball = b0 + (b1 - b0) * t;
+                o
+            }
+            None => {
+                world.ball = b1;
+                if world.steps >= self.max_steps {
+                    Outcome::Timeout
+                } else {
+                    Outcome::Running
+                }
+            }
+        };
+        Ok(Step {
+            outcome: world.outcome,
+            reward: world.outcome.reward(),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand::rngs::StdRng;
+
+    fn field() -> Field {
+        Field::new(&Scene::default()).unwrap()
+    }
+
+    /// Runs `world` to its end under a fixed action; returns outcome and steps.
+    fn run(f: &Field, w: &mut World, a: Action) -> Outcome {
+        loop {
+            let s = f.step(w, a).unwrap();
+            if s.outcome.is_terminal() {
+                return s.outcome;
+            }
+        }
+    }
+
+    #[test]
+    fn defaults_derive_the_start_radius_from_the_field_width() {
+        let f = field();
+        assert_eq!(f.start_radius, 2287.5);
+        assert_eq!(f.max_steps, 300);
+    }
+
+    #[test]
+    fn ball_starts_on_the_half_circle_robot_inside_it() {
+        let f = field();
+        let mut rng = StdRng::seed_from_u64(7);
+        let n = 2000;
+        let (mut sum, mut q1, mut q2) = (0.0, 0, 0);
+        for _ in 0..n {
+            let w = f.reset(&mut rng).unwrap();
+            // 1e-9 mm: f64 rounding of R·(cos, sin).
+            assert!((w.ball.norm() - 2287.5).abs() < 1e-9, "{:?}", w.ball);
+            assert!(w.ball.y > 0.0);
+            let ang = w.ball.y.atan2(w.ball.x);
+            assert!(ang > 0.0 && ang < PI);
+            sum += ang;
+            if ang < PI / 2.0 {
+                q1 += 1
+            } else {
+                q2 += 1
+            }
+            let rp = Vector2::new(w.robot.x, w.robot.y);
+            assert!(rp.norm() <= 2287.5 && f.robot_fits(rp.x, rp.y));
+            assert!(!f.touching(&w.robot, w.ball));
+            assert!((w.ball_velocity.norm() - 600.0).abs() < 1e-9);
+            // Aimed into the mouth: the line meets y = 0 within |x| ≤ 750.
+            let t = w.ball.y / -w.ball_velocity.y;
+            assert!(t > 0.0 && (w.ball.x + t * w.ball_velocity.x).abs() <= 750.0 + 1e-6);
+        }
+        let mean = sum / n as f64;
+        // Uniform on (0, π): sd of the mean = π/√12/√2000 ≈ 0.020 rad; allow 5 sd.
+        assert!((mean - PI / 2.0).abs() < 0.1, "mean angle {mean}");
+        // Each quarter holds 1000 ± 22 (1 sd); allow far more.
+        assert!(q1 > 850 && q2 > 850, "quarters {q1} {q2}");
+    }
+
+    #[test]
+    fn robot_start_is_area_uniform() {
+        // Area-uniform in a disc: P(r < R/√2) = 1/2 before rejection. The
+        // rejections (field edges, ball contact) remove a little more of the
+        // outer ring, so the inner share lies slightly above one half.
+        let f = field();
+        let mut rng = StdRng::seed_from_u64(11);
+        let n = 4000;
+        let inner = (0..n)
+            .filter(|_| {
+                let w = f.reset(&mut rng).unwrap();
+                w.robot.x.hypot(w.robot.y) < 2287.5 / 2f64.sqrt()
+            })
+            .count();
+        let share = inner as f64 / n as f64;
+        assert!((0.47..0.62).contains(&share), "inner share {share}");
+    }
+
+    #[test]
+    fn stationary_robot_on_the_path_blocks() {
+        let f = field();
+        let ball = Vector2::new(0.0, 2000.0);
+        let mut w = f
+            .place(Pose::new(0.0, 800.0, 0.3), ball, f.aim(ball, 0.0))
+            .unwrap();
+        assert_eq!(run(&f, &mut w, Action::STOP), Outcome::Blocked);
+        // Contact at centre distance 300 mm: ball centre at y = 1100 (± one
+        // step of travel is ruled out by the swept test; 1e-6 mm rounding).
+        assert!((w.ball.y - 1100.0).abs() < 1e-6, "{:?}", w.ball);
+        assert_eq!(Outcome::Blocked.reward(), 1.0);
+    }
+
+    #[test]
+    fn a_fast_ball_does_not_tunnel_through_the_robot() {
+        // 30 m/s moves the ball 1 m per step, far more than the 600 mm contact
+        // chord; a test of the end positions only would miss the robot.
+        let f = field();
+        let ball = Vector2::new(0.0, 3000.0);
+        let mut w = f
+            .place(
+                Pose::new(0.0, 1500.0, 0.0),
+                ball,
+                Vector2::new(0.0, -30_000.0),
+            )
+            .unwrap();
+        assert_eq!(run(&f, &mut w, Action::STOP), Outcome::Blocked);
+        assert!((w.ball.y - 1800.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn empty_goal_concedes() {
+        let f = field();
+        let ball = Vector2::new(1500.0, 1500.0);
+        let mut w = f
+            .place(Pose::new(-1800.0, 3500.0, 0.0), ball, f.aim(ball, 300.0))
+            .unwrap();
+        let o = run(&f, &mut w, Action::STOP);
+        assert_eq!(o, Outcome::Goal);
+        assert_eq!(o.reward(), -1.0);
+        // The ball is left on the line at its target.
+        assert!(w.ball.y.abs() < 1e-9 && (w.ball.x - 300.0).abs() < 1e-6);
+        // Roll of √(1200² + 1500²) ≈ 1921 mm at 20 mm per step: 97 steps.
+        assert_eq!(w.steps, 97);
+    }
+
+    #[test]
+    fn ball_leaving_by_the_side_or_past_the_post_is_out() {
+        let f = field();
+        let robot = Pose::new(0.0, 3000.0, 0.0);
+        let ball = Vector2::new(1500.0, 1000.0);
+        let mut w = f.place(robot, ball, Vector2::new(600.0, 0.0)).unwrap();
+        assert_eq!(run(&f, &mut w, Action::STOP), Outcome::Out);
+        assert!((w.ball.x - 2287.5).abs() < 1e-9);
+        // Crossing the goal line beside the mouth.
+        let mut w = f.place(robot, ball, f.aim(ball, 1200.0)).unwrap();
+        assert_eq!(run(&f, &mut w, Action::STOP), Outcome::Out);
+        assert_eq!(Outcome::Out.reward(), 0.0);
+    }
+
+    #[test]
+    fn a_still_ball_times_out() {
+        let f = field();
+        let mut w = f
+            .place(
+                Pose::new(0.0, 500.0, 0.0),
+                Vector2::new(1000.0, 2000.0),
+                Vector2::zeros(),
+            )
+            .unwrap();
+        assert_eq!(run(&f, &mut w, Action::STOP), Outcome::Timeout);
+        assert_eq!(w.steps, 300);
+        assert!((w.time_s(f.dt) - 10.0).abs() < 1e-9);
+        assert!(matches!(
+            f.step(&mut w, Action::STOP),
+            Err(SimError::Finished { .. })
+        ));
+    }
+
+    #[test]
+    fn same_seed_same_trial() {
+        let f = field();
+        let play = |seed: u64| {
+            let mut rng = StdRng::seed_from_u64(seed);
+            let mut w = f.reset(&mut rng).unwrap();
+            let mut trace = vec![w.clone()];
+            while !w.outcome.is_terminal() {
+                let a = Action::from_index(rng.random_range(0..NUM_ACTIONS)).unwrap();
+                f.step(&mut w, a).unwrap();
+                trace.push(w.clone());
+            }
+            trace
+        };
+        assert_eq!(play(42), play(42));
+        assert_ne!(play(42), play(43));
+    }
+
+    #[test]
+    fn both_wheels_forward_drive_straight_at_wheel_speed() {
+        let f = field();
+        let mut w = f
+            .place(
+                Pose::new(0.0, 1000.0, 0.5),
+                Vector2::new(2000.0, 3500.0),
+                Vector2::zeros(),
+            )
+            .unwrap();
+        let a = Action {
+            left: Wheel::Forward,
+            right: Wheel::Forward,
+        };
+        assert_eq!(a.index(), 0);
+        for _ in 0..30 {
+            f.step(&mut w, a).unwrap();
+        }
+        // 1 s at 500 mm/s along heading 0.5 rad.
+        assert!((w.robot.x - 500.0 * 0.5f64.cos()).abs() < 1e-9);
+        assert!((w.robot.y - 1000.0 - 500.0 * 0.5f64.sin()).abs() < 1e-9);
+        assert!((w.robot.heading - 0.5).abs() < 1e-12);
+        let back = Action {
+            left: Wheel::Backward,
+            right: Wheel::Backward,
+        };
+        let p = drive(&w.robot, -500.0, -500.0, 300.0, 1.0);
+        assert!((p.x - (w.robot.x - 500.0 * 0.5f64.cos())).abs() < 1e-9);
+        assert_eq!(back.index(), 8);
+    }
+
+    #[test]
+    fn opposite_wheels_turn_in_place() {
+        let f = field();
+        let start = Pose::new(0.0, 1000.0, 0.0);
+        let mut w = f
+            .place(start, Vector2::new(2000.0, 3500.0), Vector2::zeros())
+            .unwrap();
+        // Left back, right forward: CCW at 2·500/300 = 10/3 rad/s.
+        let ccw = Action {
+            left: Wheel::Backward,
+            right: Wheel::Forward,
+        };
+        f.step(&mut w, ccw).unwrap();
+        assert!((w.robot.heading - 10.0 / 3.0 / 30.0).abs() < 1e-12);
+        assert!((w.robot.x - start.x).abs() < 1e-12 && (w.robot.y - start.y).abs() < 1e-12);
+        let cw = Action {
+            left: Wheel::Forward,
+            right: Wheel::Backward,
+        };
+        let p = drive(&start, 500.0, -500.0, 300.0, 0.3);
+        assert!((p.heading + 1.0).abs() < 1e-12);
+        assert_eq!((ccw.index(), cw.index()), (6, 2));
+    }
+
+    #[test]
+    fn one_wheel_traces_the_exact_arc() {
+        // Right wheel only: pivot on the left wheel, radius track/2 = 150 mm
+        // about the centre; a quarter turn takes (π/2)/(500/300) s.
+        let t = (PI / 2.0) / (500.0 / 300.0);
+        let p = drive(&Pose::new(0.0, 0.0, 0.0), 0.0, 500.0, 300.0, t);
+        assert!(
+            (p.x - 150.0).abs() < 1e-9 && (p.y - 150.0).abs() < 1e-9,
+            "{p:?}"
+        );
+        assert!((p.heading - PI / 2.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn robot_stays_in_the_field_and_out_of_the_goal() {
+        let f = field();
+        let mut w = f
+            .place(
+                Pose::new(0.0, 400.0, -PI / 2.0),
+                Vector2::new(2000.0, 3500.0),
+                Vector2::zeros(),
+            )
+            .unwrap();
+        for _ in 0..60 {
+            f.step(&mut w, Action::from_index(0).unwrap()).unwrap();
+        }
+        assert_eq!(w.robot.y, 200.0);
+    }
+
+    #[test]
+    fn the_nine_actions_are_distinct_and_indexed() {
+        let all = Action::all();
+        for (i, a) in all.iter().enumerate() {
+            assert_eq!(a.index(), i);
+        }
+        assert_eq!(all[4], Action::STOP);
+        assert!(Action::from_index(9).is_none());
+    }
+
+    #[test]
+    fn bad_parameters_are_named() {
+        let mut s = Scene::default();
+        s.sim.dt_s = 0.0;
+        let e = Field::new(&s).unwrap_err().to_string();
+        assert!(e.contains("sim.dt_s"), "{e}");
+        let f = field();
+        let e = f
+            .place(
+                Pose::new(0.0, 100.0, 0.0),
+                Vector2::new(0.0, 1000.0),
+                Vector2::zeros(),
+            )
+            .unwrap_err();
+        assert!(matches!(e, SimError::InvalidStart { .. }));
     }
 }
