@@ -1,17 +1,744 @@
-//! State quantizer (SPEC §8): image features → discrete state.
+//! State quantizer (SPEC §8): image features → one discrete state index.
+//!
+//! Input is [`ImageFeatures`], a plain record that both the colour segmenter
+//! (via the perception module) and the analytic [`oracle_features`] fill; this
+//! module knows nothing of the renderer.
+//!
+//! # Substates
+//!
+//! Angles are image angles θ (rad), counter-clockwise from image-up (= the robot's
+//! heading, SPEC §3), in (−π, π].
+//!
+//! | substate | values | rule (defaults) |
+//! |---|---|---|
+//! | ball direction | `S` sectors (8) | sector `k` covers θ ∈ [k·w − w/2, k·w + w/2), `w = 360°/S`, counting CCW: sector 0 is ahead (±22.5°), 2 left, 4 behind, 6 right |
+//! | ball direction change | none / CCW / CW | Δθ from the previous frame, wrapped to (−π, π]: CCW if > band, CW if < −band |
+//! | ball distance | near / medium / far | image radius `r` < near px / in between / > far px |
+//! | ball distance change | none / nearer / farther | Δr from the previous frame: farther if > band, nearer if < −band |
+//! | goal direction | `S` sectors | as the ball |
+//! | goal distance | near / far | goal `r` ≤ threshold / > threshold |
+//!
+//! Below the horizon a point's image radius grows with its ground distance
+//! (SPEC §3 table), so a larger radius means farther. The change substates
+//! compare with the previous frame; with no previous frame, or the ball not seen
+//! in it, the change is "none".
+//!
+//! # Index layout and counts
+//!
+//! Let `B` = the number of ball substate combinations (`S·3·3·3` = 216 without
+//! attention, `S·3` = 24 with it: the two ball-distance substates are dropped)
+//! and `G = S·2` = 16 goal combinations. The index is dense:
+//!
+//! - `[0, B·G)`: both seen, `ball_code · G + goal_code` (the paper's states);
+//! - `[B·G, B·G + B)`: ball seen, goal not seen, `B·G + ball_code`;
+//! - `[B·G + B, B·G + B + G)`: goal seen, ball not seen;
+//! - `B·G + B + G`: neither seen.
+//!
+//! Totals (`S` = 8): without attention 3456 + 216 + 16 + 1 = **3689**; with
+//! attention 384 + 24 + 16 + 1 = **425**. (The paper prints 320 for the attention
+//! case; the product of its own listed substates is 384, which SPEC §8 follows.)
+//!
+//! `ball_code = ((sector·3 + turn)·3 + distance)·3 + distance_change` without
+//! attention, `sector·3 + turn` with it; `goal_code = sector·2 + distance`; each
+//! enum's value is its declaration order below.
 
+use std::f64::consts::PI;
+
+use nalgebra::{Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
-/// Quantization thresholds.
+use crate::geometry::{OmniCamera, Pose, ray_cylinder};
+use crate::scene::{Scene, SceneError};
+
+/// Quantization thresholds (SPEC §8). Pixel thresholds are radii from the image
+/// centre in the image as perceived; without attention control the focal length
+/// stays at its start value (10 mm), at which the distances quoted hold.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct StateConfig {
-    /// Number of direction sectors (SPEC §8: 8).
+    /// Number of direction sectors for ball and goal, default 8 (45° each,
+    /// SPEC §8), sector 0 centred on image-up (ahead).
     pub sectors: u32,
+    /// Ball is "near" when its image radius is below this (px), default 100:
+    /// ground distance below ≈ 0.84 m at f = 10 mm (SPEC §3: 103.5 px at 1 m).
+    pub ball_near_below_px: f64,
+    /// Ball is "far" when its image radius is above this (px), default 112:
+    /// ground distance above ≈ 1.75 m at f = 10 mm (113.6 px at 2 m).
+    pub ball_far_above_px: f64,
+    /// No-change band of the ball direction (deg, per frame), default 1.0:
+    /// ≈ 1.8 px of arc at r = 105 px, about twice the centroid jitter of a
+    /// small moving blob; a ball crossing at 600 mm/s registers as turning out
+    /// to ≈ 1.1 m (20 mm per frame), and any robot turn (≥ 3.2°/frame with one
+    /// wheel driven) registers.
+    pub ball_turn_band_deg: f64,
+    /// No-change band of the ball image radius (px, per frame), default 0.5:
+    /// above the centroid jitter; a ball rolling straight at the robot at
+    /// 600 mm/s (20 mm per frame) changes r by ≈ 0.7 px/frame at 1 m and
+    /// ≈ 1.7 px/frame at 0.5 m (f = 10 mm), so "nearer" registers inside ≈ 1.1 m.
+    pub ball_radial_band_px: f64,
+    /// Goal is "far" when its image radius measure is above this (px), default
+    /// 103: for the oracle's goal point (bottom of the back wall, see
+    /// [`oracle_features`]) a ground distance above ≈ 1.5 m at f = 10 mm, i.e.
+    /// a robot on the goal axis about 1 m or more out from the goal line.
+    pub goal_far_above_px: f64,
 }
 
 impl Default for StateConfig {
     fn default() -> Self {
-        Self { sectors: 8 }
+        Self {
+            sectors: 8,
+            ball_near_below_px: 100.0,
+            ball_far_above_px: 112.0,
+            ball_turn_band_deg: 1.0,
+            ball_radial_band_px: 0.5,
+            goal_far_above_px: 103.0,
+        }
+    }
+}
+
+/// What can go wrong in the state module.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum StateError {
+    /// A quantizer threshold is impossible.
+    #[error("state parameter `{key}` = {value}: {reason}")]
+    Invalid {
+        key: &'static str,
+        value: String,
+        reason: String,
+    },
+    /// The oracle was asked for an impossible camera (focal length out of range).
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+}
+
+fn invalid(
+    key: &'static str,
+    value: impl std::fmt::Display,
+    reason: impl Into<String>,
+) -> StateError {
+    StateError::Invalid {
+        key,
+        value: value.to_string(),
+        reason: reason.into(),
+    }
+}
+
+impl StateConfig {
+    /// Checks the thresholds.
+    pub fn validate(&self) -> Result<(), StateError> {
+        if !(1..=360).contains(&self.sectors) {
+            return Err(invalid("state.sectors", self.sectors, "must be in 1..=360"));
+        }
+        for (key, v) in [
+            ("state.ball_near_below_px", self.ball_near_below_px),
+            ("state.ball_far_above_px", self.ball_far_above_px),
+            ("state.ball_turn_band_deg", self.ball_turn_band_deg),
+            ("state.ball_radial_band_px", self.ball_radial_band_px),
+            ("state.goal_far_above_px", self.goal_far_above_px),
+        ] {
+            if !v.is_finite() || v < 0.0 {
+                return Err(invalid(key, v, "must be a finite number ≥ 0"));
+            }
+        }
+        if self.ball_near_below_px > self.ball_far_above_px {
+            return Err(invalid(
+                "state.ball_near_below_px",
+                self.ball_near_below_px,
+                format!(
+                    "greater than state.ball_far_above_px = {}",
+                    self.ball_far_above_px
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Number of states (see the module doc): 3689 without attention, 425 with
+    /// it, at 8 sectors.
+    pub fn num_states(&self, attention: bool) -> usize {
+        let (b, g) = self.counts(attention);
+        b * g + b + g + 1
+    }
+
+    /// Ball and goal substate combinations `(B, G)`.
+    fn counts(&self, attention: bool) -> (usize, usize) {
+        let s = self.sectors as usize;
+        let b = if attention { s * 3 } else { s * 27 };
+        (b, s * 2)
+    }
+}
+
+/// The paper's state count without attention control (both seen, 8 sectors).
+pub const PAPER_STATES: usize = 3456;
+/// The paper's substate product with attention control (both seen, 8 sectors).
+pub const PAPER_STATES_ATTENTION: usize = 384;
+
+/// An image position in polar form about the image centre.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Polar {
+    /// Distance from the image centre (px).
+    pub r_px: f64,
+    /// Image angle (rad), CCW from image-up, in (−π, π].
+    pub theta_rad: f64,
+}
+
+/// Where the goal is seen.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct GoalPolar {
+    /// The goal's image radius measure (px): from the segmenter, the radius of
+    /// the blue region's centroid or its nearest part; from the oracle, the
+    /// radius of the bottom of the back wall's middle. Grows with distance.
+    pub r_px: f64,
+    /// Image angle of the goal (rad), CCW from image-up, in (−π, π].
+    pub theta_rad: f64,
+}
+
+/// The image features the state is read from, one frame.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ImageFeatures {
+    /// The ball (red blob), `None` when not seen.
+    pub ball: Option<Polar>,
+    /// The goal (blue blob), `None` when not seen.
+    pub goal: Option<GoalPolar>,
+}
+
+/// Change of the ball direction since the previous frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Turn {
+    None,
+    /// Counter-clockwise in the image (θ grew).
+    Ccw,
+    /// Clockwise in the image (θ shrank).
+    Cw,
+}
+
+/// Ball distance class by image radius.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum BallDistance {
+    Near,
+    Medium,
+    Far,
+}
+
+/// Change of the ball image radius since the previous frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum RadialChange {
+    None,
+    /// Radius shrank: the ball came nearer.
+    Nearer,
+    /// Radius grew: the ball went farther.
+    Farther,
+}
+
+/// Goal distance class by image radius.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum GoalDistance {
+    Near,
+    Far,
+}
+
+/// Ball substates; `distance` is `None` in attention mode.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct BallState {
+    /// Direction sector, `0..sectors`.
+    pub sector: u32,
+    pub turn: Turn,
+    /// Distance and its change, without attention control only.
+    pub distance: Option<(BallDistance, RadialChange)>,
+}
+
+/// Goal substates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct GoalState {
+    /// Direction sector, `0..sectors`.
+    pub sector: u32,
+    pub distance: GoalDistance,
+}
+
+/// A decoded state: `None` for an object not seen.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct State {
+    pub ball: Option<BallState>,
+    pub goal: Option<GoalState>,
+}
+
+/// The quantizer: thresholds plus the attention flag.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Quantizer {
+    config: StateConfig,
+    attention: bool,
+}
+
+/// Wraps an angle (rad) into (−π, π].
+fn wrap_pi(a: f64) -> f64 {
+    let w = a.rem_euclid(2.0 * PI);
+    if w > PI { w - 2.0 * PI } else { w }
+}
+
+impl Quantizer {
+    /// A quantizer for the given thresholds; `attention` drops the ball-distance
+    /// substates.
+    pub fn new(config: &StateConfig, attention: bool) -> Result<Self, StateError> {
+        config.validate()?;
+        Ok(Self {
+            config: config.clone(),
+            attention,
+        })
+    }
+
+    /// Whether this quantizer is for attention control.
+    pub fn attention(&self) -> bool {
+        self.attention
+    }
+
+    /// Number of states; every index of [`Quantizer::quantize`] is below it.
+    pub fn num_states(&self) -> usize {
+        self.config.num_states(self.attention)
+    }
+
+    /// Direction sector of an image angle θ (rad): sector `k` covers
+    /// [k·w − w/2, k·w + w/2), `w = 2π/sectors`, counted CCW from image-up.
+    pub fn sector(&self, theta_rad: f64) -> u32 {
+        let s = self.config.sectors;
+        let w = 2.0 * PI / s as f64;
+        let k = ((theta_rad + w / 2.0).rem_euclid(2.0 * PI) / w).floor() as u32;
+        k.min(s - 1) // rem_euclid can round up to exactly 2π
+    }
+
+    /// The substates of the current frame, given the previous frame's features
+    /// (`None` on the first frame of a trial).
+    pub fn classify(&self, cur: &ImageFeatures, prev: Option<&ImageFeatures>) -> State {
+        let c = &self.config;
+        let prev_ball = prev.and_then(|p| p.ball);
+        let ball = cur.ball.map(|b| {
+            let turn = match prev_ball {
+                Some(p) => {
+                    let d = wrap_pi(b.theta_rad - p.theta_rad);
+                    let band = c.ball_turn_band_deg.to_radians();
+                    if d > band {
+                        Turn::Ccw
+                    } else if d < -band {
+                        Turn::Cw
+                    } else {
+                        Turn::None
+                    }
+                }
+                None => Turn::None,
+            };
+            let distance = (!self.attention).then(|| {
+                let dist = if b.r_px < c.ball_near_below_px {
+                    BallDistance::Near
+                } else if b.r_px > c.ball_far_above_px {
+                    BallDistance::Far
+                } else {
+                    BallDistance::Medium
+                };
+                let change = match prev_ball {
+                    Some(p) if b.r_px - p.r_px > c.ball_radial_band_px => RadialChange::Farther,
+                    Some(p) if b.r_px - p.r_px < -c.ball_radial_band_px => RadialChange::Nearer,
+                    _ => RadialChange::None,
+                };
+                (dist, change)
+            });
+            BallState {
+                sector: self.sector(b.theta_rad),
+                turn,
+                distance,
+            }
+        });
+        let goal = cur.goal.map(|g| GoalState {
+            sector: self.sector(g.theta_rad),
+            distance: if g.r_px > c.goal_far_above_px {
+                GoalDistance::Far
+            } else {
+                GoalDistance::Near
+            },
+        });
+        State { ball, goal }
+    }
+
+    /// The dense state index of the current frame (see the module doc).
+    pub fn quantize(&self, cur: &ImageFeatures, prev: Option<&ImageFeatures>) -> usize {
+        self.encode(&self.classify(cur, prev))
+            .expect("classify yields substates in range")
+    }
+
+    /// Index of a state; `None` if a sector is out of range or the ball-distance
+    /// substates do not match the attention mode.
+    pub fn encode(&self, st: &State) -> Option<usize> {
+        let s = self.config.sectors;
+        let (b_n, g_n) = self.config.counts(self.attention);
+        let ball = match st.ball {
+            None => None,
+            Some(b) => {
+                if b.sector >= s {
+                    return None;
+                }
+                let turn = b.turn as usize;
+                let base = b.sector as usize * 3 + turn;
+                match (self.attention, b.distance) {
+                    (true, None) => Some(base),
+                    (false, Some((d, ch))) => Some((base * 3 + d as usize) * 3 + ch as usize),
+                    _ => return None,
+                }
+            }
+        };
+        let goal = match st.goal {
+            None => None,
+            Some(g) if g.sector < s => Some(g.sector as usize * 2 + g.distance as usize),
+            Some(_) => return None,
+        };
+        Some(match (ball, goal) {
+            (Some(b), Some(g)) => b * g_n + g,
+            (Some(b), None) => b_n * g_n + b,
+            (None, Some(g)) => b_n * g_n + b_n + g,
+            (None, None) => b_n * g_n + b_n + g_n,
+        })
+    }
+
+    /// The state of an index, for debugging; `None` if out of range.
+    pub fn decode(&self, index: usize) -> Option<State> {
+        let (b_n, g_n) = self.config.counts(self.attention);
+        let both = b_n * g_n;
+        let (ball, goal) = if index < both {
+            (Some(index / g_n), Some(index % g_n))
+        } else if index < both + b_n {
+            (Some(index - both), None)
+        } else if index < both + b_n + g_n {
+            (None, Some(index - both - b_n))
+        } else if index == both + b_n + g_n {
+            (None, None)
+        } else {
+            return None;
+        };
+        const TURNS: [Turn; 3] = [Turn::None, Turn::Ccw, Turn::Cw];
+        const DISTS: [BallDistance; 3] =
+            [BallDistance::Near, BallDistance::Medium, BallDistance::Far];
+        const CHANGES: [RadialChange; 3] = [
+            RadialChange::None,
+            RadialChange::Nearer,
+            RadialChange::Farther,
+        ];
+        let ball = ball.map(|code| {
+            let (base, distance) = if self.attention {
+                (code, None)
+            } else {
+                (code / 9, Some((DISTS[code / 3 % 3], CHANGES[code % 3])))
+            };
+            BallState {
+                sector: (base / 3) as u32,
+                turn: TURNS[base % 3],
+                distance,
+            }
+        });
+        let goal = goal.map(|code| GoalState {
+            sector: (code / 2) as u32,
+            distance: if code % 2 == 1 {
+                GoalDistance::Far
+            } else {
+                GoalDistance::Near
+            },
+        });
+        Some(State { ball, goal })
+    }
+}
+
+/// Analytic image features (the oracle) of a robot at `pose` (mm, rad) with the
+/// ball centre at `ball` (mm, floor plane), at focal length `focal_mm` (mm,
+/// checked against the zoom range).
+///
+/// Both objects are reduced to one point projected with
+/// [`OmniCamera::project_world`] (paper eq. 1):
+/// - ball: its centre, at height `ball.radius_mm`;
+/// - goal: the bottom of the back wall at its middle, `(0, −goal.depth_mm, 0)`,
+///   the lowest blue point on the goal's axis. A floor-level point is used, not
+///   the mouth centre at mid-height, because a point near the mirror's height
+///   stays near the horizon radius at every distance, while a floor point's
+///   radius grows with distance like the ball's (SPEC §3 table).
+///
+/// A point is "not seen" if eq. 1 has no image for it, it falls outside the
+/// image frame or outside the mirror rim, or the ray from the mirror focus to
+/// it meets the robot body first ([`ray_cylinder`]). Occlusion of the goal
+/// point by the goal's own walls or the ball, and of the ball by the goal, is
+/// not modelled: the segmenter sees a part of a blob where the oracle's single
+/// point may be hidden.
+pub fn oracle_features(
+    scene: &Scene,
+    pose: &Pose,
+    ball: Vector2<f64>,
+    focal_mm: f64,
+) -> Result<ImageFeatures, StateError> {
+    let cam = scene.camera_at(focal_mm)?;
+    let see = |p: Vector3<f64>| visible(scene, &cam, pose, p);
+    let ball_pt = Vector3::new(ball.x, ball.y, scene.ball.radius_mm);
+    let goal_pt = Vector3::new(0.0, -scene.goal.depth_mm, 0.0);
+    Ok(ImageFeatures {
+        ball: see(ball_pt).map(|(r_px, theta_rad)| Polar { r_px, theta_rad }),
+        goal: see(goal_pt).map(|(r_px, theta_rad)| GoalPolar { r_px, theta_rad }),
+    })
+}
+
+/// `(r_px, θ)` of a world point (mm) if the camera sees it.
+fn visible(scene: &Scene, cam: &OmniCamera, pose: &Pose, p: Vector3<f64>) -> Option<(f64, f64)> {
+    let ip = cam.project_world(pose, p)?;
+    let s = &cam.sensor;
+    if !ip.within_rim || !ip.in_frame(s.width, s.height) {
+        return None;
+    }
+    let o = cam.focus_world(pose);
+    let to = p - o;
+    let dist = to.norm();
+    let axis = Vector2::new(pose.x, pose.y);
+    if let Some(t) = ray_cylinder(
+        o,
+        to / dist,
+        axis,
+        scene.robot.radius_mm,
+        scene.robot.height_mm,
+    ) {
+        if t < dist {
+            return None;
+        }
+    }
+    Some((ip.r_px, ip.theta))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn q(attention: bool) -> Quantizer {
+        Quantizer::new(&StateConfig::default(), attention).unwrap()
+    }
+
+    fn feat(ball: Option<(f64, f64)>, goal: Option<(f64, f64)>) -> ImageFeatures {
+        ImageFeatures {
+            ball: ball.map(|(r_px, t)| Polar {
+                r_px,
+                theta_rad: t.to_radians(),
+            }),
+            goal: goal.map(|(r_px, t)| GoalPolar {
+                r_px,
+                theta_rad: t.to_radians(),
+            }),
+        }
+    }
+
+    #[test]
+    fn state_counts() {
+        let c = StateConfig::default();
+        let (b, g) = c.counts(false);
+        assert_eq!(b * g, PAPER_STATES);
+        assert_eq!(c.num_states(false), 3456 + 216 + 16 + 1);
+        assert_eq!(c.num_states(false), 3689);
+        let (b, g) = c.counts(true);
+        assert_eq!(b * g, PAPER_STATES_ATTENTION);
+        assert_eq!(c.num_states(true), 384 + 24 + 16 + 1);
+        assert_eq!(q(true).num_states(), 425);
+    }
+
+    #[test]
+    fn sector_boundaries() {
+        let q = q(false);
+        let e = 1e-9;
+        let h = 22.5f64.to_radians();
+        assert_eq!(q.sector(0.0), 0);
+        assert_eq!(q.sector(h - e), 0);
+        assert_eq!(q.sector(h + e), 1);
+        assert_eq!(q.sector(-h + e), 0);
+        assert_eq!(q.sector(-h - e), 7);
+        assert_eq!(q.sector(PI / 2.0), 2); // left
+        assert_eq!(q.sector(-PI / 2.0), 6); // right
+        // Wrap at ±180°: both sides are sector 4 (behind, 157.5°..202.5°).
+        assert_eq!(q.sector(PI), 4);
+        assert_eq!(q.sector(-PI + e), 4);
+        assert_eq!(q.sector(PI - e), 4);
+        assert_eq!(q.sector((157.5f64).to_radians() - e), 3);
+        assert_eq!(q.sector((157.5f64).to_radians() + e), 4);
+        assert_eq!(q.sector((-157.5f64).to_radians() + e), 5);
+        // Out-of-range inputs wrap.
+        assert_eq!(q.sector(2.0 * PI + 0.1), 0);
+    }
+
+    #[test]
+    fn every_substate_changes_the_index() {
+        let q = q(false);
+        let prev = feat(Some((105.0, 10.0)), Some((90.0, 170.0)));
+        let base = feat(Some((105.0, 10.0)), Some((90.0, 170.0)));
+        let i0 = q.quantize(&base, Some(&prev));
+        let variants = [
+            feat(Some((105.0, 50.0)), Some((90.0, 170.0))), // ball sector (and turn)
+            feat(Some((105.0, 12.0)), Some((90.0, 170.0))), // ball turn CCW only
+            feat(Some((105.0, 8.0)), Some((90.0, 170.0))),  // ball turn CW only
+            feat(Some((95.0, 10.0)), Some((90.0, 170.0))),  // near (and nearer)
+            feat(Some((105.3, 10.0)), Some((90.0, 170.0))), // no change: same index
+            feat(Some((106.0, 10.0)), Some((90.0, 170.0))), // farther only
+            feat(Some((105.0, 10.0)), Some((90.0, -100.0))), // goal sector
+            feat(Some((105.0, 10.0)), Some((110.0, 170.0))), // goal far
+            feat(None, Some((90.0, 170.0))),
+            feat(Some((105.0, 10.0)), None),
+            feat(None, None),
+        ];
+        for (k, v) in variants.iter().enumerate() {
+            let i = q.quantize(v, Some(&prev));
+            if k == 4 {
+                assert_eq!(i, i0, "within the bands");
+            } else {
+                assert_ne!(i, i0, "variant {k}");
+            }
+        }
+        // Medium vs far, with no previous frame.
+        let a = q.quantize(&feat(Some((105.0, 0.0)), None), None);
+        let b = q.quantize(&feat(Some((115.0, 0.0)), None), None);
+        assert_ne!(a, b);
+        // Attention ignores the ball radius.
+        let qa = super::tests::q(true);
+        assert_eq!(
+            qa.quantize(&base, Some(&prev)),
+            qa.quantize(&variants[3], Some(&prev))
+        );
+    }
+
+    #[test]
+    fn turn_wraps_across_180_degrees() {
+        let q = q(false);
+        let prev = feat(Some((105.0, 179.0)), None);
+        let cur = feat(Some((105.0, -179.0)), None); // +2° CCW across the seam
+        let st = q.classify(&cur, Some(&prev));
+        assert_eq!(st.ball.unwrap().turn, Turn::Ccw);
+        let st = q.classify(&prev, Some(&cur));
+        assert_eq!(st.ball.unwrap().turn, Turn::Cw);
+    }
+
+    fn all_states(q: &Quantizer, attention: bool) -> Vec<State> {
+        let s = StateConfig::default().sectors;
+        let mut balls = vec![None];
+        for sector in 0..s {
+            for turn in [Turn::None, Turn::Ccw, Turn::Cw] {
+                if attention {
+                    balls.push(Some(BallState {
+                        sector,
+                        turn,
+                        distance: None,
+                    }));
+                } else {
+                    for d in [BallDistance::Near, BallDistance::Medium, BallDistance::Far] {
+                        for ch in [
+                            RadialChange::None,
+                            RadialChange::Nearer,
+                            RadialChange::Farther,
+                        ] {
+                            balls.push(Some(BallState {
+                                sector,
+                                turn,
+                                distance: Some((d, ch)),
+                            }));
+                        }
+                    }
+                }
+            }
+        }
+        let mut goals = vec![None];
+        for sector in 0..s {
+            for distance in [GoalDistance::Near, GoalDistance::Far] {
+                goals.push(Some(GoalState { sector, distance }));
+            }
+        }
+        let _ = q;
+        let mut out = Vec::new();
+        for b in &balls {
+            for g in &goals {
+                out.push(State { ball: *b, goal: *g });
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn encoding_is_a_bijection() {
+        for attention in [false, true] {
+            let q = q(attention);
+            let states = all_states(&q, attention);
+            assert_eq!(states.len(), q.num_states());
+            let mut seen = vec![false; q.num_states()];
+            for st in &states {
+                let i = q.encode(st).unwrap();
+                assert!(i < q.num_states());
+                assert!(!seen[i], "duplicate index {i} for {st:?}");
+                seen[i] = true;
+                assert_eq!(q.decode(i), Some(*st));
+            }
+            assert!(seen.iter().all(|&b| b));
+            assert!(q.decode(q.num_states()).is_none());
+            // The paper's states come first.
+            let both = q.encode(&states[states.len() - 1]).unwrap();
+            let paper = if attention {
+                PAPER_STATES_ATTENTION
+            } else {
+                PAPER_STATES
+            };
+            assert_eq!(both, paper - 1);
+        }
+        // Mismatched attention is rejected.
+        let st = State {
+            ball: Some(BallState {
+                sector: 0,
+                turn: Turn::None,
+                distance: None,
+            }),
+            goal: None,
+        };
+        assert!(q(false).encode(&st).is_none());
+    }
+
+    #[test]
+    fn bad_thresholds_are_named() {
+        let c = StateConfig {
+            ball_near_below_px: 120.0,
+            ..StateConfig::default()
+        };
+        let e = Quantizer::new(&c, false).unwrap_err().to_string();
+        assert!(e.contains("state.ball_near_below_px"), "{e}");
+    }
+
+    #[test]
+    fn oracle_matches_the_spec_table_and_orientation() {
+        let scene = Scene::default();
+        let pose = Pose::new(0.0, 1000.0, PI / 2.0); // facing +y, away from the goal
+        // Ball 1 m ahead: SPEC §3 table 103.5 px; image-up (θ = 0).
+        let f = oracle_features(&scene, &pose, Vector2::new(0.0, 2000.0), 10.0).unwrap();
+        let b = f.ball.unwrap();
+        assert!((b.r_px - 103.5).abs() < 0.05, "{b:?}"); // table rounded to 0.1 px
+        assert!(b.theta_rad.abs() < 1e-12);
+        // Goal behind (θ = π), bottom of the back wall at 1450 mm.
+        let g = f.goal.unwrap();
+        assert!((g.theta_rad.abs() - PI).abs() < 1e-12);
+        assert!(g.r_px > 100.0 && g.r_px < 104.0, "{g:?}");
+        // Ball 2 m to the left: 113.6 px at θ = +90°.
+        let f = oracle_features(&scene, &pose, Vector2::new(-2000.0, 1000.0), 10.0).unwrap();
+        let b = f.ball.unwrap();
+        assert!((b.r_px - 113.6).abs() < 0.05 && (b.theta_rad - PI / 2.0).abs() < 1e-12);
+        let q = q(false);
+        let st = q.classify(&f, None);
+        assert_eq!(st.ball.unwrap().sector, 2);
+        assert_eq!(st.ball.unwrap().distance.unwrap().0, BallDistance::Far);
+        assert_eq!(st.goal.unwrap().sector, 4);
+    }
+
+    #[test]
+    fn oracle_hides_and_frames() {
+        let scene = Scene::default();
+        let pose = Pose::new(0.0, 1000.0, 0.0);
+        // A ball centre at 250 mm is hidden by the body (ray from F_m at 287 mm
+        // height meets the top cap, z = 150, within 200 mm up to ≈ 273 mm).
+        let f = oracle_features(&scene, &pose, Vector2::new(250.0, 1000.0), 10.0).unwrap();
+        assert!(f.ball.is_none());
+        let f = oracle_features(&scene, &pose, Vector2::new(300.0, 1000.0), 10.0).unwrap();
+        assert!(f.ball.is_some());
+        // At f = 40 mm a ball 2 m away lands at ≈ 454 px: out of the frame.
+        let f = oracle_features(&scene, &pose, Vector2::new(0.0, 3000.0), 40.0).unwrap();
+        assert!(f.ball.is_none());
+        assert!(oracle_features(&scene, &pose, Vector2::new(0.0, 3000.0), 41.0).is_err());
     }
 }
