@@ -1,15 +1,65 @@
-//! Tabular Q-learning (SPEC §9).
+//! Tabular Q-learning (SPEC §9): a Q-table, ε-greedy selection, the one-step
+//! update, an [`Agent`] that holds actions until the state changes, and an
+//! atomic save/load of the table.
+//!
+//! Randomness only enters through the rng passed to each call.
+//!
+//! # File format (version 1)
+//!
+//! ```text
+//! omni-keeper q-table v1\n                      magic line
+//! {"n_states":3689,"n_actions":9,...}\n         one-line JSON header
+//! n_states · n_actions little-endian f64         values, row-major by state
+//! ```
+//!
+//! The header holds `n_states`, `n_actions`, `attention` (which state space the
+//! table is for), `trials` (how many it was trained on), the [`LearnConfig`]
+//! and `checksum`, the FNV-1a 64-bit hash of the value bytes as 16 hex digits.
+//! Values are stored as raw bits, so a reload is exact. A file is written to a
+//! temporary file beside the target, synced, then renamed over it, so a reader
+//! never sees half a table.
 
+use std::io::Write;
+use std::path::Path;
+
+use rand::Rng;
 use serde::{Deserialize, Serialize};
 
-/// Learning parameters.
+/// Number of actions of the learner; equal to [`crate::sim::NUM_ACTIONS`].
+pub const N_ACTIONS: usize = 9;
+
+/// How often the learner decides.
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum DecisionMode {
+    /// An action is held until the quantized state changes (or the trial
+    /// ends); one update and one discount per decision (the 1996 work's remedy
+    /// for state–action deviation). The default.
+    #[default]
+    Hold,
+    /// A decision and an update every frame.
+    PerFrame,
+}
+
+/// Learning parameters (SPEC §9). Dimensionless unless stated.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct LearnConfig {
-    /// Learning rate α.
+    /// Learning rate α, default 0.25.
     pub alpha: f64,
-    /// Discount γ per decision.
+    /// Discount γ per decision, default 0.99.
     pub gamma: f64,
+    /// Exploration rate ε at the first trial, default 0.3.
+    pub epsilon_start: f64,
+    /// Exploration rate ε after the decay, default 0.02.
+    pub epsilon_end: f64,
+    /// Fraction of the trials over which ε falls linearly from start to end,
+    /// default 0.6.
+    pub epsilon_decay_fraction: f64,
+    /// Initial value of every Q entry, default 0.
+    pub q_init: f64,
+    /// Decision mode, default `hold`.
+    pub decision: DecisionMode,
 }
 
 impl Default for LearnConfig {
@@ -17,6 +67,694 @@ impl Default for LearnConfig {
         Self {
             alpha: 0.25,
             gamma: 0.99,
+            epsilon_start: 0.3,
+            epsilon_end: 0.02,
+            epsilon_decay_fraction: 0.6,
+            q_init: 0.0,
+            decision: DecisionMode::Hold,
         }
+    }
+}
+
+/// What can go wrong in learning and with Q-table files.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum LearnError {
+    /// A learning parameter is out of range.
+    #[error("learning parameter `{key}` = {value}: {reason}")]
+    Invalid {
+        key: &'static str,
+        value: String,
+        reason: String,
+    },
+    /// The Q-table file does not exist.
+    #[error("Q-table file {path} not found")]
+    Missing { path: String },
+    /// Reading or writing the file failed.
+    #[error("Q-table file {path}: {source}")]
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
+    /// The file does not start with the magic line.
+    #[error("{path} is not an omni-keeper Q-table (first line {found:?})")]
+    BadMagic { path: String, found: String },
+    /// The header line is missing or not valid.
+    #[error("Q-table file {path}: bad header: {message}")]
+    BadHeader { path: String, message: String },
+    /// The value block is not `n_states · n_actions · 8` bytes long.
+    #[error(
+        "Q-table file {path}: {found} value bytes, header says {expected} ({n_states} states × {n_actions} actions × 8)"
+    )]
+    WrongSize {
+        path: String,
+        expected: u64,
+        found: u64,
+        n_states: usize,
+        n_actions: usize,
+    },
+    /// The values do not match the header's checksum, or one is not finite.
+    #[error("Q-table file {path} is corrupt: {message}")]
+    Corrupt { path: String, message: String },
+    /// A table does not fit the state space it is used with.
+    #[error(
+        "Q-table has {found_states} states × {found_actions} actions, expected {expected_states} × {expected_actions}"
+    )]
+    Shape {
+        expected_states: usize,
+        expected_actions: usize,
+        found_states: usize,
+        found_actions: usize,
+    },
+}
+
+fn invalid(key: &'static str, value: f64, reason: &str) -> LearnError {
+    LearnError::Invalid {
+        key,
+        value: value.to_string(),
+        reason: reason.to_string(),
+    }
+}
+
+impl LearnConfig {
+    /// Checks every parameter.
+    pub fn validate(&self) -> Result<(), LearnError> {
+        if !(self.alpha.is_finite() && self.alpha > 0.0 && self.alpha <= 1.0) {
+            return Err(invalid("learning.alpha", self.alpha, "must be in (0, 1]"));
+        }
+        for (key, v) in [
+            ("learning.gamma", self.gamma),
+            ("learning.epsilon_start", self.epsilon_start),
+            ("learning.epsilon_end", self.epsilon_end),
+            (
+                "learning.epsilon_decay_fraction",
+                self.epsilon_decay_fraction,
+            ),
+        ] {
+            if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
+                return Err(invalid(key, v, "must be in [0, 1]"));
+            }
+        }
+        if !self.q_init.is_finite() {
+            return Err(invalid("learning.q_init", self.q_init, "must be finite"));
+        }
+        Ok(())
+    }
+
+    /// ε for trial `trial` (0-based) of `total` trials: linear from
+    /// `epsilon_start` at trial 0 to `epsilon_end` at
+    /// `epsilon_decay_fraction · total`, constant after.
+    pub fn epsilon(&self, trial: u64, total: u64) -> f64 {
+        let progress = if total == 0 {
+            1.0
+        } else {
+            trial as f64 / total as f64
+        };
+        let k = if self.epsilon_decay_fraction <= 0.0 {
+            1.0
+        } else {
+            (progress / self.epsilon_decay_fraction).min(1.0)
+        };
+        self.epsilon_start + (self.epsilon_end - self.epsilon_start) * k
+    }
+}
+
+/// The action-value table, `values[s · n_actions + a]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct QTable {
+    pub n_states: usize,
+    pub n_actions: usize,
+    pub values: Vec<f64>,
+}
+
+impl QTable {
+    /// A table with every entry `init`.
+    pub fn new(n_states: usize, n_actions: usize, init: f64) -> Self {
+        Self {
+            n_states,
+            n_actions,
+            values: vec![init; n_states * n_actions],
+        }
+    }
+
+    /// The action values of state `s`. Panics if `s` is out of range.
+    pub fn row(&self, s: usize) -> &[f64] {
+        assert!(s < self.n_states, "state {s} ≥ {}", self.n_states);
+        &self.values[s * self.n_actions..(s + 1) * self.n_actions]
+    }
+
+    /// `Q(s, a)`.
+    pub fn q(&self, s: usize, a: usize) -> f64 {
+        self.row(s)[a]
+    }
+
+    /// `max_a Q(s, a)`.
+    pub fn max_q(&self, s: usize) -> f64 {
+        self.row(s)
+            .iter()
+            .copied()
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    /// The greedy action, ties broken by the lowest index (deterministic: for
+    /// evaluation and reports).
+    pub fn greedy(&self, s: usize) -> usize {
+        let row = self.row(s);
+        let m = self.max_q(s);
+        row.iter().position(|&v| v == m).unwrap_or(0)
+    }
+
+    /// A greedy action with ties broken uniformly at random through `rng` (one
+    /// draw when several actions tie, none otherwise). Used while learning, so
+    /// an untried state does not always start with action 0.
+    pub fn greedy_random_tie<R: Rng + ?Sized>(&self, s: usize, rng: &mut R) -> usize {
+        let row = self.row(s);
+        let m = self.max_q(s);
+        let ties = row.iter().filter(|&&v| v == m).count();
+        if ties <= 1 {
+            return self.greedy(s);
+        }
+        let k = rng.random_range(0..ties);
+        row.iter()
+            .enumerate()
+            .filter(|&(_, &v)| v == m)
+            .nth(k)
+            .map_or(0, |(i, _)| i)
+    }
+
+    /// ε-greedy: one uniform draw `u`; if `u < ε` a uniform random action,
+    /// else [`QTable::greedy_random_tie`].
+    pub fn select<R: Rng + ?Sized>(&self, s: usize, epsilon: f64, rng: &mut R) -> usize {
+        if rng.random::<f64>() < epsilon {
+            rng.random_range(0..self.n_actions)
+        } else {
+            self.greedy_random_tie(s, rng)
+        }
+    }
+
+    /// One-step Q-learning:
+    /// `Q(s,a) ← Q(s,a) + α (r + γ max_a' Q(s',a') − Q(s,a))`, with no bootstrap
+    /// term when `next` is `None` (the trial ended, `done`). Returns the TD error.
+    pub fn update(
+        &mut self,
+        s: usize,
+        a: usize,
+        reward: f64,
+        next: Option<usize>,
+        alpha: f64,
+        gamma: f64,
+    ) -> f64 {
+        let target = reward + next.map_or(0.0, |s2| gamma * self.max_q(s2));
+        assert!(a < self.n_actions, "action {a} ≥ {}", self.n_actions);
+        let i = s * self.n_actions + a;
+        let td = target - self.row(s)[a];
+        self.values[i] += alpha * td;
+        td
+    }
+
+    /// Checks that the table fits a state space of `n_states` × `n_actions`.
+    pub fn check_shape(&self, n_states: usize, n_actions: usize) -> Result<(), LearnError> {
+        if self.n_states == n_states && self.n_actions == n_actions {
+            Ok(())
+        } else {
+            Err(LearnError::Shape {
+                expected_states: n_states,
+                expected_actions: n_actions,
+                found_states: self.n_states,
+                found_actions: self.n_actions,
+            })
+        }
+    }
+}
+
+/// What a saved table was trained for, stored in its header.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct QMeta {
+    /// Whether the table is for the attention-control state space.
+    pub attention: bool,
+    /// Trials it was trained on.
+    pub trials: u64,
+    /// The learning parameters used.
+    pub config: LearnConfig,
+}
+
+/// The magic first line of a Q-table file (without its newline).
+pub const Q_MAGIC: &str = "omni-keeper q-table v1";
+
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Header {
+    n_states: usize,
+    n_actions: usize,
+    #[serde(flatten)]
+    meta: QMeta,
+    checksum: String,
+}
+
+/// FNV-1a, 64 bit.
+fn fnv1a64(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in bytes {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
+/// Writes `table` and `meta` to `path` atomically (format in the module doc).
+pub fn save_q(path: &Path, table: &QTable, meta: &QMeta) -> Result<(), LearnError> {
+    let io = |source| LearnError::Io {
+        path: path.display().to_string(),
+        source,
+    };
+    let mut values = Vec::with_capacity(table.values.len() * 8);
+    for v in &table.values {
+        values.extend_from_slice(&v.to_le_bytes());
+    }
+    let header = Header {
+        n_states: table.n_states,
+        n_actions: table.n_actions,
+        meta: meta.clone(),
+        checksum: format!("{:016x}", fnv1a64(&values)),
+    };
+    let json = serde_json::to_string(&header).expect("header serializes");
+    let name = path
+        .file_name()
+        .ok_or_else(|| io(std::io::Error::other("path has no file name")))?;
+    let tmp = path.with_file_name(format!(
+        ".{}.tmp-{}",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
+    let write = || -> std::io::Result<()> {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(Q_MAGIC.as_bytes())?;
+        f.write_all(b"\n")?;
+        f.write_all(json.as_bytes())?;
+        f.write_all(b"\n")?;
+        f.write_all(&values)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    };
+    write().map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        io(e)
+    })
+}
+
+/// Reads a table written by [`save_q`], checking magic, header, size and
+/// checksum.
+pub fn load_q(path: &Path) -> Result<(QTable, QMeta), LearnError> {
+    let p = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|source| {
+        if source.kind() == std::io::ErrorKind::NotFound {
+            LearnError::Missing { path: p.clone() }
+        } else {
+            LearnError::Io {
+                path: p.clone(),
+                source,
+            }
+        }
+    })?;
+    let line_end = |from: usize| {
+        bytes[from..]
+            .iter()
+            .position(|&b| b == b'\n')
+            .map(|i| from + i)
+    };
+    let magic_end = line_end(0).unwrap_or(bytes.len().min(64));
+    if &bytes[..magic_end] != Q_MAGIC.as_bytes() || magic_end == bytes.len() {
+        return Err(LearnError::BadMagic {
+            path: p,
+            found: String::from_utf8_lossy(&bytes[..magic_end.min(64)]).into_owned(),
+        });
+    }
+    let h_start = magic_end + 1;
+    let h_end = line_end(h_start).ok_or_else(|| LearnError::BadHeader {
+        path: p.clone(),
+        message: "no end of header line".into(),
+    })?;
+    let header: Header =
+        serde_json::from_slice(&bytes[h_start..h_end]).map_err(|e| LearnError::BadHeader {
+            path: p.clone(),
+            message: e.to_string(),
+        })?;
+    if header.n_states == 0 || header.n_actions == 0 {
+        return Err(LearnError::BadHeader {
+            path: p,
+            message: format!("{} states × {} actions", header.n_states, header.n_actions),
+        });
+    }
+    let data = &bytes[h_end + 1..];
+    let expected = (header.n_states as u64)
+        .checked_mul(header.n_actions as u64)
+        .and_then(|n| n.checked_mul(8));
+    if expected != Some(data.len() as u64) {
+        return Err(LearnError::WrongSize {
+            path: p,
+            expected: expected.unwrap_or(u64::MAX),
+            found: data.len() as u64,
+            n_states: header.n_states,
+            n_actions: header.n_actions,
+        });
+    }
+    let sum = format!("{:016x}", fnv1a64(data));
+    if sum != header.checksum {
+        return Err(LearnError::Corrupt {
+            path: p,
+            message: format!("checksum {sum}, header says {}", header.checksum),
+        });
+    }
+    let values: Vec<f64> = data
+        .chunks_exact(8)
+        .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
+        .collect();
+    if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+        return Err(LearnError::Corrupt {
+            path: p,
+            message: format!("value {i} is {}", values[i]),
+        });
+    }
+    let table = QTable {
+        n_states: header.n_states,
+        n_actions: header.n_actions,
+        values,
+    };
+    Ok((table, header.meta))
+}
+
+/// The decision being held: its state, action and the reward summed since.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Pending {
+    state: usize,
+    action: usize,
+    reward: f64,
+}
+
+/// A learning agent: the table plus the decision logic of
+/// [`LearnConfig::decision`].
+///
+/// Per frame the caller calls [`Agent::act`] with the frame's state, applies
+/// the action, then [`Agent::observe`] with the step's reward. In `hold` mode
+/// `act` returns the held action while the state is unchanged; when it changes
+/// the held decision `(s, a, R)` is updated towards `R + γ max Q(s')` (R the
+/// undiscounted sum of rewards while held; γ applies once per decision) and a
+/// new action is chosen. In `per_frame` mode every `act` ends the previous
+/// decision. `observe(r, true)` ends the trial: the held decision is updated
+/// with no bootstrap. Every terminal outcome, timeouts included, is treated as
+/// terminal; that is exact for goal, block and out, and an approximation for a
+/// timeout, which the default time limit makes unreachable (see
+/// [`crate::sim::SimConfig::time_limit_s`]).
+#[derive(Debug, Clone)]
+pub struct Agent {
+    pub table: QTable,
+    pub config: LearnConfig,
+    pending: Option<Pending>,
+    updates: u64,
+}
+
+impl Agent {
+    /// An agent with a fresh table of `n_states` × [`N_ACTIONS`] at `q_init`.
+    pub fn new(n_states: usize, config: LearnConfig) -> Result<Self, LearnError> {
+        config.validate()?;
+        let table = QTable::new(n_states, N_ACTIONS, config.q_init);
+        Ok(Self::with_table(table, config))
+    }
+
+    /// An agent continuing from an existing table.
+    pub fn with_table(table: QTable, config: LearnConfig) -> Self {
+        Self {
+            table,
+            config,
+            pending: None,
+            updates: 0,
+        }
+    }
+
+    /// The action for this frame's state `s`, exploring with probability
+    /// `epsilon` (see the type doc for when it learns).
+    pub fn act<R: Rng + ?Sized>(&mut self, s: usize, epsilon: f64, rng: &mut R) -> usize {
+        if let Some(p) = self.pending {
+            if self.config.decision == DecisionMode::Hold && p.state == s {
+                return p.action;
+            }
+            self.learn(p, Some(s));
+        }
+        let action = self.table.select(s, epsilon, rng);
+        self.pending = Some(Pending {
+            state: s,
+            action,
+            reward: 0.0,
+        });
+        action
+    }
+
+    /// The reward of the step just taken; `done` if the trial ended with it.
+    pub fn observe(&mut self, reward: f64, done: bool) {
+        if let Some(p) = self.pending.as_mut() {
+            p.reward += reward;
+            if done {
+                let p = *p;
+                self.learn(p, None);
+                self.pending = None;
+            }
+        }
+    }
+
+    /// Drops a held decision without learning from it (an aborted trial).
+    pub fn abandon_trial(&mut self) {
+        self.pending = None;
+    }
+
+    /// Number of Q updates made so far.
+    pub fn updates(&self) -> u64 {
+        self.updates
+    }
+
+    fn learn(&mut self, p: Pending, next: Option<usize>) {
+        let (alpha, gamma) = (self.config.alpha, self.config.gamma);
+        self.table
+            .update(p.state, p.action, p.reward, next, alpha, gamma);
+        self.updates += 1;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand::rngs::StdRng;
+
+    #[test]
+    fn n_actions_matches_the_sim() {
+        assert_eq!(N_ACTIONS, crate::sim::NUM_ACTIONS);
+    }
+
+    #[test]
+    fn q_update_hand_example() {
+        // Q(0,3) = 0.5; next state 1 has max Q = 0.8 (action 2); r = 0.
+        // target = 0 + 0.99 · 0.8 = 0.792; TD = 0.792 − 0.5 = 0.292;
+        // Q ← 0.5 + 0.25 · 0.292 = 0.573.
+        let mut q = QTable::new(2, 9, 0.0);
+        q.values[3] = 0.5;
+        q.values[9 + 2] = 0.8;
+        q.values[9 + 5] = -0.4;
+        let td = q.update(0, 3, 0.0, Some(1), 0.25, 0.99);
+        assert!((td - 0.292).abs() < 1e-12);
+        assert!((q.q(0, 3) - 0.573).abs() < 1e-12);
+        // Only that entry changed.
+        assert_eq!(q.values.iter().filter(|&&v| v != 0.0).count(), 3);
+    }
+
+    #[test]
+    fn terminal_update_does_not_bootstrap() {
+        // Q(0,0) = 0.5, r = +1, terminal: Q ← 0.5 + 0.25 · (1 − 0.5) = 0.625,
+        // whatever Q of any other state holds.
+        let mut q = QTable::new(2, 9, 0.0);
+        q.values[0] = 0.5;
+        q.values[9..].fill(100.0);
+        q.update(0, 0, 1.0, None, 0.25, 0.99);
+        assert!((q.q(0, 0) - 0.625).abs() < 1e-12);
+        // Goal: from 0, r = −1: Q ← 0 + 0.25 · (−1) = −0.25.
+        q.update(0, 1, -1.0, None, 0.25, 0.99);
+        assert!((q.q(0, 1) + 0.25).abs() < 1e-12);
+    }
+
+    #[test]
+    fn epsilon_schedule() {
+        let c = LearnConfig::default();
+        // 1e-12: f64 rounding of the linear interpolation.
+        assert!((c.epsilon(0, 1000) - 0.3).abs() < 1e-12);
+        assert!((c.epsilon(300, 1000) - 0.16).abs() < 1e-12); // halfway down
+        assert!((c.epsilon(600, 1000) - 0.02).abs() < 1e-12);
+        assert!((c.epsilon(1000, 1000) - 0.02).abs() < 1e-12);
+        assert!((c.epsilon(999, 1000) - 0.02).abs() < 1e-12);
+    }
+
+    #[test]
+    fn epsilon_greedy_explores_at_rate_epsilon() {
+        let mut q = QTable::new(1, 9, 0.0);
+        q.values[5] = 1.0;
+        let mut rng = StdRng::seed_from_u64(3);
+        let n = 10_000;
+        let other = (0..n).filter(|_| q.select(0, 0.3, &mut rng) != 5).count();
+        // Non-greedy picks: ε · 8/9 = 0.2667; sd √(p(1−p)/n) ≈ 0.0044; 5 sd.
+        let share = other as f64 / n as f64;
+        assert!((share - 0.3 * 8.0 / 9.0).abs() < 0.022, "{share}");
+        assert!((0..100).all(|_| q.select(0, 0.0, &mut rng) == 5));
+    }
+
+    #[test]
+    fn ties_break_at_random_while_learning_lowest_for_greedy() {
+        let q = QTable::new(1, 9, 0.0);
+        assert_eq!(q.greedy(0), 0);
+        let mut rng = StdRng::seed_from_u64(5);
+        let mut hits = [0usize; 9];
+        for _ in 0..900 {
+            hits[q.greedy_random_tie(0, &mut rng)] += 1;
+        }
+        assert!(hits.iter().all(|&h| h > 50), "{hits:?}");
+    }
+
+    fn trained_table() -> QTable {
+        let mut rng = StdRng::seed_from_u64(9);
+        let mut q = QTable::new(50, 9, 0.0);
+        for v in q.values.iter_mut() {
+            *v = rng.random_range(-1.0..1.0);
+        }
+        q
+    }
+
+    fn meta() -> QMeta {
+        QMeta {
+            attention: true,
+            trials: 1234,
+            config: LearnConfig::default(),
+        }
+    }
+
+    #[test]
+    fn save_and_reload_is_exact() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("q.bin");
+        let q = trained_table();
+        save_q(&path, &q, &meta()).unwrap();
+        let (back, m) = load_q(&path).unwrap();
+        assert_eq!(back, q);
+        assert_eq!(m, meta());
+        assert!((0..q.n_states).all(|s| back.greedy(s) == q.greedy(s)));
+        // No temporary file left behind.
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+        // Overwrite in place.
+        let q2 = QTable::new(50, 9, 0.5);
+        save_q(&path, &q2, &meta()).unwrap();
+        assert_eq!(load_q(&path).unwrap().0, q2);
+        assert!(back.check_shape(50, 9).is_ok());
+        assert!(matches!(
+            back.check_shape(425, 9),
+            Err(LearnError::Shape { .. })
+        ));
+    }
+
+    #[test]
+    fn bad_files_are_typed_errors() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("q.bin");
+        assert!(matches!(load_q(&path), Err(LearnError::Missing { .. })));
+        save_q(&path, &trained_table(), &meta()).unwrap();
+        let good = std::fs::read(&path).unwrap();
+
+        let bad = dir.path().join("bad.bin");
+        std::fs::write(&bad, &good[..good.len() - 13]).unwrap();
+        let e = load_q(&bad).unwrap_err();
+        assert!(
+            matches!(e, LearnError::WrongSize { found, .. } if found == 50 * 9 * 8 - 13),
+            "{e}"
+        );
+
+        let mut flipped = good.clone();
+        let n = flipped.len();
+        flipped[n - 3] ^= 0x10;
+        std::fs::write(&bad, &flipped).unwrap();
+        assert!(matches!(load_q(&bad), Err(LearnError::Corrupt { .. })));
+
+        std::fs::write(&bad, b"P6\n640 480\n255\n").unwrap();
+        assert!(matches!(load_q(&bad), Err(LearnError::BadMagic { .. })));
+
+        let cut = good.iter().position(|&b| b == b'\n').unwrap() + 20;
+        std::fs::write(&bad, &good[..cut]).unwrap();
+        assert!(matches!(load_q(&bad), Err(LearnError::BadHeader { .. })));
+
+        std::fs::write(&bad, b"").unwrap();
+        assert!(matches!(load_q(&bad), Err(LearnError::BadMagic { .. })));
+    }
+
+    #[test]
+    fn hold_mode_updates_only_on_state_change() {
+        let mut rng = StdRng::seed_from_u64(1);
+        let mut agent = Agent::new(10, LearnConfig::default()).unwrap();
+        let a = agent.act(3, 0.3, &mut rng);
+        agent.observe(0.0, false);
+        for _ in 0..20 {
+            assert_eq!(agent.act(3, 0.3, &mut rng), a, "held");
+            agent.observe(0.0, false);
+        }
+        assert_eq!(agent.updates(), 0);
+        agent.act(4, 0.3, &mut rng);
+        assert_eq!(agent.updates(), 1);
+        agent.observe(0.0, false);
+        agent.act(4, 0.3, &mut rng);
+        assert_eq!(agent.updates(), 1);
+        // The trial ends with a block held from state 4: Q(4, b) = 0.25 · 1.
+        let b = agent.act(4, 0.3, &mut rng);
+        agent.observe(1.0, true);
+        assert_eq!(agent.updates(), 2);
+        assert!((agent.table.q(4, b) - 0.25).abs() < 1e-12);
+        // A new trial starts with no decision held.
+        agent.act(4, 0.3, &mut rng);
+        assert_eq!(agent.updates(), 2);
+    }
+
+    #[test]
+    fn per_frame_mode_updates_every_frame() {
+        let mut rng = StdRng::seed_from_u64(1);
+        let config = LearnConfig {
+            decision: DecisionMode::PerFrame,
+            ..LearnConfig::default()
+        };
+        let mut agent = Agent::new(10, config).unwrap();
+        for _ in 0..5 {
+            agent.act(3, 0.3, &mut rng);
+            agent.observe(0.0, false);
+        }
+        assert_eq!(agent.updates(), 4);
+        agent.observe(-1.0, true);
+        assert_eq!(agent.updates(), 5);
+    }
+
+    #[test]
+    fn hold_sums_rewards_and_discounts_once_per_decision() {
+        // Held decision (s=0, a) ends in state 1 whose max Q is 0.4, after
+        // rewards 0.1 and 0.2 while held: target 0.3 + 0.99·0.4 = 0.696,
+        // Q ← 0 + 0.25 · 0.696 = 0.174.
+        let mut rng = StdRng::seed_from_u64(2);
+        let mut agent = Agent::new(2, LearnConfig::default()).unwrap();
+        agent.table.values[9..].fill(0.4);
+        let a = agent.act(0, 0.0, &mut rng);
+        agent.observe(0.1, false);
+        agent.act(0, 0.0, &mut rng);
+        agent.observe(0.2, false);
+        agent.act(1, 0.0, &mut rng);
+        assert!((agent.table.q(0, a) - 0.174).abs() < 1e-12);
+    }
+
+    #[test]
+    fn bad_config_is_named() {
+        let c = LearnConfig {
+            alpha: 1.5,
+            ..LearnConfig::default()
+        };
+        let e = Agent::new(3, c).unwrap_err().to_string();
+        assert!(e.contains("learning.alpha") && e.contains("1.5"), "{e}");
     }
 }
