@@ -758,3 +758,88 @@ mod tests {
         assert!(e.contains("learning.alpha") && e.contains("1.5"), "{e}");
     }
 }
+
+/// End to end on the CPU: simulation → oracle features → quantizer → agent.
+#[cfg(test)]
+mod oracle_training {
+    use super::*;
+    use crate::scene::Scene;
+    use crate::sim::{Action, Field, Outcome};
+    use crate::state::{Quantizer, oracle_features};
+    use rand::SeedableRng;
+    use rand::rngs::StdRng;
+
+    /// Runs one trial from `seed`'s start at f = 10 mm; `choose` maps a state
+    /// to an action and sees each step's reward and end.
+    fn trial(
+        scene: &Scene,
+        field: &Field,
+        qz: &Quantizer,
+        rng: &mut StdRng,
+        mut choose: impl FnMut(usize, &mut StdRng) -> usize,
+        mut observe: impl FnMut(f64, bool),
+    ) -> Outcome {
+        let mut w = field.reset(rng).unwrap();
+        let mut prev = None;
+        loop {
+            let f = oracle_features(scene, &w.robot, w.ball, 10.0).unwrap();
+            let s = qz.quantize(&f, prev.as_ref());
+            prev = Some(f);
+            let a = choose(s, rng);
+            let st = field.step(&mut w, Action::from_index(a).unwrap()).unwrap();
+            observe(st.reward, st.outcome.is_terminal());
+            if st.outcome.is_terminal() {
+                return st.outcome;
+            }
+        }
+    }
+
+    /// Greedy success rate over fixed evaluation starts (seeds 10⁶ + i).
+    fn success(scene: &Scene, field: &Field, qz: &Quantizer, table: &QTable, n: u64) -> f64 {
+        let blocks = (0..n)
+            .filter(|i| {
+                let mut rng = StdRng::seed_from_u64(1_000_000 + i);
+                let o = trial(
+                    scene,
+                    field,
+                    qz,
+                    &mut rng,
+                    |s, _| table.greedy(s),
+                    |_, _| {},
+                );
+                o == Outcome::Blocked
+            })
+            .count();
+        blocks as f64 / n as f64
+    }
+
+    #[test]
+    fn q_learning_on_oracle_features_beats_the_untrained_policy() {
+        // Measured: 0.188 untrained (all ties → action 0, drive ahead); after
+        // 10 000 hold-mode trials 0.244–0.276 over training seeds 1–5 (0.244 at
+        // this seed, the worst). 500 evaluation starts give a binomial sd of
+        // ≈ 0.02: the 0.04 margin asks for a gain of 2 sd.
+        let scene = Scene::default();
+        let field = Field::new(&scene).unwrap();
+        let qz = Quantizer::new(&scene.state, false).unwrap();
+        let cfg = LearnConfig::default();
+        let mut agent = Agent::new(qz.num_states(), cfg.clone()).unwrap();
+        let before = success(&scene, &field, &qz, &agent.table, 500);
+        let total = 10_000;
+        let mut rng = StdRng::seed_from_u64(5);
+        for t in 0..total {
+            let eps = cfg.epsilon(t, total);
+            let agent = std::cell::RefCell::new(&mut agent);
+            trial(
+                &scene,
+                &field,
+                &qz,
+                &mut rng,
+                |s, rng| agent.borrow_mut().act(s, eps, rng),
+                |r, done| agent.borrow_mut().observe(r, done),
+            );
+        }
+        let after = success(&scene, &field, &qz, &agent.table, 500);
+        assert!(after > before + 0.04, "success {before:.3} → {after:.3}");
+    }
+}
