@@ -182,8 +182,11 @@ impl LearnConfig {
 /// The action-value table, `values[s · n_actions + a]`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct QTable {
+    /// Number of states (rows).
     pub n_states: usize,
+    /// Number of actions (columns).
     pub n_actions: usize,
+    /// `n_states · n_actions` values, row-major by state.
     pub values: Vec<f64>,
 }
 
@@ -467,7 +470,9 @@ struct Pending {
 /// [`crate::sim::SimConfig::time_limit_s`]).
 #[derive(Debug, Clone)]
 pub struct Agent {
+    /// The table being learned.
     pub table: QTable,
+    /// α, γ and the decision mode in use (ε is passed per call).
     pub config: LearnConfig,
     pending: Option<Pending>,
     updates: u64,

@@ -172,7 +172,9 @@ pub const NUM_ACTIONS: usize = 9;
 /// right back) turns clockwise in place, 6 counter-clockwise.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct Action {
+    /// Left wheel command.
     pub left: Wheel,
+    /// Right wheel command.
     pub right: Wheel,
 }
 
@@ -262,6 +264,7 @@ impl World {
 /// The result of one step.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Step {
+    /// How the trial stands after the step.
     pub outcome: Outcome,
     /// [`Outcome::reward`] of this step's outcome.
     pub reward: f64,

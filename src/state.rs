@@ -206,6 +206,7 @@ pub struct ImageFeatures {
 /// Change of the ball direction since the previous frame.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Turn {
+    /// Within the no-change band, or no previous sighting.
     None,
     /// Counter-clockwise in the image (θ grew).
     Ccw,
@@ -216,14 +217,18 @@ pub enum Turn {
 /// Ball distance class by image radius.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum BallDistance {
+    /// `r < ball_near_below_px`.
     Near,
+    /// In between, both thresholds inclusive.
     Medium,
+    /// `r > ball_far_above_px`.
     Far,
 }
 
 /// Change of the ball image radius since the previous frame.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum RadialChange {
+    /// Within the no-change band, or no previous sighting.
     None,
     /// Radius shrank: the ball came nearer.
     Nearer,
@@ -234,7 +239,9 @@ pub enum RadialChange {
 /// Goal distance class by image radius.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum GoalDistance {
+    /// `r ≤ goal_far_above_px`.
     Near,
+    /// `r > goal_far_above_px`.
     Far,
 }
 
@@ -243,6 +250,7 @@ pub enum GoalDistance {
 pub struct BallState {
     /// Direction sector, `0..sectors`.
     pub sector: u32,
+    /// Direction change since the previous frame.
     pub turn: Turn,
     /// Distance and its change, without attention control only.
     pub distance: Option<(BallDistance, RadialChange)>,
@@ -253,13 +261,16 @@ pub struct BallState {
 pub struct GoalState {
     /// Direction sector, `0..sectors`.
     pub sector: u32,
+    /// Distance class.
     pub distance: GoalDistance,
 }
 
 /// A decoded state: `None` for an object not seen.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct State {
+    /// Ball substates, `None` when the ball is not seen.
     pub ball: Option<BallState>,
+    /// Goal substates, `None` when the goal is not seen.
     pub goal: Option<GoalState>,
 }
 
