@@ -6,6 +6,7 @@
 //! [`state`] → [`learn`] agent → action → [`sim`]; [`geometry`] is the analytic
 //! oracle the renderer is tested against, and [`servo`] closes the zoom loop.
 
+pub mod calib;
 pub mod geometry;
 pub mod learn;
 pub mod perception;
