@@ -7,6 +7,7 @@
 //! oracle the renderer is tested against, and [`servo`] closes the zoom loop.
 
 pub mod app;
+pub mod calib;
 pub mod geometry;
 pub mod gpu;
 pub mod io;
