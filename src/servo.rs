@@ -1,6 +1,30 @@
 //! Zoom servo (attention control, SPEC §6, paper eq. 2).
+//!
+//! `u_f = K (r_d − r)`: from the ball's image radius `r` measured by the
+//! segmenter on frame `k` (rendered with focal length `f_k`), the servo sets
+//! the focal length of frame `k + 1`: `f_{k+1} = clamp(f_k + sat(u_f))`, with
+//! `sat` the lens rate limit and `clamp` the zoom range. That is the one frame
+//! of delay of the real robot: a command acts on the next frame.
+//!
+//! # Stability
+//!
+//! For a fixed ball the image radius is proportional to the focal length,
+//! `r = g f` with `g = 1 / (pitch · tan γ(α))` px/mm (SPEC §2, eq. 1), so the
+//! loop is `e_{k+1} = (1 − K g) e_k`: stable iff `0 < K g < 2`, monotone (no
+//! overshoot) iff `K g ≤ 1`. `g` is largest for a point at the horizon
+//! (`α → 0`; a ball on the floor is always below the mirror focus), so
+//! [`ServoConfig::validate`] rejects `K ≥ 2 / g_max`. The default
+//! `K = 0.06 mm/px` gives `K g_max = 0.75` on the default camera.
+//!
+//! # Lost ball
+//!
+//! When the segmenter does not see the ball (out of frame at high zoom,
+//! hidden by the robot body), the servo zooms out at its rate limit until the
+//! ball is found again, and reports [`ServoMode::Searching`].
 
 use serde::{Deserialize, Serialize};
+
+use crate::scene::Scene;
 
 /// Gains and limits of the focal-length servo.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -8,14 +32,191 @@ use serde::{Deserialize, Serialize};
 pub struct ServoConfig {
     /// Gain `K` of `u_f = K (r_d − r)` (mm of focal length per px of error).
     pub gain_mm_per_px: f64,
-    /// Desired ball image radius `r_d` (px).
+    /// Desired ball image radius `r_d` (px, at the scene's resolution).
     pub target_radius_px: f64,
-    /// Largest focal-length change per frame (mm).
+    /// Largest focal-length change per frame (mm); also the zoom-out speed
+    /// while searching for a lost ball.
     pub rate_limit_mm_per_frame: f64,
 }
 
 impl Default for ServoConfig {
     fn default() -> Self {
         Self { gain_mm_per_px: 0.06, target_radius_px: 120.0, rate_limit_mm_per_frame: 1.5 }
+    }
+}
+
+/// A servo setting that cannot work.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ServoError {
+    /// A value is out of range; the message says which and why.
+    #[error("servo key `{key}` = {value}: {reason}")]
+    Invalid { key: &'static str, value: f64, reason: String },
+}
+
+impl ServoConfig {
+    /// Largest image-radius-per-focal-length gain `g_max` (px/mm) of the
+    /// scene's camera: that of the horizon.
+    pub fn plant_gain_max(scene: &Scene) -> f64 {
+        1.0 / (scene.camera.pixel_pitch_mm * scene.mirror().tan_gamma_from_alpha(0.0))
+    }
+
+    /// Rejects gains that make the loop unstable with the one-frame delay,
+    /// a target radius the mirror cannot show, and bad limits.
+    pub fn validate(&self, scene: &Scene) -> Result<(), ServoError> {
+        let bad = |key, value, reason: String| Err(ServoError::Invalid { key, value, reason });
+        let g = Self::plant_gain_max(scene);
+        let k = self.gain_mm_per_px;
+        if !(k.is_finite() && k > 0.0) {
+            return bad("servo.gain_mm_per_px", k, "must be a finite number > 0".into());
+        }
+        if k * g >= 2.0 {
+            return bad(
+                "servo.gain_mm_per_px",
+                k,
+                format!(
+                    "unstable with the one-frame delay: K·g_max = {:.2} ≥ 2 (g_max = {g:.2} px/mm at the horizon); use K < {:.4}",
+                    k * g,
+                    2.0 / g
+                ),
+            );
+        }
+        let r = self.target_radius_px;
+        let (w, h) = (scene.camera.width_px as f64, scene.camera.height_px as f64);
+        if !(r.is_finite() && r > 0.0 && r < w.min(h) / 2.0) {
+            return bad("servo.target_radius_px", r, format!("must be in (0, {}) px to stay in the frame", w.min(h) / 2.0));
+        }
+        let rate = self.rate_limit_mm_per_frame;
+        if !(rate.is_finite() && rate > 0.0) {
+            return bad("servo.rate_limit_mm_per_frame", rate, "must be a finite number > 0".into());
+        }
+        Ok(())
+    }
+}
+
+/// What the servo is doing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum ServoMode {
+    /// Closing the loop on the measured ball radius.
+    Tracking,
+    /// Ball not seen: zooming out at the rate limit.
+    Searching,
+}
+
+/// The focal-length controller with its lens limits.
+#[derive(Debug, Clone)]
+pub struct ZoomServo {
+    config: ServoConfig,
+    zoom: (f64, f64),
+    focal: f64,
+    mode: ServoMode,
+}
+
+impl ZoomServo {
+    /// A servo for `scene`, starting at the scene's start focal length.
+    pub fn new(scene: &Scene) -> Result<Self, ServoError> {
+        scene.servo.validate(scene)?;
+        Ok(Self {
+            config: scene.servo.clone(),
+            zoom: (scene.camera.zoom_min_mm, scene.camera.zoom_max_mm),
+            focal: scene.camera.focal_mm,
+            mode: ServoMode::Tracking,
+        })
+    }
+
+    /// Focal length (mm) of the next frame.
+    pub fn focal(&self) -> f64 {
+        self.focal
+    }
+
+    pub fn mode(&self) -> ServoMode {
+        self.mode
+    }
+
+    pub fn config(&self) -> &ServoConfig {
+        &self.config
+    }
+
+    /// Restarts at focal length `f` (mm), clamped to the zoom range.
+    pub fn reset(&mut self, focal: f64) {
+        self.focal = focal.clamp(self.zoom.0, self.zoom.1);
+        self.mode = ServoMode::Tracking;
+    }
+
+    /// Takes the ball radius (px) measured on the frame just rendered with
+    /// [`ZoomServo::focal`], or `None` if the ball was not seen, and returns
+    /// the focal length (mm) for the next frame.
+    pub fn update(&mut self, measured_radius_px: Option<f64>) -> f64 {
+        let rate = self.config.rate_limit_mm_per_frame;
+        let step = match measured_radius_px {
+            Some(r) => {
+                self.mode = ServoMode::Tracking;
+                (self.config.gain_mm_per_px * (self.config.target_radius_px - r)).clamp(-rate, rate)
+            }
+            None => {
+                self.mode = ServoMode::Searching;
+                -rate
+            }
+        };
+        self.focal = (self.focal + step).clamp(self.zoom.0, self.zoom.1);
+        self.focal
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn unstable_gain_is_rejected_with_its_limit() {
+        let mut scene = Scene::default();
+        let g = ServoConfig::plant_gain_max(&scene);
+        // SPEC §3: horizon at 124.7 px for f = 10 mm → g_max = 12.47 px/mm.
+        assert!((g - 12.47).abs() < 0.01, "{g}");
+        scene.servo.gain_mm_per_px = 2.0 / g + 1e-6;
+        let e = ZoomServo::new(&scene).unwrap_err().to_string();
+        assert!(e.contains("unstable") && e.contains("K <"), "{e}");
+        scene.servo.gain_mm_per_px = 2.0 / g - 1e-3;
+        assert!(ZoomServo::new(&scene).is_ok());
+    }
+
+    #[test]
+    fn linear_plant_converges_at_the_predicted_rate() {
+        let scene = Scene::default();
+        let mut s = ZoomServo::new(&scene).unwrap();
+        // A plant r = g f with g = 8 px/mm: the error shrinks by 1 − K g = 0.52 per frame.
+        let g = 8.0;
+        let mut errors = vec![];
+        for _ in 0..40 {
+            let r = g * s.focal();
+            errors.push(120.0 - r);
+            s.update(Some(r));
+        }
+        assert!((s.focal() - 15.0).abs() < 1e-6, "{}", s.focal());
+        // Past the rate-limited start, each error is 0.52 × the previous.
+        let k = errors.iter().position(|e| e.abs() < 1.5 / 0.06).unwrap() + 1;
+        for w in errors[k..k + 5].windows(2) {
+            assert!((w[1] / w[0] - 0.52).abs() < 1e-9, "{w:?}");
+        }
+    }
+
+    #[test]
+    fn rate_limit_and_range_hold_and_lost_ball_zooms_out() {
+        let scene = Scene::default();
+        let mut s = ZoomServo::new(&scene).unwrap();
+        let f0 = s.focal();
+        s.update(Some(0.0)); // huge error: rate-limited step
+        assert!((s.focal() - (f0 + 1.5)).abs() < 1e-12);
+        for _ in 0..100 {
+            s.update(Some(0.0));
+        }
+        assert_eq!(s.focal(), scene.camera.zoom_max_mm);
+        s.update(None);
+        assert_eq!(s.mode(), ServoMode::Searching);
+        assert!((s.focal() - (scene.camera.zoom_max_mm - 1.5)).abs() < 1e-12);
+        for _ in 0..100 {
+            s.update(None);
+        }
+        assert_eq!(s.focal(), scene.camera.zoom_min_mm);
     }
 }
