@@ -913,7 +913,7 @@ fn classify_row<const C: usize>(row: &[u8], out: &mut [u8], ball: &Rule, goal: &
         ];
         let is_ball = ball.hit([r, g, b], lead);
         let is_goal = goal.hit([r, g, b], lead) & !is_ball;
-        let c = u8::from(is_ball) * BALL | u8::from(is_goal) * GOAL;
+        let c = (u8::from(is_ball) * BALL) | (u8::from(is_goal) * GOAL);
         *o = c;
         any |= c;
     }
