@@ -57,8 +57,9 @@ struct Params {
     ball: vec4<f32>,
     robot: vec4<f32>,
     // Colour rules of the batched perception (see perception.rs).
-    red_rule: vec4<f32>,
-    blue_rule: vec4<f32>,
+    // (channel, min level, min margin, min ratio · 256), as perception.rs.
+    red_rule: vec4<u32>,
+    blue_rule: vec4<u32>,
 }
 
 struct Env {
@@ -369,22 +370,15 @@ fn gauss(seed: u32, pixel: u32, ch: u32) -> f32 {
     return sqrt(-2.0 * log(u1)) * cos(6.2831853 * u2);
 }
 
-// Ball-red / goal-blue rules on 8-bit colour, as in perception.rs:
-// rule = (min channel sum, min share of the dominant channel, min margin over
-// each other channel, unused).
-fn is_colour(c: vec3<f32>, dominant: u32, rule: vec4<f32>) -> bool {
-    let sum = c.r + c.g + c.b;
-    if sum < rule.x {
-        return false;
-    }
-    let v = c[dominant];
-    var other_max = 0.0;
-    for (var k = 0u; k < 3u; k++) {
-        if k != dominant {
-            other_max = max(other_max, c[k]);
-        }
-    }
-    return v >= rule.y * sum && v - other_max >= rule.z;
+// Ball-red / goal-blue rules on 8-bit colour, exactly as `Rule::hit` in
+// perception.rs: the dominant channel's level d ≥ min level, and its lead over
+// the larger other channel, d − m, ≥ min margin and ≥ ratio · d.
+fn is_colour(c: vec3<u32>, rule: vec4<u32>) -> bool {
+    let k = rule.x;
+    let d = select(select(c.b, c.g, k == 1u), c.r, k == 0u);
+    let m = select(select(max(c.r, c.g), max(c.r, c.b), k == 1u), max(c.g, c.b), k == 0u);
+    let diff = select(0u, d - m, d > m);
+    return d >= rule.y && diff >= rule.z && diff * 256u >= rule.w * d;
 }
 
 // One pixel: supersampled colour (8-bit, noise added) and the id of the
@@ -465,14 +459,14 @@ fn render_features(@builtin(global_invocation_id) gid: vec3<u32>) {
     let x1 = min(x0 + STRIP, P.width);
     for (var x = x0; x < x1; x++) {
         var id = ID_NONE;
-        let qc = vec3<f32>(pixel_colour(x, y, e, e.seed.x, &id));
+        let qc = pixel_colour(x, y, e, e.seed.x, &id);
         let fu = u32((f32(x) + 0.5) * FIX);
         let fv = u32((f32(y) + 0.5) * FIX);
-        if is_colour(qc, 0u, P.red_rule) {
+        if is_colour(qc, P.red_rule) {
             rn += 1u;
             rsu += fu;
             rsv += fv;
-        } else if is_colour(qc, 2u, P.blue_rule) {
+        } else if is_colour(qc, P.blue_rule) {
             let du = f32(x) + 0.5 - P.cx;
             let dv = f32(y) + 0.5 - P.cy;
             bn += 1u;

@@ -58,9 +58,7 @@ pub enum PerceptionError {
         height: u32,
     },
     /// The byte buffer does not hold exactly `width × height × channels` bytes.
-    #[error(
-        "image buffer holds {actual} bytes, but {width}×{height} px × {channels} channels needs {expected}"
-    )]
+    #[error("image buffer holds {actual} bytes, but {width}×{height} px × {channels} channels needs {expected}")]
     BufferSize {
         /// Width given (px).
         width: u32,
@@ -184,12 +182,7 @@ impl ColourRule {
     /// have margin ≈ 0 and carpet is green-dominant; under σ = 10 noise the
     /// worst of them (dark grey) passes about 1 pixel in 1000, isolated.
     pub fn ball_red() -> Self {
-        Self {
-            channel: Channel::Red,
-            min_level: 45,
-            min_margin: 35,
-            min_ratio: 0.40,
-        }
+        Self { channel: Channel::Red, min_level: 45, min_margin: 35, min_ratio: 0.40 }
     }
 
     /// Default goal rule: blue. The goal `[30, 60, 200]` has margin 140 and
@@ -198,14 +191,17 @@ impl ColourRule {
     /// darker, and it is bounded below by the robot `[45, 45, 50]`, which is
     /// slightly blue and near-black: `min_margin` 30 keeps its noisy false
     /// hits under 1 % (isolated pixels) while ≥ 98 % of noisy 45 %-shade goal
+    /// The rule as the renderer's batched GPU perception takes it:
+    /// `[channel index, min_level, min_margin, round(min_ratio·256)]`, the
+    /// same quantisation as the CPU segmenter's, so both classify alike.
+    pub fn gpu_words(&self) -> [u32; 4] {
+        let r = Rule::new(self);
+        [self.channel.index() as u32, r.level as u32, r.margin as u32, r.ratio_q8 as u32]
+    }
+
     /// pixels (≥ 90 % at 35 %) still count.
     pub fn goal_blue() -> Self {
-        Self {
-            channel: Channel::Blue,
-            min_level: 45,
-            min_margin: 30,
-            min_ratio: 0.40,
-        }
+        Self { channel: Channel::Blue, min_level: 45, min_margin: 30, min_ratio: 0.40 }
     }
 
     fn validate(&self, prefix: &'static [&'static str; 2]) -> Result<(), PerceptionError> {
@@ -242,11 +238,7 @@ pub struct PerceptionConfig {
 
 impl Default for PerceptionConfig {
     fn default() -> Self {
-        Self {
-            min_area_px: 4,
-            ball: ColourRule::ball_red(),
-            goal: ColourRule::goal_blue(),
-        }
+        Self { min_area_px: 4, ball: ColourRule::ball_red(), goal: ColourRule::goal_blue() }
     }
 }
 
@@ -260,10 +252,8 @@ impl PerceptionConfig {
                 reason: "must be at least 1",
             });
         }
-        self.ball
-            .validate(&["perception.ball.min_margin", "perception.ball.min_ratio"])?;
-        self.goal
-            .validate(&["perception.goal.min_margin", "perception.goal.min_ratio"])
+        self.ball.validate(&["perception.ball.min_margin", "perception.ball.min_ratio"])?;
+        self.goal.validate(&["perception.goal.min_margin", "perception.goal.min_ratio"])
     }
 }
 
@@ -303,9 +293,7 @@ impl Rule {
         // diff ≥ ratio·d as diff·256 ≥ ratio_q8·d; both sides ≤ 65280, so
         // the wrapping multiply never wraps (it only spares the overflow
         // check of debug builds, which would stop vectorisation).
-        (d >= self.level)
-            & (diff >= self.margin)
-            & ((u16::from(diff) << 8) >= self.ratio_q8.wrapping_mul(u16::from(d)))
+        (d >= self.level) & (diff >= self.margin) & ((u16::from(diff) << 8) >= self.ratio_q8.wrapping_mul(u16::from(d)))
     }
 }
 
@@ -326,12 +314,7 @@ impl<'a> ImageView<'a> {
     /// Wraps `data`, row-major from the top-left pixel, `channels` (3 or 4)
     /// bytes per pixel, no row padding. Checks that `data` holds exactly
     /// `width × height × channels` bytes.
-    pub fn new(
-        data: &'a [u8],
-        width: u32,
-        height: u32,
-        channels: usize,
-    ) -> Result<Self, PerceptionError> {
+    pub fn new(data: &'a [u8], width: u32, height: u32, channels: usize) -> Result<Self, PerceptionError> {
         if channels != 3 && channels != 4 {
             return Err(PerceptionError::Channels { channels });
         }
@@ -344,20 +327,9 @@ impl<'a> ImageView<'a> {
         }
         let expected = pixels * channels as u64;
         if data.len() as u64 != expected {
-            return Err(PerceptionError::BufferSize {
-                width,
-                height,
-                channels,
-                expected,
-                actual: data.len(),
-            });
+            return Err(PerceptionError::BufferSize { width, height, channels, expected, actual: data.len() });
         }
-        Ok(Self {
-            data,
-            width,
-            height,
-            channels,
-        })
+        Ok(Self { data, width, height, channels })
     }
 
     /// Width (px).
@@ -378,23 +350,13 @@ impl<'a> ImageView<'a> {
 
 impl<'a> From<&'a RgbImage> for ImageView<'a> {
     fn from(img: &'a RgbImage) -> Self {
-        Self {
-            data: img.as_raw(),
-            width: img.width(),
-            height: img.height(),
-            channels: 3,
-        }
+        Self { data: img.as_raw(), width: img.width(), height: img.height(), channels: 3 }
     }
 }
 
 impl<'a> From<&'a RgbaImage> for ImageView<'a> {
     fn from(img: &'a RgbaImage) -> Self {
-        Self {
-            data: img.as_raw(),
-            width: img.width(),
-            height: img.height(),
-            channels: 4,
-        }
+        Self { data: img.as_raw(), width: img.width(), height: img.height(), channels: 4 }
     }
 }
 
@@ -405,18 +367,9 @@ impl<'a> From<&'a RgbaImage> for ImageView<'a> {
 /// is not an image, or is truncated or corrupt, gives
 /// [`PerceptionError::Decode`]. It never panics on bad input.
 pub fn load_image(path: &Path) -> Result<RgbImage, PerceptionError> {
-    let read = |source| PerceptionError::Read {
-        path: path.to_path_buf(),
-        source,
-    };
-    let reader = image::ImageReader::open(path)
-        .map_err(read)?
-        .with_guessed_format()
-        .map_err(read)?;
-    let img = reader.decode().map_err(|source| PerceptionError::Decode {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let read = |source| PerceptionError::Read { path: path.to_path_buf(), source };
+    let reader = image::ImageReader::open(path).map_err(read)?.with_guessed_format().map_err(read)?;
+    let img = reader.decode().map_err(|source| PerceptionError::Decode { path: path.to_path_buf(), source })?;
     Ok(img.into_rgb8())
 }
 
@@ -470,12 +423,7 @@ impl Blob {
         Self {
             visible: true,
             area_px: s.area as u32,
-            bbox: BBox {
-                u_min: s.u_min,
-                v_min: s.v_min,
-                u_max: s.u_max,
-                v_max: s.v_max,
-            },
+            bbox: BBox { u_min: s.u_min, v_min: s.v_min, u_max: s.u_max, v_max: s.v_max },
             u_px: u,
             v_px: v,
             r_px: dx.hypot(dy),
@@ -569,15 +517,7 @@ struct Stats {
 }
 
 impl Stats {
-    const EMPTY: Self = Self {
-        area: 0,
-        sum2u: 0,
-        sum2v: 0,
-        u_min: u32::MAX,
-        v_min: u32::MAX,
-        u_max: 0,
-        v_max: 0,
-    };
+    const EMPTY: Self = Self { area: 0, sum2u: 0, sum2v: 0, u_min: u32::MAX, v_min: u32::MAX, u_max: 0, v_max: 0 };
 
     fn add(&mut self, r: &Run) {
         let n = u64::from(r.x1 - r.x0);
@@ -666,47 +606,23 @@ impl Segmenter {
     /// assert_eq!((f.ball.u_px, f.ball.v_px), (22.0, 24.0));
     /// assert_eq!((f.ball.r_px, f.ball.theta_deg), (10.0, 90.0)); // image-left is +90°
     /// ```
-    pub fn segment(
-        &mut self,
-        img: ImageView<'_>,
-        centre: Option<(f64, f64)>,
-    ) -> Result<Features, PerceptionError> {
+    pub fn segment(&mut self, img: ImageView<'_>, centre: Option<(f64, f64)>) -> Result<Features, PerceptionError> {
         let centre = centre.unwrap_or((f64::from(img.width) / 2.0, f64::from(img.height) / 2.0));
         if !(centre.0.is_finite() && centre.1.is_finite()) {
-            return Err(PerceptionError::Centre {
-                cx: centre.0,
-                cy: centre.1,
-            });
+            return Err(PerceptionError::Centre { cx: centre.0, cy: centre.1 });
         }
         self.last = None;
         self.label(&img);
         let kept = self.measure();
 
-        let ball = kept[0].map_or(Blob::default(), |root| {
-            Blob::from_stats(&self.stats[root as usize], centre)
-        });
+        let ball = kept[0].map_or(Blob::default(), |root| Blob::from_stats(&self.stats[root as usize], centre));
         let goal = kept[1].map_or(GoalBlob::default(), |root| {
             let blob = Blob::from_stats(&self.stats[root as usize], centre);
             let (min_r, width) = self.goal_extent(root, centre);
-            GoalBlob {
-                blob,
-                min_r_px: min_r,
-                width_rad: width,
-                width_deg: width.to_degrees(),
-            }
+            GoalBlob { blob, min_r_px: min_r, width_rad: width, width_deg: width.to_degrees() }
         });
-        self.last = Some(LastFrame {
-            width: img.width,
-            height: img.height,
-            kept,
-        });
-        Ok(Features {
-            width_px: img.width,
-            height_px: img.height,
-            centre_px: [centre.0, centre.1],
-            ball,
-            goal,
-        })
+        self.last = Some(LastFrame { width: img.width, height: img.height, kept });
+        Ok(Features { width_px: img.width, height_px: img.height, centre_px: [centre.0, centre.1], ball, goal })
     }
 
     /// [`Segmenter::segment`] on any decoded image; 8-bit RGB and RGBA are
@@ -725,14 +641,7 @@ impl Segmenter {
 
     /// Pass 1: classify, cut rows into runs, join touching runs.
     fn label(&mut self, img: &ImageView<'_>) {
-        let Self {
-            ball,
-            goal,
-            row_class,
-            runs,
-            parent,
-            ..
-        } = self;
+        let Self { ball, goal, row_class, runs, parent, .. } = self;
         let w = img.width as usize;
         let stride = w * img.channels;
         runs.clear();
@@ -765,13 +674,7 @@ impl Segmenter {
                     }
                     let (x0, x1) = (x0 as u32, x as u32);
                     let id = runs.len() as u32;
-                    runs.push(Run {
-                        y: y as u32,
-                        x0,
-                        x1,
-                        class: k,
-                        label: id,
-                    });
+                    runs.push(Run { y: y as u32, x0, x1, class: k, label: id });
                     parent.push(id);
                     // A run of the row above touches [x0, x1) (8-connected)
                     // iff it covers a column in [x0 − 1, x1], i.e.
@@ -878,11 +781,7 @@ impl Segmenter {
         for run in &self.runs {
             let kept = last.kept[usize::from(run.class - 1)] == Some(run.label);
             let level = if kept { 255 } else { 96 };
-            let px = if run.class == BALL {
-                [level, 0, 0]
-            } else {
-                [0, 0, level]
-            };
+            let px = if run.class == BALL { [level, 0, 0] } else { [0, 0, level] };
             for x in run.x0..run.x1 {
                 mask.put_pixel(x, run.y, image::Rgb(px));
             }
@@ -906,11 +805,7 @@ fn classify_row<const C: usize>(row: &[u8], out: &mut [u8], ball: &Rule, goal: &
     let (ball, goal) = (*ball, *goal);
     for (p, o) in row.chunks_exact(C).zip(out.iter_mut()) {
         let (r, g, b) = (p[0], p[1], p[2]);
-        let lead = [
-            r.saturating_sub(g.max(b)),
-            g.saturating_sub(r.max(b)),
-            b.saturating_sub(r.max(g)),
-        ];
+        let lead = [r.saturating_sub(g.max(b)), g.saturating_sub(r.max(b)), b.saturating_sub(r.max(g))];
         let is_ball = ball.hit([r, g, b], lead);
         let is_goal = goal.hit([r, g, b], lead) & !is_ball;
         let c = (u8::from(is_ball) * BALL) | (u8::from(is_goal) * GOAL);
@@ -963,16 +858,10 @@ fn write_png_atomic(img: &RgbImage, path: &Path) -> Result<(), PerceptionError> 
     use std::sync::atomic::{AtomicU64, Ordering};
     static COUNTER: AtomicU64 = AtomicU64::new(0);
 
-    let fail = |source| PerceptionError::Write {
-        path: path.to_path_buf(),
-        source,
-    };
-    let name = path.file_name().ok_or_else(|| {
-        fail(std::io::Error::new(
-            std::io::ErrorKind::InvalidInput,
-            "path has no file name",
-        ))
-    })?;
+    let fail = |source| PerceptionError::Write { path: path.to_path_buf(), source };
+    let name = path
+        .file_name()
+        .ok_or_else(|| fail(std::io::Error::new(std::io::ErrorKind::InvalidInput, "path has no file name")))?;
     let tmp = path.with_file_name(format!(
         ".{}.{}-{}.tmp",
         name.to_string_lossy(),
@@ -983,12 +872,7 @@ fn write_png_atomic(img: &RgbImage, path: &Path) -> Result<(), PerceptionError> 
         let file = std::fs::File::create(&tmp)?;
         let mut out = std::io::BufWriter::new(file);
         image::codecs::png::PngEncoder::new(&mut out)
-            .write_image(
-                img.as_raw(),
-                img.width(),
-                img.height(),
-                image::ExtendedColorType::Rgb8,
-            )
+            .write_image(img.as_raw(), img.width(), img.height(), image::ExtendedColorType::Rgb8)
             .map_err(|e| match e {
                 image::ImageError::IoError(e) => e,
                 other => std::io::Error::other(other),
@@ -1084,9 +968,7 @@ mod tests {
     fn add_noise(img: &mut RgbImage, sigma: f64, seed: u64) {
         let mut rng = StdRng::seed_from_u64(seed);
         for b in img.iter_mut() {
-            *b = (f64::from(*b) + sigma * gauss(&mut rng))
-                .round()
-                .clamp(0.0, 255.0) as u8;
+            *b = (f64::from(*b) + sigma * gauss(&mut rng)).round().clamp(0.0, 255.0) as u8;
         }
     }
 
@@ -1095,11 +977,7 @@ mod tests {
     }
 
     /// Paints every pixel whose centre satisfies `inside`; returns the count.
-    fn paint(
-        img: &mut RgbImage,
-        inside: impl Fn(f64, f64) -> bool,
-        colour: impl Fn(f64, f64) -> [u8; 3],
-    ) -> u32 {
+    fn paint(img: &mut RgbImage, inside: impl Fn(f64, f64) -> bool, colour: impl Fn(f64, f64) -> [u8; 3]) -> u32 {
         let mut n = 0;
         for v in 0..img.height() {
             for u in 0..img.width() {
@@ -1118,11 +996,7 @@ mod tests {
     }
 
     fn with_min_area(min_area_px: u32) -> Segmenter {
-        Segmenter::new(&PerceptionConfig {
-            min_area_px,
-            ..PerceptionConfig::default()
-        })
-        .unwrap()
+        Segmenter::new(&PerceptionConfig { min_area_px, ..PerceptionConfig::default() }).unwrap()
     }
 
     fn perceive(img: &RgbImage) -> Features {
@@ -1139,9 +1013,7 @@ mod tests {
 
     /// Class of one pixel: (is ball, is goal).
     fn class_of(seg: &mut Segmenter, c: [u8; 3]) -> (bool, bool) {
-        let f = seg
-            .segment(ImageView::new(&c, 1, 1, 3).unwrap(), None)
-            .unwrap();
+        let f = seg.segment(ImageView::new(&c, 1, 1, 3).unwrap(), None).unwrap();
         (f.ball.visible, f.goal.blob.visible)
     }
 
@@ -1174,15 +1046,7 @@ mod tests {
         assert!((f.ball.v_px - cy).abs() < 0.1, "v {}", f.ball.v_px);
         // Columns/rows whose centre lies within r: u 76.5 ≥ 76.3 … 125.5 ≤ 126.3,
         // v 53.5 ≥ 52.6 … 102.5 ≤ 102.6.
-        assert_eq!(
-            f.ball.bbox,
-            BBox {
-                u_min: 76,
-                v_min: 53,
-                u_max: 125,
-                v_max: 102
-            }
-        );
+        assert_eq!(f.ball.bbox, BBox { u_min: 76, v_min: 53, u_max: 125, v_max: 102 });
     }
 
     #[test]
@@ -1200,32 +1064,16 @@ mod tests {
     fn diagonal_neighbours_join_8_connectivity() {
         // Two 3×3 squares that touch only at a corner: one component of 18.
         let mut img = canvas(40, 40, CARPET);
-        paint(
-            &mut img,
-            |x, y| (10.0..13.0).contains(&x) && (10.0..13.0).contains(&y),
-            |_, _| BALL_C,
-        );
-        paint(
-            &mut img,
-            |x, y| (13.0..16.0).contains(&x) && (13.0..16.0).contains(&y),
-            |_, _| BALL_C,
-        );
+        paint(&mut img, |x, y| (10.0..13.0).contains(&x) && (10.0..13.0).contains(&y), |_, _| BALL_C);
+        paint(&mut img, |x, y| (13.0..16.0).contains(&x) && (13.0..16.0).contains(&y), |_, _| BALL_C);
         let f = with_min_area(10).segment((&img).into(), None).unwrap();
         assert!(f.ball.visible);
         assert_eq!(f.ball.area_px, 18);
 
         // The same touching anti-diagonally (the other corner).
         let mut img = canvas(40, 40, CARPET);
-        paint(
-            &mut img,
-            |x, y| (13.0..16.0).contains(&x) && (10.0..13.0).contains(&y),
-            |_, _| GOAL_C,
-        );
-        paint(
-            &mut img,
-            |x, y| (10.0..13.0).contains(&x) && (13.0..16.0).contains(&y),
-            |_, _| GOAL_C,
-        );
+        paint(&mut img, |x, y| (13.0..16.0).contains(&x) && (10.0..13.0).contains(&y), |_, _| GOAL_C);
+        paint(&mut img, |x, y| (10.0..13.0).contains(&x) && (13.0..16.0).contains(&y), |_, _| GOAL_C);
         let f = with_min_area(10).segment((&img).into(), None).unwrap();
         assert_eq!(f.goal.blob.area_px, 18);
 
@@ -1239,44 +1087,15 @@ mod tests {
 
         // One background column between the squares separates them.
         let mut img = canvas(40, 40, CARPET);
-        paint(
-            &mut img,
-            |x, y| (10.0..13.0).contains(&x) && (10.0..13.0).contains(&y),
-            |_, _| BALL_C,
-        );
-        paint(
-            &mut img,
-            |x, y| (14.0..17.0).contains(&x) && (13.0..16.0).contains(&y),
-            |_, _| BALL_C,
-        );
-        assert!(
-            !with_min_area(10)
-                .segment((&img).into(), None)
-                .unwrap()
-                .ball
-                .visible
-        );
-        assert_eq!(
-            with_min_area(9)
-                .segment((&img).into(), None)
-                .unwrap()
-                .ball
-                .area_px,
-            9
-        );
+        paint(&mut img, |x, y| (10.0..13.0).contains(&x) && (10.0..13.0).contains(&y), |_, _| BALL_C);
+        paint(&mut img, |x, y| (14.0..17.0).contains(&x) && (13.0..16.0).contains(&y), |_, _| BALL_C);
+        assert!(!with_min_area(10).segment((&img).into(), None).unwrap().ball.visible);
+        assert_eq!(with_min_area(9).segment((&img).into(), None).unwrap().ball.area_px, 9);
 
         // A red run touching a blue run does not join it.
         let mut img = canvas(40, 40, CARPET);
-        paint(
-            &mut img,
-            |x, y| (10.0..20.0).contains(&x) && (10.0..11.0).contains(&y),
-            |_, _| BALL_C,
-        );
-        paint(
-            &mut img,
-            |x, y| (10.0..20.0).contains(&x) && (11.0..12.0).contains(&y),
-            |_, _| GOAL_C,
-        );
+        paint(&mut img, |x, y| (10.0..20.0).contains(&x) && (10.0..11.0).contains(&y), |_, _| BALL_C);
+        paint(&mut img, |x, y| (10.0..20.0).contains(&x) && (11.0..12.0).contains(&y), |_, _| GOAL_C);
         let f = perceive(&img);
         assert_eq!((f.ball.area_px, f.goal.blob.area_px), (10, 10));
     }
@@ -1299,22 +1118,10 @@ mod tests {
         let mut seg = with_min_area(1);
         for k in 0..=14 {
             let s = 0.30 + 0.05 * f64::from(k);
-            assert_eq!(
-                class_of(&mut seg, shade(BALL_C, s)),
-                (true, false),
-                "ball at {s}"
-            );
-            assert_eq!(
-                class_of(&mut seg, shade(GOAL_C, s)),
-                (false, true),
-                "goal at {s}"
-            );
+            assert_eq!(class_of(&mut seg, shade(BALL_C, s)), (true, false), "ball at {s}");
+            assert_eq!(class_of(&mut seg, shade(GOAL_C, s)), (false, true), "goal at {s}");
             for (i, &a) in NEGATIVES.iter().enumerate() {
-                assert_eq!(
-                    class_of(&mut seg, shade(a, s)),
-                    (false, false),
-                    "{a:?} at {s}"
-                );
+                assert_eq!(class_of(&mut seg, shade(a, s)), (false, false), "{a:?} at {s}");
                 // Anti-aliased edges between background colours.
                 for &b in &NEGATIVES[i + 1..] {
                     for t in [0.25, 0.5, 0.75] {
@@ -1350,10 +1157,7 @@ mod tests {
         // (robot, for blue) measures under 1 %, so under 0.3 % overall.
         let (ball, goal) = classified(&seg);
         let n = (560 * 240) as f64;
-        assert!(
-            (ball as f64) < 0.003 * n && (goal as f64) < 0.003 * n,
-            "{ball} {goal}"
-        );
+        assert!((ball as f64) < 0.003 * n && (goal as f64) < 0.003 * n, "{ball} {goal}");
     }
 
     #[test]
@@ -1391,11 +1195,7 @@ mod tests {
             assert_eq!(f.centre_px, [50.5, 50.5]);
             assert!((f.ball.u_px - u).abs() < 1e-9 && (f.ball.v_px - v).abs() < 1e-9);
             // Exact values: the centroid is an exact pixel centre.
-            assert!(
-                (f.ball.theta_deg - want).abs() < 1e-9,
-                "({u}, {v}): {}",
-                f.ball.theta_deg
-            );
+            assert!((f.ball.theta_deg - want).abs() < 1e-9, "({u}, {v}): {}", f.ball.theta_deg);
             assert!((f.ball.theta_rad - want.to_radians()).abs() < 1e-12);
             let r = (u - 50.5f64).hypot(v - 50.5);
             assert!((f.ball.r_px - r).abs() < 1e-9);
@@ -1434,22 +1234,10 @@ mod tests {
         ] {
             let g = sector(60.0, 120.0, lo, span);
             assert!(g.blob.visible);
-            assert!(
-                (60.0..60.71).contains(&g.min_r_px),
-                "{lo}+{span}: r {}",
-                g.min_r_px
-            );
-            assert!(
-                g.width_deg <= span && g.width_deg > span - 1.0,
-                "{lo}+{span}: width {}",
-                g.width_deg
-            );
+            assert!((60.0..60.71).contains(&g.min_r_px), "{lo}+{span}: r {}", g.min_r_px);
+            assert!(g.width_deg <= span && g.width_deg > span - 1.0, "{lo}+{span}: width {}", g.width_deg);
             assert!((g.width_rad.to_degrees() - g.width_deg).abs() < 1e-9);
-            assert!(
-                ang_diff(g.blob.theta_deg, dir).abs() < 0.5,
-                "{lo}+{span}: dir {}",
-                g.blob.theta_deg
-            );
+            assert!(ang_diff(g.blob.theta_deg, dir).abs() < 0.5, "{lo}+{span}: dir {}", g.blob.theta_deg);
         }
         // A full ring is 360° wide.
         let g = sector(60.0, 80.0, -180.0, 360.0);
@@ -1469,38 +1257,19 @@ mod tests {
         let f = seg.segment((&img).into(), None).unwrap();
         assert_eq!(f.centre_px, [150.0, 100.0]);
         assert!((f.ball.theta_deg - (49.5f64).atan2(59.5).to_degrees()).abs() < 1e-9);
-        assert!(matches!(
-            seg.segment((&img).into(), Some((f64::NAN, 1.0))),
-            Err(PerceptionError::Centre { .. })
-        ));
+        assert!(matches!(seg.segment((&img).into(), Some((f64::NAN, 1.0))), Err(PerceptionError::Centre { .. })));
     }
 
     #[test]
     fn bad_buffers_are_typed_errors() {
         let e = ImageView::new(&[0; 10], 2, 2, 3).unwrap_err();
-        assert!(matches!(
-            e,
-            PerceptionError::BufferSize {
-                expected: 12,
-                actual: 10,
-                ..
-            }
-        ));
+        assert!(matches!(e, PerceptionError::BufferSize { expected: 12, actual: 10, .. }));
         let msg = e.to_string();
-        assert!(
-            msg.contains("10") && msg.contains("12") && msg.contains("2×2"),
-            "{msg}"
-        );
+        assert!(msg.contains("10") && msg.contains("12") && msg.contains("2×2"), "{msg}");
         let e = ImageView::new(&[0; 8], 2, 2, 2).unwrap_err();
         assert!(matches!(e, PerceptionError::Channels { channels: 2 }));
         assert!(e.to_string().contains('2'));
-        assert!(matches!(
-            ImageView::new(&[], 0, 5, 3),
-            Err(PerceptionError::EmptyImage {
-                width: 0,
-                height: 5
-            })
-        ));
+        assert!(matches!(ImageView::new(&[], 0, 5, 3), Err(PerceptionError::EmptyImage { width: 0, height: 5 })));
         assert!(ImageView::new(&[0; 16], 2, 2, 4).is_ok());
     }
 
@@ -1525,10 +1294,7 @@ mod tests {
         }
         let text = dir.path().join("notes.png");
         std::fs::write(&text, "not an image at all").unwrap();
-        assert!(matches!(
-            load_image(&text),
-            Err(PerceptionError::Decode { .. })
-        ));
+        assert!(matches!(load_image(&text), Err(PerceptionError::Decode { .. })));
         let missing = dir.path().join("missing.png");
         let e = perceive_file(&missing, &cfg, None, None).unwrap_err();
         assert!(matches!(e, PerceptionError::Read { .. }));
@@ -1544,17 +1310,11 @@ mod tests {
         disc(&mut img, 40.5, 45.5, 5.0, GOAL_C);
         let mut seg = with_min_area(4);
         let out = dir.path().join("mask.png");
-        assert!(matches!(
-            seg.write_mask(&out),
-            Err(PerceptionError::NoFrame)
-        ));
+        assert!(matches!(seg.write_mask(&out), Err(PerceptionError::NoFrame)));
         seg.segment((&img).into(), None).unwrap();
         seg.write_mask(&out).unwrap();
         seg.write_mask(&out).unwrap(); // overwrites
-        let names: Vec<_> = std::fs::read_dir(dir.path())
-            .unwrap()
-            .map(|e| e.unwrap().file_name())
-            .collect();
+        let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
         assert_eq!(names, ["mask.png"], "temporary file left behind");
         let mask = load_image(&out).unwrap();
         assert_eq!(mask.dimensions(), (80, 60));
@@ -1565,9 +1325,7 @@ mod tests {
         let lit = mask.pixels().filter(|p| p.0 != [0, 0, 0]).count();
         let want = img.pixels().filter(|p| p.0 != CARPET).count();
         assert_eq!(lit, want);
-        let e = seg
-            .write_mask(&dir.path().join("no/such/dir/m.png"))
-            .unwrap_err();
+        let e = seg.write_mask(&dir.path().join("no/such/dir/m.png")).unwrap_err();
         assert!(matches!(e, PerceptionError::Write { .. }));
     }
 
@@ -1601,22 +1359,11 @@ mod tests {
         assert!(cfg.validate().is_ok());
         cfg.goal.min_ratio = 1.5;
         let e = Segmenter::new(&cfg).unwrap_err();
-        assert!(
-            e.to_string().contains("perception.goal.min_ratio") && e.to_string().contains("1.5")
-        );
+        assert!(e.to_string().contains("perception.goal.min_ratio") && e.to_string().contains("1.5"));
         let mut cfg = PerceptionConfig::default();
         cfg.ball.min_margin = 0;
-        assert!(matches!(
-            cfg.validate(),
-            Err(PerceptionError::Config {
-                key: "perception.ball.min_margin",
-                ..
-            })
-        ));
-        let cfg = PerceptionConfig {
-            min_area_px: 0,
-            ..PerceptionConfig::default()
-        };
+        assert!(matches!(cfg.validate(), Err(PerceptionError::Config { key: "perception.ball.min_margin", .. })));
+        let cfg = PerceptionConfig { min_area_px: 0, ..PerceptionConfig::default() };
         assert!(cfg.validate().is_err());
     }
 

@@ -137,8 +137,8 @@ pub struct Params {
     pub goal_out: [f32; 4],
     pub ball: [f32; 4],
     pub robot: [f32; 4],
-    pub red_rule: [f32; 4],
-    pub blue_rule: [f32; 4],
+    pub red_rule: [u32; 4],
+    pub blue_rule: [u32; 4],
 }
 
 /// Per-environment input; keep in sync with `struct Env` in the shader.
@@ -223,12 +223,6 @@ fn albedo(c: Rgb) -> [f32; 4] {
     [c[0] as f32 / 255.0, c[1] as f32 / 255.0, c[2] as f32 / 255.0, 1.0]
 }
 
-// Placeholder GPU colour rules (min channel sum, min share of the dominant
-// channel, min margin over the others); replaced by the segmenter's own rules
-// once perception lands.
-const RED_RULE: [f32; 4] = [40.0, 0.5, 30.0, 0.0];
-const BLUE_RULE: [f32; 4] = [40.0, 0.45, 30.0, 0.0];
-
 impl Params {
     /// The uniforms of a scene.
     pub fn from_scene(scene: &Scene) -> Self {
@@ -279,8 +273,8 @@ impl Params {
             goal_out: albedo(scene.goal.outer_color),
             ball: albedo(scene.ball.color),
             robot: albedo(scene.robot.color),
-            red_rule: RED_RULE,
-            blue_rule: BLUE_RULE,
+            red_rule: scene.perception.ball.gpu_words(),
+            blue_rule: scene.perception.goal.gpu_words(),
         }
     }
 }

@@ -84,7 +84,11 @@ impl ServoConfig {
         let r = self.target_radius_px;
         let (w, h) = (scene.camera.width_px as f64, scene.camera.height_px as f64);
         if !(r.is_finite() && r > 0.0 && r < w.min(h) / 2.0) {
-            return bad("servo.target_radius_px", r, format!("must be in (0, {}) px to stay in the frame", w.min(h) / 2.0));
+            return bad(
+                "servo.target_radius_px",
+                r,
+                format!("must be in (0, {}) px to stay in the frame", w.min(h) / 2.0),
+            );
         }
         let rate = self.rate_limit_mm_per_frame;
         if !(rate.is_finite() && rate > 0.0) {
