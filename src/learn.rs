@@ -379,13 +379,17 @@ struct Pending {
 /// terminal; that is exact for goal, block and out, and an approximation for a
 /// timeout, which the default time limit makes unreachable (see
 /// [`crate::sim::SimConfig::time_limit_s`]).
+///
+/// Several environments may share one agent (one table): each has its own
+/// held decision, its *slot* (`act_in`, `observe_in`); `act`/`observe` use
+/// slot 0.
 #[derive(Debug, Clone)]
 pub struct Agent {
     /// The table being learned.
     pub table: QTable,
     /// α, γ and the decision mode in use (ε is passed per call).
     pub config: LearnConfig,
-    pending: Option<Pending>,
+    pending: Vec<Option<Pending>>,
     updates: u64,
 }
 
@@ -399,38 +403,53 @@ impl Agent {
 
     /// An agent continuing from an existing table.
     pub fn with_table(table: QTable, config: LearnConfig) -> Self {
-        Self { table, config, pending: None, updates: 0 }
+        Self { table, config, pending: vec![None], updates: 0 }
+    }
+
+    /// Makes room for `n` environments' held decisions.
+    pub fn set_slots(&mut self, n: usize) {
+        self.pending.resize(n.max(1), None);
     }
 
     /// The action for this frame's state `s`, exploring with probability
     /// `epsilon` (see the type doc for when it learns).
     pub fn act<R: Rng + ?Sized>(&mut self, s: usize, epsilon: f64, rng: &mut R) -> usize {
-        if let Some(p) = self.pending {
+        self.act_in(0, s, epsilon, rng)
+    }
+
+    /// [`Agent::act`] for the environment of `slot`.
+    pub fn act_in<R: Rng + ?Sized>(&mut self, slot: usize, s: usize, epsilon: f64, rng: &mut R) -> usize {
+        if let Some(p) = self.pending[slot] {
             if self.config.decision == DecisionMode::Hold && p.state == s {
                 return p.action;
             }
             self.learn(p, Some(s));
         }
         let action = self.table.select(s, epsilon, rng);
-        self.pending = Some(Pending { state: s, action, reward: 0.0 });
+        self.pending[slot] = Some(Pending { state: s, action, reward: 0.0 });
         action
     }
 
     /// The reward of the step just taken; `done` if the trial ended with it.
     pub fn observe(&mut self, reward: f64, done: bool) {
-        if let Some(p) = self.pending.as_mut() {
+        self.observe_in(0, reward, done)
+    }
+
+    /// [`Agent::observe`] for the environment of `slot`.
+    pub fn observe_in(&mut self, slot: usize, reward: f64, done: bool) {
+        if let Some(p) = self.pending[slot].as_mut() {
             p.reward += reward;
             if done {
                 let p = *p;
                 self.learn(p, None);
-                self.pending = None;
+                self.pending[slot] = None;
             }
         }
     }
 
     /// Drops a held decision without learning from it (an aborted trial).
     pub fn abandon_trial(&mut self) {
-        self.pending = None;
+        self.pending.iter_mut().for_each(|p| *p = None);
     }
 
     /// Number of Q updates made so far.

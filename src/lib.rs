@@ -8,6 +8,7 @@
 
 pub mod app;
 pub mod calib;
+pub mod env;
 pub mod geometry;
 pub mod gpu;
 pub mod io;
@@ -19,3 +20,4 @@ pub mod scene;
 pub mod servo;
 pub mod sim;
 pub mod state;
+pub mod train;

@@ -1,7 +1,9 @@
 //! `omnikeeper`: the command line. Parses, calls the library, maps errors to a
 //! one-line message and a non-zero exit code.
 
+use std::io::IsTerminal;
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::Context;
 use clap::{Parser, Subcommand};
@@ -21,7 +23,24 @@ enum Command {
     Info,
     /// Render one omni frame to PNG (plus labels and ground-truth mask).
     Render(app::RenderArgs),
+    /// Train a Q-learning keeper on rendered images (or the oracle).
+    Train(app::train::TrainArgs),
+    /// Evaluate a policy (greedy Q-table, random, stand still) on the fixed starts.
+    Eval(app::train::EvalArgs),
+    /// Train both learners (attention off / on) over several seeds and compare (paper Fig. 9).
+    Compare(app::train::CompareArgs),
 }
+
+/// A GPU context, or none when the command needs no rendering.
+fn gpu_for(obs: omni_keeper::env::ObsMode) -> anyhow::Result<Option<GpuContext>> {
+    Ok(match obs {
+        omni_keeper::env::ObsMode::Oracle => None,
+        _ => Some(GpuContext::new()?),
+    })
+}
+
+/// Ctrl-C sets this flag; long runs poll it and stop after a checkpoint.
+static STOP: AtomicBool = AtomicBool::new(false);
 
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
@@ -45,6 +64,56 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 if b.visible { "" } else { " (not visible)" }
             );
         }
+        Command::Train(args) => {
+            let ctx = gpu_for(args.env.obs)?;
+            let _ = ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed));
+            let out = app::train::train_command(ctx.as_ref(), &args, &STOP, std::io::stderr().is_terminal())?;
+            let last = out.curve.last().expect("a run has at least one evaluation");
+            println!(
+                "trained {} trials ({} steps, {:.1} s, {:.0} steps/s); greedy success {:.3} on {} starts; wrote {}",
+                out.info.trials_done,
+                out.info.steps,
+                out.info.wall_s,
+                out.info.steps as f64 / out.info.wall_s.max(1e-9),
+                last.success,
+                args.eval_trials,
+                args.out.display()
+            );
+        }
+        Command::Compare(args) => {
+            let ctx = gpu_for(args.env.obs)?;
+            let _ = ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed));
+            let s = app::train::compare_command(ctx.as_ref(), &args, &STOP, std::io::stderr().is_terminal())?;
+            println!("{} seeds × {} trials, obs {}, {}x{}", s.seeds, s.trials, s.obs, s.size.0, s.size.1);
+            println!("| learner | final success (mean) | trials to {:.3} | steps | wall (s) |", s.threshold);
+            println!("|---|---|---|---|---|");
+            for l in [&s.without, &s.with] {
+                println!(
+                    "| attention {} | {:.3} | {} | {} | {:.0} |",
+                    if l.attention { "on" } else { "off" },
+                    l.final_mean,
+                    l.trials_to_threshold.map_or("not reached".to_string(), |t| t.to_string()),
+                    l.steps,
+                    l.wall_s
+                );
+            }
+            println!("wrote {}", args.out.display());
+        }
+        Command::Eval(args) => {
+            let ctx = gpu_for(args.env.obs)?;
+            let r = app::train::eval_command(ctx.as_ref(), &args)?;
+            let (lo, hi) = r.success_ci95();
+            println!(
+                "{} trials: success {:.3} (95% CI {:.3}-{:.3}), goal conceded {:.3}, out {:.3}, timeout {}",
+                r.trials,
+                r.success_rate(),
+                lo,
+                hi,
+                r.goal_rate(),
+                r.out_rate(),
+                r.timeouts
+            );
+        }
     }
     Ok(())
 }
@@ -55,7 +124,8 @@ fn main() -> ExitCode {
         Err(e) => {
             // One line: the context chain, outermost first.
             let msg: Vec<String> = e.chain().map(|c| c.to_string()).collect();
-            eprintln!("omnikeeper: error: {}", msg.join(": "));
+            let line = msg.join(": ").split_whitespace().collect::<Vec<_>>().join(" ");
+            eprintln!("omnikeeper: error: {line}");
             ExitCode::FAILURE
         }
     }

@@ -286,10 +286,19 @@ impl Scene {
 
     /// The same camera at another resolution, keeping the sensor's physical
     /// size (so the same field of view): the pixel pitch scales by the width
-    /// ratio, as binning does.
+    /// ratio, as binning does. The settings given in pixels (servo target
+    /// radius, state radius thresholds and bands, smallest blob area) scale
+    /// with it, so the same image content maps to the same states.
     pub fn resized(&self, width: u32, height: u32) -> Result<Scene, SceneError> {
         let mut s = self.clone();
-        s.camera.pixel_pitch_mm = self.camera.pixel_pitch_mm * self.camera.width_px as f64 / width.max(1) as f64;
+        let k = width.max(1) as f64 / self.camera.width_px as f64;
+        s.camera.pixel_pitch_mm = self.camera.pixel_pitch_mm / k;
+        s.servo.target_radius_px *= k;
+        s.state.ball_near_below_px *= k;
+        s.state.ball_far_above_px *= k;
+        s.state.ball_radial_band_px *= k;
+        s.state.goal_far_above_px *= k;
+        s.perception.min_area_px = ((self.perception.min_area_px as f64 * k * k).round() as u32).max(1);
         s.camera.width_px = width;
         s.camera.height_px = height;
         s.validate()?;

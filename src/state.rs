@@ -76,10 +76,10 @@ pub struct StateConfig {
     /// 600 mm/s (20 mm per frame) changes r by ≈ 0.7 px/frame at 1 m and
     /// ≈ 1.7 px/frame at 0.5 m (f = 10 mm), so "nearer" registers inside ≈ 1.1 m.
     pub ball_radial_band_px: f64,
-    /// Goal is "far" when its image radius measure is above this (px), default
-    /// 103: for the oracle's goal point (bottom of the back wall, see
-    /// [`oracle_features`]) a ground distance above ≈ 1.5 m at f = 10 mm, i.e.
-    /// a robot on the goal axis about 1 m or more out from the goal line.
+    /// Goal is "far" when its distance measure, the smallest image radius of
+    /// its blue pixels (see [`oracle_features`]), is above this (px), default
+    /// 103: the goal's nearest blue point (the inside bottom of a post) more
+    /// than ≈ 1.5 m away at f = 10 mm.
     pub goal_far_above_px: f64,
 }
 
@@ -414,23 +414,24 @@ impl Quantizer {
 
 /// Analytic image features (the oracle) of a robot at `pose` (mm, rad) with the
 /// ball centre at `ball` (mm, floor plane), at focal length `focal_mm` (mm,
-/// checked against the zoom range).
+/// checked against the zoom range). The same measures as the segmenter's, from
+/// the analytic projection (paper eq. 1) instead of pixels:
 ///
-/// Both objects are reduced to one point projected with
-/// [`OmniCamera::project_world`] (paper eq. 1):
-/// - ball: its centre, at height `ball.radius_mm`;
-/// - goal: the bottom of the back wall at its middle, `(0, −goal.depth_mm, 0)`,
-///   the lowest blue point on the goal's axis. A floor-level point is used, not
-///   the mouth centre at mid-height, because a point near the mirror's height
-///   stays near the horizon radius at every distance, while a floor point's
-///   radius grows with distance like the ball's (SPEC §3 table).
+/// - ball: the projection of its centre, at height `ball.radius_mm` (the blob
+///   centroid differs from it by ≲ 1.4 px unoccluded, SPEC §5);
+/// - goal direction: the projection of the centre of the back wall's blue
+///   inside, `(0, −depth, height/2)`;
+/// - goal distance: the smallest image radius of a visible blue point, as the
+///   segmenter's `min_r_px`. The lowest blue points are the bottom edges of the
+///   inside faces (side walls and back wall); they are sampled every
+///   `depth/16` and `width/16` mm, and one counts where its face turns its
+///   painted side to the mirror focus, its line of sight enters through the
+///   mouth, and nothing else hides it.
 ///
 /// A point is "not seen" if eq. 1 has no image for it, it falls outside the
 /// image frame or outside the mirror rim, or the ray from the mirror focus to
-/// it meets the robot body first ([`ray_cylinder`]). Occlusion of the goal
-/// point by the goal's own walls or the ball, and of the ball by the goal, is
-/// not modelled: the segmenter sees a part of a blob where the oracle's single
-/// point may be hidden.
+/// it meets the robot body first ([`ray_cylinder`]). The goal is seen when one
+/// of its bottom-edge points is.
 pub fn oracle_features(
     scene: &Scene,
     pose: &Pose,
@@ -440,11 +441,40 @@ pub fn oracle_features(
     let cam = scene.camera_at(focal_mm)?;
     let see = |p: Vector3<f64>| visible(scene, &cam, pose, p);
     let ball_pt = Vector3::new(ball.x, ball.y, scene.ball.radius_mm);
-    let goal_pt = Vector3::new(0.0, -scene.goal.depth_mm, 0.0);
-    Ok(ImageFeatures {
-        ball: see(ball_pt).map(|(r_px, theta_rad)| Polar { r_px, theta_rad }),
-        goal: see(goal_pt).map(|(r_px, theta_rad)| GoalPolar { r_px, theta_rad }),
-    })
+    let (gw, gd) = (scene.goal.width_mm / 2.0, scene.goal.depth_mm);
+    let o = cam.focus_world(pose);
+    // Bottom edges of the inside faces, with the side each faces.
+    const N: usize = 16;
+    let mut min_r: Option<f64> = None;
+    for k in 0..=N {
+        let t = k as f64 / N as f64;
+        let candidates = [
+            (Vector3::new(-gw, -gd * t, 0.0), o.x > -gw), // left wall, faces +x
+            (Vector3::new(gw, -gd * t, 0.0), o.x < gw),   // right wall, faces −x
+            (Vector3::new(-gw + 2.0 * gw * t, -gd, 0.0), o.y > -gd), // back wall, faces +y
+        ];
+        for (p, faces) in candidates {
+            if !faces {
+                continue;
+            }
+            // The line of sight must cross the goal line y = 0 inside the mouth.
+            if o.y > 0.0 && p.y < 0.0 {
+                let s = o.y / (o.y - p.y);
+                if (o.x + s * (p.x - o.x)).abs() > gw + 1e-9 {
+                    continue;
+                }
+            }
+            if let Some((r, _)) = see(p) {
+                min_r = Some(min_r.map_or(r, |m: f64| m.min(r)));
+            }
+        }
+    }
+    let goal_dir = cam.project_world(pose, Vector3::new(0.0, -gd, scene.goal.height_mm / 2.0));
+    let goal = match (min_r, goal_dir) {
+        (Some(r_px), Some(ip)) => Some(GoalPolar { r_px, theta_rad: ip.theta }),
+        _ => None,
+    };
+    Ok(ImageFeatures { ball: see(ball_pt).map(|(r_px, theta_rad)| Polar { r_px, theta_rad }), goal })
 }
 
 /// `(r_px, θ)` of a world point (mm) if the camera sees it.
@@ -638,10 +668,13 @@ mod tests {
         let b = f.ball.unwrap();
         assert!((b.r_px - 103.5).abs() < 0.05, "{b:?}"); // table rounded to 0.1 px
         assert!(b.theta_rad.abs() < 1e-12);
-        // Goal behind (θ = π), bottom of the back wall at 1450 mm.
+        // Goal behind (θ = π); its nearest blue point is the inside bottom of
+        // a side wall at the mouth, the post base (±750, 0, 0), 1250 mm away.
         let g = f.goal.unwrap();
         assert!((g.theta_rad.abs() - PI).abs() < 1e-12);
-        assert!(g.r_px > 100.0 && g.r_px < 104.0, "{g:?}");
+        let cam = scene.camera_at(10.0).unwrap();
+        let post = cam.project_world(&pose, Vector3::new(750.0, 0.0, 0.0)).unwrap();
+        assert!((g.r_px - post.r_px).abs() < 1e-9, "{g:?} vs {}", post.r_px);
         // Ball 2 m to the left: 113.6 px at θ = +90°.
         let f = oracle_features(&scene, &pose, Vector2::new(-2000.0, 1000.0), 10.0).unwrap();
         let b = f.ball.unwrap();

@@ -5,6 +5,7 @@
 
 pub mod args;
 pub mod render;
+pub mod train;
 
 pub use args::{parse_ball, parse_robot, parse_size};
 pub use render::{RenderArgs, RenderOutcome, info, render};
@@ -25,6 +26,12 @@ pub enum AppError {
     Render(#[from] crate::render::RenderError),
     #[error(transparent)]
     Io(#[from] crate::io::IoError),
+    #[error(transparent)]
+    Env(#[from] crate::env::EnvError),
+    #[error(transparent)]
+    Train(#[from] crate::train::TrainError),
+    #[error(transparent)]
+    Learn(#[from] crate::learn::LearnError),
     /// A command-line value is out of range.
     #[error("{0}")]
     BadArgument(String),

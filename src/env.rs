@@ -1,0 +1,323 @@
+//! The environment: field simulation plus the camera, in the spirit of
+//! Gymnasium (`reset`, `step`), batched.
+//!
+//! [`VecEnv`] steps `B` environments together. Each frame it renders all `B`
+//! omni images in one GPU dispatch and reads back only a few numbers per
+//! environment (the colour-blob moments, [`crate::render::BlobMoments`]),
+//! turns them into [`ImageFeatures`] and, with attention control on, feeds the
+//! ball radius to each environment's zoom servo, which sets the focal length
+//! of that environment's next frame (one frame of delay).
+//!
+//! Observation modes ([`ObsMode`]):
+//! - `image`: render → GPU colour moments (the fast path);
+//! - `image-cpu`: render → read frames back → CPU segmenter (the reference);
+//! - `oracle`: features from the analytic projection, no rendering.
+
+use nalgebra::Vector2;
+use rand::Rng;
+
+use crate::geometry::Pose;
+use crate::gpu::GpuContext;
+use crate::perception::{Features, PerceptionError, Segmenter};
+use crate::render::{BlobMoments, FrameSpec, RenderError, Renderer};
+use crate::scene::Scene;
+use crate::servo::{ServoError, ZoomServo};
+use crate::sim::{Action, Field, SimError, Step, World};
+use crate::state::{GoalPolar, ImageFeatures, Polar, StateError, oracle_features};
+
+/// Where the features come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ObsMode {
+    /// Rendered frames, features by the GPU colour-moment pass.
+    Image,
+    /// Rendered frames read back and segmented on the CPU (reference, slower).
+    ImageCpu,
+    /// Analytic projection of the ball and goal (no rendering).
+    Oracle,
+}
+
+impl std::fmt::Display for ObsMode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            ObsMode::Image => "image",
+            ObsMode::ImageCpu => "image-cpu",
+            ObsMode::Oracle => "oracle",
+        })
+    }
+}
+
+/// What can go wrong in the environment.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum EnvError {
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    #[error(transparent)]
+    Render(#[from] RenderError),
+    #[error(transparent)]
+    Perception(#[from] PerceptionError),
+    #[error(transparent)]
+    Servo(#[from] ServoError),
+    #[error(transparent)]
+    State(#[from] StateError),
+    /// Image modes need a GPU context.
+    #[error("observation mode `{0}` renders frames and needs a GPU adapter")]
+    NeedsGpu(ObsMode),
+    /// A batch of zero environments.
+    #[error("a VecEnv needs at least one environment")]
+    Empty,
+}
+
+/// What the agent sees of one frame.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Observation {
+    /// Ball and goal in the image.
+    pub features: ImageFeatures,
+    /// Focal length the frame was rendered with (mm).
+    pub focal_mm: f64,
+}
+
+/// Image features from the GPU colour moments: ball at the red centroid,
+/// goal direction at the blue centroid, goal distance the smallest blue radius.
+/// An object is seen when it covers at least `min_area_px` pixels.
+pub fn features_from_moments(m: &BlobMoments, centre: (f64, f64), min_area_px: u32) -> ImageFeatures {
+    let polar = |(u, v): (f64, f64)| {
+        let (dx, dy) = (u - centre.0, v - centre.1);
+        (dx.hypot(dy), (-dx).atan2(-dy))
+    };
+    let min = min_area_px.max(1);
+    ImageFeatures {
+        ball: (m.red_count >= min).then(|| {
+            let (r_px, theta_rad) = polar(m.red_centroid);
+            Polar { r_px, theta_rad }
+        }),
+        goal: (m.blue_count >= min).then(|| {
+            let (_, theta_rad) = polar(m.blue_centroid);
+            GoalPolar { r_px: m.blue_min_radius, theta_rad }
+        }),
+    }
+}
+
+/// Image features from the CPU segmenter's output (same measures).
+pub fn features_from_segmenter(f: &Features) -> ImageFeatures {
+    ImageFeatures {
+        ball: f.ball.visible.then_some(Polar { r_px: f.ball.r_px, theta_rad: f.ball.theta_rad }),
+        goal: f.goal.blob.visible.then_some(GoalPolar { r_px: f.goal.min_r_px, theta_rad: f.goal.blob.theta_rad }),
+    }
+}
+
+/// `B` environments stepping together.
+pub struct VecEnv {
+    scene: Scene,
+    field: Field,
+    mode: ObsMode,
+    attention: bool,
+    worlds: Vec<World>,
+    servos: Vec<ZoomServo>,
+    renderer: Option<Renderer>,
+    segmenter: Option<Segmenter>,
+    specs: Vec<FrameSpec>,
+    obs: Vec<Observation>,
+    frames_rendered: u64,
+}
+
+impl VecEnv {
+    /// `n` environments on `scene`. Image modes need `ctx`.
+    pub fn new(
+        ctx: Option<&GpuContext>,
+        scene: &Scene,
+        mode: ObsMode,
+        attention: bool,
+        n: usize,
+    ) -> Result<Self, EnvError> {
+        if n == 0 {
+            return Err(EnvError::Empty);
+        }
+        let field = Field::new(scene)?;
+        let renderer = match mode {
+            ObsMode::Oracle => None,
+            _ => Some(Renderer::new(ctx.ok_or(EnvError::NeedsGpu(mode))?, scene)?),
+        };
+        let segmenter = match mode {
+            ObsMode::ImageCpu => Some(Segmenter::new(&scene.perception)?),
+            _ => None,
+        };
+        let servo = ZoomServo::new(scene)?;
+        // Placeholder worlds until each environment is reset.
+        let world = field.place(
+            Pose::new(0.0, scene.field.length_mm / 2.0, 0.0),
+            Vector2::new(0.0, scene.field.length_mm / 4.0),
+            Vector2::zeros(),
+        )?;
+        Ok(Self {
+            scene: scene.clone(),
+            field,
+            mode,
+            attention,
+            worlds: vec![world; n],
+            servos: vec![servo; n],
+            renderer,
+            segmenter,
+            specs: Vec::with_capacity(n),
+            obs: vec![Observation::default(); n],
+            frames_rendered: 0,
+        })
+    }
+
+    pub fn len(&self) -> usize {
+        self.worlds.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.worlds.is_empty()
+    }
+
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+
+    pub fn field(&self) -> &Field {
+        &self.field
+    }
+
+    pub fn mode(&self) -> ObsMode {
+        self.mode
+    }
+
+    pub fn attention(&self) -> bool {
+        self.attention
+    }
+
+    /// Ground truth of environment `i`.
+    pub fn world(&self, i: usize) -> &World {
+        &self.worlds[i]
+    }
+
+    /// Focal length (mm) environment `i` renders its next frame with.
+    pub fn focal(&self, i: usize) -> f64 {
+        self.servos[i].focal()
+    }
+
+    /// Starts a new trial in environment `i` from the SPEC §7 distribution;
+    /// the zoom returns to the scene's start focal length.
+    pub fn reset<R: Rng + ?Sized>(&mut self, i: usize, rng: &mut R) -> Result<(), EnvError> {
+        self.worlds[i] = self.field.reset(rng)?;
+        self.servos[i].reset(self.scene.camera.focal_mm);
+        Ok(())
+    }
+
+    /// Starts environment `i` from a given world.
+    pub fn set_world(&mut self, i: usize, world: World) {
+        self.worlds[i] = world;
+        self.servos[i].reset(self.scene.camera.focal_mm);
+    }
+
+    /// Renders (or projects) the current frame of every environment and
+    /// returns the observations; with attention on, each servo then sets the
+    /// focal length of its environment's next frame.
+    pub fn observe(&mut self) -> Result<&[Observation], EnvError> {
+        let n = self.len();
+        self.specs.clear();
+        for i in 0..n {
+            let w = &self.worlds[i];
+            self.specs.push(FrameSpec {
+                pose: w.robot,
+                ball: [w.ball.x, w.ball.y],
+                focal_mm: self.servos[i].focal(),
+                noise_seed: (self.frames_rendered.wrapping_mul(0x9e37_79b9).wrapping_add(i as u64)) as u32,
+            });
+        }
+        self.frames_rendered += 1;
+        let centre = self.scene.sensor().centre();
+        match self.mode {
+            ObsMode::Oracle => {
+                for (o, s) in self.obs.iter_mut().zip(&self.specs) {
+                    let ball = Vector2::new(s.ball[0], s.ball[1]);
+                    *o = Observation {
+                        features: oracle_features(&self.scene, &s.pose, ball, s.focal_mm)?,
+                        focal_mm: s.focal_mm,
+                    };
+                }
+            }
+            ObsMode::Image => {
+                let r = self.renderer.as_mut().expect("image mode has a renderer");
+                let moments = r.render_moments(&self.specs)?;
+                let min_area = self.scene.perception.min_area_px;
+                for ((o, s), m) in self.obs.iter_mut().zip(&self.specs).zip(moments) {
+                    *o = Observation { features: features_from_moments(m, centre, min_area), focal_mm: s.focal_mm };
+                }
+            }
+            ObsMode::ImageCpu => {
+                let r = self.renderer.as_mut().expect("image mode has a renderer");
+                let frames = r.render(&self.specs)?;
+                let seg = self.segmenter.as_mut().expect("image-cpu mode has a segmenter");
+                for ((o, s), f) in self.obs.iter_mut().zip(&self.specs).zip(&frames) {
+                    let feats = seg.segment((&f.rgb).into(), None)?;
+                    *o = Observation { features: features_from_segmenter(&feats), focal_mm: s.focal_mm };
+                }
+            }
+        }
+        if self.attention {
+            for (servo, o) in self.servos.iter_mut().zip(&self.obs) {
+                servo.update(o.features.ball.map(|b| b.r_px));
+            }
+        }
+        Ok(&self.obs)
+    }
+
+    /// The observations of the last [`VecEnv::observe`].
+    pub fn observations(&self) -> &[Observation] {
+        &self.obs
+    }
+
+    /// Advances environment `i` by one time step with `action`.
+    pub fn step(&mut self, i: usize, action: Action) -> Result<Step, EnvError> {
+        Ok(self.field.step(&mut self.worlds[i], action)?)
+    }
+}
+
+/// One environment with the Gymnasium-style API, for scripts and tests.
+pub struct Env {
+    inner: VecEnv,
+}
+
+/// What `Env::step` returns besides the observation.
+#[derive(Debug, Clone)]
+pub struct StepResult {
+    pub observation: Observation,
+    pub reward: f64,
+    pub done: bool,
+    /// Ground truth after the step.
+    pub info: World,
+}
+
+impl Env {
+    pub fn new(ctx: Option<&GpuContext>, scene: &Scene, mode: ObsMode, attention: bool) -> Result<Self, EnvError> {
+        Ok(Self { inner: VecEnv::new(ctx, scene, mode, attention, 1)? })
+    }
+
+    /// Starts a trial from seed `seed` and returns its first observation.
+    pub fn reset(&mut self, seed: u64) -> Result<Observation, EnvError> {
+        use rand::SeedableRng;
+        let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+        self.inner.reset(0, &mut rng)?;
+        Ok(self.inner.observe()?[0])
+    }
+
+    /// Applies `action`, then renders the next frame.
+    pub fn step(&mut self, action: Action) -> Result<StepResult, EnvError> {
+        let s = self.inner.step(0, action)?;
+        let observation = self.inner.observe()?[0];
+        Ok(StepResult {
+            observation,
+            reward: s.reward,
+            done: s.outcome.is_terminal(),
+            info: self.inner.world(0).clone(),
+        })
+    }
+
+    pub fn vec_env(&mut self) -> &mut VecEnv {
+        &mut self.inner
+    }
+}

@@ -1,0 +1,300 @@
+//! The learning loop (SPEC §9): Q-learning on quantized image features over a
+//! [`VecEnv`], greedy evaluation on a fixed set of starts, and the paper's
+//! with/without attention comparison.
+//!
+//! Determinism: for a given seed, scene, batch size and backend, a run is
+//! reproducible. The environments are processed in index order every frame,
+//! and all randomness comes from one `StdRng` seeded with the run's seed.
+//! Evaluation starts come from their own seed ([`EVAL_SEED`]), the same at
+//! every evaluation point and for both learners, so curves are comparable.
+
+use rand::SeedableRng;
+use rand::rngs::StdRng;
+use serde::{Deserialize, Serialize};
+
+use crate::env::{EnvError, VecEnv};
+use crate::learn::{Agent, LearnError, QTable};
+use crate::sim::{Action, Outcome};
+use crate::state::{ImageFeatures, Quantizer, StateError};
+
+/// Seed of the fixed evaluation starts.
+pub const EVAL_SEED: u64 = 0x0e7a_15ee_d000;
+
+/// What can go wrong while training or evaluating.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum TrainError {
+    #[error(transparent)]
+    Env(#[from] EnvError),
+    #[error(transparent)]
+    Learn(#[from] LearnError),
+    #[error(transparent)]
+    State(#[from] StateError),
+    /// Writing a checkpoint failed.
+    #[error("checkpoint: {0}")]
+    Checkpoint(String),
+    /// Stopped by the user (Ctrl-C); the last checkpoint stands.
+    #[error("interrupted")]
+    Interrupted,
+}
+
+/// The policy an evaluation runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Policy {
+    /// Greedy on the Q-table.
+    Greedy,
+    /// A uniformly random action every frame.
+    Random,
+    /// Both wheels stopped: the keeper stays where it starts.
+    StandStill,
+}
+
+/// Outcome counts of an evaluation.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct EvalResult {
+    pub trials: u32,
+    pub blocked: u32,
+    pub goals: u32,
+    pub out: u32,
+    pub timeouts: u32,
+}
+
+impl EvalResult {
+    fn add(&mut self, o: Outcome) {
+        self.trials += 1;
+        match o {
+            Outcome::Blocked => self.blocked += 1,
+            Outcome::Goal => self.goals += 1,
+            Outcome::Out => self.out += 1,
+            Outcome::Timeout => self.timeouts += 1,
+            Outcome::Running => {}
+        }
+    }
+
+    fn rate(&self, k: u32) -> f64 {
+        if self.trials == 0 { 0.0 } else { k as f64 / self.trials as f64 }
+    }
+
+    /// Fraction of trials blocked.
+    pub fn success_rate(&self) -> f64 {
+        self.rate(self.blocked)
+    }
+
+    pub fn goal_rate(&self) -> f64 {
+        self.rate(self.goals)
+    }
+
+    pub fn out_rate(&self) -> f64 {
+        self.rate(self.out)
+    }
+
+    /// 95 % Wilson score interval of the success rate.
+    pub fn success_ci95(&self) -> (f64, f64) {
+        wilson(self.blocked, self.trials)
+    }
+}
+
+/// 95 % Wilson score interval of `k` successes in `n` trials.
+pub fn wilson(k: u32, n: u32) -> (f64, f64) {
+    if n == 0 {
+        return (0.0, 1.0);
+    }
+    let (n, p, z) = (n as f64, k as f64 / n as f64, 1.96);
+    let d = 1.0 + z * z / n;
+    let c = (p + z * z / (2.0 * n)) / d;
+    let h = z * (p * (1.0 - p) / n + z * z / (4.0 * n * n)).sqrt() / d;
+    (c - h, c + h)
+}
+
+/// Runs every start of `starts` (seeds) once with `policy` and counts the
+/// outcomes. All environments of `env` work in parallel on the starts.
+pub fn evaluate(
+    env: &mut VecEnv,
+    table: Option<&QTable>,
+    policy: Policy,
+    starts: &[u64],
+) -> Result<EvalResult, TrainError> {
+    let quantizer = Quantizer::new(&env.scene().state, env.attention())?;
+    let n = env.len();
+    let mut result = EvalResult::default();
+    let mut next = 0usize;
+    let mut active: Vec<Option<(u64, Option<ImageFeatures>)>> = vec![None; n];
+    let mut policy_rng = StdRng::seed_from_u64(EVAL_SEED ^ 0x5eed);
+    // Greedy actions need the state; a random policy draws from its own RNG.
+    for (i, slot) in active.iter_mut().enumerate() {
+        if next < starts.len() {
+            env.reset(i, &mut StdRng::seed_from_u64(starts[next]))?;
+            *slot = Some((starts[next], None));
+            next += 1;
+        }
+    }
+    while active.iter().any(Option::is_some) {
+        let obs: Vec<ImageFeatures> = env.observe()?.iter().map(|o| o.features).collect();
+        for i in 0..n {
+            let Some((_, prev)) = active[i].as_mut() else { continue };
+            let action = match policy {
+                Policy::Greedy => {
+                    let s = quantizer.quantize(&obs[i], prev.as_ref());
+                    table.expect("greedy evaluation needs a Q-table").greedy(s)
+                }
+                Policy::Random => rand::Rng::random_range(&mut policy_rng, 0..crate::sim::NUM_ACTIONS),
+                Policy::StandStill => Action::STOP.index(),
+            };
+            *prev = Some(obs[i]);
+            let step = env.step(i, Action::from_index(action).expect("action index < 9"))?;
+            if step.outcome.is_terminal() {
+                result.add(step.outcome);
+                if next < starts.len() {
+                    env.reset(i, &mut StdRng::seed_from_u64(starts[next]))?;
+                    active[i] = Some((starts[next], None));
+                    next += 1;
+                } else {
+                    active[i] = None;
+                }
+            }
+        }
+    }
+    Ok(result)
+}
+
+/// The fixed evaluation starts: `n` seeds derived from [`EVAL_SEED`].
+pub fn eval_starts(n: usize) -> Vec<u64> {
+    (0..n as u64).map(|k| EVAL_SEED.wrapping_add(k.wrapping_mul(0x9e37_79b9_7f4a_7c15))).collect()
+}
+
+/// One point of a learning curve.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CurvePoint {
+    /// Training trials completed.
+    pub trial: u64,
+    /// Greedy success rate on the evaluation starts.
+    pub success: f64,
+    pub goal_rate: f64,
+    pub out_rate: f64,
+    /// Exploration rate at this point.
+    pub epsilon: f64,
+    /// Environment steps taken so far (training only).
+    pub steps: u64,
+}
+
+/// Options of a training run.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct TrainOptions {
+    /// Training trials.
+    pub trials: u64,
+    /// Seed of the training RNG.
+    pub seed: u64,
+    /// Evaluate every this many trials.
+    pub eval_every: u64,
+    /// Number of fixed evaluation starts.
+    pub eval_trials: usize,
+}
+
+/// Hooks the caller gets during training.
+pub trait TrainMonitor {
+    /// After every completed trial.
+    fn trial_done(&mut self, _trials: u64, _total: u64) {}
+    /// After every evaluation point, with the agent as it stands (checkpoint).
+    fn evaluated(&mut self, _point: &CurvePoint, _agent: &Agent, _curve: &[CurvePoint]) -> Result<(), TrainError> {
+        Ok(())
+    }
+    /// Polled every frame: true stops training (after a checkpoint).
+    fn should_stop(&self) -> bool {
+        false
+    }
+}
+
+/// No hooks.
+pub struct Silent;
+impl TrainMonitor for Silent {}
+
+/// The state a training run continues from.
+pub struct TrainState {
+    pub agent: Agent,
+    pub curve: Vec<CurvePoint>,
+    /// Trials already done (for a resumed run).
+    pub trials_done: u64,
+    pub steps: u64,
+}
+
+/// Trains `agent` on `env` for the trials still to do, evaluating greedily on
+/// `eval_env` every `eval_every` trials (and at trial 0 of a fresh run).
+pub fn train(
+    env: &mut VecEnv,
+    eval_env: &mut VecEnv,
+    opts: &TrainOptions,
+    mut state: TrainState,
+    monitor: &mut dyn TrainMonitor,
+) -> Result<TrainState, TrainError> {
+    let quantizer = Quantizer::new(&env.scene().state, env.attention())?;
+    let n = env.len();
+    state.agent.set_slots(n);
+    let starts = eval_starts(opts.eval_trials);
+    // A resumed run continues on a stream derived from the seed and the trials done.
+    let mut rng = StdRng::seed_from_u64(opts.seed ^ state.trials_done.wrapping_mul(0x2545_f491_4f6c_dd1d));
+    let config = state.agent.config.clone();
+    let mut eval_point = |state: &mut TrainState, monitor: &mut dyn TrainMonitor| -> Result<(), TrainError> {
+        let r = evaluate(eval_env, Some(&state.agent.table), Policy::Greedy, &starts)?;
+        let p = CurvePoint {
+            trial: state.trials_done,
+            success: r.success_rate(),
+            goal_rate: r.goal_rate(),
+            out_rate: r.out_rate(),
+            epsilon: config.epsilon(state.trials_done, opts.trials),
+            steps: state.steps,
+        };
+        state.curve.push(p);
+        monitor.evaluated(&p, &state.agent, &state.curve)
+    };
+    if state.curve.is_empty() {
+        eval_point(&mut state, monitor)?;
+    }
+    let mut prev: Vec<Option<ImageFeatures>> = vec![None; n];
+    for i in 0..n {
+        env.reset(i, &mut rng)?;
+    }
+    while state.trials_done < opts.trials {
+        if monitor.should_stop() {
+            return Err(TrainError::Interrupted);
+        }
+        let obs: Vec<ImageFeatures> = env.observe()?.iter().map(|o| o.features).collect();
+        for i in 0..n {
+            let s = quantizer.quantize(&obs[i], prev[i].as_ref());
+            prev[i] = Some(obs[i]);
+            let eps = config.epsilon(state.trials_done, opts.trials);
+            let a = state.agent.act_in(i, s, eps, &mut rng);
+            let step = env.step(i, Action::from_index(a).expect("action index < 9"))?;
+            state.steps += 1;
+            let done = step.outcome.is_terminal();
+            state.agent.observe_in(i, step.reward, done);
+            if done {
+                state.trials_done += 1;
+                monitor.trial_done(state.trials_done, opts.trials);
+                env.reset(i, &mut rng)?;
+                prev[i] = None;
+                if state.trials_done.is_multiple_of(opts.eval_every) || state.trials_done == opts.trials {
+                    eval_point(&mut state, monitor)?;
+                }
+                if state.trials_done >= opts.trials {
+                    break;
+                }
+            }
+        }
+    }
+    // Trials still running in other environments are not counted.
+    state.agent.abandon_trial();
+    Ok(state)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wilson_interval_brackets_the_rate() {
+        let (lo, hi) = wilson(30, 100);
+        assert!(lo < 0.3 && hi > 0.3 && (lo - 0.219).abs() < 0.002 && (hi - 0.396).abs() < 0.002, "{lo} {hi}");
+        assert_eq!(wilson(0, 0), (0.0, 1.0));
+    }
+}
