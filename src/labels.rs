@@ -107,31 +107,179 @@ pub fn point_label(scene: &Scene, cam: &OmniCamera, pose: &Pose, p: Vector3<f64>
     })
 }
 
-/// The analytic ball mask: `mask[j * W + i]` is true where pixel `(i, j)`'s
-/// centre ray hits the ball before the robot body.
-pub fn ball_mask(scene: &Scene, cam: &OmniCamera, pose: &Pose, ball: [f64; 2]) -> Vec<bool> {
-    let (w, h) = (cam.sensor.width, cam.sensor.height);
+/// Calls `f(i, j, o, d)` for every pixel centre of the box `[i0, i1) × [j0, j1)`
+/// inside the mirror rim, with the world-frame ray (origin the mirror focus,
+/// unit direction) that the inverse of eq. 1 gives for it.
+fn for_each_ray(
+    cam: &OmniCamera,
+    pose: &Pose,
+    bbox: (u32, u32, u32, u32),
+    mut f: impl FnMut(u32, u32, Vector3<f64>, Vector3<f64>),
+) {
     let o = cam.focus_world(pose);
-    let centre = Vector3::new(ball[0], ball[1], scene.ball.radius_mm);
-    let axis = Vector2::new(pose.x, pose.y);
     let (s, c) = pose.heading.sin_cos();
-    let mut mask = vec![false; (w * h) as usize];
-    let (i0, i1, j0, j1) = ball_bbox(cam, pose, centre, scene.ball.radius_mm).unwrap_or((0, w, 0, h));
+    let (i0, i1, j0, j1) = bbox;
     for j in j0..j1 {
         for i in i0..i1 {
             let Some(d) = cam.back_project(i as f64 + 0.5, j as f64 + 0.5) else {
                 continue;
             };
-            let dw = Vector3::new(c * d.x - s * d.y, s * d.x + c * d.y, d.z);
-            let Some(tb) = ray_sphere(o, dw, centre, scene.ball.radius_mm) else {
-                continue;
-            };
-            let blocked =
-                ray_cylinder(o, dw, axis, scene.robot.radius_mm, scene.robot.height_mm).is_some_and(|tr| tr < tb);
-            mask[(j * w + i) as usize] = !blocked;
+            f(i, j, o, Vector3::new(c * d.x - s * d.y, s * d.x + c * d.y, d.z));
         }
     }
+}
+
+/// Whether the ray `o + t d` (world mm) meets the ball before the robot body.
+fn ball_first(scene: &Scene, pose: &Pose, o: Vector3<f64>, d: Vector3<f64>, centre: Vector3<f64>) -> bool {
+    let Some(tb) = ray_sphere(o, d, centre, scene.ball.radius_mm) else {
+        return false;
+    };
+    !ray_cylinder(o, d, Vector2::new(pose.x, pose.y), scene.robot.radius_mm, scene.robot.height_mm)
+        .is_some_and(|tr| tr < tb)
+}
+
+/// Whether the ray `o + t d` (world mm) first meets a painted (inside) face of
+/// the goal, before the floor, the ball, the robot body or an outside face.
+fn goal_inside_first(scene: &Scene, pose: &Pose, o: Vector3<f64>, d: Vector3<f64>, ball: Vector3<f64>) -> bool {
+    let (gw, gd, gh) = (scene.goal.width_mm / 2.0, scene.goal.depth_mm, scene.goal.height_mm);
+    // Nearest goal face and whether it shows its inside.
+    let mut best: Option<(f64, bool)> = None;
+    let mut consider = |t: f64, inside: bool| {
+        if t > 0.0 && best.is_none_or(|(bt, _)| t < bt) {
+            best = Some((t, inside));
+        }
+    };
+    if d.y.abs() > 1e-12 {
+        let t = (-gd - o.y) / d.y;
+        let p = o + t * d;
+        if p.x.abs() <= gw && (0.0..=gh).contains(&p.z) {
+            consider(t, o.y > -gd);
+        }
+    }
+    if d.x.abs() > 1e-12 {
+        for xw in [-gw, gw] {
+            let t = (xw - o.x) / d.x;
+            let p = o + t * d;
+            if (-gd..=0.0).contains(&p.y) && (0.0..=gh).contains(&p.z) {
+                consider(t, o.x.abs() < gw);
+            }
+        }
+    }
+    if d.z.abs() > 1e-12 {
+        let t = (gh - o.z) / d.z;
+        let p = o + t * d;
+        if p.x.abs() <= gw && (-gd..=0.0).contains(&p.y) {
+            consider(t, o.z < gh);
+        }
+    }
+    let Some((tg, inside)) = best else {
+        return false;
+    };
+    if !inside {
+        return false;
+    }
+    let floor = d.z < 0.0 && -o.z / d.z < tg;
+    let by_ball = ray_sphere(o, d, ball, scene.ball.radius_mm).is_some_and(|t| t < tg);
+    let by_robot = ray_cylinder(o, d, Vector2::new(pose.x, pose.y), scene.robot.radius_mm, scene.robot.height_mm)
+        .is_some_and(|t| t < tg);
+    !(floor || by_ball || by_robot)
+}
+
+/// Moments of an analytic mask, accumulated without a per-pixel image.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct MaskMoments {
+    /// Pixels in the mask (px).
+    pub count: u32,
+    /// Centroid of their pixel centres (px); (0, 0) when empty.
+    pub centroid: (f64, f64),
+    /// Smallest distance of a pixel centre from the image centre (px); 0 when empty.
+    pub min_radius: f64,
+}
+
+fn moments(
+    cam: &OmniCamera,
+    pose: &Pose,
+    bbox: (u32, u32, u32, u32),
+    mut hit: impl FnMut(Vector3<f64>, Vector3<f64>) -> bool,
+) -> MaskMoments {
+    let (cx, cy) = cam.sensor.centre();
+    let (mut n, mut su, mut sv, mut rmin) = (0u32, 0.0, 0.0, f64::INFINITY);
+    for_each_ray(cam, pose, bbox, |i, j, o, d| {
+        if hit(o, d) {
+            let (u, v) = (i as f64 + 0.5, j as f64 + 0.5);
+            n += 1;
+            su += u;
+            sv += v;
+            rmin = rmin.min((u - cx).hypot(v - cy));
+        }
+    });
+    if n == 0 {
+        return MaskMoments::default();
+    }
+    MaskMoments { count: n, centroid: (su / n as f64, sv / n as f64), min_radius: rmin }
+}
+
+/// Moments of the analytic ball mask (see [`ball_mask`]).
+pub fn ball_moments(scene: &Scene, cam: &OmniCamera, pose: &Pose, ball: [f64; 2]) -> MaskMoments {
+    let centre = Vector3::new(ball[0], ball[1], scene.ball.radius_mm);
+    let (w, h) = (cam.sensor.width, cam.sensor.height);
+    let bbox = ball_bbox(cam, pose, centre, scene.ball.radius_mm).unwrap_or((0, w, 0, h));
+    moments(cam, pose, bbox, |o, d| ball_first(scene, pose, o, d, centre))
+}
+
+/// Moments of the analytic goal mask: pixels whose centre ray first meets a
+/// painted inside face of the goal (the floor, ball, robot and the goal's
+/// outside faces occlude).
+pub fn goal_moments(scene: &Scene, cam: &OmniCamera, pose: &Pose, ball: [f64; 2]) -> MaskMoments {
+    let centre = Vector3::new(ball[0], ball[1], scene.ball.radius_mm);
+    let (w, h) = (cam.sensor.width, cam.sensor.height);
+    let bbox = goal_bbox(scene, cam, pose).unwrap_or((0, w, 0, h));
+    moments(cam, pose, bbox, |o, d| goal_inside_first(scene, pose, o, d, centre))
+}
+
+/// The analytic ball mask: `mask[j * W + i]` is true where pixel `(i, j)`'s
+/// centre ray hits the ball before the robot body.
+pub fn ball_mask(scene: &Scene, cam: &OmniCamera, pose: &Pose, ball: [f64; 2]) -> Vec<bool> {
+    let (w, h) = (cam.sensor.width, cam.sensor.height);
+    let centre = Vector3::new(ball[0], ball[1], scene.ball.radius_mm);
+    let mut mask = vec![false; (w * h) as usize];
+    let bbox = ball_bbox(cam, pose, centre, scene.ball.radius_mm).unwrap_or((0, w, 0, h));
+    for_each_ray(cam, pose, bbox, |i, j, o, d| mask[(j * w + i) as usize] = ball_first(scene, pose, o, d, centre));
     mask
+}
+
+/// Image bounding box of the goal box: projections of points along its 12
+/// edges (its silhouette is made of them), grown by 2 px. `None` when a point
+/// has no image.
+fn goal_bbox(scene: &Scene, cam: &OmniCamera, pose: &Pose) -> Option<(u32, u32, u32, u32)> {
+    let (gw, gd, gh) = (scene.goal.width_mm / 2.0, scene.goal.depth_mm, scene.goal.height_mm);
+    let corner = |k: u32| {
+        Vector3::new(
+            if k & 1 == 0 { -gw } else { gw },
+            if k & 2 == 0 { -gd } else { 0.0 },
+            if k & 4 == 0 { 0.0 } else { gh },
+        )
+    };
+    let (mut u0, mut u1, mut v0, mut v1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+    const STEPS: usize = 32;
+    for a in 0..8u32 {
+        for bit in [1u32, 2, 4] {
+            if a & bit != 0 {
+                continue;
+            }
+            let (p, q) = (corner(a), corner(a | bit));
+            for k in 0..=STEPS {
+                let ip = cam.project_world(pose, p + (q - p) * (k as f64 / STEPS as f64))?;
+                u0 = u0.min(ip.u);
+                u1 = u1.max(ip.u);
+                v0 = v0.min(ip.v);
+                v1 = v1.max(ip.v);
+            }
+        }
+    }
+    let (w, h) = (cam.sensor.width as f64, cam.sensor.height as f64);
+    let clamp = |x: f64, hi: f64| x.clamp(0.0, hi) as u32;
+    Some((clamp(u0 - 2.0, w), clamp(u1 + 3.0, w), clamp(v0 - 2.0, h), clamp(v1 + 3.0, h)))
 }
 
 /// Pixel bounding box `[i0, i1) × [j0, j1)` that holds the ball's image:

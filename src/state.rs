@@ -44,10 +44,10 @@
 
 use std::f64::consts::PI;
 
-use nalgebra::{Vector2, Vector3};
+use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
-use crate::geometry::{OmniCamera, Pose, ray_cylinder};
+use crate::geometry::Pose;
 use crate::scene::{Scene, SceneError};
 
 /// Quantization thresholds (SPEC §8). Pixel thresholds are radii from the image
@@ -414,24 +414,21 @@ impl Quantizer {
 
 /// Analytic image features (the oracle) of a robot at `pose` (mm, rad) with the
 /// ball centre at `ball` (mm, floor plane), at focal length `focal_mm` (mm,
-/// checked against the zoom range). The same measures as the segmenter's, from
-/// the analytic projection (paper eq. 1) instead of pixels:
+/// checked against the zoom range).
 ///
-/// - ball: the projection of its centre, at height `ball.radius_mm` (the blob
-///   centroid differs from it by ≲ 1.4 px unoccluded, SPEC §5);
-/// - goal direction: the projection of the centre of the back wall's blue
-///   inside, `(0, −depth, height/2)`;
-/// - goal distance: the smallest image radius of a visible blue point, as the
-///   segmenter's `min_r_px`. The lowest blue points are the bottom edges of the
-///   inside faces (side walls and back wall); they are sampled every
-///   `depth/16` and `width/16` mm, and one counts where its face turns its
-///   painted side to the mirror focus, its line of sight enters through the
-///   mouth, and nothing else hides it.
+/// The same measures the segmenter takes, on the **analytic masks** of
+/// [`crate::labels`] instead of pixels: every pixel centre is back-projected
+/// through the inverse of eq. 1 and its ray tested against the scene geometry
+/// (in `f64`, no renderer involved):
 ///
-/// A point is "not seen" if eq. 1 has no image for it, it falls outside the
-/// image frame or outside the mirror rim, or the ray from the mirror focus to
-/// it meets the robot body first ([`ray_cylinder`]). The goal is seen when one
-/// of its bottom-edge points is.
+/// - ball: centroid of the pixels whose ray meets the ball before the robot
+///   body (SPEC §5: the centroid, not the projected centre);
+/// - goal: direction of the centroid of the pixels whose ray first meets a
+///   painted inside face of the goal, and its distance measure, the smallest
+///   image radius of those pixels.
+///
+/// An object is seen when its mask holds at least `perception.min_area_px`
+/// pixels, as for the segmenter.
 pub fn oracle_features(
     scene: &Scene,
     pose: &Pose,
@@ -439,61 +436,18 @@ pub fn oracle_features(
     focal_mm: f64,
 ) -> Result<ImageFeatures, StateError> {
     let cam = scene.camera_at(focal_mm)?;
-    let see = |p: Vector3<f64>| visible(scene, &cam, pose, p);
-    let ball_pt = Vector3::new(ball.x, ball.y, scene.ball.radius_mm);
-    let (gw, gd) = (scene.goal.width_mm / 2.0, scene.goal.depth_mm);
-    let o = cam.focus_world(pose);
-    // Bottom edges of the inside faces, with the side each faces.
-    const N: usize = 16;
-    let mut min_r: Option<f64> = None;
-    for k in 0..=N {
-        let t = k as f64 / N as f64;
-        let candidates = [
-            (Vector3::new(-gw, -gd * t, 0.0), o.x > -gw), // left wall, faces +x
-            (Vector3::new(gw, -gd * t, 0.0), o.x < gw),   // right wall, faces −x
-            (Vector3::new(-gw + 2.0 * gw * t, -gd, 0.0), o.y > -gd), // back wall, faces +y
-        ];
-        for (p, faces) in candidates {
-            if !faces {
-                continue;
-            }
-            // The line of sight must cross the goal line y = 0 inside the mouth.
-            if o.y > 0.0 && p.y < 0.0 {
-                let s = o.y / (o.y - p.y);
-                if (o.x + s * (p.x - o.x)).abs() > gw + 1e-9 {
-                    continue;
-                }
-            }
-            if let Some((r, _)) = see(p) {
-                min_r = Some(min_r.map_or(r, |m: f64| m.min(r)));
-            }
-        }
-    }
-    let goal_dir = cam.project_world(pose, Vector3::new(0.0, -gd, scene.goal.height_mm / 2.0));
-    let goal = match (min_r, goal_dir) {
-        (Some(r_px), Some(ip)) => Some(GoalPolar { r_px, theta_rad: ip.theta }),
-        _ => None,
-    };
-    Ok(ImageFeatures { ball: see(ball_pt).map(|(r_px, theta_rad)| Polar { r_px, theta_rad }), goal })
-}
-
-/// `(r_px, θ)` of a world point (mm) if the camera sees it.
-fn visible(scene: &Scene, cam: &OmniCamera, pose: &Pose, p: Vector3<f64>) -> Option<(f64, f64)> {
-    let ip = cam.project_world(pose, p)?;
-    let s = &cam.sensor;
-    if !ip.within_rim || !ip.in_frame(s.width, s.height) {
-        return None;
-    }
-    let o = cam.focus_world(pose);
-    let to = p - o;
-    let dist = to.norm();
-    let axis = Vector2::new(pose.x, pose.y);
-    if let Some(t) = ray_cylinder(o, to / dist, axis, scene.robot.radius_mm, scene.robot.height_mm) {
-        if t < dist {
-            return None;
-        }
-    }
-    Some((ip.r_px, ip.theta))
+    let (cx, cy) = cam.sensor.centre();
+    let min = scene.perception.min_area_px.max(1);
+    let polar = |(u, v): (f64, f64)| ((u - cx).hypot(v - cy), (cx - u).atan2(cy - v));
+    let b = crate::labels::ball_moments(scene, &cam, pose, [ball.x, ball.y]);
+    let g = crate::labels::goal_moments(scene, &cam, pose, [ball.x, ball.y]);
+    Ok(ImageFeatures {
+        ball: (b.count >= min).then(|| {
+            let (r_px, theta_rad) = polar(b.centroid);
+            Polar { r_px, theta_rad }
+        }),
+        goal: (g.count >= min).then(|| GoalPolar { r_px: g.min_radius, theta_rad: polar(g.centroid).1 }),
+    })
 }
 
 #[cfg(test)]
@@ -663,22 +617,25 @@ mod tests {
     fn oracle_matches_the_spec_table_and_orientation() {
         let scene = Scene::default();
         let pose = Pose::new(0.0, 1000.0, PI / 2.0); // facing +y, away from the goal
-        // Ball 1 m ahead: SPEC §3 table 103.5 px; image-up (θ = 0).
+        // Ball 1 m ahead: SPEC §3 table puts its centre at 103.5 px; the mask
+        // centroid lies within 1.4 px of that (SPEC §5), straight up (θ = 0,
+        // the mask is mirror-symmetric about the image's vertical axis).
         let f = oracle_features(&scene, &pose, Vector2::new(0.0, 2000.0), 10.0).unwrap();
         let b = f.ball.unwrap();
-        assert!((b.r_px - 103.5).abs() < 0.05, "{b:?}"); // table rounded to 0.1 px
-        assert!(b.theta_rad.abs() < 1e-12);
-        // Goal behind (θ = π); its nearest blue point is the inside bottom of
-        // a side wall at the mouth, the post base (±750, 0, 0), 1250 mm away.
+        assert!((b.r_px - 103.5).abs() < 1.4, "{b:?}");
+        assert!(b.theta_rad.abs() < 1e-9);
+        // Goal behind (θ = π); its nearest blue pixels are at the inside
+        // bottom of a side wall at the mouth, the post base (±750, 0, 0):
+        // within a pixel of its projection.
         let g = f.goal.unwrap();
-        assert!((g.theta_rad.abs() - PI).abs() < 1e-12);
+        assert!((g.theta_rad.abs() - PI).abs() < 1e-9);
         let cam = scene.camera_at(10.0).unwrap();
-        let post = cam.project_world(&pose, Vector3::new(750.0, 0.0, 0.0)).unwrap();
-        assert!((g.r_px - post.r_px).abs() < 1e-9, "{g:?} vs {}", post.r_px);
-        // Ball 2 m to the left: 113.6 px at θ = +90°.
+        let post = cam.project_world(&pose, nalgebra::Vector3::new(750.0, 0.0, 0.0)).unwrap();
+        assert!((g.r_px - post.r_px).abs() < 1.0, "{g:?} vs {}", post.r_px);
+        // Ball 2 m to the left: centre at 113.6 px, θ = +90°.
         let f = oracle_features(&scene, &pose, Vector2::new(-2000.0, 1000.0), 10.0).unwrap();
         let b = f.ball.unwrap();
-        assert!((b.r_px - 113.6).abs() < 0.05 && (b.theta_rad - PI / 2.0).abs() < 1e-12);
+        assert!((b.r_px - 113.6).abs() < 1.4 && (b.theta_rad - PI / 2.0).abs() < 0.01, "{b:?}");
         let q = q(false);
         let st = q.classify(&f, None);
         assert_eq!(st.ball.unwrap().sector, 2);
@@ -690,12 +647,19 @@ mod tests {
     fn oracle_hides_and_frames() {
         let scene = Scene::default();
         let pose = Pose::new(0.0, 1000.0, 0.0);
-        // A ball centre at 250 mm is hidden by the body (ray from F_m at 287 mm
-        // height meets the top cap, z = 150, within 200 mm up to ≈ 273 mm).
-        let f = oracle_features(&scene, &pose, Vector2::new(250.0, 1000.0), 10.0).unwrap();
-        assert!(f.ball.is_none());
+        // A ball touching the body is partly hidden by it: its lower part is
+        // cut off, so its centroid sits farther out than the centre's image
+        // (SPEC §5: 5–17 px); without the body the centroid of this near ball
+        // is off by under 2.5 px (SPEC §5 measured ~1.4 px at 500 mm).
+        let cam = scene.camera_at(10.0).unwrap();
+        let centre = cam.project_world(&pose, nalgebra::Vector3::new(300.0, 1000.0, 100.0)).unwrap();
         let f = oracle_features(&scene, &pose, Vector2::new(300.0, 1000.0), 10.0).unwrap();
-        assert!(f.ball.is_some());
+        let hidden = f.ball.unwrap().r_px - centre.r_px;
+        let mut flat = scene.clone();
+        flat.robot.height_mm = 1.0;
+        let f = oracle_features(&flat, &pose, Vector2::new(300.0, 1000.0), 10.0).unwrap();
+        let open = f.ball.unwrap().r_px - centre.r_px;
+        assert!(hidden > 5.0 && open.abs() < 2.5, "offset hidden {hidden:.2} px, open {open:.2} px");
         // At f = 40 mm a ball 2 m away lands at ≈ 454 px: out of the frame.
         let f = oracle_features(&scene, &pose, Vector2::new(0.0, 3000.0), 40.0).unwrap();
         assert!(f.ball.is_none());

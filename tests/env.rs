@@ -1,0 +1,181 @@
+//! The environment and the learning loop end to end: GPU features against the
+//! CPU segmenter, image-mode states against oracle states, determinism, and a
+//! trained keeper against the baselines.
+
+mod common;
+
+use nalgebra::Vector2;
+use omni_keeper::env::{ObsMode, VecEnv, features_from_moments, features_from_segmenter};
+use omni_keeper::learn::Agent;
+use omni_keeper::perception::Segmenter;
+use omni_keeper::render::{FrameSpec, Renderer};
+use omni_keeper::scene::Scene;
+use omni_keeper::sim::Action;
+use omni_keeper::state::{Quantizer, oracle_features};
+use omni_keeper::train::{Policy, Silent, TrainOptions, TrainState, eval_starts, evaluate, train};
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+
+fn small_scene() -> Scene {
+    let mut s = Scene::default().resized(160, 120).unwrap();
+    s.camera.supersampling = 1;
+    s
+}
+
+/// Random worlds from the SPEC §7 start distribution, advanced by a random
+/// number of random-policy steps, with random focal lengths in the zoom range.
+fn random_frames(scene: &Scene, n: usize, seed: u64) -> Vec<FrameSpec> {
+    let field = omni_keeper::sim::Field::new(scene).unwrap();
+    let mut rng = StdRng::seed_from_u64(seed);
+    (0..n)
+        .map(|k| {
+            let mut w = field.reset(&mut rng).unwrap();
+            for _ in 0..rng.random_range(0..60) {
+                let a = Action::from_index(rng.random_range(0..9)).unwrap();
+                if field.step(&mut w, a).unwrap().outcome.is_terminal() {
+                    break;
+                }
+            }
+            FrameSpec {
+                pose: w.robot,
+                ball: [w.ball.x, w.ball.y],
+                focal_mm: rng.random_range(scene.camera.zoom_min_mm..scene.camera.zoom_max_mm / 2.0),
+                noise_seed: k as u32,
+            }
+        })
+        .collect()
+}
+
+#[test]
+fn gpu_features_agree_with_the_cpu_segmenter() {
+    let Some(ctx) = common::gpu() else { return };
+    let scene = small_scene();
+    let mut r = Renderer::new(&ctx, &scene).unwrap();
+    let mut seg = Segmenter::new(&scene.perception).unwrap();
+    let frames = random_frames(&scene, 256, 7);
+    let images = r.render(&frames).unwrap();
+    let moments = r.render_moments(&frames).unwrap().to_vec();
+    let centre = scene.sensor().centre();
+    let q = Quantizer::new(&scene.state, false).unwrap();
+    let (mut same_state, mut one_component, mut worst) = (0, 0, 0.0f64);
+    for (img, m) in images.iter().zip(&moments) {
+        let cpu = seg.segment((&img.rgb).into(), None).unwrap();
+        // Where the CPU's largest component holds every red pixel the GPU
+        // counted, both centroids are means over the same pixel set: they
+        // agree to the shader's fixed point (1/16 px).
+        if cpu.ball.visible && cpu.ball.area_px == m.red_count {
+            one_component += 1;
+            let d = (cpu.ball.u_px - m.red_centroid.0).hypot(cpu.ball.v_px - m.red_centroid.1);
+            worst = worst.max(d);
+            assert!(d < 0.5, "ball centroid {d} px apart");
+        }
+        let fg = features_from_moments(m, centre, scene.perception.min_area_px);
+        let fc = features_from_segmenter(&cpu);
+        if q.quantize(&fg, None) == q.quantize(&fc, None) {
+            same_state += 1;
+        }
+    }
+    let share = same_state as f64 / frames.len() as f64;
+    eprintln!(
+        "GPU vs CPU features: {one_component} one-component balls, worst centroid {worst:.4} px, same state {share:.3}"
+    );
+    assert!(one_component > 50, "only {one_component} frames had a single-component ball");
+    assert!(share >= 0.99, "same quantized state on only {share:.3} of frames");
+}
+
+/// Runs random-policy trials in image mode and quantizes, at every step, both
+/// the image features and the oracle's features of the same world at the same
+/// focal length.
+fn state_agreement(ctx: &omni_keeper::gpu::GpuContext, attention: bool) -> (usize, usize) {
+    let scene = small_scene();
+    let mut env = VecEnv::new(Some(ctx), &scene, ObsMode::Image, attention, 32).unwrap();
+    let q = Quantizer::new(&scene.state, attention).unwrap();
+    let mut rng = StdRng::seed_from_u64(11);
+    for i in 0..env.len() {
+        env.reset(i, &mut rng).unwrap();
+    }
+    let mut prev_img = vec![None; env.len()];
+    let mut prev_orc = vec![None; env.len()];
+    let (mut same, mut total) = (0, 0);
+    for _ in 0..150 {
+        let focal: Vec<f64> = (0..env.len()).map(|i| env.focal(i)).collect();
+        let obs = env.observe().unwrap().to_vec();
+        for i in 0..env.len() {
+            let w = env.world(i).clone();
+            let orc = oracle_features(&scene, &w.robot, Vector2::new(w.ball.x, w.ball.y), focal[i]).unwrap();
+            if q.quantize(&obs[i].features, prev_img[i].as_ref()) == q.quantize(&orc, prev_orc[i].as_ref()) {
+                same += 1;
+            }
+            total += 1;
+            prev_img[i] = Some(obs[i].features);
+            prev_orc[i] = Some(orc);
+            let a = Action::from_index(rng.random_range(0..9)).unwrap();
+            if env.step(i, a).unwrap().outcome.is_terminal() {
+                env.reset(i, &mut rng).unwrap();
+                prev_img[i] = None;
+                prev_orc[i] = None;
+            }
+        }
+    }
+    (same, total)
+}
+
+#[test]
+fn image_and_oracle_states_agree() {
+    let Some(ctx) = common::gpu() else { return };
+    for attention in [false, true] {
+        let (same, total) = state_agreement(&ctx, attention);
+        let share = same as f64 / total as f64;
+        eprintln!("attention {attention}: image and oracle states agree on {share:.3} of {total} steps");
+        assert!(share >= 0.95, "attention {attention}: agreement {share:.3} < 0.95");
+    }
+}
+
+fn short_run(seed: u64) -> TrainState {
+    let scene = Scene::default();
+    let mut env = VecEnv::new(None, &scene, ObsMode::Oracle, true, 8).unwrap();
+    let mut eval = VecEnv::new(None, &scene, ObsMode::Oracle, true, 8).unwrap();
+    let opts = TrainOptions { trials: 200, seed, eval_every: 100, eval_trials: 50 };
+    let agent = Agent::new(scene.state.num_states(true), scene.learning.clone()).unwrap();
+    let state = TrainState { agent, curve: vec![], trials_done: 0, steps: 0 };
+    train(&mut env, &mut eval, &opts, state, &mut Silent).unwrap()
+}
+
+#[test]
+fn training_is_deterministic_for_a_seed() {
+    let a = short_run(3);
+    let b = short_run(3);
+    assert_eq!(a.curve, b.curve);
+    assert_eq!(a.agent.table.values, b.agent.table.values);
+    assert_eq!(a.steps, b.steps);
+    let c = short_run(4);
+    assert_ne!(a.agent.table.values, c.agent.table.values);
+    assert_eq!(a.curve.len(), 3, "evaluations at 0, 100 and 200 trials");
+}
+
+#[test]
+fn a_trained_keeper_beats_random_and_standing_still() {
+    // Oracle mode, so the test needs no GPU and runs in seconds.
+    let scene = Scene::default();
+    let mut env = VecEnv::new(None, &scene, ObsMode::Oracle, true, 16).unwrap();
+    let mut eval = VecEnv::new(None, &scene, ObsMode::Oracle, true, 16).unwrap();
+    let opts = TrainOptions { trials: 3000, seed: 1, eval_every: 3000, eval_trials: 10 };
+    let agent = Agent::new(scene.state.num_states(true), scene.learning.clone()).unwrap();
+    let trained =
+        train(&mut env, &mut eval, &opts, TrainState { agent, curve: vec![], trials_done: 0, steps: 0 }, &mut Silent)
+            .unwrap();
+    let starts = eval_starts(1000);
+    let greedy = evaluate(&mut eval, Some(&trained.agent.table), Policy::Greedy, &starts).unwrap();
+    let random = evaluate(&mut eval, None, Policy::Random, &starts).unwrap();
+    let still = evaluate(&mut eval, None, Policy::StandStill, &starts).unwrap();
+    eprintln!(
+        "success on 1000 starts: trained {:.3}, random {:.3}, stand still {:.3}",
+        greedy.success_rate(),
+        random.success_rate(),
+        still.success_rate()
+    );
+    // "Clear margin": the 95 % intervals do not overlap.
+    let (lo, _) = greedy.success_ci95();
+    assert!(lo > random.success_ci95().1, "trained {greedy:?} vs random {random:?}");
+    assert!(lo > still.success_ci95().1, "trained {greedy:?} vs still {still:?}");
+}
