@@ -14,6 +14,7 @@ pub mod io;
 pub mod labels;
 pub mod learn;
 pub mod perception;
+pub mod plot;
 pub mod render;
 pub mod scene;
 pub mod servo;
