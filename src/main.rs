@@ -21,6 +21,10 @@ enum Command {
     Info,
     /// Render one omni frame to PNG (plus labels and ground-truth mask).
     Render(app::RenderArgs),
+    /// Segment an image file (ball and goal blobs); no GPU needed.
+    Perceive(app::PerceiveArgs),
+    /// Close the zoom servo on rendered frames; writes frames, servo.csv, servo.png.
+    Servo(app::ServoArgs),
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
@@ -43,6 +47,35 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 b.r_px,
                 b.theta_deg,
                 if b.visible { "" } else { " (not visible)" }
+            );
+        }
+        Command::Perceive(args) => {
+            let f = app::perceive(&args).with_context(|| format!("perceiving {}", args.image.display()))?;
+            if args.json {
+                println!("{}", serde_json::to_string_pretty(&f).context("serialising the features")?);
+            } else {
+                print!("{}", app::perceive::describe(&f));
+            }
+            if let Some(m) = &args.mask {
+                eprintln!("wrote mask {}", m.display());
+            }
+        }
+        Command::Servo(args) => {
+            // Settings first (an unstable gain fails here), then the GPU.
+            args.setup().context("servo settings")?;
+            let ctx = GpuContext::new()?;
+            let out = app::servo(&ctx, &args).with_context(|| format!("servo run into {}", args.out.display()))?;
+            let last = out.rows.last().expect("at least one frame");
+            println!(
+                "ran {} frames{}; wrote {} and {} on {}; last frame: f = {:.2} mm, r = {} (target {:.1} px)",
+                out.rows.len(),
+                if args.no_frames { "" } else { " (frame_NNNN.png)" },
+                out.csv.display(),
+                out.plot.display(),
+                out.adapter.name,
+                last.focal_mm,
+                last.r_px.map_or("not seen".to_string(), |r| format!("{r:.1} px")),
+                last.r_target_px
             );
         }
     }

@@ -4,10 +4,14 @@
 //! error to a message and an exit code; tests call the same functions.
 
 pub mod args;
+pub mod perceive;
 pub mod render;
+pub mod servo;
 
 pub use args::{parse_ball, parse_robot, parse_size};
+pub use perceive::{PerceiveArgs, perceive};
 pub use render::{RenderArgs, RenderOutcome, info, render};
+pub use servo::{ServoArgs, ServoOutcome, ServoRow, servo};
 
 use std::path::Path;
 
@@ -25,6 +29,12 @@ pub enum AppError {
     Render(#[from] crate::render::RenderError),
     #[error(transparent)]
     Io(#[from] crate::io::IoError),
+    #[error(transparent)]
+    Perception(#[from] crate::perception::PerceptionError),
+    #[error(transparent)]
+    Attention(#[from] crate::servo::AttentionError),
+    #[error(transparent)]
+    Plot(#[from] crate::plot::PlotError),
     /// A command-line value is out of range.
     #[error("{0}")]
     BadArgument(String),
