@@ -50,7 +50,11 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             );
         }
         Command::Perceive(args) => {
-            let f = app::perceive(&args).with_context(|| format!("perceiving {}", args.image.display()))?;
+            // The module errors already name their cause in their message;
+            // flattened so that the cause is not printed twice.
+            let f = app::perceive(&args)
+                .map_err(|e| anyhow::anyhow!("{e}"))
+                .with_context(|| format!("perceiving {}", args.image.display()))?;
             if args.json {
                 println!("{}", serde_json::to_string_pretty(&f).context("serialising the features")?);
             } else {
@@ -62,9 +66,11 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         }
         Command::Servo(args) => {
             // Settings first (an unstable gain fails here), then the GPU.
-            args.setup().context("servo settings")?;
+            args.setup().map_err(|e| anyhow::anyhow!("{e}")).context("servo settings")?;
             let ctx = GpuContext::new()?;
-            let out = app::servo(&ctx, &args).with_context(|| format!("servo run into {}", args.out.display()))?;
+            let out = app::servo(&ctx, &args)
+                .map_err(|e| anyhow::anyhow!("{e}"))
+                .with_context(|| format!("servo run into {}", args.out.display()))?;
             let last = out.rows.last().expect("at least one frame");
             println!(
                 "ran {} frames{}; wrote {} and {} on {}; last frame: f = {:.2} mm, r = {} (target {:.1} px)",
