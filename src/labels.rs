@@ -261,7 +261,7 @@ fn goal_bbox(scene: &Scene, cam: &OmniCamera, pose: &Pose) -> Option<(u32, u32, 
         )
     };
     let (mut u0, mut u1, mut v0, mut v1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
-    const STEPS: usize = 32;
+    const STEPS: usize = 16;
     for a in 0..8u32 {
         for bit in [1u32, 2, 4] {
             if a & bit != 0 {
@@ -288,7 +288,7 @@ fn goal_bbox(scene: &Scene, cam: &OmniCamera, pose: &Pose) -> Option<(u32, u32, 
 /// that at any focal length in range). `None` when a point has no image.
 fn ball_bbox(cam: &OmniCamera, pose: &Pose, centre: Vector3<f64>, radius: f64) -> Option<(u32, u32, u32, u32)> {
     let (mut u0, mut u1, mut v0, mut v1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
-    const N: usize = 48;
+    const N: usize = 12;
     for a in 0..=N {
         let polar = std::f64::consts::PI * a as f64 / N as f64;
         for b in 0..(2 * N) {

@@ -29,6 +29,10 @@ enum Command {
     Eval(app::train::EvalArgs),
     /// Train both learners (attention off / on) over several seeds and compare (paper Fig. 9).
     Compare(app::train::CompareArgs),
+    /// Segment an image file (ball and goal blobs); no GPU needed.
+    Perceive(app::PerceiveArgs),
+    /// Close the zoom servo on rendered frames; writes frames, servo.csv, servo.png.
+    Servo(app::ServoArgs),
 }
 
 /// A GPU context, or none when the command needs no rendering.
@@ -114,6 +118,35 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 r.timeouts
             );
         }
+        Command::Perceive(args) => {
+            let f = app::perceive(&args).with_context(|| format!("perceiving {}", args.image.display()))?;
+            if args.json {
+                println!("{}", serde_json::to_string_pretty(&f).context("serialising the features")?);
+            } else {
+                print!("{}", app::perceive::describe(&f));
+            }
+            if let Some(m) = &args.mask {
+                eprintln!("wrote mask {}", m.display());
+            }
+        }
+        Command::Servo(args) => {
+            // Settings first (an unstable gain fails here), then the GPU.
+            args.setup().context("servo settings")?;
+            let ctx = GpuContext::new()?;
+            let out = app::servo(&ctx, &args).with_context(|| format!("servo run into {}", args.out.display()))?;
+            let last = out.rows.last().expect("at least one frame");
+            println!(
+                "ran {} frames{}; wrote {} and {} on {}; last frame: f = {:.2} mm, r = {} (target {:.1} px)",
+                out.rows.len(),
+                if args.no_frames { "" } else { " (frame_NNNN.png)" },
+                out.csv.display(),
+                out.plot.display(),
+                out.adapter.name,
+                last.focal_mm,
+                last.r_px.map_or("not seen".to_string(), |r| format!("{r:.1} px")),
+                last.r_target_px
+            );
+        }
     }
     Ok(())
 }
@@ -122,9 +155,18 @@ fn main() -> ExitCode {
     match run(Cli::parse()) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            // One line: the context chain, outermost first.
-            let msg: Vec<String> = e.chain().map(|c| c.to_string()).collect();
-            let line = msg.join(": ").split_whitespace().collect::<Vec<_>>().join(" ");
+            // One line: the context chain, outermost first; a cause that an
+            // outer message already quotes is not repeated.
+            let mut line = String::new();
+            for cause in e.chain() {
+                let c = cause.to_string().split_whitespace().collect::<Vec<_>>().join(" ");
+                if !line.contains(&c) {
+                    if !line.is_empty() {
+                        line += ": ";
+                    }
+                    line += &c;
+                }
+            }
             eprintln!("omnikeeper: error: {line}");
             ExitCode::FAILURE
         }

@@ -286,14 +286,16 @@ impl Scene {
 
     /// The same camera at another resolution, keeping the sensor's physical
     /// size (so the same field of view): the pixel pitch scales by the width
-    /// ratio, as binning does. The settings given in pixels (servo target
-    /// radius, state radius thresholds and bands, smallest blob area) scale
-    /// with it, so the same image content maps to the same states.
+    /// ratio, as binning does. The settings given in pixels scale with it, so
+    /// the same image content maps to the same states and the zoom loop
+    /// behaves the same: servo target radius (and its gain inversely,
+    /// [`crate::servo::ServoConfig::rescaled`]), state radius thresholds and
+    /// bands, smallest blob area.
     pub fn resized(&self, width: u32, height: u32) -> Result<Scene, SceneError> {
         let mut s = self.clone();
         let k = width.max(1) as f64 / self.camera.width_px as f64;
         s.camera.pixel_pitch_mm = self.camera.pixel_pitch_mm / k;
-        s.servo.target_radius_px *= k;
+        s.servo = self.servo.rescaled(k);
         s.state.ball_near_below_px *= k;
         s.state.ball_far_above_px *= k;
         s.state.ball_radial_band_px *= k;

@@ -4,11 +4,15 @@
 //! error to a message and an exit code; tests call the same functions.
 
 pub mod args;
+pub mod perceive;
 pub mod render;
+pub mod servo;
 pub mod train;
 
 pub use args::{parse_ball, parse_robot, parse_size};
+pub use perceive::{PerceiveArgs, perceive};
 pub use render::{RenderArgs, RenderOutcome, info, render};
+pub use servo::{ServoArgs, ServoOutcome, ServoRow, servo};
 
 use std::path::Path;
 
@@ -32,6 +36,12 @@ pub enum AppError {
     Train(#[from] crate::train::TrainError),
     #[error(transparent)]
     Learn(#[from] crate::learn::LearnError),
+    #[error(transparent)]
+    Perception(#[from] crate::perception::PerceptionError),
+    #[error(transparent)]
+    Attention(#[from] crate::servo::AttentionError),
+    #[error(transparent)]
+    Plot(#[from] crate::plot::PlotError),
     /// A command-line value is out of range.
     #[error("{0}")]
     BadArgument(String),
