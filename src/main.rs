@@ -29,6 +29,8 @@ enum Command {
     Eval(app::train::EvalArgs),
     /// Train both learners (attention off / on) over several seeds and compare (paper Fig. 9).
     Compare(app::train::CompareArgs),
+    /// Measure the speed figures of README (renderer, segmenter, environment steps).
+    Bench(app::bench::BenchArgs),
     /// Segment an image file (ball and goal blobs); no GPU needed.
     Perceive(app::PerceiveArgs),
     /// Close the zoom servo on rendered frames; writes frames, servo.csv, servo.png.
@@ -117,6 +119,10 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 r.out_rate(),
                 r.timeouts
             );
+        }
+        Command::Bench(args) => {
+            let ctx = GpuContext::new()?;
+            app::bench::bench(&ctx, &args)?;
         }
         Command::Perceive(args) => {
             let f = app::perceive(&args).with_context(|| format!("perceiving {}", args.image.display()))?;

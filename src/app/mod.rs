@@ -4,6 +4,7 @@
 //! error to a message and an exit code; tests call the same functions.
 
 pub mod args;
+pub mod bench;
 pub mod perceive;
 pub mod render;
 pub mod servo;
@@ -36,6 +37,8 @@ pub enum AppError {
     Train(#[from] crate::train::TrainError),
     #[error(transparent)]
     Learn(#[from] crate::learn::LearnError),
+    #[error(transparent)]
+    State(#[from] crate::state::StateError),
     #[error(transparent)]
     Perception(#[from] crate::perception::PerceptionError),
     #[error(transparent)]

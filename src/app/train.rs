@@ -277,7 +277,15 @@ pub fn train_command(
         }
         Err(e) => return Err(e.into()),
     };
-    // The plot is drawn by `compare`/`train` callers once plot.rs lands.
+    let label = if attention { "attention on" } else { "attention off" };
+    let points = state.curve.iter().map(|p| (p.trial as f64, p.success)).collect();
+    crate::plot::line_chart(
+        &args.out.join(CURVE_PNG),
+        &format!("Greedy success rate on {} fixed starts ({label}, seed {})", args.eval_trials, args.seed),
+        "training trials",
+        "success rate",
+        &[crate::plot::Series::new(label, points)],
+    )?;
     Ok(TrainOutcome { curve: state.curve, info: monitor.info })
 }
 
@@ -463,5 +471,24 @@ pub fn compare_command(
         adapter: ctx.map(|c| c.summary().name),
     };
     crate::io::save_json(&args.out.join("summary.json"), &summary)?;
+    let series: Vec<crate::plot::Series> = [&summary.without, &summary.with]
+        .iter()
+        .map(|l| {
+            let label = format!(
+                "attention {} (mean of {} seeds, band min–max)",
+                if l.attention { "on" } else { "off" },
+                args.seeds
+            );
+            crate::plot::Series::new(label, l.curve.iter().map(|c| (c.0 as f64, c.1)).collect())
+                .with_band(l.curve.iter().map(|c| (c.0 as f64, c.2, c.3)).collect())
+        })
+        .collect();
+    crate::plot::line_chart(
+        &args.out.join("compare.png"),
+        &format!("Greedy success rate, {} obs, {}x{}", summary.obs, summary.size.0, summary.size.1),
+        "training trials",
+        "success rate",
+        &series,
+    )?;
     Ok(summary)
 }

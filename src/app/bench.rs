@@ -1,0 +1,191 @@
+//! `omnikeeper bench`: the speed figures of README, measured in one run on
+//! whatever adapter is found. Each figure is the median of `repeats` timed
+//! runs after one warm-up.
+
+use std::time::Instant;
+
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+
+use crate::app::{AppError, load_scene};
+use crate::env::{ObsMode, VecEnv};
+use crate::geometry::Pose;
+use crate::gpu::GpuContext;
+use crate::learn::Agent;
+use crate::perception::Segmenter;
+use crate::render::{FrameSpec, Renderer};
+use crate::scene::Scene;
+use crate::sim::Action;
+use crate::state::{ImageFeatures, Quantizer};
+
+/// Options of `omnikeeper bench`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct BenchArgs {
+    /// Scene file (TOML); the built-in default scene when omitted.
+    #[arg(long)]
+    pub scene: Option<std::path::PathBuf>,
+    /// Shorter runs (CI): fewer frames per measurement, B up to 256.
+    #[arg(long)]
+    pub quick: bool,
+    /// Timed repeats per figure (the median is reported).
+    #[arg(long, default_value_t = 3)]
+    pub repeats: usize,
+}
+
+/// One measured figure.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Figure {
+    pub name: String,
+    pub value: f64,
+    pub unit: &'static str,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    v[v.len() / 2]
+}
+
+/// Median over `repeats` runs of `work` (which returns how many units it did)
+/// of units per second; one untimed warm-up first.
+fn rate(repeats: usize, mut work: impl FnMut() -> Result<u64, AppError>) -> Result<f64, AppError> {
+    work()?;
+    let mut v = Vec::with_capacity(repeats);
+    for _ in 0..repeats.max(1) {
+        let t = Instant::now();
+        let n = work()?;
+        v.push(n as f64 / t.elapsed().as_secs_f64());
+    }
+    Ok(median(v))
+}
+
+fn frames(scene: &Scene, n: usize) -> Vec<FrameSpec> {
+    let field = crate::sim::Field::new(scene).expect("default scene is valid");
+    let mut rng = StdRng::seed_from_u64(1);
+    (0..n)
+        .map(|k| {
+            let w = field.reset(&mut rng).expect("start found");
+            FrameSpec {
+                pose: w.robot,
+                ball: [w.ball.x, w.ball.y],
+                focal_mm: rng.random_range(8.0..16.0),
+                noise_seed: k as u32,
+            }
+        })
+        .collect()
+}
+
+/// Image-mode (or oracle) environment steps per second with B environments:
+/// render + perception + quantize + ε-greedy Q-update + simulation step.
+fn env_steps(
+    ctx: Option<&GpuContext>,
+    scene: &Scene,
+    mode: ObsMode,
+    b: usize,
+    frames_per_run: usize,
+    repeats: usize,
+) -> Result<f64, AppError> {
+    let mut env = VecEnv::new(ctx, scene, mode, true, b)?;
+    let q = Quantizer::new(&scene.state, true)?;
+    let mut agent = Agent::new(q.num_states(), scene.learning.clone())?;
+    agent.set_slots(b);
+    let mut rng = StdRng::seed_from_u64(2);
+    for i in 0..b {
+        env.reset(i, &mut rng)?;
+    }
+    let mut prev: Vec<Option<ImageFeatures>> = vec![None; b];
+    rate(repeats, || {
+        for _ in 0..frames_per_run {
+            let obs: Vec<ImageFeatures> = env.observe()?.iter().map(|o| o.features).collect();
+            for i in 0..b {
+                let s = q.quantize(&obs[i], prev[i].as_ref());
+                prev[i] = Some(obs[i]);
+                let a = agent.act_in(i, s, 0.1, &mut rng);
+                let step = env.step(i, Action::from_index(a).expect("< 9"))?;
+                agent.observe_in(i, step.reward, step.outcome.is_terminal());
+                if step.outcome.is_terminal() {
+                    env.reset(i, &mut rng)?;
+                    prev[i] = None;
+                }
+            }
+        }
+        Ok((frames_per_run * b) as u64)
+    })
+}
+
+/// Measures everything and prints a table as it goes.
+pub fn bench(ctx: &GpuContext, args: &BenchArgs) -> Result<Vec<Figure>, AppError> {
+    let base = load_scene(args.scene.as_deref())?;
+    let reps = args.repeats;
+    let mut out = Vec::new();
+    let mut report = |name: String, value: f64, unit: &'static str| {
+        println!("{name:<58} {value:>12.1} {unit}");
+        out.push(Figure { name, value, unit });
+    };
+    println!("adapter: {}", ctx.summary());
+    let work = if args.quick { 1 } else { 4 };
+
+    // Render alone, frames read back: 640×480 at 2×2, 160×120 at 1.
+    let mut big = base.clone();
+    big.camera.supersampling = 2;
+    let mut r = Renderer::new(ctx, &big)?;
+    let spec = frames(&big, 1)[0];
+    let fps = rate(reps, || {
+        for _ in 0..2 * work {
+            r.render_one(&spec)?;
+        }
+        Ok(2 * work as u64)
+    })?;
+    report("render 640x480 2x2, read back (frames/s)".into(), fps, "fps");
+    report("  rays/s (4 samples per pixel)".into(), fps * 640.0 * 480.0 * 4.0 / 1e6, "M rays/s");
+    let mut small = base.resized(160, 120)?;
+    small.camera.supersampling = 1;
+    r.set_scene(&small)?;
+    let fps = rate(reps, || {
+        for _ in 0..20 * work {
+            r.render_one(&spec)?;
+        }
+        Ok(20 * work as u64)
+    })?;
+    report("render 160x120 1x1, read back (frames/s)".into(), fps, "fps");
+
+    // Render alone with the GPU perception (no frame read back), per batch size.
+    let sizes: &[usize] = if args.quick { &[1, 16, 256] } else { &[1, 16, 256, 1024] };
+    let mut render_alone = Vec::new();
+    for &b in sizes {
+        let batch = frames(&small, b);
+        let per_run = (2048 * work / b).max(2);
+        let fps = rate(reps, || {
+            for _ in 0..per_run {
+                r.render_moments(&batch)?;
+            }
+            Ok((per_run * b) as u64)
+        })?;
+        report(format!("render + GPU features 160x120, B = {b} (frames/s)"), fps, "fps");
+        render_alone.push((b, fps));
+    }
+    let pose = Pose::new(0.0, 900.0, 1.0);
+    let (_, fps_256) = render_alone.iter().copied().find(|(b, _)| *b == 256).unwrap_or(render_alone[0]);
+    report("  rays/s at B = 256 (1 sample per pixel)".into(), fps_256 * 160.0 * 120.0 / 1e6, "M rays/s");
+
+    // The CPU segmenter on a 640×480 frame.
+    r.set_scene(&big)?;
+    let frame = r.render_one(&FrameSpec { pose, ball: [400.0, 1800.0], focal_mm: 10.0, noise_seed: 0 })?;
+    let mut seg = Segmenter::new(&big.perception)?;
+    let per_s = rate(reps, || {
+        for _ in 0..50 * work {
+            seg.segment((&frame.rgb).into(), None)?;
+        }
+        Ok(50 * work as u64)
+    })?;
+    report("CPU segmenter 640x480 (ms/frame)".into(), 1000.0 / per_s, "ms");
+
+    // Environment steps: image mode per B, and oracle mode.
+    for &(b, fps) in &render_alone {
+        let steps = env_steps(Some(ctx), &small, ObsMode::Image, b, (1024 * work / b).max(2), reps)?;
+        report(format!("image-mode env steps/s, B = {b}"), steps, "steps/s");
+        report(format!("  image-mode steps/s ÷ render-alone frames/s, B = {b}"), steps / fps, "ratio");
+    }
+    let steps = env_steps(None, &small, ObsMode::Oracle, 16, 64 * work, reps)?;
+    report("oracle-mode env steps/s, B = 16".into(), steps, "steps/s");
+    Ok(out)
+}
