@@ -94,11 +94,15 @@ impl Mirror {
     /// hyperbola (swap the roles of `F_m` and `F_c`), so the same formula inverts
     /// it; `tests::eq1_is_an_involution` checks that numerically.
     pub fn alpha_from_tan_gamma(&self, tan_gamma: f64) -> f64 {
+        self.tan_alpha_from_tan_gamma(tan_gamma).atan()
+    }
+
+    /// `tan α` of [`Mirror::alpha_from_tan_gamma`], without the arctangent.
+    pub fn tan_alpha_from_tan_gamma(&self, tan_gamma: f64) -> f64 {
         let (b2, c) = (self.b2, self.c());
         let b = self.b();
-        let cos_g = 1.0 / (1.0 + tan_gamma * tan_gamma).sqrt();
-        let tan_a = ((b2 + c * c) * tan_gamma - 2.0 * b * c / cos_g) / (b2 - c * c);
-        tan_a.atan()
+        let sec_g = (1.0 + tan_gamma * tan_gamma).sqrt();
+        ((b2 + c * c) * tan_gamma - 2.0 * b * c * sec_g) / (b2 - c * c)
     }
 
     /// `tan γ` of the camera ray that meets the mirror rim.
@@ -216,11 +220,13 @@ impl OmniCamera {
         if tan_g < self.mirror.tan_gamma_rim() {
             return None;
         }
-        let alpha = self.mirror.alpha_from_tan_gamma(tan_g);
+        // cos α and sin α from tan α directly (|α| < π/2): no trigonometry,
+        // this runs per pixel in the analytic masks.
+        let tan_a = self.mirror.tan_alpha_from_tan_gamma(tan_g);
+        let ca = 1.0 / (1.0 + tan_a * tan_a).sqrt();
         // Azimuth psi: x_s = −r sin ψ, y_s = r cos ψ.
         let (cos_psi, sin_psi) = (ys / r, -xs / r);
-        let ca = alpha.cos();
-        Some(Vector3::new(ca * cos_psi, ca * sin_psi, alpha.sin()))
+        Some(Vector3::new(ca * cos_psi, ca * sin_psi, tan_a * ca))
     }
 
     /// Where the viewing ray of image point `(u, v)` meets the floor, in world mm.

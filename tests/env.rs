@@ -132,7 +132,7 @@ fn image_and_oracle_states_agree() {
 }
 
 fn short_run(seed: u64) -> TrainState {
-    let scene = Scene::default();
+    let scene = small_scene();
     let mut env = VecEnv::new(None, &scene, ObsMode::Oracle, true, 8).unwrap();
     let mut eval = VecEnv::new(None, &scene, ObsMode::Oracle, true, 8).unwrap();
     let opts = TrainOptions { trials: 200, seed, eval_every: 100, eval_trials: 50 };
@@ -155,8 +155,8 @@ fn training_is_deterministic_for_a_seed() {
 
 #[test]
 fn a_trained_keeper_beats_random_and_standing_still() {
-    // Oracle mode, so the test needs no GPU and runs in seconds.
-    let scene = Scene::default();
+    // Oracle mode, so the test needs no GPU.
+    let scene = small_scene();
     let mut env = VecEnv::new(None, &scene, ObsMode::Oracle, true, 16).unwrap();
     let mut eval = VecEnv::new(None, &scene, ObsMode::Oracle, true, 16).unwrap();
     let opts = TrainOptions { trials: 3000, seed: 1, eval_every: 3000, eval_trials: 10 };

@@ -82,7 +82,7 @@ pub struct TrainArgs {
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Evaluate greedily every this many trials.
-    #[arg(long, default_value_t = 100)]
+    #[arg(long, default_value_t = 250)]
     pub eval_every: u64,
     /// Number of fixed evaluation starts.
     #[arg(long, default_value_t = 200)]
@@ -340,7 +340,7 @@ pub struct CompareArgs {
     #[arg(long, default_value_t = 5)]
     pub seeds: u64,
     /// Evaluate greedily every this many trials.
-    #[arg(long, default_value_t = 100)]
+    #[arg(long, default_value_t = 250)]
     pub eval_every: u64,
     /// Number of fixed evaluation starts.
     #[arg(long, default_value_t = 200)]

@@ -1,0 +1,126 @@
+//! The real binary on bad input: each rejected value exits non-zero with a
+//! one-line message naming it, never a panic.
+
+mod common;
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn omnikeeper(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_omnikeeper")).args(args).output().expect("the binary runs")
+}
+
+/// The error line, after checking the run failed cleanly.
+fn fails(out: &Output) -> String {
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "expected failure, got success: {stderr}");
+    assert!(!stderr.contains("panicked") && !stderr.contains("RUST_BACKTRACE"), "panic: {stderr}");
+    // The Vulkan loader may print its own warnings; ours is the line we emit.
+    let ours: Vec<&str> = stderr.lines().filter(|l| l.starts_with("omnikeeper: error:")).collect();
+    assert_eq!(ours.len(), 1, "want exactly one error line: {stderr}");
+    ours[0].to_string()
+}
+
+fn scene_with(dir: &Path, section: &str, line: &str) -> String {
+    let text = omni_keeper::scene::DEFAULT_SCENE_TOML;
+    let header = format!("[{section}]\n");
+    let at = text.find(&header).expect("section exists") + header.len();
+    let key = line.split('=').next().unwrap().trim();
+    // Drop the existing line of that key within the section, then add ours.
+    let (head, tail) = text.split_at(at);
+    let mut lines: Vec<&str> = tail.lines().collect();
+    if let Some(k) =
+        lines.iter().take_while(|l| !l.starts_with('[')).position(|l| l.split('=').next().unwrap().trim() == key)
+    {
+        lines.remove(k);
+    }
+    let body = format!("{head}{line}\n{}\n", lines.join("\n"));
+    let path = dir.join(format!("{section}-{key}.toml"));
+    std::fs::write(&path, body).unwrap();
+    path.display().to_string()
+}
+
+#[test]
+fn impossible_scene_values_are_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("x.png").display().to_string();
+    for (section, line, key) in [
+        ("mirror", "a2_mm2 = -1.0", "mirror.a2_mm2"),
+        ("mirror", "b2_mm2 = nan", "mirror.b2_mm2"),
+        ("camera", "focal_mm = 55.0", "camera.focal_mm"),
+        ("ball", "radius_mm = 0.0", "ball.radius_mm"),
+        ("robot", "height_mm = 400.0", "robot.height_mm"),
+        ("camera", "supersampling = 0", "camera.supersampling"),
+        ("mirror", "colour = 3", "colour"),
+    ] {
+        let scene = scene_with(dir.path(), section, line);
+        let msg = fails(&omnikeeper(&["render", "--scene", &scene, "-o", &out]));
+        assert!(msg.contains(key), "`{line}`: {msg}");
+    }
+    let msg = fails(&omnikeeper(&["render", "--scene", "/no/such/scene.toml", "-o", &out]));
+    assert!(msg.contains("/no/such/scene.toml"), "{msg}");
+    assert!(!Path::new(&out).exists(), "nothing written on error");
+}
+
+#[test]
+fn bad_command_line_values_are_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("x.png").display().to_string();
+    let msg = fails(&omnikeeper(&["render", "--focal", "55", "-o", &out]));
+    assert!(msg.contains("55") && msg.contains("zoom range"), "{msg}");
+    // A ball inside the robot body, and one off the field.
+    let msg = fails(&omnikeeper(&["render", "--robot", "0,500,90", "--ball", "100,500", "-o", &out]));
+    assert!(msg.contains("overlaps the robot"), "{msg}");
+    let msg = fails(&omnikeeper(&["render", "--ball", "9000,100", "-o", &out]));
+    assert!(msg.contains("9000") && msg.contains("outside the field"), "{msg}");
+    // clap's own errors name the bad value too (exit code 2).
+    let o = omnikeeper(&["render", "--ball", "1,x", "-o", &out]);
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("`x` is not a number"));
+}
+
+#[test]
+fn unwritable_output_fails_cleanly() {
+    if common::gpu().is_none() {
+        return;
+    }
+    let msg = fails(&omnikeeper(&["render", "--size", "80x60", "-o", "/no/such/dir/frame.png"]));
+    assert!(msg.contains("/no/such/dir/frame.png"), "{msg}");
+}
+
+#[test]
+fn render_writes_png_labels_and_mask() {
+    if common::gpu().is_none() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("f.png");
+    let json = dir.path().join("f.json");
+    let mask = dir.path().join("m.png");
+    let o = omnikeeper(&[
+        "render",
+        "--size",
+        "160x120",
+        "--robot",
+        "0,600,90",
+        "--ball",
+        "300,1500",
+        "-o",
+        png.to_str().unwrap(),
+        "--labels",
+        json.to_str().unwrap(),
+        "--gt-mask",
+        mask.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let img = image::open(&png).unwrap().to_rgb8();
+    assert_eq!(img.dimensions(), (160, 120));
+    let ids = image::open(&mask).unwrap().to_luma8();
+    let labels: omni_keeper::labels::FrameLabels =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert!(labels.ball.visible);
+    // The mask's ball pixels match the analytic mask's area (2 × 2 supersampling
+    // changes no ids: the id is that of the sample nearest the pixel centre).
+    let n = ids.pixels().filter(|p| p[0] == omni_keeper::render::object_id::BALL).count() as i64;
+    let expected = labels.ball_mask.area_px as i64;
+    assert!((n - expected).abs() <= 2 + expected / 10, "ball ids {n} vs analytic {expected}");
+}
