@@ -1,18 +1,38 @@
 // omni-keeper renderer: per pixel and supersample, the camera ray from the
 // pinhole at the lower mirror focus F_c = (0, 0, -c) through the sensor point
 // is intersected with the hyperboloid, reflected about its normal and traced
-// into the field (floor and lines, goal, ball, robot body, ball shadow).
+// into the field (floor and lines, goal, ball, robot body, ball and robot
+// shadows).
 //
-// The z dimension of a dispatch is the environment index of the batch. Two
-// entry points: `render_image` writes one u32 per pixel, RGBA8 with the object
-// id (see `ID_*`) of the pixel-centre ray in the alpha byte; `render_features`
-// writes no frame, only the colour-blob moments of each environment for the
-// batched perception (see `Feature` below).
+// Entry points:
+// - `render_image` writes one u32 per pixel, RGBA8 with the object id (see
+//   `ID_*`) of the pixel-centre ray in the alpha byte;
+// - `render_features` writes no frame, only per-row colour-blob sums, and
+//   `reduce_features` adds the rows of each environment into its `Feature`
+//   (batched perception).
+//
+// Layout of the work: one invocation per image row of one environment
+// (global x = row, global y = environment). An invocation traces only the
+// pixels of its row that can see the mirror (the chord of the rim's image,
+// computed from the environment's focal length); the rest of the row is the
+// black mirror holder. This layout is chosen for CPU drivers (llvmpipe): they
+// run 8 invocations as the lanes of one SIMD vector and execute every branch
+// of the shader for the whole vector; only loops end early when all lanes are
+// done. Neighbouring rows have nearly the same chord, so the lanes of a vector
+// stay busy, and pixels outside the rim cost nothing. The hot path is written
+// branch-free (`select`) for the same reason.
 //
 // Units: mm for the scene, mm on the sensor; the mirror frame has X along the
 // robot heading, Y to its left, Z up, origin at the hyperboloid centre.
 //
-// Keep `Params`, `Env` and `Feature` in sync with `src/render.rs`.
+// Keep `Params`, `Env`, `Feature` and `RowSums` in sync with `src/render.rs`.
+
+// Pipeline constants, fixed per pipeline so that the compiler drops what is
+// off: supersamples per axis (= Params.n_sub), sensor noise on
+// (= Params.noise_sigma > 0), shadows on (= Params.shadows).
+override N_SUB: u32 = 2u;
+override NOISE: bool = false;
+override SHADOWS: bool = true;
 
 struct Params {
     a2: f32,            // mirror a² (mm²)
@@ -22,7 +42,7 @@ struct Params {
     rim_r2: f32,        // rim radius squared (mm²)
     tan_g_rim: f32,     // tan γ of the camera ray through the rim
     pitch: f32,         // pixel pitch (mm)
-    n_sub: u32,         // supersamples per axis
+    n_sub: u32,         // supersamples per axis (the pipeline uses N_SUB)
     width: u32,
     height: u32,
     cx: f32,            // principal point (px, continuous)
@@ -44,10 +64,10 @@ struct Params {
     robot_h: f32,
     ambient: f32,
     diffuse: f32,
-    shadows: u32,
+    shadows: u32,       // (the pipeline uses SHADOWS)
     _pad1: u32,
     _pad2: u32,
-    light_dir: vec4<f32>,  // unit, towards the light (world)
+    light_dir: vec4<f32>,  // unit, towards the light (world), z > 0
     carpet: vec4<f32>,     // albedos, 0..1
     line: vec4<f32>,
     floor: vec4<f32>,
@@ -68,27 +88,86 @@ struct Env {
 }
 
 // Per environment: for ball-red and goal-blue pixels, the count and the sums of
-// the pixel-centre coordinates (u, v), fixed point (FIX units per px) to keep
-// the atomics integer; for the goal also the smallest image radius (FIX units).
+// the pixel-centre coordinates (u, v) in fixed point (FIX units per px) as
+// 64-bit (lo, hi) pairs; for the goal also the smallest image radius (FIX
+// units, 0xffffffff when there is no blue pixel).
 struct Feature {
-    red_n: atomic<u32>,
-    red_su: atomic<u32>,
-    red_su_hi: atomic<u32>,
-    red_sv: atomic<u32>,
-    red_sv_hi: atomic<u32>,
-    blue_n: atomic<u32>,
-    blue_su: atomic<u32>,
-    blue_su_hi: atomic<u32>,
-    blue_sv: atomic<u32>,
-    blue_sv_hi: atomic<u32>,
-    blue_rmin: atomic<u32>,
+    red_n: u32,
+    red_su: u32,
+    red_su_hi: u32,
+    red_sv: u32,
+    red_sv_hi: u32,
+    blue_n: u32,
+    blue_su: u32,
+    blue_su_hi: u32,
+    blue_sv: u32,
+    blue_sv_hi: u32,
+    blue_rmin: u32,
     _pad: u32,
 }
 
-@group(0) @binding(0) var<uniform> P: Params;
+// Per row of one environment (written by `render_features`): counts, sums of
+// the fixed-point u of the red and blue pixels (the v of a row is one number),
+// and the smallest squared horizontal offset (px²) of a blue pixel centre
+// from the principal point.
+struct RowSums {
+    red_n: u32,
+    red_su: u32,
+    blue_n: u32,
+    blue_su: u32,
+    blue_du2: f32,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
+}
+
+@group(0) @binding(0) var<uniform> U: Params;
+// The uniforms, copied once per invocation (`P = U` at the top of each entry
+// point). llvmpipe turns uniform loads inside loops into bounds-checked
+// per-lane gathers; a private copy lives in registers.
+var<private> P: Params;
+
+// Values derived from the uniforms, computed once per invocation (`derive`):
+// the driver does not hoist loop-invariant work out of loops by itself.
+struct Derived {
+    ia2: f32,          // 1 / a²
+    ib2: f32,          // 1 / b²
+    qb: f32,           // 2c / b²: hyperboloid quadratic, t coefficient per unit d.z
+    qc: f32,           // 1 − c² / b²: its constant term
+    tg2: f32,          // tan² γ_rim
+    ball_r2: f32,
+    inv_ball_r: f32,
+    robot_r2: f32,
+    light_a: f32,      // |light.xy|²
+    inv_light_a: f32,
+    light_vertical: bool,
+    inv_light_z: f32,
+}
+var<private> K: Derived;
+
+fn derive() {
+    P = U;
+    let l = P.light_dir.xyz;
+    let la = dot(l.xy, l.xy);
+    K = Derived(
+        1.0 / P.a2,
+        1.0 / P.b2,
+        2.0 * P.c / P.b2,
+        1.0 - P.c * P.c / P.b2,
+        P.tan_g_rim * P.tan_g_rim,
+        P.ball_r * P.ball_r,
+        1.0 / P.ball_r,
+        P.robot_r * P.robot_r,
+        la,
+        1.0 / max(la, 1e-20),
+        la < 1e-12,
+        1.0 / l.z,
+    );
+}
 @group(0) @binding(1) var<storage, read> envs: array<Env>;
 @group(0) @binding(2) var<storage, read_write> out_px: array<u32>;
 @group(0) @binding(3) var<storage, read_write> feats: array<Feature>;
+@group(0) @binding(4) var<storage, read_write> rows: array<RowSums>;
 
 const ID_NONE: u32 = 0u;
 const ID_HOLDER: u32 = 1u;
@@ -100,254 +179,164 @@ const ID_ROBOT: u32 = 6u;
 const ID_GOAL_OUTER: u32 = 7u;
 
 const BIG: f32 = 1e30;
+const FIX: f32 = 16.0;
 
-struct Hit {
-    t: f32,
+// Colour (0..1, linear in the albedo) and object id of one traced sample.
+struct Sample {
+    rgb: vec3<f32>,
     id: u32,
-    n: vec3<f32>,
-    albedo: vec3<f32>,
 }
 
-fn ray_sphere(o: vec3<f32>, d: vec3<f32>, c: vec3<f32>, r: f32) -> f32 {
-    let oc = o - c;
-    let b = dot(oc, d);
-    let cc = dot(oc, oc) - r * r;
-    let disc = b * b - cc;
-    if disc < 0.0 {
-        return BIG;
-    }
-    let s = sqrt(disc);
-    let t0 = -b - s;
-    if t0 > 0.0 {
-        return t0;
-    }
-    let t1 = -b + s;
-    if t1 > 0.0 {
-        return t1;
-    }
-    return BIG;
+// What an invocation needs of its environment, unpacked once.
+struct View {
+    robot: vec2<f32>,  // robot centre = mirror axis (mm, world)
+    rot: vec2<f32>,    // cos, sin of the heading
+    ball: vec3<f32>,   // ball centre (mm, world)
+    f: f32,            // focal length (mm)
 }
 
-// Upright closed cylinder on the floor: returns t and writes the normal.
-fn ray_cylinder(o: vec3<f32>, d: vec3<f32>, axis: vec2<f32>, r: f32, h: f32, n: ptr<function, vec3<f32>>) -> f32 {
-    var best = BIG;
-    let ox = o.x - axis.x;
-    let oy = o.y - axis.y;
-    let a = d.x * d.x + d.y * d.y;
-    if a > 1e-12 {
-        let b = ox * d.x + oy * d.y;
-        let cc = ox * ox + oy * oy - r * r;
-        let disc = b * b - a * cc;
-        if disc >= 0.0 {
-            let t = (-b - sqrt(disc)) / a;
-            let z = o.z + t * d.z;
-            if t > 0.0 && z >= 0.0 && z <= h {
-                best = t;
-                *n = vec3<f32>((ox + t * d.x) / r, (oy + t * d.y) / r, 0.0);
-            }
-        }
-    }
-    if abs(d.z) > 1e-12 {
-        let t = (h - o.z) / d.z;
-        let x = ox + t * d.x;
-        let y = oy + t * d.y;
-        if t > 0.0 && t < best && x * x + y * y <= r * r {
-            best = t;
-            *n = vec3<f32>(0.0, 0.0, 1.0);
-        }
-    }
-    return best;
-}
-
-fn floor_albedo(x: f32, y: f32, id: ptr<function, u32>) -> vec3<f32> {
+fn floor_albedo(x: f32, y: f32) -> vec4<f32> {
+    // xyz: albedo, w: 1 on a field line.
     let hw = P.field_hw;
     let lw = P.line_w;
-    let in_field = abs(x) <= hw && y >= 0.0 && y <= P.field_len;
-    if in_field {
-        let ax = abs(x);
-        var on_line = ax >= hw - lw || y <= lw || y >= P.field_len - lw;
-        // Goal area box: two side lines and the front line.
-        if y <= P.ga_depth && ax <= P.ga_hw && ax >= P.ga_hw - lw {
-            on_line = true;
-        }
-        if ax <= P.ga_hw && y <= P.ga_depth && y >= P.ga_depth - lw {
-            on_line = true;
-        }
-        if on_line {
-            *id = ID_LINE;
-            return P.line.xyz;
-        }
-        *id = ID_FLOOR;
-        return P.carpet.xyz;
-    }
-    *id = ID_FLOOR;
+    let ax = abs(x);
+    let in_field = ax <= hw && y >= 0.0 && y <= P.field_len;
+    let in_ga = ax <= P.ga_hw && y <= P.ga_depth;
+    // Boundary, goal line, the goal area's two side lines and its front line.
+    let on_line = in_field && (ax >= hw - lw || y <= lw || y >= P.field_len - lw
+        || (in_ga && (ax >= P.ga_hw - lw || y >= P.ga_depth - lw)));
     // The carpet continues under the goal.
-    if abs(x) <= P.goal_hw && y < 0.0 && y >= -P.goal_d {
-        return P.carpet.xyz;
-    }
-    return P.floor.xyz;
+    let carpet = in_field || (ax <= P.goal_hw && y < 0.0 && y >= -P.goal_d);
+    let a = select(P.floor.xyz, P.carpet.xyz, carpet);
+    return vec4<f32>(select(a, P.line.xyz, on_line), select(0.0, 1.0, on_line));
 }
 
-fn trace_scene(o: vec3<f32>, d: vec3<f32>, e: Env) -> Hit {
-    var h: Hit;
-    h.t = BIG;
-    h.id = ID_NONE;
-    h.n = vec3<f32>(0.0, 0.0, 1.0);
-    h.albedo = P.sky.xyz;
-
+// Nearest hit along o + t d (d unit) and its shaded colour. Rays start on the
+// mirror: above the robot's top and inside its radius, so of the robot body
+// only the top disc can be hit.
+fn trace_scene(o: vec3<f32>, d: vec3<f32>, v: View) -> Sample {
+    let inv = 1.0 / d;
+    let down = d.z < 0.0;
     // Floor.
-    if d.z < 0.0 {
-        let t = -o.z / d.z;
-        h.t = t;
-        let p = o + t * d;
-        var fid = ID_FLOOR;
-        h.albedo = floor_albedo(p.x, p.y, &fid);
-        h.id = fid;
-        h.n = vec3<f32>(0.0, 0.0, 1.0);
-    }
-    // Ball.
-    let tb = ray_sphere(o, d, e.ball.xyz, P.ball_r);
-    if tb < h.t {
-        h.t = tb;
-        h.id = ID_BALL;
-        h.n = normalize(o + tb * d - e.ball.xyz);
-        h.albedo = P.ball.xyz;
-    }
-    // Robot body.
-    var nr = vec3<f32>(0.0);
-    let tr = ray_cylinder(o, d, e.robot.xy, P.robot_r, P.robot_h, &nr);
-    if tr < h.t {
-        h.t = tr;
-        h.id = ID_ROBOT;
-        h.n = nr;
-        h.albedo = P.robot.xyz;
-    }
+    var t = select(BIG, -o.z * inv.z, down);
+    var id = ID_NONE;
+    id = select(id, ID_FLOOR, down);
+    var n = vec3<f32>(0.0, 0.0, 1.0);
+    // Robot top disc z = robot_h.
+    let tr = (P.robot_h - o.z) * inv.z;
+    let pr = o.xy + tr * d.xy - v.robot;
+    let hit_r = down && tr < t && dot(pr, pr) <= K.robot_r2;
+    t = select(t, tr, hit_r);
+    id = select(id, ID_ROBOT, hit_r);
+    // Ball (the ray starts outside it).
+    let oc = o - v.ball;
+    let bb = dot(oc, d);
+    let disc = bb * bb - (dot(oc, oc) - K.ball_r2);
+    let tb = -bb - sqrt(max(disc, 0.0));
+    let hit_b = disc >= 0.0 && tb > 0.0 && tb < t;
+    t = select(t, tb, hit_b);
+    id = select(id, ID_BALL, hit_b);
     // Goal: back wall, two side walls, roof; the inside faces are painted.
-    // Most rays miss its bounding box: test that first.
     let gw = P.goal_hw;
     let gd = P.goal_d;
     let gh = P.goal_h;
-    let inv_d = 1.0 / d;
-    let ta = (vec3<f32>(-gw, -gd, 0.0) - o) * inv_d;
-    let tb2 = (vec3<f32>(gw, 0.0, gh) - o) * inv_d;
-    let tmin = min(ta, tb2);
-    let tmax = max(ta, tb2);
-    let t_enter = max(max(tmin.x, tmin.y), tmin.z);
-    let t_exit = min(min(tmax.x, tmax.y), tmax.z);
-    if t_exit >= max(t_enter, 0.0) && t_enter < h.t {
-        // Back wall y = −depth.
-        let tback = (-gd - o.y) * inv_d.y;
-        let pb = o + tback * d;
-        if tback > 0.0 && tback < h.t && abs(pb.x) <= gw && pb.z >= 0.0 && pb.z <= gh {
-            h.t = tback;
-            let inside = o.y > -gd;
-            h.id = select(ID_GOAL_OUTER, ID_GOAL, inside);
-            h.n = vec3<f32>(0.0, select(-1.0, 1.0, inside), 0.0);
-            h.albedo = select(P.goal_out.xyz, P.goal_in.xyz, inside);
-        }
-        // Side walls x = ±half width; the inside face looks towards x = 0.
-        let xw = select(-gw, gw, d.x > 0.0);
-        let xs = select(gw, -gw, d.x > 0.0);
-        for (var k = 0; k < 2; k++) {
-            let wx = select(xs, xw, k == 0);
-            let tside = (wx - o.x) * inv_d.x;
-            let ps = o + tside * d;
-            if tside > 0.0 && tside < h.t && ps.y >= -gd && ps.y <= 0.0 && ps.z >= 0.0 && ps.z <= gh {
-                h.t = tside;
-                let inside = abs(o.x) < gw;
-                h.id = select(ID_GOAL_OUTER, ID_GOAL, inside);
-                h.n = vec3<f32>(select(sign(wx), -sign(wx), inside), 0.0, 0.0);
-                h.albedo = select(P.goal_out.xyz, P.goal_in.xyz, inside);
-            }
-        }
-        // Roof z = height.
-        let troof = (gh - o.z) * inv_d.z;
-        let pr = o + troof * d;
-        if troof > 0.0 && troof < h.t && abs(pr.x) <= gw && pr.y >= -gd && pr.y <= 0.0 {
-            h.t = troof;
-            let inside = o.z < gh;
-            h.id = select(ID_GOAL_OUTER, ID_GOAL, inside);
-            h.n = vec3<f32>(0.0, 0.0, select(1.0, -1.0, inside));
-            h.albedo = select(P.goal_out.xyz, P.goal_in.xyz, inside);
-        }
-    }
-    return h;
-}
+    let tback = (-gd - o.y) * inv.y;
+    let pb = o.xz + tback * d.xz;
+    let hit_back = tback > 0.0 && tback < t && abs(pb.x) <= gw && pb.y >= 0.0 && pb.y <= gh;
+    let in_back = o.y > -gd;
+    t = select(t, tback, hit_back);
+    id = select(id, select(ID_GOAL_OUTER, ID_GOAL, in_back), hit_back);
+    n = select(n, vec3<f32>(0.0, select(-1.0, 1.0, in_back), 0.0), hit_back);
+    let in_sides = abs(o.x) < gw;
+    let tl = (-gw - o.x) * inv.x;
+    let pl = o.yz + tl * d.yz;
+    let hit_l = tl > 0.0 && tl < t && pl.x >= -gd && pl.x <= 0.0 && pl.y >= 0.0 && pl.y <= gh;
+    t = select(t, tl, hit_l);
+    id = select(id, select(ID_GOAL_OUTER, ID_GOAL, in_sides), hit_l);
+    n = select(n, vec3<f32>(select(-1.0, 1.0, in_sides), 0.0, 0.0), hit_l);
+    let tx = (gw - o.x) * inv.x;
+    let px = o.yz + tx * d.yz;
+    let hit_x = tx > 0.0 && tx < t && px.x >= -gd && px.x <= 0.0 && px.y >= 0.0 && px.y <= gh;
+    t = select(t, tx, hit_x);
+    id = select(id, select(ID_GOAL_OUTER, ID_GOAL, in_sides), hit_x);
+    n = select(n, vec3<f32>(select(1.0, -1.0, in_sides), 0.0, 0.0), hit_x);
+    let troof = (gh - o.z) * inv.z;
+    let pf = o.xy + troof * d.xy;
+    let hit_roof = troof > 0.0 && troof < t && abs(pf.x) <= gw && pf.y >= -gd && pf.y <= 0.0;
+    let in_roof = o.z < gh;
+    t = select(t, troof, hit_roof);
+    id = select(id, select(ID_GOAL_OUTER, ID_GOAL, in_roof), hit_roof);
+    n = select(n, vec3<f32>(0.0, 0.0, select(1.0, -1.0, in_roof)), hit_roof);
 
-fn shade(o: vec3<f32>, d: vec3<f32>, h: Hit, e: Env) -> vec3<f32> {
-    if h.id == ID_NONE {
-        return h.albedo;
-    }
+    let p = o + t * d;
+    let is_ball = id == ID_BALL;
+    n = select(n, (p - v.ball) * K.inv_ball_r, is_ball);
+    let fl = floor_albedo(p.x, p.y);
+    let is_floor = id == ID_FLOOR;
+    id = select(id, ID_LINE, is_floor && fl.w > 0.5);
+    var albedo = select(P.goal_out.xyz, P.goal_in.xyz, id == ID_GOAL);
+    albedo = select(albedo, fl.xyz, is_floor);
+    albedo = select(albedo, P.robot.xyz, id == ID_ROBOT);
+    albedo = select(albedo, P.ball.xyz, is_ball);
+
     let l = P.light_dir.xyz;
-    var lambert = max(dot(h.n, l), 0.0);
-    if lambert > 0.0 && P.shadows != 0u {
-        let p = o + h.t * d + h.n * 0.5;
-        var dummy = vec3<f32>(0.0);
-        let occluded = ray_sphere(p, l, e.ball.xyz, P.ball_r) < BIG
-            || (h.id != ID_ROBOT && ray_cylinder(p, l, e.robot.xy, P.robot_r, P.robot_h, &dummy) < BIG);
-        if occluded {
-            lambert = 0.0;
-        }
+    var lambert = max(dot(n, l), 0.0);
+    if SHADOWS {
+        let q = p + n * 0.5;
+        // Ball: the shadow ray q + s l (s > 0) meets the sphere.
+        let qc = q - v.ball;
+        let sb = dot(qc, l);
+        let sc = dot(qc, qc) - K.ball_r2;
+        let ball_shadow = sb * sb >= sc && (sb < 0.0 || sc < 0.0);
+        // Robot: the ray passes through the solid cylinder; the s-interval
+        // inside its infinite radius against the one between its floor and top.
+        let qo = q.xy - v.robot;
+        let cb = dot(qo, l.xy);
+        let cc = dot(qo, qo) - K.robot_r2;
+        let cdisc = cb * cb - K.light_a * cc;
+        let cs = sqrt(max(cdisc, 0.0));
+        let s0 = select((-cb - cs) * K.inv_light_a, -BIG, K.light_vertical);
+        let s1 = select((cs - cb) * K.inv_light_a, BIG, K.light_vertical);
+        let round_ok = select(cdisc >= 0.0, cc <= 0.0, K.light_vertical);
+        let lo = max(max(s0, -q.z * K.inv_light_z), 0.0);
+        let hi = min(s1, (P.robot_h - q.z) * K.inv_light_z);
+        let robot_shadow = id != ID_ROBOT && round_ok && lo <= hi;
+        lambert = select(lambert, 0.0, ball_shadow || robot_shadow);
     }
-    return h.albedo * (P.ambient + P.diffuse * lambert);
+    let shaded = albedo * (P.ambient + P.diffuse * lambert);
+    return Sample(select(shaded, P.sky.xyz, id == ID_NONE), id);
 }
 
-// Traces one sensor point (px, continuous). Returns the colour and id.
-fn trace_sample(sx: f32, sy: f32, e: Env, id: ptr<function, u32>) -> vec3<f32> {
-    let f = e.ball.w;
+// Traces one sensor point (px, continuous).
+fn trace_sample(sx: f32, sy: f32, v: View) -> Sample {
     let xs = (sx - P.cx) * P.pitch;   // image right (mm)
     let ys = (P.cy - sy) * P.pitch;   // image up (mm)
-    let rs2 = xs * xs + ys * ys;
-    // Pixels outside the rim's image need no tracing: the holder is black.
-    if f * f < P.tan_g_rim * P.tan_g_rim * rs2 {
-        *id = ID_HOLDER;
-        return vec3<f32>(0.0);
-    }
     // Camera ray from F_c in the mirror frame: image-up is the heading (+X),
     // image-left is +Y (SPEC §3 orientation).
-    let d = normalize(vec3<f32>(ys, -xs, f));
-    let oz = -P.c;
-    // Hyperboloid (X²+Y²)/a² − Z²/b² + 1 = 0 along o + t d, o = (0, 0, −c).
-    let qa = (d.x * d.x + d.y * d.y) / P.a2 - d.z * d.z / P.b2;
-    let qb = -2.0 * oz * d.z / P.b2;
-    let qc = 1.0 - oz * oz / P.b2;
-    let disc = qb * qb - 4.0 * qa * qc;
-    if disc < 0.0 {
-        *id = ID_HOLDER;
-        return vec3<f32>(0.0);
-    }
-    // Of the two roots (lower and upper sheet) take the one with Z > 0.
-    let sq = sqrt(disc);
-    // Numerically stable pair of roots.
-    let qq = -0.5 * (qb + sign(qb) * sq);
-    let t1 = qq / qa;
-    let t2 = qc / qq;
-    var t = BIG;
-    if t1 > 0.0 && oz + t1 * d.z > 0.0 {
-        t = t1;
-    }
-    if t2 > 0.0 && oz + t2 * d.z > 0.0 && t2 < t {
-        t = t2;
-    }
-    if t >= BIG {
-        *id = ID_HOLDER;
-        return vec3<f32>(0.0);
-    }
-    let pm = vec3<f32>(t * d.x, t * d.y, oz + t * d.z);
-    if pm.x * pm.x + pm.y * pm.y > P.rim_r2 {
-        *id = ID_HOLDER;
-        return vec3<f32>(0.0);
-    }
-    let n = normalize(vec3<f32>(pm.x / P.a2, pm.y / P.a2, -pm.z / P.b2));
-    let rd = d - 2.0 * dot(d, n) * n;
+    let d0 = vec3<f32>(ys, -xs, v.f);
+    let d = d0 * inverseSqrt(dot(d0, d0));
+    // Hyperboloid (X²+Y²)/a² − Z²/b² + 1 = 0 along (0, 0, −c) + t d. A ray
+    // steeper than the asymptotes (qa < 0) meets the lower sheet, then the
+    // upper one: the upper is the larger root (qb > 0, qc < 0).
+    let qa = (d.x * d.x + d.y * d.y) * K.ia2 - d.z * d.z * K.ib2;
+    let qb = K.qb * d.z;
+    let disc = qb * qb - 4.0 * qa * K.qc;
+    let t = -0.5 * (qb + sqrt(max(disc, 0.0))) / qa;
+    let pm = vec3<f32>(t * d.x, t * d.y, t * d.z - P.c);
+    let n0 = vec3<f32>(pm.x * K.ia2, pm.y * K.ia2, -pm.z * K.ib2);
+    let n = n0 * inverseSqrt(dot(n0, n0));
+    let rn = d - (2.0 * dot(d, n)) * n;
     // Mirror frame to world: rotate by the heading, lift by the mirror height.
-    let ch = e.robot.z;
-    let sh = e.robot.w;
-    let ow = vec3<f32>(e.robot.x + ch * pm.x - sh * pm.y, e.robot.y + sh * pm.x + ch * pm.y, pm.z + P.mirror_h);
-    let dw = vec3<f32>(ch * rd.x - sh * rd.y, sh * rd.x + ch * rd.y, rd.z);
-    let h = trace_scene(ow, dw, e);
-    *id = h.id;
-    return shade(ow, dw, h, e);
+    let ch = v.rot.x;
+    let sh = v.rot.y;
+    let ow = vec3<f32>(v.robot.x + ch * pm.x - sh * pm.y, v.robot.y + sh * pm.x + ch * pm.y, pm.z + P.mirror_h);
+    let dw = vec3<f32>(ch * rn.x - sh * rn.y, sh * rn.x + ch * rn.y, rn.z);
+    let s = trace_scene(ow, dw, v);
+    // Outside the rim's image the holder is black.
+    let rs2 = xs * xs + ys * ys;
+    let holder = v.f * v.f < K.tg2 * rs2 || disc < 0.0 || qa >= 0.0 || pm.z <= 0.0
+        || pm.x * pm.x + pm.y * pm.y > P.rim_r2;
+    return Sample(select(s.rgb, vec3<f32>(0.0), holder), select(s.id, ID_HOLDER, holder));
 }
 
 // PCG hash for the sensor noise: deterministic per seed, pixel and channel.
@@ -369,127 +358,167 @@ fn gauss(seed: u32, pixel: u32, ch: u32) -> f32 {
     return sqrt(-2.0 * log(u1)) * cos(6.2831853 * u2);
 }
 
-// Ball-red / goal-blue rules on 8-bit colour, as in perception.rs:
-// rule = (min channel sum, min share of the dominant channel, min margin over
-// each other channel, unused).
-fn is_colour(c: vec3<f32>, dominant: u32, rule: vec4<f32>) -> bool {
-    let sum = c.r + c.g + c.b;
-    if sum < rule.x {
-        return false;
+// 8-bit colour of a pixel from its mean linear colour, sensor noise added.
+fn quantize(mean: vec3<f32>, seed: u32, x: u32, y: u32) -> vec3<f32> {
+    var col = mean * 255.0;
+    if NOISE {
+        let pixel = y * P.width + x;
+        col += P.noise_sigma * vec3<f32>(gauss(seed, pixel, 0u), gauss(seed, pixel, 1u), gauss(seed, pixel, 2u));
     }
-    let v = c[dominant];
-    var other_max = 0.0;
-    for (var k = 0u; k < 3u; k++) {
-        if k != dominant {
-            other_max = max(other_max, c[k]);
-        }
-    }
-    return v >= rule.y * sum && v - other_max >= rule.z;
+    return clamp(round(col), vec3<f32>(0.0), vec3<f32>(255.0));
 }
 
-// One pixel: supersampled colour (8-bit, noise added) and the id of the
+// One pixel: supersampled colour (8-bit, noise added) and, in w, the id of the
 // sample nearest its centre.
-fn pixel_colour(x: u32, y: u32, e: Env, env_seed: u32, id_out: ptr<function, u32>) -> vec3<u32> {
-    let n = P.n_sub;
-    let inv = 1.0 / f32(n);
+fn pixel(x: u32, y: u32, v: View, seed: u32) -> vec4<f32> {
+    let inv = 1.0 / f32(N_SUB);
     var acc = vec3<f32>(0.0);
-    for (var j = 0u; j < n; j++) {
-        for (var i = 0u; i < n; i++) {
-            var id = ID_NONE;
-            let sx = f32(x) + (f32(i) + 0.5) * inv;
-            let sy = f32(y) + (f32(j) + 0.5) * inv;
-            acc += trace_sample(sx, sy, e, &id);
-            if i == n / 2u && j == n / 2u {
-                *id_out = id;
+    var id = ID_NONE;
+    for (var j = 0u; j < N_SUB; j++) {
+        for (var i = 0u; i < N_SUB; i++) {
+            let s = trace_sample(f32(x) + (f32(i) + 0.5) * inv, f32(y) + (f32(j) + 0.5) * inv, v);
+            acc += s.rgb;
+            if i == N_SUB / 2u && j == N_SUB / 2u {
+                id = s.id;
             }
         }
     }
-    var col = acc * (inv * inv) * 255.0;
-    if P.noise_sigma > 0.0 {
-        let pixel = y * P.width + x;
-        col += P.noise_sigma * vec3<f32>(gauss(env_seed, pixel, 0u), gauss(env_seed, pixel, 1u), gauss(env_seed, pixel, 2u));
-    }
-    return vec3<u32>(clamp(round(col), vec3<f32>(0.0), vec3<f32>(255.0)));
+    return vec4<f32>(quantize(acc * (inv * inv), seed, x, y), f32(id));
 }
 
-// Frames: one invocation per pixel, RGBA8 + id written to `out_px`.
-@compute @workgroup_size(8, 8, 1)
+// The environment's values, loaded once per invocation as plain vectors (a
+// struct copy can be forwarded by the compiler to loads inside the loops).
+fn view_of(env_i: u32) -> View {
+    let robot = envs[env_i].robot;
+    let ball = envs[env_i].ball;
+    return View(robot.xy, robot.zw, ball.xyz, ball.w);
+}
+
+// Columns [x0, x1) of row y that may see the mirror: every sample outside
+// them is outside the rim's image (f² < tan²γ_rim · r_s²). Conservative by a
+// pixel on each side; the per-sample test decides.
+fn row_span(y: u32, f: f32) -> vec2<u32> {
+    let inv = 1.0 / f32(N_SUB);
+    let ys0 = (P.cy - (f32(y) + 0.5 * inv)) * P.pitch;
+    let ys1 = (P.cy - (f32(y) + 1.0 - 0.5 * inv)) * P.pitch;
+    let ys = select(min(abs(ys0), abs(ys1)), 0.0, ys0 * ys1 <= 0.0);
+    let rr = f / P.tan_g_rim;
+    let w2 = rr * rr * 1.0001 - ys * ys;
+    let half = sqrt(max(w2, 0.0)) / P.pitch + 1.0;
+    let x0 = u32(clamp(floor(P.cx - half), 0.0, f32(P.width)));
+    let x1 = u32(clamp(ceil(P.cx + half), 0.0, f32(P.width)));
+    return select(vec2<u32>(x0, x1), vec2<u32>(0u), w2 < 0.0 || y >= P.height);
+}
+
+// Frames: one invocation per row and environment.
+@compute @workgroup_size(64, 1, 1)
 fn render_image(@builtin(global_invocation_id) gid: vec3<u32>) {
-    if gid.x >= P.width || gid.y >= P.height {
-        return;
+    derive();
+    let y = gid.x;
+    let env_i = gid.y;
+    let v = view_of(env_i);
+    let seed = envs[env_i].seed.x;
+    let span = row_span(y, v.f);
+    let base = (env_i * P.height + y) * P.width;
+    // Holder pixels: the row outside the span.
+    let n_out = select(0u, P.width - (span.y - span.x), y < P.height);
+    for (var k = 0u; k < n_out; k++) {
+        let x = select(k, k + (span.y - span.x), k >= span.x);
+        let q = quantize(vec3<f32>(0.0), seed, x, y);
+        out_px[base + x] = u32(q.r) | (u32(q.g) << 8u) | (u32(q.b) << 16u) | (ID_HOLDER << 24u);
     }
-    let env_i = gid.z;
-    let e = envs[env_i];
-    var id = ID_NONE;
-    let q = pixel_colour(gid.x, gid.y, e, e.seed.x, &id);
-    out_px[(env_i * P.height + gid.y) * P.width + gid.x] = q.r | (q.g << 8u) | (q.b << 16u) | (id << 24u);
-}
-
-const FIX: f32 = 16.0;
-// Pixels per invocation of the batched perception: sums are kept in
-// registers over the strip and only strips with ball or goal pixels touch
-// the global atomics (no workgroup barriers: they are costly on CPU drivers).
-const STRIP: u32 = 8u;
-
-fn add_wide(env_i: u32, which: u32, v: u32) {
-    // 64-bit sums as (lo, hi) pairs: carry when lo wraps.
-    if which == 0u {
-        if atomicAdd(&feats[env_i].red_su, v) > 0xffffffffu - v { atomicAdd(&feats[env_i].red_su_hi, 1u); }
-    } else if which == 1u {
-        if atomicAdd(&feats[env_i].red_sv, v) > 0xffffffffu - v { atomicAdd(&feats[env_i].red_sv_hi, 1u); }
-    } else if which == 2u {
-        if atomicAdd(&feats[env_i].blue_su, v) > 0xffffffffu - v { atomicAdd(&feats[env_i].blue_su_hi, 1u); }
-    } else {
-        if atomicAdd(&feats[env_i].blue_sv, v) > 0xffffffffu - v { atomicAdd(&feats[env_i].blue_sv_hi, 1u); }
+    for (var x = span.x; x < span.y; x++) {
+        let q = pixel(x, y, v, seed);
+        out_px[base + x] = u32(q.r) | (u32(q.g) << 8u) | (u32(q.b) << 16u) | (u32(q.w) << 24u);
     }
 }
 
-// Batched perception: classify each pixel as ball-red / goal-blue with the
-// segmenter's rules and accumulate the moments; frames are not written.
-@compute @workgroup_size(8, 8, 1)
+// Ball-red / goal-blue rules on 8-bit colour, as in perception.rs:
+// rule = (min channel sum, min share of the dominant channel, min margin over
+// each other channel, unused).
+fn is_colour(v: f32, o1: f32, o2: f32, sum: f32, rule: vec4<f32>) -> bool {
+    return sum >= rule.x && v >= rule.y * sum && v - max(o1, o2) >= rule.z;
+}
+
+// Batched perception, pass 1: classify each pixel of the row as ball-red /
+// goal-blue with the segmenter's rules and write the row's sums.
+@compute @workgroup_size(64, 1, 1)
 fn render_features(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let y = gid.y;
-    let x0 = gid.x * STRIP;
-    if x0 >= P.width || y >= P.height {
-        return;
-    }
-    let env_i = gid.z;
-    let e = envs[env_i];
+    derive();
+    let y = gid.x;
+    let env_i = gid.y;
+    let v = view_of(env_i);
+    let seed = envs[env_i].seed.x;
+    let span = row_span(y, v.f);
     var rn = 0u;
     var rsu = 0u;
-    var rsv = 0u;
     var bn = 0u;
     var bsu = 0u;
-    var bsv = 0u;
-    var brmin = 0xffffffffu;
-    let x1 = min(x0 + STRIP, P.width);
-    for (var x = x0; x < x1; x++) {
-        var id = ID_NONE;
-        let qc = vec3<f32>(pixel_colour(x, y, e, e.seed.x, &id));
+    var bdu2 = BIG;
+    for (var x = span.x; x < span.y; x++) {
+        let q = pixel(x, y, v, seed);
+        let sum = q.r + q.g + q.b;
+        let red = is_colour(q.r, q.g, q.b, sum, P.red_rule);
+        let blue = !red && is_colour(q.b, q.r, q.g, sum, P.blue_rule);
         let fu = u32((f32(x) + 0.5) * FIX);
-        let fv = u32((f32(y) + 0.5) * FIX);
-        if is_colour(qc, 0u, P.red_rule) {
-            rn += 1u;
-            rsu += fu;
-            rsv += fv;
-        } else if is_colour(qc, 2u, P.blue_rule) {
+        let du = f32(x) + 0.5 - P.cx;
+        rn += select(0u, 1u, red);
+        rsu += select(0u, fu, red);
+        bn += select(0u, 1u, blue);
+        bsu += select(0u, fu, blue);
+        bdu2 = select(bdu2, min(bdu2, du * du), blue);
+    }
+    if NOISE {
+        // Noise alone can make a holder pixel pass a colour rule.
+        let n_out = select(0u, P.width - (span.y - span.x), y < P.height);
+        for (var k = 0u; k < n_out; k++) {
+            let x = select(k, k + (span.y - span.x), k >= span.x);
+            let q = quantize(vec3<f32>(0.0), seed, x, y);
+            let sum = q.r + q.g + q.b;
+            let red = is_colour(q.r, q.g, q.b, sum, P.red_rule);
+            let blue = !red && is_colour(q.b, q.r, q.g, sum, P.blue_rule);
+            let fu = u32((f32(x) + 0.5) * FIX);
             let du = f32(x) + 0.5 - P.cx;
-            let dv = f32(y) + 0.5 - P.cy;
-            bn += 1u;
-            bsu += fu;
-            bsv += fv;
-            brmin = min(brmin, u32(sqrt(du * du + dv * dv) * FIX));
+            rn += select(0u, 1u, red);
+            rsu += select(0u, fu, red);
+            bn += select(0u, 1u, blue);
+            bsu += select(0u, fu, blue);
+            bdu2 = select(bdu2, min(bdu2, du * du), blue);
         }
     }
-    if rn > 0u {
-        atomicAdd(&feats[env_i].red_n, rn);
-        add_wide(env_i, 0u, rsu);
-        add_wide(env_i, 1u, rsv);
+    if y < P.height {
+        rows[env_i * P.height + y] = RowSums(rn, rsu, bn, bsu, bdu2, 0u, 0u, 0u);
     }
-    if bn > 0u {
-        atomicAdd(&feats[env_i].blue_n, bn);
-        add_wide(env_i, 2u, bsu);
-        add_wide(env_i, 3u, bsv);
-        atomicMin(&feats[env_i].blue_rmin, brmin);
+}
+
+// Batched perception, pass 2: one invocation per environment adds its rows.
+@compute @workgroup_size(64, 1, 1)
+fn reduce_features(@builtin(global_invocation_id) gid: vec3<u32>) {
+    derive();
+    let env_i = gid.x;
+    if env_i >= P.n_envs {
+        return;
     }
+    var f = Feature(0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0xffffffffu, 0u);
+    for (var y = 0u; y < P.height; y++) {
+        let r = rows[env_i * P.height + y];
+        let fv = u32((f32(y) + 0.5) * FIX);
+        let dv = f32(y) + 0.5 - P.cy;
+        // 64-bit sums as (lo, hi) pairs: carry when lo wraps.
+        f.red_n += r.red_n;
+        f.red_su += r.red_su;
+        f.red_su_hi += select(0u, 1u, f.red_su < r.red_su);
+        let rsv = r.red_n * fv;
+        f.red_sv += rsv;
+        f.red_sv_hi += select(0u, 1u, f.red_sv < rsv);
+        f.blue_n += r.blue_n;
+        f.blue_su += r.blue_su;
+        f.blue_su_hi += select(0u, 1u, f.blue_su < r.blue_su);
+        let bsv = r.blue_n * fv;
+        f.blue_sv += bsv;
+        f.blue_sv_hi += select(0u, 1u, f.blue_sv < bsv);
+        let rmin = u32(sqrt(r.blue_du2 + dv * dv) * FIX);
+        f.blue_rmin = select(f.blue_rmin, min(f.blue_rmin, rmin), r.blue_n > 0u);
+    }
+    feats[env_i] = f;
 }

@@ -170,21 +170,6 @@ pub struct FeatureGpu {
 }
 
 impl FeatureGpu {
-    const CLEARED: Self = Self {
-        red_n: 0,
-        red_su: 0,
-        red_su_hi: 0,
-        red_sv: 0,
-        red_sv_hi: 0,
-        blue_n: 0,
-        blue_su: 0,
-        blue_su_hi: 0,
-        blue_sv: 0,
-        blue_sv_hi: 0,
-        blue_rmin: u32::MAX,
-        _pad: 0,
-    };
-
     fn moments(&self) -> BlobMoments {
         // Fixed point of the shader: FIX units per px.
         const FIX: f64 = 16.0;
@@ -206,9 +191,33 @@ impl FeatureGpu {
     }
 }
 
-const WORKGROUP: u32 = 8;
-/// Pixels per invocation of `render_features` (`STRIP` in the shader).
-const STRIP: u32 = 8;
+/// Invocations per workgroup (`@workgroup_size` of every entry point): rows of
+/// one environment in the render passes, environments in the reduction.
+const WORKGROUP: u32 = 64;
+/// Bytes of one `RowSums` of the shader (per-row moments, GPU only).
+const ROW_SUMS_SIZE: u64 = 32;
+
+/// What the pipelines are specialised on (the shader's pipeline constants).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct PipelineKey {
+    n_sub: u32,
+    noise: bool,
+    shadows: bool,
+}
+
+impl PipelineKey {
+    fn of(params: &Params) -> Self {
+        Self { n_sub: params.n_sub, noise: params.noise_sigma > 0.0, shadows: params.shadows != 0 }
+    }
+}
+
+/// The three entry points, compiled for one [`PipelineKey`].
+struct Pipelines {
+    key: PipelineKey,
+    image: wgpu::ComputePipeline,
+    features: wgpu::ComputePipeline,
+    reduce: wgpu::ComputePipeline,
+}
 
 /// Which entry point a dispatch runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -296,12 +305,14 @@ struct Buffers {
     bind_group: wgpu::BindGroup,
 }
 
-/// The renderer: pipeline, uniforms and buffers, made once and reused.
+/// The renderer: pipelines, uniforms and buffers, made once and reused.
 pub struct Renderer {
     device: wgpu::Device,
     queue: wgpu::Queue,
-    image_pipeline: wgpu::ComputePipeline,
-    features_pipeline: wgpu::ComputePipeline,
+    module: wgpu::ShaderModule,
+    pipeline_layout: wgpu::PipelineLayout,
+    /// Compiled specialisations, the current scene's first; a handful at most.
+    pipelines: Vec<Pipelines>,
     layout: wgpu::BindGroupLayout,
     params_buf: wgpu::Buffer,
     params: Params,
@@ -315,12 +326,12 @@ pub struct Renderer {
 }
 
 impl Renderer {
-    /// Compiles the pipeline and creates the uniforms for `scene`.
+    /// Compiles the pipelines and creates the uniforms for `scene`.
     pub fn new(ctx: &GpuContext, scene: &Scene) -> Result<Self, RenderError> {
         scene.validate()?;
         let device = ctx.device.clone();
-        let (image_pipeline, features_pipeline, layout, params_buf) =
-            crate::gpu::scoped(&device, "creating the render pipeline", || {
+        let (module, layout, pipeline_layout, params_buf) =
+            crate::gpu::scoped(&device, "creating the render shader", || {
                 let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
                     label: Some("omni.wgsl"),
                     source: wgpu::ShaderSource::Wgsl(SHADER_SOURCE.into()),
@@ -351,37 +362,29 @@ impl Renderer {
                         storage(1, true),
                         storage(2, false),
                         storage(3, false),
+                        storage(4, false),
                     ],
                 });
-                let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
                     label: Some("omni pipeline layout"),
                     bind_group_layouts: &[Some(&layout)],
                     immediate_size: 0,
                 });
-                let pipeline = |entry| {
-                    device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                        label: Some(entry),
-                        layout: Some(&pl),
-                        module: &module,
-                        entry_point: Some(entry),
-                        compilation_options: Default::default(),
-                        cache: None,
-                    })
-                };
                 let params_buf = device.create_buffer(&wgpu::BufferDescriptor {
                     label: Some("omni params"),
                     size: size_of::<Params>() as u64,
                     usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
                     mapped_at_creation: false,
                 });
-                (pipeline("render_image"), pipeline("render_features"), layout, params_buf)
+                (module, layout, pipeline_layout, params_buf)
             })?;
         let limits = device.limits();
-        Ok(Self {
+        let mut r = Self {
             device,
             queue: ctx.queue.clone(),
-            image_pipeline,
-            features_pipeline,
+            module,
+            pipeline_layout,
+            pipelines: Vec::new(),
             layout,
             params_buf,
             params: Params::from_scene(scene),
@@ -391,7 +394,49 @@ impl Renderer {
             env_scratch: Vec::new(),
             bytes: Vec::new(),
             moments: Vec::new(),
-        })
+        };
+        r.ensure_pipelines()?;
+        Ok(r)
+    }
+
+    /// Makes the pipelines for the current scene's specialisation the first
+    /// entry, compiling them the first time it is asked for.
+    fn ensure_pipelines(&mut self) -> Result<(), RenderError> {
+        let key = PipelineKey::of(&self.params);
+        if let Some(k) = self.pipelines.iter().position(|p| p.key == key) {
+            self.pipelines.swap(0, k);
+            return Ok(());
+        }
+        let (device, module, pl) = (&self.device, &self.module, &self.pipeline_layout);
+        let pipelines = crate::gpu::scoped(device, "creating the render pipelines", || {
+            let constants = [
+                ("N_SUB", key.n_sub as f64),
+                ("NOISE", if key.noise { 1.0 } else { 0.0 }),
+                ("SHADOWS", if key.shadows { 1.0 } else { 0.0 }),
+            ];
+            let pipeline = |entry| {
+                device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                    label: Some(entry),
+                    layout: Some(pl),
+                    module,
+                    entry_point: Some(entry),
+                    compilation_options: wgpu::PipelineCompilationOptions {
+                        constants: &constants,
+                        // No workgroup memory in this shader.
+                        zero_initialize_workgroup_memory: false,
+                    },
+                    cache: None,
+                })
+            };
+            Pipelines {
+                key,
+                image: pipeline("render_image"),
+                features: pipeline("render_features"),
+                reduce: pipeline("reduce_features"),
+            }
+        })?;
+        self.pipelines.insert(0, pipelines);
+        Ok(())
     }
 
     /// The scene being rendered.
@@ -399,7 +444,8 @@ impl Renderer {
         &self.scene
     }
 
-    /// Switches to another scene (same pipeline; buffers regrow if the image grew).
+    /// Switches to another scene (buffers regrow if the image grew; the
+    /// pipelines are compiled once per supersampling / noise / shadow setting).
     pub fn set_scene(&mut self, scene: &Scene) -> Result<(), RenderError> {
         scene.validate()?;
         if scene.camera.width_px != self.scene.camera.width_px || scene.camera.height_px != self.scene.camera.height_px
@@ -408,7 +454,7 @@ impl Renderer {
         }
         self.params = Params::from_scene(scene);
         self.scene = scene.clone();
-        Ok(())
+        self.ensure_pipelines()
     }
 
     fn pixels(&self) -> u64 {
@@ -420,10 +466,11 @@ impl Renderer {
             return Ok(());
         }
         let out_size = self.pixels() * 4 * envs as u64;
-        if out_size > self.max_binding {
-            return Err(
-                GpuError::TooLarge { what: "the frame batch", needed: out_size, limit: self.max_binding }.into()
-            );
+        let rows_size = self.params.height as u64 * ROW_SUMS_SIZE * envs as u64;
+        for (what, needed) in [("the frame batch", out_size), ("the row sums of the batch", rows_size)] {
+            if needed > self.max_binding {
+                return Err(GpuError::TooLarge { what, needed, limit: self.max_binding }.into());
+            }
         }
         let env_size = (size_of::<EnvGpu>() * envs) as u64;
         let feat_size = (size_of::<FeatureGpu>() * envs) as u64;
@@ -434,7 +481,8 @@ impl Renderer {
         use wgpu::BufferUsages as U;
         let env_buf = buf("omni envs", env_size, U::STORAGE | U::COPY_DST);
         let out_buf = buf("omni frames", out_size, U::STORAGE | U::COPY_SRC);
-        let feat_buf = buf("omni features", feat_size, U::STORAGE | U::COPY_SRC | U::COPY_DST);
+        let feat_buf = buf("omni features", feat_size, U::STORAGE | U::COPY_SRC);
+        let rows_buf = buf("omni row sums", rows_size, U::STORAGE);
         let out_staging = buf("omni frames staging", out_size, U::MAP_READ | U::COPY_DST);
         let feat_staging = buf("omni features staging", feat_size, U::MAP_READ | U::COPY_DST);
         let bind_group = d.create_bind_group(&wgpu::BindGroupDescriptor {
@@ -445,14 +493,15 @@ impl Renderer {
                 wgpu::BindGroupEntry { binding: 1, resource: env_buf.as_entire_binding() },
                 wgpu::BindGroupEntry { binding: 2, resource: out_buf.as_entire_binding() },
                 wgpu::BindGroupEntry { binding: 3, resource: feat_buf.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 4, resource: rows_buf.as_entire_binding() },
             ],
         });
         self.buffers = Some(Buffers { envs, env_buf, out_buf, feat_buf, out_staging, feat_staging, bind_group });
         Ok(())
     }
 
-    /// Uploads the batch and records the dispatch plus the copy of what is to
-    /// be read back; submits it.
+    /// Uploads the batch and records the dispatches plus the copy of what is
+    /// to be read back; submits it.
     fn dispatch(&mut self, frames: &[FrameSpec], output: Output) -> Result<(), RenderError> {
         if frames.is_empty() {
             return Err(RenderError::EmptyBatch);
@@ -474,36 +523,42 @@ impl Renderer {
         let mut params = self.params;
         params.n_envs = frames.len() as u32;
         let b = self.buffers.as_ref().expect("buffers were just ensured");
+        let p = &self.pipelines[0];
+        debug_assert!(p.key == PipelineKey::of(&params), "pipelines follow the scene");
         self.queue.write_buffer(&self.params_buf, 0, bytemuck::bytes_of(&params));
         self.queue.write_buffer(&b.env_buf, 0, bytemuck::cast_slice(&self.env_scratch));
-        let n = frames.len();
-        if output == Output::Moments {
-            // Clearing is a small upload, cheaper than a separate clear pass on
-            // CPU drivers; the host copy is reused.
-            self.bytes.clear();
-            for _ in 0..n {
-                self.bytes.extend_from_slice(bytemuck::bytes_of(&FeatureGpu::CLEARED));
-            }
-            self.queue.write_buffer(&b.feat_buf, 0, &self.bytes);
-        }
+        let n = frames.len() as u32;
         let mut enc =
             self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("omni render") });
         {
             let mut pass = enc
                 .begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("omni trace"), timestamp_writes: None });
             pass.set_bind_group(0, &b.bind_group, &[]);
-            let (pipeline, columns) = match output {
-                Output::Image => (&self.image_pipeline, params.width),
-                Output::Moments => (&self.features_pipeline, params.width.div_ceil(STRIP)),
-            };
-            pass.set_pipeline(pipeline);
-            pass.dispatch_workgroups(columns.div_ceil(WORKGROUP), params.height.div_ceil(WORKGROUP), n as u32);
+            // One invocation per row and environment.
+            let rows = params.height.div_ceil(WORKGROUP);
+            match output {
+                Output::Image => {
+                    pass.set_pipeline(&p.image);
+                    pass.dispatch_workgroups(rows, n, 1);
+                }
+                Output::Moments => {
+                    pass.set_pipeline(&p.features);
+                    pass.dispatch_workgroups(rows, n, 1);
+                    // Every field of every environment's `Feature` is written here.
+                    pass.set_pipeline(&p.reduce);
+                    pass.dispatch_workgroups(n.div_ceil(WORKGROUP), 1, 1);
+                }
+            }
         }
-        if output == Output::Image {
-            enc.copy_buffer_to_buffer(&b.out_buf, 0, &b.out_staging, 0, self.pixels() * 4 * n as u64);
-        }
-        if output == Output::Moments {
-            enc.copy_buffer_to_buffer(&b.feat_buf, 0, &b.feat_staging, 0, (size_of::<FeatureGpu>() * n) as u64);
+        match output {
+            Output::Image => enc.copy_buffer_to_buffer(&b.out_buf, 0, &b.out_staging, 0, self.pixels() * 4 * n as u64),
+            Output::Moments => enc.copy_buffer_to_buffer(
+                &b.feat_buf,
+                0,
+                &b.feat_staging,
+                0,
+                (size_of::<FeatureGpu>() * n as usize) as u64,
+            ),
         }
         self.queue.submit([enc.finish()]);
         Ok(())
