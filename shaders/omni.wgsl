@@ -312,9 +312,10 @@ fn trace_sample(sx: f32, sy: f32, v: View) -> Sample {
     let xs = (sx - P.cx) * P.pitch;   // image right (mm)
     let ys = (P.cy - sy) * P.pitch;   // image up (mm)
     // Camera ray from F_c in the mirror frame: image-up is the heading (+X),
-    // image-left is +Y (SPEC §3 orientation).
-    let d0 = vec3<f32>(ys, -xs, v.f);
-    let d = d0 * inverseSqrt(dot(d0, d0));
+    // image-left is +Y (SPEC §3 orientation). Not normalised: the reflected
+    // ray has the same length, 1 / |d| is computed off the critical path.
+    let d = vec3<f32>(ys, -xs, v.f);
+    let inv_len = inverseSqrt(dot(d, d));
     // Hyperboloid (X²+Y²)/a² − Z²/b² + 1 = 0 along (0, 0, −c) + t d. A ray
     // steeper than the asymptotes (qa < 0) meets the lower sheet, then the
     // upper one: the upper is the larger root (qb > 0, qc < 0).
@@ -323,9 +324,9 @@ fn trace_sample(sx: f32, sy: f32, v: View) -> Sample {
     let disc = qb * qb - 4.0 * qa * K.qc;
     let t = -0.5 * (qb + sqrt(max(disc, 0.0))) / qa;
     let pm = vec3<f32>(t * d.x, t * d.y, t * d.z - P.c);
-    let n0 = vec3<f32>(pm.x * K.ia2, pm.y * K.ia2, -pm.z * K.ib2);
-    let n = n0 * inverseSqrt(dot(n0, n0));
-    let rn = d - (2.0 * dot(d, n)) * n;
+    // Reflect about the surface normal (the gradient, not normalised).
+    let n = vec3<f32>(pm.x * K.ia2, pm.y * K.ia2, -pm.z * K.ib2);
+    let rn = (d - (2.0 * dot(d, n) / dot(n, n)) * n) * inv_len;
     // Mirror frame to world: rotate by the heading, lift by the mirror height.
     let ch = v.rot.x;
     let sh = v.rot.y;

@@ -12,7 +12,7 @@ use bytemuck::{Pod, Zeroable};
 use image::{GrayImage, RgbImage};
 
 use crate::geometry::Pose;
-use crate::gpu::{GpuContext, GpuError, read_buffer};
+use crate::gpu::{GpuContext, GpuError};
 use crate::scene::{Rgb, Scene, SceneError};
 
 /// WGSL source of the renderer.
@@ -305,6 +305,29 @@ struct Buffers {
     bind_group: wgpu::BindGroup,
 }
 
+/// Blocks until `buffer` (MAP_READ) is mapped, hands its first `len` bytes to
+/// `f` and unmaps it.
+fn with_mapped<T>(
+    device: &wgpu::Device,
+    buffer: &wgpu::Buffer,
+    len: u64,
+    f: impl FnOnce(&[u8]) -> T,
+) -> Result<T, GpuError> {
+    let slice = buffer.slice(..len);
+    let (tx, rx) = std::sync::mpsc::channel();
+    slice.map_async(wgpu::MapMode::Read, move |r| {
+        let _ = tx.send(r);
+    });
+    device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| GpuError::Map(e.to_string()))?;
+    rx.recv().map_err(|e| GpuError::Map(e.to_string()))?.map_err(|e| GpuError::Map(e.to_string()))?;
+    let out = {
+        let view = slice.get_mapped_range().map_err(|e| GpuError::Map(e.to_string()))?;
+        f(&view)
+    };
+    buffer.unmap();
+    Ok(out)
+}
+
 /// The renderer: pipelines, uniforms and buffers, made once and reused.
 pub struct Renderer {
     device: wgpu::Device,
@@ -321,7 +344,6 @@ pub struct Renderer {
     max_binding: u64,
     // Reused host-side scratch: no allocation per frame.
     env_scratch: Vec<EnvGpu>,
-    bytes: Vec<u8>,
     moments: Vec<BlobMoments>,
 }
 
@@ -392,7 +414,6 @@ impl Renderer {
             buffers: None,
             max_binding: limits.max_storage_buffer_binding_size.min(limits.max_buffer_size),
             env_scratch: Vec::new(),
-            bytes: Vec::new(),
             moments: Vec::new(),
         };
         r.ensure_pipelines()?;
@@ -570,24 +591,27 @@ impl Renderer {
         let (w, h) = (self.params.width, self.params.height);
         let len = self.pixels() * 4 * frames.len() as u64;
         let b = self.buffers.as_ref().expect("buffers exist after dispatch");
-        read_buffer(&self.device, &b.out_staging, len, &mut self.bytes)?;
         let px = (w * h) as usize;
-        Ok(self
-            .bytes
-            .chunks_exact(px * 4)
-            .map(|chunk| {
-                let mut rgb = Vec::with_capacity(px * 3);
-                let mut ids = Vec::with_capacity(px);
-                for p in chunk.chunks_exact(4) {
-                    rgb.extend_from_slice(&p[..3]);
-                    ids.push(p[3]);
-                }
-                Frame {
-                    rgb: RgbImage::from_raw(w, h, rgb).expect("sizes match"),
-                    ids: GrayImage::from_raw(w, h, ids).expect("sizes match"),
-                }
-            })
-            .collect())
+        // Split RGBA8 + id straight out of the mapped staging buffer (no
+        // intermediate copy): this is most of the host time of a frame.
+        with_mapped(&self.device, &b.out_staging, len, |bytes| {
+            bytes
+                .chunks_exact(px * 4)
+                .map(|chunk| {
+                    let mut rgb = vec![0u8; px * 3];
+                    let mut ids = vec![0u8; px];
+                    for ((p, c), id) in chunk.chunks_exact(4).zip(rgb.chunks_exact_mut(3)).zip(ids.iter_mut()) {
+                        c.copy_from_slice(&p[..3]);
+                        *id = p[3];
+                    }
+                    Frame {
+                        rgb: RgbImage::from_raw(w, h, rgb).expect("sizes match"),
+                        ids: GrayImage::from_raw(w, h, ids).expect("sizes match"),
+                    }
+                })
+                .collect()
+        })
+        .map_err(Into::into)
     }
 
     /// Renders one frame.
@@ -601,14 +625,16 @@ impl Renderer {
         self.dispatch(frames, Output::Moments)?;
         let n = frames.len();
         let b = self.buffers.as_ref().expect("buffers exist after dispatch");
-        read_buffer(&self.device, &b.feat_staging, (size_of::<FeatureGpu>() * n) as u64, &mut self.bytes)?;
-        self.moments.clear();
-        // The host byte buffer has no alignment guarantee: read unaligned.
-        self.moments.extend(
-            self.bytes
-                .chunks_exact(size_of::<FeatureGpu>())
-                .map(|c| bytemuck::pod_read_unaligned::<FeatureGpu>(c).moments()),
-        );
+        let moments = &mut self.moments;
+        moments.clear();
+        with_mapped(&self.device, &b.feat_staging, (size_of::<FeatureGpu>() * n) as u64, |bytes| {
+            // Read unaligned: no alignment is promised for the mapped range.
+            moments.extend(
+                bytes
+                    .chunks_exact(size_of::<FeatureGpu>())
+                    .map(|c| bytemuck::pod_read_unaligned::<FeatureGpu>(c).moments()),
+            )
+        })?;
         Ok(&self.moments)
     }
 }
