@@ -370,9 +370,11 @@ fn quantize(mean: vec3<f32>, seed: u32, x: u32, y: u32) -> vec3<f32> {
     return clamp(round(col), vec3<f32>(0.0), vec3<f32>(255.0));
 }
 
-// One pixel: supersampled colour (8-bit, noise added) and, in w, the id of the
-// sample nearest its centre.
-fn pixel(x: u32, y: u32, v: View, seed: u32) -> vec4<f32> {
+// One pixel: supersampled colour (8-bit, noise added) and, in w, an object id.
+// With `centre_id`, the id is that of the ray through the pixel centre: with
+// an odd N_SUB one of the samples, with an even one an extra ray (frames only;
+// the moments pass needs no id).
+fn pixel(x: u32, y: u32, v: View, seed: u32, centre_id: bool) -> vec4<f32> {
     let inv = 1.0 / f32(N_SUB);
     var acc = vec3<f32>(0.0);
     var id = ID_NONE;
@@ -384,6 +386,9 @@ fn pixel(x: u32, y: u32, v: View, seed: u32) -> vec4<f32> {
                 id = s.id;
             }
         }
+    }
+    if centre_id && N_SUB % 2u == 0u {
+        id = trace_sample(f32(x) + 0.5, f32(y) + 0.5, v).id;
     }
     return vec4<f32>(quantize(acc * (inv * inv), seed, x, y), f32(id));
 }
@@ -430,7 +435,7 @@ fn render_image(@builtin(global_invocation_id) gid: vec3<u32>) {
         out_px[base + x] = u32(q.r) | (u32(q.g) << 8u) | (u32(q.b) << 16u) | (ID_HOLDER << 24u);
     }
     for (var x = span.x; x < span.y; x++) {
-        let q = pixel(x, y, v, seed);
+        let q = pixel(x, y, v, seed, true);
         out_px[base + x] = u32(q.r) | (u32(q.g) << 8u) | (u32(q.b) << 16u) | (u32(q.w) << 24u);
     }
 }
@@ -464,7 +469,7 @@ fn render_features(@builtin(global_invocation_id) gid: vec3<u32>) {
     var bsu = 0u;
     var bdu2 = BIG;
     for (var x = span.x; x < span.y; x++) {
-        let q = pixel(x, y, v, seed);
+        let q = pixel(x, y, v, seed, false);
         let red = is_colour(q.rgb, P.red_rule);
         let blue = !red && is_colour(q.rgb, P.blue_rule);
         let fu = u32((f32(x) + 0.5) * FIX);

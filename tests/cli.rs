@@ -118,9 +118,10 @@ fn render_writes_png_labels_and_mask() {
     let labels: omni_keeper::labels::FrameLabels =
         serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     assert!(labels.ball.visible);
-    // The mask's ball pixels match the analytic mask's area (2 × 2 supersampling
-    // changes no ids: the id is that of the sample nearest the pixel centre).
+    // The mask's ids are those of the pixel-centre rays also at 2 × 2
+    // supersampling, so its ball pixels match the analytic mask's area; the
+    // bound is the renderer test's (f32 rounding at the outline).
     let n = ids.pixels().filter(|p| p[0] == omni_keeper::render::object_id::BALL).count() as i64;
     let expected = labels.ball_mask.area_px as i64;
-    assert!((n - expected).abs() <= 2 + expected / 10, "ball ids {n} vs analytic {expected}");
+    assert!((n - expected).abs() <= 2 + expected / 50, "ball ids {n} vs analytic {expected}");
 }

@@ -372,7 +372,8 @@ pub struct CompareSummary {
     pub obs: ObsMode,
     pub size: (u32, u32),
     /// Success rate halfway between the untrained start (mean over both
-    /// learners at trial 0) and the lower of the two final means.
+    /// learners at trial 0) and the higher of the two final means: half the
+    /// better learner's gain. A learner that never gets there has `None`.
     pub threshold: f64,
     pub without: LearnerSummary,
     pub with: LearnerSummary,
@@ -447,9 +448,10 @@ pub fn compare_command(
     let mut without = summarise(false, &runs[0]);
     let mut with = summarise(true, &runs[1]);
     let start = (without.curve.first().map_or(0.0, |c| c.1) + with.curve.first().map_or(0.0, |c| c.1)) / 2.0;
-    let threshold = start + 0.5 * (without.final_mean.min(with.final_mean) - start);
+    let threshold = start + 0.5 * (without.final_mean.max(with.final_mean) - start);
     for s in [&mut without, &mut with] {
-        s.trials_to_threshold = s.curve.iter().find(|c| c.1 >= threshold).map(|c| c.0);
+        // The untrained start itself does not count as reaching it.
+        s.trials_to_threshold = s.curve.iter().skip(1).find(|c| c.1 >= threshold).map(|c| c.0);
     }
     let mut csv = String::from("trial,learner,seed,success_rate\n");
     for (k, name) in [(0, "attention-off"), (1, "attention-on")] {
