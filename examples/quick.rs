@@ -90,18 +90,22 @@ fn dump(dir: &str) {
     std::fs::create_dir_all(dir).unwrap();
     let ctx = GpuContext::new().unwrap();
     let base = Scene::default();
-    let configs: [(&str, u32, u32, u32, f64); 5] = [
-        ("640s2", 640, 480, 2, 0.0),
-        ("640s1", 640, 480, 1, 0.0),
-        ("160s1", 160, 120, 1, 0.0),
-        ("640s2n", 640, 480, 2, 10.0),
-        ("160s1n", 160, 120, 1, 8.0),
+    // (name, width, height, supersampling, noise σ, shadows)
+    let configs: [(&str, u32, u32, u32, f64, bool); 7] = [
+        ("640s2", 640, 480, 2, 0.0, true),
+        ("640s1", 640, 480, 1, 0.0, true),
+        ("160s1", 160, 120, 1, 0.0, true),
+        ("640s2n", 640, 480, 2, 10.0, true),
+        ("160s1n", 160, 120, 1, 8.0, true),
+        ("320s3", 320, 240, 3, 0.0, true),
+        ("160s2x", 160, 120, 2, 0.0, false),
     ];
     let mut r = Renderer::new(&ctx, &base).unwrap();
-    for (k, (name, w, h, ss, sigma)) in configs.into_iter().enumerate() {
+    for (k, (name, w, h, ss, sigma, shadows)) in configs.into_iter().enumerate() {
         let mut scene = if w == 640 { base.clone() } else { base.resized(w, h).unwrap() };
         scene.camera.supersampling = ss;
         scene.camera.noise_sigma = sigma;
+        scene.light.shadows = shadows;
         r.set_scene(&scene).unwrap();
         let specs = random_specs(24, 1000 + k as u64);
         let mut f = std::fs::File::create(format!("{dir}/{name}.frames")).unwrap();

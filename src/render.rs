@@ -296,7 +296,11 @@ impl Params {
 
 /// Buffers sized for a batch; recreated only when a larger batch arrives.
 struct Buffers {
+    /// Environments the per-environment buffers hold.
     envs: usize,
+    /// Frames the frame buffer and its staging twin hold (0: a 4-byte
+    /// placeholder, for batches that only read moments back).
+    frames: usize,
     env_buf: wgpu::Buffer,
     out_buf: wgpu::Buffer,
     feat_buf: wgpu::Buffer,
@@ -482,11 +486,15 @@ impl Renderer {
         self.params.width as u64 * self.params.height as u64
     }
 
-    fn ensure_buffers(&mut self, envs: usize) -> Result<(), RenderError> {
-        if self.buffers.as_ref().is_some_and(|b| b.envs >= envs) {
-            return Ok(());
-        }
-        let out_size = self.pixels() * 4 * envs as u64;
+    /// Buffers for `envs` environments, `frames` of them with frames (image
+    /// batches; moments batches need none). Grown, never shrunk.
+    fn ensure_buffers(&mut self, envs: usize, frames: usize) -> Result<(), RenderError> {
+        let (envs, frames) = match &self.buffers {
+            Some(b) if b.envs >= envs && b.frames >= frames => return Ok(()),
+            Some(b) => (envs.max(b.envs), frames.max(b.frames)),
+            None => (envs, frames),
+        };
+        let out_size = (self.pixels() * 4 * frames as u64).max(4);
         let rows_size = self.params.height as u64 * ROW_SUMS_SIZE * envs as u64;
         for (what, needed) in [("the frame batch", out_size), ("the row sums of the batch", rows_size)] {
             if needed > self.max_binding {
@@ -517,7 +525,8 @@ impl Renderer {
                 wgpu::BindGroupEntry { binding: 4, resource: rows_buf.as_entire_binding() },
             ],
         });
-        self.buffers = Some(Buffers { envs, env_buf, out_buf, feat_buf, out_staging, feat_staging, bind_group });
+        self.buffers =
+            Some(Buffers { envs, frames, env_buf, out_buf, feat_buf, out_staging, feat_staging, bind_group });
         Ok(())
     }
 
@@ -530,7 +539,7 @@ impl Renderer {
         for f in frames {
             self.scene.check_focal(f.focal_mm)?;
         }
-        self.ensure_buffers(frames.len())?;
+        self.ensure_buffers(frames.len(), if output == Output::Image { frames.len() } else { 0 })?;
         let r = self.scene.ball.radius_mm as f32;
         self.env_scratch.clear();
         self.env_scratch.extend(frames.iter().map(|f| {
