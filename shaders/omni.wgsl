@@ -375,6 +375,18 @@ fn pixel(x: u32, y: u32, v: View, seed: u32) -> vec4<f32> {
     let inv = 1.0 / f32(N_SUB);
     var acc = vec3<f32>(0.0);
     var id = ID_NONE;
+    if N_SUB == 2u {
+        // The default, written out: four independent traces the CPU can
+        // overlap (the compiler keeps the loops below as loops).
+        let fx = f32(x);
+        let fy = f32(y);
+        let s00 = trace_sample(fx + 0.25, fy + 0.25, v);
+        let s10 = trace_sample(fx + 0.75, fy + 0.25, v);
+        let s01 = trace_sample(fx + 0.25, fy + 0.75, v);
+        let s11 = trace_sample(fx + 0.75, fy + 0.75, v);
+        acc = ((s00.rgb + s10.rgb) + s01.rgb) + s11.rgb;
+        return vec4<f32>(quantize(acc * 0.25, seed, x, y), f32(s11.id));
+    }
     for (var j = 0u; j < N_SUB; j++) {
         for (var i = 0u; i < N_SUB; i++) {
             let s = trace_sample(f32(x) + (f32(i) + 0.5) * inv, f32(y) + (f32(j) + 0.5) * inv, v);
