@@ -376,8 +376,8 @@ fn pixel(x: u32, y: u32, v: View, seed: u32) -> vec4<f32> {
     var acc = vec3<f32>(0.0);
     var id = ID_NONE;
     if N_SUB == 2u {
-        // The default, written out: four independent traces the CPU can
-        // overlap (the compiler keeps the loops below as loops).
+        // The default, written out: llvmpipe keeps the loops below as masked
+        // loops, which cost about as much again as the four traces.
         let fx = f32(x);
         let fy = f32(y);
         let s00 = trace_sample(fx + 0.25, fy + 0.25, v);
@@ -399,8 +399,7 @@ fn pixel(x: u32, y: u32, v: View, seed: u32) -> vec4<f32> {
     return vec4<f32>(quantize(acc * (inv * inv), seed, x, y), f32(id));
 }
 
-// The environment's values, loaded once per invocation as plain vectors (a
-// struct copy can be forwarded by the compiler to loads inside the loops).
+// The environment's values, loaded once per invocation.
 fn view_of(env_i: u32) -> View {
     let robot = envs[env_i].robot;
     let ball = envs[env_i].ball;
