@@ -388,7 +388,11 @@ fn pixel(x: u32, y: u32, v: View, seed: u32, centre_id: bool) -> vec4<f32> {
         let s01 = trace_sample(fx + 0.25, fy + 0.75, v);
         let s11 = trace_sample(fx + 0.75, fy + 0.75, v);
         acc = ((s00.rgb + s10.rgb) + s01.rgb) + s11.rgb;
-        return vec4<f32>(quantize(acc * 0.25, seed, x, y), f32(s11.id));
+        id = s11.id;
+        if centre_id {
+            id = trace_sample(fx + 0.5, fy + 0.5, v).id;
+        }
+        return vec4<f32>(quantize(acc * 0.25, seed, x, y), f32(id));
     }
     for (var j = 0u; j < N_SUB; j++) {
         for (var i = 0u; i < N_SUB; i++) {
