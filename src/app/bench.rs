@@ -136,7 +136,7 @@ pub fn bench(ctx: &GpuContext, args: &BenchArgs) -> Result<Vec<Figure>, AppError
         Ok(2 * work as u64)
     })?;
     report("render 640x480 2x2, read back (frames/s)".into(), fps, "fps");
-    report("  rays/s (4 samples per pixel)".into(), fps * 640.0 * 480.0 * 4.0 / 1e6, "M rays/s");
+    report("  samples/s (4 per pixel, holder pixels included)".into(), fps * 640.0 * 480.0 * 4.0 / 1e6, "M/s");
     let mut small = base.resized(160, 120)?;
     small.camera.supersampling = 1;
     r.set_scene(&small)?;
@@ -165,7 +165,7 @@ pub fn bench(ctx: &GpuContext, args: &BenchArgs) -> Result<Vec<Figure>, AppError
     }
     let pose = Pose::new(0.0, 900.0, 1.0);
     let (_, fps_256) = render_alone.iter().copied().find(|(b, _)| *b == 256).unwrap_or(render_alone[0]);
-    report("  rays/s at B = 256 (1 sample per pixel)".into(), fps_256 * 160.0 * 120.0 / 1e6, "M rays/s");
+    report("  pixels/s at B = 256 (1 sample per pixel)".into(), fps_256 * 160.0 * 120.0 / 1e6, "M px/s");
 
     // The CPU segmenter on a 640×480 frame.
     r.set_scene(&big)?;
