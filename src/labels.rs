@@ -260,22 +260,28 @@ fn goal_bbox(scene: &Scene, cam: &OmniCamera, pose: &Pose) -> Option<(u32, u32, 
             if k & 4 == 0 { 0.0 } else { gh },
         )
     };
-    let (mut u0, mut u1, mut v0, mut v1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
     const STEPS: usize = 16;
-    for a in 0..8u32 {
-        for bit in [1u32, 2, 4] {
-            if a & bit != 0 {
-                continue;
-            }
-            let (p, q) = (corner(a), corner(a | bit));
-            for k in 0..=STEPS {
-                let ip = cam.project_world(pose, p + (q - p) * (k as f64 / STEPS as f64))?;
-                u0 = u0.min(ip.u);
-                u1 = u1.max(ip.u);
-                v0 = v0.min(ip.v);
-                v1 = v1.max(ip.v);
-            }
-        }
+    // The 12 edges: corner pairs that differ in one coordinate bit.
+    let edges =
+        (0..8u32).flat_map(|a| [1u32, 2, 4].into_iter().filter(move |bit| a & bit == 0).map(move |bit| (a, a | bit)));
+    let points = edges.flat_map(move |(a, b)| {
+        let (p, q) = (corner(a), corner(b));
+        (0..=STEPS).map(move |k| p + (q - p) * (k as f64 / STEPS as f64))
+    });
+    bbox_of(cam, pose, points)
+}
+
+/// Pixel box `[i0, i1) × [j0, j1)` around the projections of `points`
+/// (world mm), grown by 2 px and clipped to the image; `None` when a point
+/// has no image.
+fn bbox_of(cam: &OmniCamera, pose: &Pose, points: impl Iterator<Item = Vector3<f64>>) -> Option<(u32, u32, u32, u32)> {
+    let (mut u0, mut u1, mut v0, mut v1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+    for p in points {
+        let ip = cam.project_world(pose, p)?;
+        u0 = u0.min(ip.u);
+        u1 = u1.max(ip.u);
+        v0 = v0.min(ip.v);
+        v1 = v1.max(ip.v);
     }
     let (w, h) = (cam.sensor.width as f64, cam.sensor.height as f64);
     let clamp = |x: f64, hi: f64| x.clamp(0.0, hi) as u32;
@@ -287,23 +293,15 @@ fn goal_bbox(scene: &Scene, cam: &OmniCamera, pose: &Pose) -> Option<(u32, u32, 
 /// (the largest gap between neighbouring projected samples is well under
 /// that at any focal length in range). `None` when a point has no image.
 fn ball_bbox(cam: &OmniCamera, pose: &Pose, centre: Vector3<f64>, radius: f64) -> Option<(u32, u32, u32, u32)> {
-    let (mut u0, mut u1, mut v0, mut v1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
     const N: usize = 12;
-    for a in 0..=N {
+    let points = (0..=N).flat_map(move |a| {
         let polar = std::f64::consts::PI * a as f64 / N as f64;
-        for b in 0..(2 * N) {
+        (0..2 * N).map(move |b| {
             let az = std::f64::consts::PI * b as f64 / N as f64;
-            let p = centre + radius * Vector3::new(polar.sin() * az.cos(), polar.sin() * az.sin(), polar.cos());
-            let ip = cam.project_world(pose, p)?;
-            u0 = u0.min(ip.u);
-            u1 = u1.max(ip.u);
-            v0 = v0.min(ip.v);
-            v1 = v1.max(ip.v);
-        }
-    }
-    let (w, h) = (cam.sensor.width as f64, cam.sensor.height as f64);
-    let clamp = |x: f64, hi: f64| x.clamp(0.0, hi) as u32;
-    Some((clamp(u0 - 2.0, w), clamp(u1 + 3.0, w), clamp(v0 - 2.0, h), clamp(v1 + 3.0, h)))
+            centre + radius * Vector3::new(polar.sin() * az.cos(), polar.sin() * az.sin(), polar.cos())
+        })
+    });
+    bbox_of(cam, pose, points)
 }
 
 /// Area and centroid of a pixel mask.

@@ -50,6 +50,33 @@ pub enum AppError {
     BadArgument(String),
 }
 
+/// The scene with the camera overrides of `render`/`servo` applied (size in
+/// px, supersamples per axis, noise σ in 8-bit levels, focal length in mm),
+/// validated.
+pub fn scene_with_camera(
+    path: Option<&Path>,
+    size: Option<(u32, u32)>,
+    spp: Option<u32>,
+    noise: Option<f64>,
+    focal: Option<f64>,
+) -> Result<Scene, SceneError> {
+    let mut scene = load_scene(path)?;
+    if let Some((w, h)) = size {
+        scene = scene.resized(w, h)?;
+    }
+    if let Some(n) = spp {
+        scene.camera.supersampling = n;
+    }
+    if let Some(s) = noise {
+        scene.camera.noise_sigma = s;
+    }
+    if let Some(f) = focal {
+        scene.camera.focal_mm = f;
+    }
+    scene.validate()?;
+    Ok(scene)
+}
+
 /// Loads the scene file, or the built-in default scene when none is given.
 pub fn load_scene(path: Option<&Path>) -> Result<Scene, SceneError> {
     match path {

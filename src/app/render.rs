@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use crate::app::{AppError, load_scene, parse_ball, parse_robot, parse_size};
+use crate::app::{AppError, parse_ball, parse_robot, parse_size, scene_with_camera};
 use crate::geometry::Pose;
 use crate::gpu::{AdapterSummary, GpuContext};
 use crate::labels::{FrameLabels, frame_labels};
@@ -57,21 +57,7 @@ pub struct RenderOutcome {
 impl RenderArgs {
     /// The scene with this command's overrides applied, validated.
     pub fn scene(&self) -> Result<Scene, AppError> {
-        let mut scene = load_scene(self.scene.as_deref())?;
-        if let Some((w, h)) = self.size {
-            scene = scene.resized(w, h)?;
-        }
-        if let Some(n) = self.spp {
-            scene.camera.supersampling = n;
-        }
-        if let Some(s) = self.noise {
-            scene.camera.noise_sigma = s;
-        }
-        if let Some(f) = self.focal {
-            scene.camera.focal_mm = f;
-        }
-        scene.validate()?;
-        Ok(scene)
+        Ok(scene_with_camera(self.scene.as_deref(), self.size, self.spp, self.noise, self.focal)?)
     }
 
     /// The frame to render, checked against the scene.

@@ -4,7 +4,7 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use crate::app::{AppError, load_scene, parse_ball, parse_robot, parse_size};
+use crate::app::{AppError, parse_ball, parse_robot, parse_size, scene_with_camera};
 use crate::geometry::Pose;
 use crate::gpu::{AdapterSummary, GpuContext};
 use crate::plot::{Corner, Panel, Series, stacked_chart};
@@ -92,20 +92,7 @@ impl ServoArgs {
     /// attention camera (which checks the servo's gain). Needs no GPU, so a
     /// bad setting is reported before an adapter is looked for.
     pub fn setup(&self) -> Result<(Scene, AttentionCamera), AppError> {
-        let mut scene = load_scene(self.scene.as_deref())?;
-        if let Some((w, h)) = self.size {
-            scene = scene.resized(w, h)?;
-        }
-        if let Some(n) = self.spp {
-            scene.camera.supersampling = n;
-        }
-        if let Some(s) = self.noise {
-            scene.camera.noise_sigma = s;
-        }
-        if let Some(f) = self.focal {
-            scene.camera.focal_mm = f;
-        }
-        scene.validate()?;
+        let scene = scene_with_camera(self.scene.as_deref(), self.size, self.spp, self.noise, self.focal)?;
         if self.frames == 0 {
             return Err(AppError::BadArgument("--frames must be at least 1".into()));
         }
