@@ -35,6 +35,8 @@ enum Command {
     Perceive(app::PerceiveArgs),
     /// Close the zoom servo on rendered frames; writes frames, servo.csv, servo.png.
     Servo(app::ServoArgs),
+    /// Export the camera at one focal length as an OpenCV, Kalibr or OCamCalib calibration file; no GPU needed.
+    Calib(app::CalibArgs),
 }
 
 /// A GPU context, or none when the command needs no rendering.
@@ -152,6 +154,10 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 last.r_px.map_or("not seen".to_string(), |r| format!("{r:.1} px")),
                 last.r_target_px
             );
+        }
+        Command::Calib(args) => {
+            let r = app::calib(&args).with_context(|| format!("writing {}", args.output.display()))?;
+            println!("{}", app::calib::summary(&r));
         }
     }
     Ok(())

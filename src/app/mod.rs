@@ -5,12 +5,14 @@
 
 pub mod args;
 pub mod bench;
+pub mod calib;
 pub mod perceive;
 pub mod render;
 pub mod servo;
 pub mod train;
 
 pub use args::{parse_ball, parse_robot, parse_size};
+pub use calib::{CalibArgs, calib};
 pub use perceive::{PerceiveArgs, perceive};
 pub use render::{RenderArgs, RenderOutcome, info, render};
 pub use servo::{ServoArgs, ServoOutcome, ServoRow, servo};
@@ -45,6 +47,8 @@ pub enum AppError {
     Attention(#[from] crate::servo::AttentionError),
     #[error(transparent)]
     Plot(#[from] crate::plot::PlotError),
+    #[error(transparent)]
+    Calib(#[from] crate::calib::CalibError),
     /// A command-line value is out of range.
     #[error("{0}")]
     BadArgument(String),
