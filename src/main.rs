@@ -37,6 +37,8 @@ enum Command {
     Servo(app::ServoArgs),
     /// Export the camera at one focal length as an OpenCV, Kalibr or OCamCalib calibration file; no GPU needed.
     Calib(app::CalibArgs),
+    /// Render a labelled dataset: random starts and focal lengths, masks, labels, calibrations, index.csv.
+    Dataset(app::DatasetArgs),
 }
 
 /// A GPU context, or none when the command needs no rendering.
@@ -158,6 +160,23 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Calib(args) => {
             let r = app::calib(&args).with_context(|| format!("writing {}", args.output.display()))?;
             println!("{}", app::calib::summary(&r));
+        }
+        Command::Dataset(args) => {
+            // Settings first (a bad scene or count fails here), then the GPU.
+            args.setup().context("dataset settings")?;
+            let ctx = GpuContext::new()?;
+            let _ = ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed));
+            let out = app::dataset(&ctx, &args, &STOP, std::io::stderr().is_terminal())
+                .with_context(|| format!("dataset in {}", args.out.display()))?;
+            println!(
+                "{} frames in {} ({} rendered, {} already complete) on {}; wrote {}",
+                out.frames,
+                args.out.display(),
+                out.rendered.len(),
+                out.skipped,
+                out.adapter.name,
+                out.index.display()
+            );
         }
     }
     Ok(())

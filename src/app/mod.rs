@@ -6,6 +6,7 @@
 pub mod args;
 pub mod bench;
 pub mod calib;
+pub mod dataset;
 pub mod perceive;
 pub mod render;
 pub mod servo;
@@ -13,6 +14,7 @@ pub mod train;
 
 pub use args::{parse_ball, parse_robot, parse_size};
 pub use calib::{CalibArgs, calib};
+pub use dataset::{DatasetArgs, DatasetOutcome, dataset};
 pub use perceive::{PerceiveArgs, perceive};
 pub use render::{RenderArgs, RenderOutcome, info, render};
 pub use servo::{ServoArgs, ServoOutcome, ServoRow, servo};
@@ -49,6 +51,8 @@ pub enum AppError {
     Plot(#[from] crate::plot::PlotError),
     #[error(transparent)]
     Calib(#[from] crate::calib::CalibError),
+    #[error(transparent)]
+    Dataset(#[from] dataset::DatasetError),
     /// A command-line value is out of range.
     #[error("{0}")]
     BadArgument(String),

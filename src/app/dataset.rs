@@ -1,0 +1,398 @@
+//! `omnikeeper dataset`: a labelled set of rendered frames for training or
+//! testing perception elsewhere.
+//!
+//! Frame `k` of a dataset with seed `S` is a pure function of the scene, the
+//! command's image settings, `S` and `k` ([`frame_spec`]): its start is drawn
+//! by [`Field::reset`] (SPEC §7: ball on the start half circle, robot in the
+//! start disc, random heading) from a [`StdRng`] seeded from `(S, k)` alone
+//! ([`frame_rng`]), then its focal length, uniform over the scene's zoom range
+//! (not rounded, so every frame has its own calibration file), then its
+//! sensor-noise seed. So frame `k` is the same whatever `--n`, `--batch` or
+//! what an interrupted run left behind. (`StdRng` is ChaCha12 in the `rand`
+//! version that `Cargo.lock` pins; another `rand` may draw other starts.)
+//!
+//! Files in the output folder, `NNNNNN` the zero-padded frame index:
+//!
+//! - `frame_NNNNNN.png`: the RGB frame;
+//! - `frame_NNNNNN_mask.png`: 8-bit object ids of the pixel-centre rays
+//!   ([`crate::render::object_id`]; names in the JSON's `object_ids`);
+//! - `frame_NNNNNN_calib.yaml`: the camera at this frame's focal length,
+//!   OpenCV `cv::omnidir` YAML ([`crate::calib`]);
+//! - `frame_NNNNNN.json`: [`DatasetLabels`]: the analytic labels
+//!   ([`frame_labels`]) plus the frame's seeds, settings, file names and the
+//!   id table. Written last, atomically: its presence means the frame is
+//!   complete, and a rerun skips such frames;
+//! - `index.csv`: one row per complete frame ([`INDEX_HEADER`]), rewritten
+//!   atomically after every batch and at the end.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+use serde::{Deserialize, Serialize};
+
+use crate::app::{AppError, load_scene, parse_size};
+use crate::calib::{CalibFormat, write_calibration};
+use crate::gpu::{AdapterSummary, GpuContext};
+use crate::labels::{FrameLabels, frame_labels};
+use crate::render::{Frame, FrameSpec, Renderer, object_id};
+use crate::scene::Scene;
+use crate::sim::{Field, SimError};
+
+/// Largest `--n`: frame names have six digits.
+pub const MAX_FRAMES: u32 = 1_000_000;
+
+/// Name of the index file in the output folder.
+pub const INDEX_CSV: &str = "index.csv";
+
+/// Header of `index.csv`: frame index; focal length (mm); robot pose (mm, mm,
+/// deg counter-clockwise from world +x); ball centre (mm); whether the ball's
+/// and the goal-mouth centre's projections are visible (in frame, within the
+/// rim, not hidden by the robot); the analytic ball-mask area (px); file names
+/// relative to the folder.
+pub const INDEX_HEADER: &str = "frame,focal_mm,robot_x_mm,robot_y_mm,robot_heading_deg,ball_x_mm,ball_y_mm,\
+ball_visible,goal_visible,ball_mask_area_px,image,mask,labels,calib";
+
+/// Options of `omnikeeper dataset`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct DatasetArgs {
+    /// Scene file (TOML); the built-in default scene when omitted.
+    #[arg(long)]
+    pub scene: Option<PathBuf>,
+    /// Number of frames (frame indices 0..N).
+    #[arg(long)]
+    pub n: u32,
+    /// Seed of the random starts and focal lengths; frame k depends only on (seed, k).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Output folder (created if missing); complete frames already there are kept.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Image size WxH (px); the sensor keeps its physical size (pitch scales).
+    #[arg(long, value_parser = parse_size)]
+    pub size: Option<(u32, u32)>,
+    /// Supersamples per pixel along each axis (N → N×N); the scene's when omitted.
+    #[arg(long)]
+    pub spp: Option<u32>,
+    /// Gaussian sensor noise σ (8-bit levels); the scene's when omitted.
+    #[arg(long)]
+    pub noise: Option<f64>,
+    /// Frames rendered per GPU dispatch.
+    #[arg(long, default_value_t = 8)]
+    pub batch: u32,
+}
+
+/// What can go wrong building a dataset, beyond the modules' own errors.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum DatasetError {
+    /// The scene's field admits no random start.
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    /// The output folder cannot be created.
+    #[error("cannot create {path}: {source}")]
+    CreateDir { path: String, source: std::io::Error },
+    /// A complete frame's labels file cannot be read or parsed.
+    #[error("cannot read {path}: {reason}; delete it to render the frame again")]
+    Read { path: String, reason: String },
+    /// A complete frame in the folder was made with other settings.
+    #[error("{path} was made with {what}; write into another --out folder or delete the frame")]
+    Mismatch { path: String, what: String },
+    /// A stale labels file of an incomplete frame cannot be removed.
+    #[error("cannot remove the stale {path}: {source}")]
+    Remove { path: String, source: std::io::Error },
+    /// Stopped (Ctrl-C) between batches; the index lists the frames done.
+    #[error("interrupted after {done} of {total} frames; rerun the same command to finish {dir}")]
+    Interrupted { done: u32, total: u32, dir: String },
+}
+
+/// The labels file `frame_NNNNNN.json`: the frame's settings and files, the id
+/// table of its mask, and (flattened in) its analytic labels.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DatasetLabels {
+    /// Frame index.
+    pub frame: u32,
+    /// The dataset seed.
+    pub seed: u64,
+    /// Seed of this frame's sensor noise.
+    pub noise_seed: u32,
+    /// Supersamples per pixel along each axis.
+    pub supersampling: u32,
+    /// Sensor noise σ (8-bit levels).
+    pub noise_sigma: f64,
+    /// RGB frame (file name in the folder).
+    pub image: String,
+    /// Object-id mask (file name in the folder).
+    pub mask: String,
+    /// OpenCV calibration at `focal_mm` (file name in the folder).
+    pub calib: String,
+    /// Name of each mask value: pixel value `v` is object `object_ids[v]`.
+    pub object_ids: Vec<String>,
+    #[serde(flatten)]
+    pub labels: FrameLabels,
+}
+
+/// File names of frame `k`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct FrameFiles {
+    pub image: String,
+    pub mask: String,
+    pub labels: String,
+    pub calib: String,
+}
+
+impl FrameFiles {
+    pub fn new(k: u32) -> Self {
+        let stem = format!("frame_{k:06}");
+        Self {
+            image: format!("{stem}.png"),
+            mask: format!("{stem}_mask.png"),
+            labels: format!("{stem}.json"),
+            calib: format!("{stem}_calib.yaml"),
+        }
+    }
+
+    /// Whether all four files exist in `dir`.
+    pub fn complete(&self, dir: &Path) -> bool {
+        [&self.image, &self.mask, &self.calib, &self.labels].iter().all(|f| dir.join(f).is_file())
+    }
+}
+
+/// The random-number generator of frame `k` of a dataset with seed `seed`:
+/// ChaCha seeded with `seed` and `k` (little-endian) and a fixed tag, so
+/// distinct `(seed, k)` give independent streams.
+pub fn frame_rng(seed: u64, k: u32) -> StdRng {
+    let mut s = [0u8; 32];
+    s[..8].copy_from_slice(&seed.to_le_bytes());
+    s[8..16].copy_from_slice(&u64::from(k).to_le_bytes());
+    s[16..].copy_from_slice(b"omni-keeper data");
+    StdRng::from_seed(s)
+}
+
+/// Frame `k`: a SPEC §7 start ([`Field::reset`]), then a focal length uniform
+/// in `[zoom_min, zoom_max]` (mm), then a noise seed, all from [`frame_rng`].
+pub fn frame_spec(field: &Field, scene: &Scene, seed: u64, k: u32) -> Result<FrameSpec, SimError> {
+    let mut rng = frame_rng(seed, k);
+    let world = field.reset(&mut rng)?;
+    let focal_mm = rng.random_range(scene.camera.zoom_min_mm..=scene.camera.zoom_max_mm);
+    let noise_seed = rng.random::<u32>();
+    Ok(FrameSpec { pose: world.robot, ball: [world.ball.x, world.ball.y], focal_mm, noise_seed })
+}
+
+/// One row of `index.csv` (columns in [`INDEX_HEADER`]). The numbers come
+/// from the frame's spec, not from a parsed labels file (`serde_json`'s
+/// default parser may be 1 ulp off), so a resumed run writes the same bytes
+/// as an uninterrupted one; they print as in the labels (shortest round-trip
+/// decimals of the same `f64`).
+fn index_row(k: u32, spec: &FrameSpec, l: &DatasetLabels) -> String {
+    let f = FrameFiles::new(k);
+    format!(
+        "{k},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+        spec.focal_mm,
+        spec.pose.x,
+        spec.pose.y,
+        spec.pose.heading.to_degrees(),
+        spec.ball[0],
+        spec.ball[1],
+        l.labels.ball.visible,
+        l.labels.goal.visible,
+        l.labels.ball_mask.area_px,
+        f.image,
+        f.mask,
+        f.labels,
+        f.calib
+    )
+}
+
+/// What `dataset` did.
+#[derive(Debug)]
+pub struct DatasetOutcome {
+    pub adapter: AdapterSummary,
+    /// Frames in the dataset (`--n`).
+    pub frames: u32,
+    /// Indices of the frames rendered by this run, ascending.
+    pub rendered: Vec<u32>,
+    /// Complete frames found and kept.
+    pub skipped: u32,
+    /// The index file.
+    pub index: PathBuf,
+}
+
+impl DatasetArgs {
+    /// The scene with this command's overrides applied, validated, and its
+    /// field; checks `--n` and `--batch`. Needs no GPU.
+    pub fn setup(&self) -> Result<(Scene, Field), AppError> {
+        let mut scene = load_scene(self.scene.as_deref())?;
+        if let Some((w, h)) = self.size {
+            scene = scene.resized(w, h)?;
+        }
+        if let Some(n) = self.spp {
+            scene.camera.supersampling = n;
+        }
+        if let Some(s) = self.noise {
+            scene.camera.noise_sigma = s;
+        }
+        scene.validate()?;
+        if !(1..=MAX_FRAMES).contains(&self.n) {
+            return Err(AppError::BadArgument(format!("--n {} must be in 1..={MAX_FRAMES}", self.n)));
+        }
+        if self.batch == 0 {
+            return Err(AppError::BadArgument("--batch must be at least 1".into()));
+        }
+        let field = Field::new(&scene).map_err(DatasetError::from)?;
+        Ok((scene, field))
+    }
+}
+
+/// Why a kept frame's labels disagree with what this run would make, if they do.
+fn mismatch(l: &DatasetLabels, k: u32, seed: u64, scene: &Scene, spec: &FrameSpec) -> Option<String> {
+    let f = &l.labels;
+    let near = |a: f64, b: f64| (a - b).abs() <= 1e-6 * (1.0 + a.abs().max(b.abs()));
+    let c = &scene.camera;
+    if l.frame != k {
+        Some(format!("frame index {} (expected {k})", l.frame))
+    } else if l.seed != seed {
+        Some(format!("seed {} (this run: {seed})", l.seed))
+    } else if (f.width_px, f.height_px) != (c.width_px, c.height_px) {
+        Some(format!("size {}x{} (this run: {}x{})", f.width_px, f.height_px, c.width_px, c.height_px))
+    } else if l.supersampling != c.supersampling {
+        Some(format!("--spp {} (this run: {})", l.supersampling, c.supersampling))
+    } else if !near(l.noise_sigma, c.noise_sigma) {
+        Some(format!("--noise {} (this run: {})", l.noise_sigma, c.noise_sigma))
+    } else if !(near(f.focal_mm, spec.focal_mm)
+        && near(f.robot.x_mm, spec.pose.x)
+        && near(f.robot.y_mm, spec.pose.y)
+        && near(f.robot.heading_deg, spec.pose.heading.to_degrees())
+        && near(f.ball_world_mm[0], spec.ball[0])
+        && near(f.ball_world_mm[1], spec.ball[1])
+        && l.noise_seed == spec.noise_seed)
+    {
+        Some("another start or focal length (another scene?)".into())
+    } else {
+        None
+    }
+}
+
+fn read_labels(path: &Path) -> Result<DatasetLabels, DatasetError> {
+    let err = |reason: String| DatasetError::Read { path: path.display().to_string(), reason };
+    let text = std::fs::read_to_string(path).map_err(|e| err(e.to_string()))?;
+    serde_json::from_str(&text).map_err(|e| err(e.to_string()))
+}
+
+fn write_index(dir: &Path, rows: &[Option<String>]) -> Result<PathBuf, AppError> {
+    let mut text = String::from(INDEX_HEADER);
+    text.push('\n');
+    for r in rows.iter().flatten() {
+        text.push_str(r);
+        text.push('\n');
+    }
+    let path = dir.join(INDEX_CSV);
+    crate::io::write_atomic(&path, text.as_bytes())?;
+    Ok(path)
+}
+
+/// Writes frame `k`'s files, the labels last.
+fn write_frame(
+    dir: &Path,
+    scene: &Scene,
+    seed: u64,
+    k: u32,
+    spec: &FrameSpec,
+    frame: &Frame,
+) -> Result<DatasetLabels, AppError> {
+    let files = FrameFiles::new(k);
+    let json = dir.join(&files.labels);
+    // A labels file must never stand beside half-replaced images.
+    match std::fs::remove_file(&json) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+            return Err(DatasetError::Remove { path: json.display().to_string(), source: e }.into());
+        }
+        _ => {}
+    }
+    let labels = frame_labels(scene, &spec.pose, spec.ball, spec.focal_mm)?;
+    crate::io::save_png(&dir.join(&files.image), &frame.rgb)?;
+    crate::io::save_png(&dir.join(&files.mask), &frame.ids)?;
+    write_calibration(scene, spec.focal_mm, CalibFormat::OpenCv, &dir.join(&files.calib), true)?;
+    let out = DatasetLabels {
+        frame: k,
+        seed,
+        noise_seed: spec.noise_seed,
+        supersampling: scene.camera.supersampling,
+        noise_sigma: scene.camera.noise_sigma,
+        image: files.image,
+        mask: files.mask,
+        calib: files.calib,
+        object_ids: object_id::NAMES.iter().map(|s| s.to_string()).collect(),
+        labels,
+    };
+    crate::io::save_json(&json, &out)?;
+    Ok(out)
+}
+
+/// Builds (or completes) the dataset `args` asks for in `args.out`. Complete
+/// frames already there are checked against this run's settings and kept;
+/// the rest are rendered `args.batch` at a time. `stop` is polled between
+/// batches (set it from a Ctrl-C handler); `progress` shows a progress bar.
+pub fn dataset(
+    ctx: &GpuContext,
+    args: &DatasetArgs,
+    stop: &AtomicBool,
+    progress: bool,
+) -> Result<DatasetOutcome, AppError> {
+    let (scene, field) = args.setup()?;
+    let dir = args.out.as_path();
+    std::fs::create_dir_all(dir)
+        .map_err(|source| DatasetError::CreateDir { path: dir.display().to_string(), source })?;
+    let specs = (0..args.n).map(|k| frame_spec(&field, &scene, args.seed, k)).collect::<Result<Vec<_>, _>>();
+    let specs = specs.map_err(DatasetError::from)?;
+
+    let mut rows: Vec<Option<String>> = vec![None; args.n as usize];
+    let mut todo = Vec::new();
+    for (k, spec) in (0..args.n).zip(&specs) {
+        let files = FrameFiles::new(k);
+        if !files.complete(dir) {
+            todo.push(k);
+            continue;
+        }
+        let path = dir.join(&files.labels);
+        let l = read_labels(&path)?;
+        if let Some(what) = mismatch(&l, k, args.seed, &scene, spec) {
+            return Err(DatasetError::Mismatch { path: path.display().to_string(), what }.into());
+        }
+        rows[k as usize] = Some(index_row(k, spec, &l));
+    }
+    let skipped = args.n - todo.len() as u32;
+
+    let bar = if progress { indicatif::ProgressBar::new(args.n as u64) } else { indicatif::ProgressBar::hidden() };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("dataset [{bar:30}] {pos}/{len} frames ({elapsed} / ~{eta})")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    bar.set_position(skipped as u64);
+    let mut index = write_index(dir, &rows)?;
+    let mut rendered = Vec::with_capacity(todo.len());
+    if !todo.is_empty() {
+        let mut renderer = Renderer::new(ctx, &scene)?;
+        for chunk in todo.chunks(args.batch as usize) {
+            if stop.load(Ordering::Relaxed) {
+                bar.finish_and_clear();
+                let done = skipped + rendered.len() as u32;
+                let dir = dir.display().to_string();
+                return Err(DatasetError::Interrupted { done, total: args.n, dir }.into());
+            }
+            let batch: Vec<FrameSpec> = chunk.iter().map(|&k| specs[k as usize]).collect();
+            let frames = renderer.render(&batch)?;
+            for ((&k, spec), frame) in chunk.iter().zip(&batch).zip(&frames) {
+                let l = write_frame(dir, &scene, args.seed, k, spec, frame)?;
+                rows[k as usize] = Some(index_row(k, spec, &l));
+                rendered.push(k);
+                bar.inc(1);
+            }
+            index = write_index(dir, &rows)?;
+        }
+    }
+    bar.finish_and_clear();
+    Ok(DatasetOutcome { adapter: ctx.summary(), frames: args.n, rendered, skipped, index })
+}
