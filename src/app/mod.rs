@@ -7,12 +7,14 @@ pub mod args;
 pub mod bench;
 pub mod perceive;
 pub mod render;
+pub mod replay;
 pub mod servo;
 pub mod train;
 
 pub use args::{parse_ball, parse_robot, parse_size};
 pub use perceive::{PerceiveArgs, perceive};
 pub use render::{RenderArgs, RenderOutcome, info, render};
+pub use replay::{ReplayArgs, ReplayError, ReplayOutcome, replay};
 pub use servo::{ServoArgs, ServoOutcome, ServoRow, servo};
 
 use std::path::Path;
@@ -45,6 +47,8 @@ pub enum AppError {
     Attention(#[from] crate::servo::AttentionError),
     #[error(transparent)]
     Plot(#[from] crate::plot::PlotError),
+    #[error(transparent)]
+    Replay(#[from] replay::ReplayError),
     /// A command-line value is out of range.
     #[error("{0}")]
     BadArgument(String),
