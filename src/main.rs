@@ -35,6 +35,8 @@ enum Command {
     Perceive(app::PerceiveArgs),
     /// Close the zoom servo on rendered frames; writes frames, servo.csv, servo.png.
     Servo(app::ServoArgs),
+    /// Run one trial greedily on a Q-table; writes side-by-side frames, replay.gif, trajectory.csv.
+    Replay(app::ReplayArgs),
 }
 
 /// A GPU context, or none when the command needs no rendering.
@@ -151,6 +153,26 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 last.focal_mm,
                 last.r_px.map_or("not seen".to_string(), |r| format!("{r:.1} px")),
                 last.r_target_px
+            );
+        }
+        Command::Replay(args) => {
+            // The Q-table and its fit to the state space first, then the GPU.
+            args.setup().context("replay settings")?;
+            let ctx = GpuContext::new()?;
+            let out = app::replay(&ctx, &args).with_context(|| format!("replay into {}", args.out.display()))?;
+            println!(
+                "seed {}: {} after {} frames ({:.2} s); wrote {} files in {} ({} frame PNGs, {} with {} frames, {}) on {}",
+                args.seed,
+                app::replay::outcome_name(out.outcome),
+                out.rows.len(),
+                out.duration_s,
+                out.files,
+                args.out.display(),
+                out.rows.len(),
+                app::replay::GIF_FILE,
+                out.gif_frames,
+                app::replay::CSV_FILE,
+                out.adapter.name
             );
         }
     }
