@@ -39,6 +39,8 @@ enum Command {
     Calib(app::CalibArgs),
     /// Render a labelled dataset: random starts and focal lengths, masks, labels, calibrations, index.csv.
     Dataset(app::DatasetArgs),
+    /// Run one trial greedily on a Q-table; writes side-by-side frames, replay.gif, trajectory.csv.
+    Replay(app::ReplayArgs),
 }
 
 /// A GPU context, or none when the command needs no rendering.
@@ -176,6 +178,26 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 out.skipped,
                 out.adapter.name,
                 out.index.display()
+            );
+        }
+        Command::Replay(args) => {
+            // The Q-table and its fit to the state space first, then the GPU.
+            args.setup().context("replay settings")?;
+            let ctx = GpuContext::new()?;
+            let out = app::replay(&ctx, &args).with_context(|| format!("replay into {}", args.out.display()))?;
+            println!(
+                "seed {}: {} after {} frames ({:.2} s); wrote {} files in {} ({} frame PNGs, {} with {} frames, {}) on {}",
+                args.seed,
+                app::replay::outcome_name(out.outcome),
+                out.rows.len(),
+                out.duration_s,
+                out.files,
+                args.out.display(),
+                out.rows.len(),
+                app::replay::GIF_FILE,
+                out.gif_frames,
+                app::replay::CSV_FILE,
+                out.adapter.name
             );
         }
     }

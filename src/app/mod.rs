@@ -9,6 +9,7 @@ pub mod calib;
 pub mod dataset;
 pub mod perceive;
 pub mod render;
+pub mod replay;
 pub mod servo;
 pub mod train;
 
@@ -17,6 +18,7 @@ pub use calib::{CalibArgs, calib};
 pub use dataset::{DatasetArgs, DatasetOutcome, dataset};
 pub use perceive::{PerceiveArgs, perceive};
 pub use render::{RenderArgs, RenderOutcome, info, render};
+pub use replay::{ReplayArgs, ReplayError, ReplayOutcome, replay};
 pub use servo::{ServoArgs, ServoOutcome, ServoRow, servo};
 
 use std::path::Path;
@@ -53,6 +55,8 @@ pub enum AppError {
     Calib(#[from] crate::calib::CalibError),
     #[error(transparent)]
     Dataset(#[from] dataset::DatasetError),
+    #[error(transparent)]
+    Replay(#[from] replay::ReplayError),
     /// A command-line value is out of range.
     #[error("{0}")]
     BadArgument(String),
