@@ -10,7 +10,9 @@
 //!
 //! Observation modes ([`ObsMode`]):
 //! - `image`: render → GPU colour moments (the fast path);
-//! - `image-cpu`: render → read frames back → CPU segmenter (the reference);
+//! - `image-cpu`: render → read frames back → CPU segmenter with the scene's
+//!   `[perception]` settings (the reference; its outline refinement, on by
+//!   default, is one thing the GPU pass does not do);
 //! - `oracle`: features from the analytic projection, no rendering.
 
 use nalgebra::Vector2;

@@ -6,9 +6,14 @@
 //! row into runs of equal class, and joins runs of the same class that touch
 //! (8-connectivity: diagonal neighbours join) with a union-find over a reused
 //! `Vec<u32>` of run labels. The largest component of each colour with at
-//! least [`PerceptionConfig::min_area_px`] pixels is kept and reported as a
-//! [`Blob`]; the goal's kept runs also give its nearest radius and angular
-//! width ([`GoalBlob`]).
+//! least [`PerceptionConfig::min_area_px`] pixels is kept. Its outline is
+//! then re-decided pixel by pixel ([`PerceptionConfig::refine_edges`],
+//! `perception/edges.rs`): an outline pixel belongs to the blob when its
+//! colour, unmixed between the blob's and the background's next to it, is at
+//! least half the blob's, which takes the anti-aliasing and shading bias out
+//! of the area and the centroid. The result is reported as a [`Blob`]; the
+//! goal's kept runs also give its nearest radius and angular width
+//! ([`GoalBlob`]).
 //!
 //! # Conventions (SPEC §3)
 //!
@@ -30,6 +35,10 @@ use std::path::{Path, PathBuf};
 
 use image::{DynamicImage, ImageEncoder, RgbImage, RgbaImage};
 use serde::{Deserialize, Serialize};
+
+mod edges;
+
+use edges::{EdgeRefiner, Window};
 
 /// What can go wrong in perception.
 #[derive(Debug, thiserror::Error)]
@@ -234,11 +243,18 @@ pub struct PerceptionConfig {
     pub ball: ColourRule,
     /// Goal colour, default [`ColourRule::goal_blue`].
     pub goal: ColourRule,
+    /// Re-decide each kept blob's outline pixels by their blend between the
+    /// blob's colour and the local background: a pixel counts when the blob
+    /// covers at least half of it (see `perception/edges.rs`). Default on:
+    /// it takes the anti-aliasing and shading bias out of the area and the
+    /// centroid. Off: the colour rule alone decides, as in the renderer's
+    /// batched GPU features.
+    pub refine_edges: bool,
 }
 
 impl Default for PerceptionConfig {
     fn default() -> Self {
-        Self { min_area_px: 4, ball: ColourRule::ball_red(), goal: ColourRule::goal_blue() }
+        Self { min_area_px: 4, ball: ColourRule::ball_red(), goal: ColourRule::goal_blue(), refine_edges: true }
     }
 }
 
@@ -281,6 +297,11 @@ impl Rule {
             margin: r.min_margin,
             ratio_q8: (r.min_ratio * 256.0).round() as u16,
         }
+    }
+
+    /// Class test of one pixel (outside the vectorised row loop).
+    fn hit_rgb(&self, [r, g, b]: [u8; 3]) -> bool {
+        self.hit([r, g, b], [r.saturating_sub(g.max(b)), g.saturating_sub(r.max(b)), b.saturating_sub(r.max(g))])
     }
 
     /// Branch-free class test of pixel `px`, given `lead[k]`, the margin
@@ -398,6 +419,11 @@ pub struct Blob {
     pub visible: bool,
     /// Pixel count (px).
     pub area_px: u32,
+    /// Sub-pixel area (px): with [`PerceptionConfig::refine_edges`], each
+    /// outline pixel counts by the blob's share of it (its blend fraction),
+    /// which follows the object's image area more closely than the count
+    /// does on small blobs; without it, `area_px`.
+    pub coverage_px: f64,
     /// Bounding box.
     pub bbox: BBox,
     /// Centroid column: mean of the pixel centres `i + 0.5` (px).
@@ -414,7 +440,7 @@ pub struct Blob {
 }
 
 impl Blob {
-    fn from_stats(s: &Stats, centre: (f64, f64)) -> Self {
+    fn from_stats(s: &Stats, centre: (f64, f64), coverage: Option<f64>) -> Self {
         let n = s.area as f64;
         let u = s.sum2u as f64 / (2.0 * n);
         let v = s.sum2v as f64 / (2.0 * n);
@@ -423,6 +449,7 @@ impl Blob {
         Self {
             visible: true,
             area_px: s.area as u32,
+            coverage_px: coverage.unwrap_or(n),
             bbox: BBox { u_min: s.u_min, v_min: s.v_min, u_max: s.u_max, v_max: s.v_max },
             u_px: u,
             v_px: v,
@@ -440,7 +467,11 @@ impl Blob {
 
 /// The goal's kept component plus its distance and width features.
 ///
-/// Its direction is the centroid's `theta` (in [`Blob`]). Its distance
+/// Its direction is the centroid's `theta` (in [`Blob`]), which is not the
+/// direction of the goal-mouth centre: the blob is the inside seen through
+/// the mouth, and off the goal's axis its centroid leans towards the farther
+/// side wall (on the default field a median 7.4° over the keeper's area,
+/// `examples/perception_accuracy.rs`). Its distance
 /// measure is `min_r_px`: the radius of the goal pixel centre nearest the
 /// image centre, i.e. where the goal's blue region starts seen from the
 /// robot; in the omni image a nearer goal reaches closer to the centre.
@@ -498,9 +529,13 @@ struct Run {
     x0: u32,
     x1: u32,
     class: u8,
-    /// Union-find root after labelling.
+    /// Union-find root after labelling; [`DROPPED`] once outline refinement
+    /// has replaced the run.
     label: u32,
 }
+
+/// Label of a run that outline refinement replaced.
+const DROPPED: u32 = u32::MAX;
 
 /// Moments of one component.
 #[derive(Debug, Clone, Copy)]
@@ -558,6 +593,11 @@ pub struct Segmenter {
     stats: Vec<Stats>,
     /// Angular intervals `[start, end]` (rad) of the kept goal runs.
     arcs: Vec<(f64, f64)>,
+    /// Outline refinement and the runs it emits.
+    edges: EdgeRefiner,
+    refined: Vec<Run>,
+    /// Sub-pixel area of each refined kept component (px).
+    coverage: [Option<f64>; 2],
     last: Option<LastFrame>,
 }
 
@@ -574,6 +614,9 @@ impl Segmenter {
             parent: Vec::new(),
             stats: Vec::new(),
             arcs: Vec::new(),
+            edges: EdgeRefiner::default(),
+            refined: Vec::new(),
+            coverage: [None; 2],
             last: None,
         })
     }
@@ -613,11 +656,16 @@ impl Segmenter {
         }
         self.last = None;
         self.label(&img);
-        let kept = self.measure();
+        self.coverage = [None; 2];
+        let mut kept = self.measure();
+        if self.cfg.refine_edges {
+            kept = self.refine(&img, kept);
+        }
 
-        let ball = kept[0].map_or(Blob::default(), |root| Blob::from_stats(&self.stats[root as usize], centre));
+        let cov = self.coverage;
+        let ball = kept[0].map_or(Blob::default(), |root| Blob::from_stats(&self.stats[root as usize], centre, cov[0]));
         let goal = kept[1].map_or(GoalBlob::default(), |root| {
-            let blob = Blob::from_stats(&self.stats[root as usize], centre);
+            let blob = Blob::from_stats(&self.stats[root as usize], centre, cov[1]);
             let (min_r, width) = self.goal_extent(root, centre);
             GoalBlob { blob, min_r_px: min_r, width_rad: width, width_deg: width.to_degrees() }
         });
@@ -723,6 +771,48 @@ impl Segmenter {
         best.map(|b| b.map(|(_, root)| root))
     }
 
+    /// Outline refinement of each kept component ([`edges`]): its runs are
+    /// replaced by the refined ones and its moments summed anew. A component
+    /// left with fewer than `min_area_px` pixels is no longer kept.
+    fn refine(&mut self, img: &ImageView<'_>, kept: [Option<u32>; 2]) -> [Option<u32>; 2] {
+        let mut out = kept;
+        for (slot, root) in kept.into_iter().enumerate() {
+            let Some(root) = root else { continue };
+            let class = slot as u8 + 1;
+            let s = self.stats[root as usize];
+            let win = Window::around(s.u_min, s.v_min, s.u_max, s.v_max, img.width, img.height);
+            let Self { ball, goal, runs, edges, refined, .. } = self;
+            let (ball, goal) = (*ball, *goal);
+            // The other colour's pixels never join (the row loop gives the
+            // ball precedence where both rules hold).
+            let other = move |px: [u8; 3]| {
+                let is_ball = ball.hit_rgb(px);
+                if class == BALL { !is_ball && goal.hit_rgb(px) } else { is_ball }
+            };
+            refined.clear();
+            let own = runs.iter().filter(|r| r.label == root).map(|r| (r.y, r.x0, r.x1));
+            let Some(area) = edges.refine(img, win, own, other, |y, x0, x1| {
+                refined.push(Run { y, x0, x1, class, label: root });
+            }) else {
+                continue;
+            };
+            self.coverage[slot] = Some(area);
+            let mut stats = Stats::EMPTY;
+            for run in runs.iter_mut().filter(|r| r.label == root) {
+                run.label = DROPPED;
+            }
+            for run in refined.iter() {
+                stats.add(run);
+            }
+            runs.extend_from_slice(refined);
+            self.stats[root as usize] = stats;
+            if stats.area < u64::from(self.cfg.min_area_px) {
+                out[slot] = None;
+            }
+        }
+        out
+    }
+
     /// Pass 2, over the runs of the kept goal component only: the smallest
     /// radius of a pixel centre (px) and the angular width (rad).
     fn goal_extent(&mut self, root: u32, (cx, cy): (f64, f64)) -> (f64, f64) {
@@ -778,7 +868,7 @@ impl Segmenter {
     pub fn render_mask(&self) -> Result<RgbImage, PerceptionError> {
         let last = self.last.ok_or(PerceptionError::NoFrame)?;
         let mut mask = RgbImage::new(last.width, last.height);
-        for run in &self.runs {
+        for run in self.runs.iter().filter(|r| r.label != DROPPED) {
             let kept = last.kept[usize::from(run.class - 1)] == Some(run.label);
             let level = if kept { 255 } else { 96 };
             let px = if run.class == BALL { [level, 0, 0] } else { [0, 0, level] };
@@ -1047,6 +1137,96 @@ mod tests {
         // Columns/rows whose centre lies within r: u 76.5 ≥ 76.3 … 125.5 ≤ 126.3,
         // v 53.5 ≥ 52.6 … 102.5 ≤ 102.6.
         assert_eq!(f.ball.bbox, BBox { u_min: 76, v_min: 53, u_max: 125, v_max: 102 });
+    }
+
+    /// Paints a disc anti-aliased with 8 × 8 samples per pixel (finer than
+    /// the renderer's 2 × 2), each sample `fg(x, y)` inside and `bg(x, y)`
+    /// outside, averaged like the renderer does. Returns its exact area (px).
+    fn aa_disc(
+        img: &mut RgbImage,
+        (cx, cy, r): (f64, f64, f64),
+        fg: impl Fn(f64, f64) -> [u8; 3],
+        bg: impl Fn(f64, f64) -> [u8; 3],
+    ) -> f64 {
+        const S: u32 = 8;
+        for v in 0..img.height() {
+            for u in 0..img.width() {
+                let mut acc = [0.0f64; 3];
+                for k in 0..S * S {
+                    let x = f64::from(u) + (f64::from(k % S) + 0.5) / f64::from(S);
+                    let y = f64::from(v) + (f64::from(k / S) + 0.5) / f64::from(S);
+                    let c = if (x - cx).hypot(y - cy) <= r { fg(x, y) } else { bg(x, y) };
+                    acc.iter_mut().zip(c).for_each(|(a, c)| *a += f64::from(c));
+                }
+                let px = acc.map(|a| (a / f64::from(S * S)).round() as u8);
+                img.put_pixel(u, v, image::Rgb(px));
+            }
+        }
+        std::f64::consts::PI * r * r
+    }
+
+    /// Discs not made by our renderer: anti-aliased at 8 × 8, shaded from
+    /// lit to 35 % across a random light direction, on carpet, on the grey
+    /// floor, on the robot's black, and across a white line, without and
+    /// with σ = 10 noise. With outline refinement the pixel count is
+    /// unbiased and the sub-pixel area is within 10 % of πr² on every disc;
+    /// the colour rule alone counts low (the shaded rim fails it).
+    #[test]
+    fn anti_aliased_discs_have_unbiased_area() {
+        let mut rng = StdRng::seed_from_u64(3);
+        let mut raw_seg = Segmenter::new(&PerceptionConfig { refine_edges: false, ..Default::default() }).unwrap();
+        let mut seg = Segmenter::new(&PerceptionConfig::default()).unwrap();
+        let (mut raw_err, mut count_err, mut worst_cov, mut worst_centre) = (vec![], vec![], 0.0f64, [0.0f64; 2]);
+        for k in 0..80 {
+            let (cx, cy, r) = (rng.random_range(14.0..18.0), rng.random_range(14.0..18.0), rng.random_range(3.0..9.0));
+            let light: f64 = rng.random_range(0.0..TAU);
+            let fg = |x: f64, y: f64| {
+                let t = ((x - cx) * light.cos() + (y - cy) * light.sin()) / r; // −1 … 1
+                shade(BALL_C, 0.35 + 0.65 * (0.5 + 0.5 * t))
+            };
+            let backgrounds: [&dyn Fn(f64, f64) -> [u8; 3]; 4] = [
+                &|_, _| CARPET,
+                &|_, _| [111, 111, 111],
+                &|_, _| [45, 45, 50],
+                &|x, _| if (x - cx + 1.3).abs() < 1.5 { [235, 235, 235] } else { CARPET },
+            ];
+            let mut img = canvas(32, 32, CARPET);
+            let area = aa_disc(&mut img, (cx, cy, r), fg, backgrounds[k % 4]);
+            if k % 2 == 1 {
+                add_noise(&mut img, 10.0, k as u64);
+            }
+            let raw = raw_seg.segment((&img).into(), None).unwrap().ball;
+            let got = seg.segment((&img).into(), None).unwrap().ball;
+            raw_err.push((f64::from(raw.area_px) - area) / area);
+            count_err.push((f64::from(got.area_px) - area) / area);
+            let cov = (got.coverage_px - area) / area;
+            worst_cov = worst_cov.max(cov.abs());
+            // The disc's centroid is its centre; shading pulls the rule's
+            // blob to the lit side. Measured worst: 0.33 px by the rule
+            // alone, 0.24 px refined (σ = 10 included).
+            let off = |b: &Blob| (b.u_px - cx).hypot(b.v_px - cy);
+            worst_centre = [worst_centre[0].max(off(&raw)), worst_centre[1].max(off(&got))];
+            assert!(off(&got) <= 0.35, "disc {k} (r {r:.2} px): centroid {:.2} px off", off(&got));
+            assert!(cov.abs() <= 0.10, "disc {k} (r {r:.2} px): sub-pixel area {:.1} vs {area:.1}", got.coverage_px);
+        }
+        let mean = |e: &[f64]| e.iter().sum::<f64>() / e.len() as f64;
+        // Per background: the rule alone measured −5 % on carpet, +5 % on
+        // the robot's black, −5 % across the line; refined within ±1.6 %.
+        for (b, name) in ["carpet", "floor", "robot", "line"].iter().enumerate() {
+            let pick = |e: &[f64]| e.iter().skip(b).step_by(4).copied().collect::<Vec<_>>();
+            let (rule, refined) = (mean(&pick(&raw_err)), mean(&pick(&count_err)));
+            eprintln!("{name}: mean area error, rule alone {:+.1} %, refined {:+.1} %", 100.0 * rule, 100.0 * refined);
+            assert!(refined.abs() < 0.025, "{name}: refined count biased by {:+.3}", refined);
+            if *name != "floor" {
+                assert!(rule.abs() > 0.03, "{name}: these discs should bias the rule alone, got {rule:+.3}");
+            }
+        }
+        eprintln!(
+            "worst sub-pixel area error {:.1} %; worst centroid, rule alone {:.2} px, refined {:.2} px",
+            100.0 * worst_cov,
+            worst_centre[0],
+            worst_centre[1]
+        );
     }
 
     #[test]

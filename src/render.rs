@@ -78,7 +78,9 @@ pub struct Frame {
 
 /// Colour-blob moments of one environment, from the batched GPU perception:
 /// counts and centroids of all ball-red and goal-blue pixels (one component
-/// assumed), and the smallest image radius of the blue pixels.
+/// assumed), and the smallest image radius of the blue pixels. The colour
+/// rule alone decides, as in the CPU segmenter with `refine_edges = false`
+/// (outline refinement looks at neighbours, which this per-pixel pass has not).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct BlobMoments {
     /// Ball-red pixel count.

@@ -7,7 +7,7 @@ mod common;
 use nalgebra::Vector2;
 use omni_keeper::env::{ObsMode, VecEnv, features_from_moments, features_from_segmenter};
 use omni_keeper::learn::Agent;
-use omni_keeper::perception::Segmenter;
+use omni_keeper::perception::{PerceptionConfig, Segmenter};
 use omni_keeper::render::{FrameSpec, Renderer};
 use omni_keeper::scene::Scene;
 use omni_keeper::sim::Action;
@@ -51,13 +51,18 @@ fn gpu_features_agree_with_the_cpu_segmenter() {
     let Some(ctx) = common::gpu() else { return };
     let scene = small_scene();
     let mut r = Renderer::new(&ctx, &scene).unwrap();
-    let mut seg = Segmenter::new(&scene.perception).unwrap();
+    // The GPU applies the colour rule alone; the CPU segmenter's outline
+    // refinement moves the odd outline pixel, so the pixel-set comparison
+    // uses the rule alone and the state comparison the refined default.
+    let mut seg = Segmenter::new(&PerceptionConfig { refine_edges: false, ..scene.perception.clone() }).unwrap();
+    let mut refined = Segmenter::new(&scene.perception).unwrap();
+    assert!(scene.perception.refine_edges);
     let frames = random_frames(&scene, 256, 7);
     let images = r.render(&frames).unwrap();
     let moments = r.render_moments(&frames).unwrap().to_vec();
     let centre = scene.sensor().centre();
     let q = Quantizer::new(&scene.state, false).unwrap();
-    let (mut same_state, mut one_component, mut worst) = (0, 0, 0.0f64);
+    let (mut same_state, mut same_refined, mut one_component, mut worst) = (0, 0, 0, 0.0f64);
     for (img, m) in images.iter().zip(&moments) {
         let cpu = seg.segment((&img.rgb).into(), None).unwrap();
         // Where the CPU's largest component holds every red pixel the GPU
@@ -69,18 +74,26 @@ fn gpu_features_agree_with_the_cpu_segmenter() {
             worst = worst.max(d);
             assert!(d < 0.5, "ball centroid {d} px apart");
         }
-        let fg = features_from_moments(m, centre, scene.perception.min_area_px);
-        let fc = features_from_segmenter(&cpu);
-        if q.quantize(&fg, None) == q.quantize(&fc, None) {
+        let fg = q.quantize(&features_from_moments(m, centre, scene.perception.min_area_px), None);
+        if fg == q.quantize(&features_from_segmenter(&cpu), None) {
             same_state += 1;
+        }
+        if fg == q.quantize(&features_from_segmenter(&refined.segment((&img.rgb).into(), None).unwrap()), None) {
+            same_refined += 1;
         }
     }
     let share = same_state as f64 / frames.len() as f64;
+    let share_refined = same_refined as f64 / frames.len() as f64;
     eprintln!(
-        "GPU vs CPU features: {one_component} one-component balls, worst centroid {worst:.4} px, same state {share:.3}"
+        "GPU vs CPU features: {one_component} one-component balls, worst centroid {worst:.4} px, same state \
+         {share:.3} (rule alone), {share_refined:.3} (refined outline)"
     );
     assert!(one_component > 50, "only {one_component} frames had a single-component ball");
     assert!(share >= 0.99, "same quantized state on only {share:.3} of frames");
+    // Refinement moves the goal's nearest radius or the ball's centroid by a
+    // few hundredths of a pixel, which crosses a state threshold now and
+    // then: measured 0.988.
+    assert!(share_refined >= 0.97, "same quantized state as the refined segmenter on only {share_refined:.3}");
 }
 
 /// Runs random-policy trials in image mode and quantizes, at every step, both

@@ -14,7 +14,7 @@ use std::process::Command;
 
 use image::RgbImage;
 use omni_keeper::geometry::Pose;
-use omni_keeper::labels::{FrameLabels, ball_mask, frame_labels, mask_stats};
+use omni_keeper::labels::{FrameLabels, ball_mask, frame_labels, goal_moments, mask_stats};
 use omni_keeper::perception::{Features, PerceptionConfig, Segmenter, load_image, perceive_file};
 use omni_keeper::scene::Scene;
 use serde::{Deserialize, Serialize};
@@ -108,6 +108,7 @@ fn cases() -> Vec<(&'static str, Manifest)> {
     let side_r = [0.0, 1500.0, 0.0];
     let gnear_r = [0.0, 700.0, 60.0];
     let gside_r = [1500.0, 2500.0, 45.0];
+    let gobl_r = [-600.0, 700.0, 30.0];
     let tz_r = [0.0, 1500.0, 90.0];
     vec![
         ("ball_near", near.clone()),
@@ -135,6 +136,15 @@ fn cases() -> Vec<(&'static str, Manifest)> {
         (
             "goal_near",
             m("goal near (700 mm, behind-right), ball 1000 mm 60° left", gnear_r, ball_at(gnear_r, 1000.0, 60.0), 10.0),
+        ),
+        (
+            "goal_near_oblique",
+            m(
+                "goal near and oblique (700 mm, 600 mm off its axis), ball 1000 mm 120° right",
+                gobl_r,
+                ball_at(gobl_r, 1000.0, -120.0),
+                10.0,
+            ),
         ),
         ("goal_far", goal_far.clone()),
         (
@@ -202,6 +212,9 @@ fn load_fixtures() -> Vec<Fixture> {
 struct BallTruth {
     /// Pixels of the analytic mask (robot occluding).
     area: u32,
+    /// Area of the ball's image (px, robot occluding): the analytic mask at
+    /// 4 × 4 samples per pixel, i.e. the disc's area to ~0.1 px.
+    coverage: f64,
     centroid: (f64, f64),
     /// Some mask pixel lies on the image border: the frame cuts the ball.
     cut_by_frame: bool,
@@ -224,8 +237,12 @@ fn ball_truth(m: &Manifest) -> BallTruth {
     bare.robot.radius_mm = 1e-3;
     bare.robot.height_mm = 1e-3;
     let unoccluded = mask_stats(&ball_mask(&bare, &cam, &pose_of(m), m.ball), w, h).area_px;
+    let fine = scene.resized(4 * w, 4 * h).unwrap();
+    let fine_cam = fine.camera_at(m.focal_mm).unwrap();
+    let fine_area = mask_stats(&ball_mask(&fine, &fine_cam, &pose_of(m), m.ball), 4 * w, 4 * h).area_px;
     BallTruth {
         area: st.area_px,
+        coverage: f64::from(fine_area) / 16.0,
         centroid: (st.centroid_u, st.centroid_v),
         cut_by_frame,
         cut_by_robot: unoccluded > st.area_px,
@@ -318,21 +335,29 @@ fn ball_blob_matches_the_analytic_mask() {
         let full = f.labels.ball.visible && !f.labels.ball.hidden_by_robot && !t.cut_by_frame && !t.cut_by_robot;
         let d = (b.u_px - t.centroid.0).hypot(b.v_px - t.centroid.1);
         let area_err = (b.area_px as f64 - t.area as f64) / t.area as f64;
-        report.push(format!("{}: centroid {d:.2} px, area {:+.1} % (mask {} px)", f.name, 100.0 * area_err, t.area));
-        // Bounds. Noise-free: the blob differs from the mask only along the
-        // outline, where 2×2 supersampling blends ball and background and the
-        // colour rule cuts the blend: measured ≤ 0.42 px (the 12 px far
-        // ball), 1.5 px leaves room for another backend. σ = 10: the noise
-        // also flips outline pixels at random: 2.5 px. Both at 320 × 240,
-        // scaled by the width. A ball cut by the frame or the body has the
-        // same outline error on its remaining part, and the mask is cut the
-        // same way, so the same bound holds.
-        // Area: 10 %, or half the outline ring where that is more (blobs
-        // under ~300 px): the blob loses outline pixels whose blend is too
-        // dark or too unsaturated, most on the shaded side against a dark
-        // background. Measured: −25 % (3 px) on the 12 px far ball, −12 % on
-        // the shaded ball behind the robot (100 px); P = 2√(πA) is the
-        // perimeter of a disc of the mask's area.
+        report.push(format!(
+            "{}: centroid {d:.2} px, area {:+.1} % (mask {} px), count vs coverage {:+.1} %, sub-px {:+.1} % ({:.1} px)",
+            f.name,
+            100.0 * area_err,
+            t.area,
+            100.0 * (b.area_px as f64 - t.coverage) / t.coverage,
+            100.0 * (b.coverage_px - t.coverage) / t.coverage,
+            t.coverage
+        ));
+        // Bounds. Centroid, noise-free: the blob differs from the mask only
+        // along the outline, where outline refinement counts a pixel when
+        // the ball covers at least half of it, which is its centre's side
+        // of the outline but for the odd half-covered pixel: measured
+        // ≤ 0.15 px; 1.5 px leaves room for another backend. σ = 10: the
+        // noise also flips outline decisions at random (measured ≤ 0.34 px):
+        // 2.5 px. Both at 320 × 240, scaled by the width. A ball cut by the
+        // frame or the body has the same outline error on its remaining part,
+        // and the mask is cut the same way, so the same bound holds.
+        // Area: the sub-pixel area within 10 % of the ball's image area
+        // (measured ≤ 8.5 %, on the 10.6 px far ball). The pixel count has
+        // the lattice's error on top, up to half the outline's pixels on a
+        // small blob: 10 % or half the outline ring (P = 2√(πA), a disc's
+        // perimeter), whichever is more, against the 1-sample mask.
         let scale = f64::from(f.manifest.width_px) / 320.0;
         let tol = if noisy { 2.5 } else { 1.5 } * scale;
         let area_tol = (0.10 * t.area as f64).max(0.5 * 2.0 * (std::f64::consts::PI * t.area as f64).sqrt());
@@ -346,11 +371,66 @@ fn ball_blob_matches_the_analytic_mask() {
         if (b.area_px as f64 - t.area as f64).abs() > area_tol {
             failures.push(format!("{}: area {} vs mask {} (allowed ±{area_tol:.1})", f.name, b.area_px, t.area));
         }
+        if (b.coverage_px - t.coverage).abs() > 0.10 * t.coverage {
+            failures.push(format!("{}: sub-pixel area {:.1} vs {:.1} px", f.name, b.coverage_px, t.coverage));
+        }
     }
     eprintln!("{}", report.join("\n"));
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
+/// The goal's blob against the analytic goal mask (pixel centres whose ray
+/// first meets a painted inside face), centroid with centroid as for the ball.
+#[test]
+fn goal_blob_matches_the_analytic_goal_mask() {
+    let mut report = vec![];
+    let (mut checked, mut split) = (0, 0);
+    for f in load_fixtures() {
+        let m = &f.manifest;
+        let scene = scene_of(m);
+        let cam = scene.camera_at(m.focal_mm).unwrap();
+        let mask = goal_moments(&scene, &cam, &pose_of(m), m.ball);
+        let got = segment(&f.image).goal;
+        let min = PerceptionConfig::default().min_area_px;
+        assert_eq!(got.blob.visible, mask.count >= min, "{}: goal visible {} but mask {} px", f.name, got.blob.visible, mask.count);
+        if !got.blob.visible {
+            continue;
+        }
+        // The segmenter keeps the largest component, the mask is every
+        // goal pixel: where the robot body cuts the goal in two (the
+        // zoomed frames with the goal close behind) they differ by design.
+        if f64::from(got.blob.area_px) < 0.9 * f64::from(mask.count) {
+            report.push(format!("{}: goal in pieces ({} of {} px kept), skipped", f.name, got.blob.area_px, mask.count));
+            split += 1;
+            continue;
+        }
+        let (cx, cy) = cam.sensor.centre();
+        let (dx, dy) = (mask.centroid.0 - cx, mask.centroid.1 - cy);
+        let want = (-dx).atan2(-dy).to_degrees();
+        let d = ang_diff(got.blob.theta_deg, want);
+        let off = (got.blob.u_px - mask.centroid.0).hypot(got.blob.v_px - mask.centroid.1);
+        report.push(format!("{}: θ {d:+.2}°, centroid {off:.2} px, area {} vs {} px", f.name, got.blob.area_px, mask.count));
+        // Bounds: the ball's (same outline argument), and 1° on the
+        // direction; measured ≤ 0.12 px and ≤ 0.14°.
+        let tol = if f.manifest.noise_sigma > 0.0 { 2.5 } else { 1.5 } * f64::from(m.width_px) / 320.0;
+        assert!(off <= tol, "{}: goal centroid {off:.2} px from the mask's", f.name);
+        assert!(d.abs() <= 1.0, "{}: goal direction {d:+.2}° from the mask's", f.name);
+        checked += 1;
+    }
+    eprintln!("{}", report.join("\n"));
+    assert!(checked >= 12 && split <= 2, "{checked} checked, {split} split");
+}
+
+/// The goal direction against the goal-mouth centre's image. The blob is
+/// the goal's blue inside seen through the mouth, and its centroid is not
+/// the mouth centre's image: on the goal's axis they agree (measured
+/// ≤ 0.3°), off it the centroid drifts towards the farther side wall: 1.7°
+/// at 1.8 m and 300 mm off, 4.3° for `goal_far_oblique` (2.9 m, 31° off
+/// the axis), 15.6° for `goal_near_oblique` (700 mm, 600 mm off). The
+/// analytic goal mask drifts the same way (the previous test holds the blob
+/// to it within 1°), so no centroid can do better: 5° holds on every fixture
+/// but `goal_near_oblique`, where the mask's own centroid is checked to be
+/// that far off instead.
 #[test]
 fn goal_direction_matches_the_goal_centre() {
     let mut checked = 0;
@@ -361,15 +441,19 @@ fn goal_direction_matches_the_goal_centre() {
         }
         let got = segment(&f.image).goal;
         assert!(got.blob.visible, "{}: goal centre in view but no goal blob", f.name);
-        // The blob is the goal's blue inside seen through the mouth; its
-        // centroid's direction is the mouth centre's for a robot on the
-        // goal's axis (measured ≤ 0.3°) and drifts towards the farther side
-        // wall off the axis: 1.6° at 1.8 m and 300 mm off, 4.2° for the
-        // oblique fixture (2.9 m, 31° off the axis). So 5° holds for these;
-        // it does not for a near goal seen obliquely (measured 8.6° at 700 mm
-        // and 200 mm off the axis), which is why `goal_near` is on the axis.
         let d = ang_diff(got.blob.theta_deg, g.theta_deg);
         eprintln!("{}: goal θ {:.2}° vs label {:.2}° (Δ {d:+.2}°)", f.name, got.blob.theta_deg, g.theta_deg);
+        if f.name == "goal_near_oblique" {
+            let m = &f.manifest;
+            let scene = scene_of(m);
+            let cam = scene.camera_at(m.focal_mm).unwrap();
+            let mask = goal_moments(&scene, &cam, &pose_of(m), m.ball);
+            let (cx, cy) = cam.sensor.centre();
+            let want = (cx - mask.centroid.0).atan2(cy - mask.centroid.1).to_degrees();
+            let mask_d = ang_diff(want, g.theta_deg);
+            assert!(mask_d.abs() > 10.0, "goal_near_oblique: the mask's centroid is only {mask_d:+.2}° off");
+            continue;
+        }
         assert!(d.abs() <= 5.0, "{}: goal direction off by {d:.2}°", f.name);
         checked += 1;
     }
@@ -426,7 +510,8 @@ fn cropped_and_scaled_images_with_an_explicit_centre() {
         .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    json_close(&v, &serde_json::to_value(p).unwrap(), 0.0, "cli").unwrap();
+    // serde_json parses floats to within 1 ulp (no `float_roundtrip`).
+    json_close(&v, &serde_json::to_value(p).unwrap(), 1e-12, "cli").unwrap();
 }
 
 #[test]

@@ -12,7 +12,7 @@ use crate::env::{ObsMode, VecEnv};
 use crate::geometry::Pose;
 use crate::gpu::GpuContext;
 use crate::learn::Agent;
-use crate::perception::Segmenter;
+use crate::perception::{PerceptionConfig, Segmenter};
 use crate::render::{FrameSpec, Renderer};
 use crate::scene::Scene;
 use crate::sim::Action;
@@ -170,14 +170,17 @@ pub fn bench(ctx: &GpuContext, args: &BenchArgs) -> Result<Vec<Figure>, AppError
     // The CPU segmenter on a 640×480 frame.
     r.set_scene(&big)?;
     let frame = r.render_one(&FrameSpec { pose, ball: [400.0, 1800.0], focal_mm: 10.0, noise_seed: 0 })?;
-    let mut seg = Segmenter::new(&big.perception)?;
-    let per_s = rate(reps, || {
-        for _ in 0..50 * work {
-            seg.segment((&frame.rgb).into(), None)?;
-        }
-        Ok(50 * work as u64)
-    })?;
-    report("CPU segmenter 640x480 (ms/frame)".into(), 1000.0 / per_s, "ms");
+    for refine_edges in [true, false] {
+        let mut seg = Segmenter::new(&PerceptionConfig { refine_edges, ..big.perception.clone() })?;
+        let per_s = rate(reps, || {
+            for _ in 0..50 * work {
+                seg.segment((&frame.rgb).into(), None)?;
+            }
+            Ok(50 * work as u64)
+        })?;
+        let what = if refine_edges { "outline refined" } else { "colour rule alone" };
+        report(format!("CPU segmenter 640x480, {what} (ms/frame)"), 1000.0 / per_s, "ms");
+    }
 
     // Environment steps: image mode per B, and oracle mode.
     for &(b, fps) in &render_alone {
