@@ -44,8 +44,11 @@ fn ball_area() -> anyhow::Result<()> {
         let mut rng = StdRng::seed_from_u64(5);
         let mut specs = vec![];
         while specs.len() < 300 {
-            let pose =
-                Pose::new(rng.random_range(-1500.0..1500.0), rng.random_range(300.0..2500.0), rng.random_range(-3.1..3.1));
+            let pose = Pose::new(
+                rng.random_range(-1500.0..1500.0),
+                rng.random_range(300.0..2500.0),
+                rng.random_range(-3.1..3.1),
+            );
             let (d, a) = (rng.random_range(350.0..2500.0), rng.random_range(-3.1f64..3.1));
             let ball = [pose.x + d * a.cos(), pose.y + d * a.sin()];
             if scene.check_ball(&pose, ball).is_ok() {
@@ -101,7 +104,8 @@ fn ball_area() -> anyhow::Result<()> {
                     let e: Vec<f64> = pick.iter().map(|p| p.1[k]).collect();
                     let (m, sd) = mean_sd(&e);
                     let over = e.iter().filter(|x| x.abs() > 0.10).count() as f64 / e.len() as f64;
-                    line += &format!("  {name} {:+.1} ± {:.1} % ({:.0} % over 10 %)", 100.0 * m, 100.0 * sd, 100.0 * over);
+                    line +=
+                        &format!("  {name} {:+.1} ± {:.1} % ({:.0} % over 10 %)", 100.0 * m, 100.0 * sd, 100.0 * over);
                 }
                 println!("{line}");
             }

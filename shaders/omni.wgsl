@@ -432,25 +432,42 @@ fn row_span(y: u32, f: f32) -> vec2<u32> {
     return select(vec2<u32>(x0, x1), vec2<u32>(0u), w2 < 0.0 || y >= P.height);
 }
 
+// What a row invocation (one row y of environment env_i) works on.
+struct RowJob {
+    y: u32,
+    env_i: u32,
+    v: View,
+    seed: u32,
+    span: vec2<u32>,    // columns [x, y) that may see the mirror
+    n_holder: u32,      // pixels of the row outside the span
+}
+
+fn row_job(gid: vec3<u32>) -> RowJob {
+    derive();
+    let v = view_of(gid.y);
+    let span = row_span(gid.x, v.f);
+    let n_holder = select(0u, P.width - (span.y - span.x), gid.x < P.height);
+    return RowJob(gid.x, gid.y, v, envs[gid.y].seed.x, span, n_holder);
+}
+
+// Column of the k-th holder pixel of the row: those left of the span, then
+// those right of it.
+fn holder_x(k: u32, span: vec2<u32>) -> u32 {
+    return select(k, k + (span.y - span.x), k >= span.x);
+}
+
 // Frames: one invocation per row and environment.
 @compute @workgroup_size(64, 1, 1)
 fn render_image(@builtin(global_invocation_id) gid: vec3<u32>) {
-    derive();
-    let y = gid.x;
-    let env_i = gid.y;
-    let v = view_of(env_i);
-    let seed = envs[env_i].seed.x;
-    let span = row_span(y, v.f);
-    let base = (env_i * P.height + y) * P.width;
-    // Holder pixels: the row outside the span.
-    let n_out = select(0u, P.width - (span.y - span.x), y < P.height);
-    for (var k = 0u; k < n_out; k++) {
-        let x = select(k, k + (span.y - span.x), k >= span.x);
-        let q = quantize(vec3<f32>(0.0), seed, x, y);
+    let j = row_job(gid);
+    let base = (j.env_i * P.height + j.y) * P.width;
+    for (var k = 0u; k < j.n_holder; k++) {
+        let x = holder_x(k, j.span);
+        let q = quantize(vec3<f32>(0.0), j.seed, x, j.y);
         out_px[base + x] = u32(q.r) | (u32(q.g) << 8u) | (u32(q.b) << 16u) | (ID_HOLDER << 24u);
     }
-    for (var x = span.x; x < span.y; x++) {
-        let q = pixel(x, y, v, seed, true);
+    for (var x = j.span.x; x < j.span.y; x++) {
+        let q = pixel(x, j.y, j.v, j.seed, true);
         out_px[base + x] = u32(q.r) | (u32(q.g) << 8u) | (u32(q.b) << 16u) | (u32(q.w) << 24u);
     }
 }
@@ -468,52 +485,47 @@ fn is_colour(q: vec3<f32>, rule: vec4<u32>) -> bool {
     return d >= f32(rule.y) && diff >= f32(rule.z) && diff * 256.0 >= f32(rule.w) * d;
 }
 
+// Sums of one row so far: red and blue counts and Σ column (fixed point),
+// and the smallest squared column offset from the centre of a blue pixel.
+struct RowAcc {
+    rn: u32,
+    rsu: u32,
+    bn: u32,
+    bsu: u32,
+    bdu2: f32,
+}
+
+// Adds pixel (x, ·) of colour q to the row's sums.
+fn add_pixel(a: ptr<function, RowAcc>, q: vec3<f32>, x: u32) {
+    let red = is_colour(q, P.red_rule);
+    let blue = !red && is_colour(q, P.blue_rule);
+    let fu = u32((f32(x) + 0.5) * FIX);
+    let du = f32(x) + 0.5 - P.cx;
+    (*a).rn += select(0u, 1u, red);
+    (*a).rsu += select(0u, fu, red);
+    (*a).bn += select(0u, 1u, blue);
+    (*a).bsu += select(0u, fu, blue);
+    (*a).bdu2 = select((*a).bdu2, min((*a).bdu2, du * du), blue);
+}
+
 // Batched perception, pass 1: classify each pixel of the row as ball-red /
 // goal-blue with the segmenter's rules and write the row's sums.
 @compute @workgroup_size(64, 1, 1)
 fn render_features(@builtin(global_invocation_id) gid: vec3<u32>) {
-    derive();
-    let y = gid.x;
-    let env_i = gid.y;
-    let v = view_of(env_i);
-    let seed = envs[env_i].seed.x;
-    let span = row_span(y, v.f);
-    var rn = 0u;
-    var rsu = 0u;
-    var bn = 0u;
-    var bsu = 0u;
-    var bdu2 = BIG;
-    for (var x = span.x; x < span.y; x++) {
-        let q = pixel(x, y, v, seed, false);
-        let red = is_colour(q.rgb, P.red_rule);
-        let blue = !red && is_colour(q.rgb, P.blue_rule);
-        let fu = u32((f32(x) + 0.5) * FIX);
-        let du = f32(x) + 0.5 - P.cx;
-        rn += select(0u, 1u, red);
-        rsu += select(0u, fu, red);
-        bn += select(0u, 1u, blue);
-        bsu += select(0u, fu, blue);
-        bdu2 = select(bdu2, min(bdu2, du * du), blue);
+    let j = row_job(gid);
+    var acc = RowAcc(0u, 0u, 0u, 0u, BIG);
+    for (var x = j.span.x; x < j.span.y; x++) {
+        add_pixel(&acc, pixel(x, j.y, j.v, j.seed, false).rgb, x);
     }
     if NOISE {
         // Noise alone can make a holder pixel pass a colour rule.
-        let n_out = select(0u, P.width - (span.y - span.x), y < P.height);
-        for (var k = 0u; k < n_out; k++) {
-            let x = select(k, k + (span.y - span.x), k >= span.x);
-            let q = quantize(vec3<f32>(0.0), seed, x, y);
-            let red = is_colour(q, P.red_rule);
-            let blue = !red && is_colour(q, P.blue_rule);
-            let fu = u32((f32(x) + 0.5) * FIX);
-            let du = f32(x) + 0.5 - P.cx;
-            rn += select(0u, 1u, red);
-            rsu += select(0u, fu, red);
-            bn += select(0u, 1u, blue);
-            bsu += select(0u, fu, blue);
-            bdu2 = select(bdu2, min(bdu2, du * du), blue);
+        for (var k = 0u; k < j.n_holder; k++) {
+            let x = holder_x(k, j.span);
+            add_pixel(&acc, quantize(vec3<f32>(0.0), j.seed, x, j.y), x);
         }
     }
-    if y < P.height {
-        rows[env_i * P.height + y] = RowSums(rn, rsu, bn, bsu, bdu2, 0u, 0u, 0u);
+    if j.y < P.height {
+        rows[j.env_i * P.height + j.y] = RowSums(acc.rn, acc.rsu, acc.bn, acc.bsu, acc.bdu2, 0u, 0u, 0u);
     }
 }
 

@@ -812,7 +812,6 @@ fn write_atomically(out: &Path, bytes: &[u8]) -> Result<(), CalibError> {
 mod tests {
     use super::*;
     use crate::geometry::{Pose, Sensor};
-    use std::collections::HashMap;
 
     fn camera(a2: f64, b2: f64, focal: f64) -> OmniCamera {
         OmniCamera {
@@ -1012,85 +1011,6 @@ mod tests {
         let q = m.world2cam([1.0, 0.0, 0.0]);
         assert!((q[0] - (m.xc + 162.766580 * m.c)).abs() < 1e-9);
         assert!((q[1] - (m.yc + 162.766580 * m.e)).abs() < 1e-9);
-    }
-
-    /// Tiny YAML reader for the files written here: `key: value` maps nested by
-    /// indentation, `[a, b]` flow lists, `#` comment lines, `%`/`---` headers and
-    /// `!!tag` on a parent. Keys are joined with `.`.
-    fn mini_yaml(text: &str) -> HashMap<String, String> {
-        let mut out = HashMap::new();
-        let mut stack: Vec<(usize, String)> = Vec::new();
-        for line in text.lines() {
-            let t = line.trim_start();
-            if t.is_empty() || t.starts_with('#') || t.starts_with('%') || t == "---" {
-                continue;
-            }
-            let indent = line.len() - t.len();
-            let (k, v) = t.split_once(':').expect("key: value");
-            while stack.last().is_some_and(|(i, _)| *i >= indent) {
-                stack.pop();
-            }
-            let v = v.trim();
-            let mut path: Vec<&str> = stack.iter().map(|(_, k)| k.as_str()).collect();
-            path.push(k);
-            if v.is_empty() || v.starts_with("!!") {
-                stack.push((indent, k.to_string()));
-            } else {
-                out.insert(path.join("."), v.to_string());
-            }
-        }
-        out
-    }
-
-    fn nums(v: &str) -> Vec<f64> {
-        v.trim_start_matches('[').trim_end_matches(']').split(',').map(|x| x.trim().parse().unwrap()).collect()
-    }
-
-    #[test]
-    fn opencv_yaml_round_trips() {
-        let dir = tempfile::tempdir().unwrap();
-        let out = dir.path().join("omnidir.yml");
-        let scene = Scene::default();
-        let rep = write_calibration(&scene, 12.5, CalibFormat::OpenCv, &out, false).unwrap();
-        let text = std::fs::read_to_string(&out).unwrap();
-        println!("{text}");
-        assert!(text.starts_with("%YAML:1.0\n---\n"));
-        assert!(text.contains("in px") && text.contains("f = 12.5 mm"));
-        assert!(text.is_ascii() && text.ends_with('\n'));
-        let y = mini_yaml(&text);
-        let m = rep.mei;
-        assert_eq!(y["image_width"], "640");
-        assert_eq!(y["image_height"], "480");
-        assert_eq!(y["camera_matrix.rows"], "3");
-        assert_eq!(y["camera_matrix.dt"], "d");
-        let k = nums(&y["camera_matrix.data"]);
-        assert_eq!(k, vec![m.fx, m.skew, m.cx, 0.0, m.fy, m.cy, 0.0, 0.0, 1.0]);
-        assert_eq!(y["distortion_coefficients.cols"], "4");
-        assert_eq!(nums(&y["distortion_coefficients.data"]), vec![0.0; 4]);
-        assert_eq!(y["xi"].parse::<f64>().unwrap(), m.xi);
-        // OpenCV reads a number as real only with '.' or 'e' in it.
-        assert!(y["xi"].contains('.') && y["camera_matrix.data"].contains("1.0"));
-        assert_eq!(m, MeiModel::from_camera(&scene.camera_at(12.5).unwrap()));
-    }
-
-    #[test]
-    fn kalibr_yaml_round_trips() {
-        let dir = tempfile::tempdir().unwrap();
-        let out = dir.path().join("camchain.yaml");
-        let rep = write_calibration(&Scene::default(), 10.0, CalibFormat::Kalibr, &out, false).unwrap();
-        let text = std::fs::read_to_string(&out).unwrap();
-        assert!(text.contains("(px)") && text.contains("unitless"));
-        println!("{text}");
-        assert!(text.contains("\ncam0:\n  camera_model: omni\n"));
-        let y = mini_yaml(&text);
-        let m = rep.mei;
-        assert_eq!(y["cam0.camera_model"], "omni");
-        assert_eq!(y["cam0.distortion_model"], "radtan");
-        assert_eq!(nums(&y["cam0.intrinsics"]), vec![m.xi, m.fx, m.fy, m.cx, m.cy]);
-        assert_eq!(nums(&y["cam0.distortion_coeffs"]), vec![0.0; 4]);
-        assert_eq!(nums(&y["cam0.resolution"]), vec![640.0, 480.0]);
-        // PyYAML floats need a '.' (and a signed exponent): never write "1e5".
-        assert!(!y["cam0.intrinsics"].contains('e'));
     }
 
     #[test]

@@ -215,6 +215,12 @@ impl VecEnv {
         self.servos[i].reset(self.scene.camera.focal_mm);
     }
 
+    /// The frames the last [`VecEnv::observe`] rendered (or, in oracle
+    /// mode, computed the features of), one per environment.
+    pub fn last_frames(&self) -> &[FrameSpec] {
+        &self.specs
+    }
+
     /// Renders (or projects) the current frame of every environment and
     /// returns the observations; with attention on, each servo then sets the
     /// focal length of its environment's next frame.

@@ -88,7 +88,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 out.info.wall_s,
                 out.info.steps as f64 / out.info.wall_s.max(1e-9),
                 last.success,
-                args.eval_trials,
+                args.schedule.eval_trials,
                 args.out.display()
             );
         }

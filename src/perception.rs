@@ -1184,12 +1184,10 @@ mod tests {
                 let t = ((x - cx) * light.cos() + (y - cy) * light.sin()) / r; // −1 … 1
                 shade(BALL_C, 0.35 + 0.65 * (0.5 + 0.5 * t))
             };
-            let backgrounds: [&dyn Fn(f64, f64) -> [u8; 3]; 4] = [
-                &|_, _| CARPET,
-                &|_, _| [111, 111, 111],
-                &|_, _| [45, 45, 50],
-                &|x, _| if (x - cx + 1.3).abs() < 1.5 { [235, 235, 235] } else { CARPET },
-            ];
+            let backgrounds: [&dyn Fn(f64, f64) -> [u8; 3]; 4] =
+                [&|_, _| CARPET, &|_, _| [111, 111, 111], &|_, _| [45, 45, 50], &|x, _| {
+                    if (x - cx + 1.3).abs() < 1.5 { [235, 235, 235] } else { CARPET }
+                }];
             let mut img = canvas(32, 32, CARPET);
             let area = aa_disc(&mut img, (cx, cy, r), fg, backgrounds[k % 4]);
             if k % 2 == 1 {

@@ -6,6 +6,9 @@ use std::collections::HashMap;
 use std::path::Path;
 use std::process::{Command, Output};
 
+use omni_keeper::calib::MeiModel;
+use omni_keeper::scene::Scene;
+
 /// SPEC §2/§3 defaults, for the closed forms the files are checked against.
 const A2: f64 = 233.3;
 const B2: f64 = 1135.7;
@@ -89,8 +92,18 @@ fn opencv_file_parses_back_to_the_exact_model() {
     let text = read(&out);
     // Units named in the file.
     assert!(text.contains("in px") && text.contains("xi unitless"), "{text}");
+    // What OpenCV's FileStorage wants: its own header, ASCII, a final newline.
+    assert!(text.starts_with("%YAML:1.0\n---\n") && text.is_ascii() && text.ends_with('\n'), "{text}");
     let y = mini_yaml(&text);
     assert_eq!((y["image_width"].as_str(), y["image_height"].as_str()), ("640", "480"));
+    assert_eq!((y["camera_matrix.rows"].as_str(), y["camera_matrix.dt"].as_str()), ("3", "d"));
+    assert_eq!(y["distortion_coefficients.cols"], "4");
+    // OpenCV reads a number as real only with '.' or 'e' in it.
+    assert!(y["xi"].contains('.') && y["camera_matrix.data"].contains("1.0"), "{text}");
+    // The written numbers are the library's model to the last digit.
+    let m = MeiModel::from_camera(&Scene::default().camera_at(12.5).unwrap());
+    assert_eq!(nums(&y["camera_matrix.data"]), vec![m.fx, m.skew, m.cx, 0.0, m.fy, m.cy, 0.0, 0.0, 1.0]);
+    assert_eq!(y["xi"].parse::<f64>().unwrap(), m.xi);
     let (xi, gamma) = mei_closed_form(12.5);
     let k = nums(&y["camera_matrix.data"]);
     assert_eq!(k.len(), 9);
@@ -132,9 +145,14 @@ fn kalibr_file_parses_back_to_the_exact_model() {
     assert!(s.contains("kalibr") && s.contains("unified (Mei) model"), "{s}");
     let text = read(&out);
     assert!(text.contains("xi (unitless), fu (px)") && text.contains("in px"), "{text}");
+    assert!(text.contains("\ncam0:\n  camera_model: omni\n"), "{text}");
     let y = mini_yaml(&text);
     assert_eq!(y["cam0.camera_model"], "omni");
     assert_eq!(y["cam0.distortion_model"], "radtan");
+    // PyYAML floats need a '.' (and a signed exponent): never write "1e5".
+    assert!(!y["cam0.intrinsics"].contains('e'), "{text}");
+    let m = MeiModel::from_camera(&Scene::default().camera_at(10.0).unwrap());
+    assert_eq!(nums(&y["cam0.intrinsics"]), vec![m.xi, m.fx, m.fy, m.cx, m.cy]);
     let v = nums(&y["cam0.intrinsics"]);
     let (xi, gamma) = mei_closed_form(10.0);
     assert!((v[0] - xi).abs() < 1e-12 && (v[1] - gamma).abs() < 1e-9 && (v[2] - gamma).abs() < 1e-9, "{v:?}");

@@ -10,12 +10,20 @@ use std::sync::atomic::AtomicBool;
 use std::time::SystemTime;
 
 use omni_keeper::app::dataset::{DatasetError, DatasetLabels, FrameFiles, INDEX_CSV, INDEX_HEADER};
-use omni_keeper::app::{AppError, DatasetArgs, DatasetOutcome, dataset};
+use omni_keeper::app::{AppError, CameraArgs, DatasetArgs, DatasetOutcome, dataset};
 use omni_keeper::gpu::GpuContext;
 use omni_keeper::render::object_id;
 
+/// `a` with the supersampling and noise overridden.
+fn with_camera(mut a: DatasetArgs, spp: Option<u32>, noise: Option<f64>) -> DatasetArgs {
+    a.camera.spp = spp;
+    a.camera.noise = noise;
+    a
+}
+
 fn args(out: &Path, n: u32, seed: u64, batch: u32) -> DatasetArgs {
-    DatasetArgs { scene: None, n, seed, out: out.to_path_buf(), size: Some((160, 120)), spp: None, noise: None, batch }
+    let camera = CameraArgs { size: Some((160, 120)), ..CameraArgs::default() };
+    DatasetArgs { scene: None, n, seed, out: out.to_path_buf(), camera, batch }
 }
 
 fn run(ctx: &GpuContext, a: &DatasetArgs) -> DatasetOutcome {
@@ -160,7 +168,7 @@ fn same_seed_gives_identical_files_whatever_the_count_batch_or_process() {
     let (_k2, d2) = tmp();
     let (_k3, d3) = tmp();
     // Sensor noise on, so its per-frame seeds are covered too.
-    let a = DatasetArgs { noise: Some(3.0), ..args(&d1, 6, 5, 4) };
+    let a = with_camera(args(&d1, 6, 5, 4), None, Some(3.0));
     run(&ctx, &a);
     // The binary, another batch size.
     let o = std::process::Command::new(env!("CARGO_BIN_EXE_omnikeeper"))
@@ -177,7 +185,7 @@ fn same_seed_gives_identical_files_whatever_the_count_batch_or_process() {
         assert!(c2[name] == *bytes, "{name} differs between two runs with the same seed");
     }
     // Fewer frames, one per batch: the same first frames.
-    run(&ctx, &DatasetArgs { noise: Some(3.0), ..args(&d3, 3, 5, 1) });
+    run(&ctx, &with_camera(args(&d3, 3, 5, 1), None, Some(3.0)));
     for (name, bytes) in contents(&d3) {
         if name != INDEX_CSV {
             assert!(c1[&name] == bytes, "{name} depends on --n or --batch");
@@ -195,7 +203,7 @@ fn mask_ball_pixels_match_the_analytic_mask_at_one_spp() {
     let Some(ctx) = common::gpu() else { return };
     let (_keep, dir) = tmp();
     let n = 6;
-    run(&ctx, &DatasetArgs { spp: Some(1), ..args(&dir, n, 3, 6) });
+    run(&ctx, &with_camera(args(&dir, n, 3, 6), Some(1), None));
     let mut seen = 0;
     for k in 0..n {
         let l = labels(&dir, k);
@@ -224,7 +232,7 @@ fn bad_settings_are_rejected_before_rendering() {
         (args(&dir, 0, 1, 1), "--n 0"),
         (args(&dir, 1_000_001, 1, 1), "--n 1000001"),
         (args(&dir, 3, 1, 0), "--batch"),
-        (DatasetArgs { spp: Some(0), ..args(&dir, 3, 1, 1) }, "supersampling"),
+        (with_camera(args(&dir, 3, 1, 1), Some(0), None), "supersampling"),
     ] {
         let e = a.setup().err().unwrap_or_else(|| panic!("{what} accepted"));
         assert!(e.to_string().contains(what), "{e}");

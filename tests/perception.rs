@@ -392,7 +392,14 @@ fn goal_blob_matches_the_analytic_goal_mask() {
         let mask = goal_moments(&scene, &cam, &pose_of(m), m.ball);
         let got = segment(&f.image).goal;
         let min = PerceptionConfig::default().min_area_px;
-        assert_eq!(got.blob.visible, mask.count >= min, "{}: goal visible {} but mask {} px", f.name, got.blob.visible, mask.count);
+        assert_eq!(
+            got.blob.visible,
+            mask.count >= min,
+            "{}: goal visible {} but mask {} px",
+            f.name,
+            got.blob.visible,
+            mask.count
+        );
         if !got.blob.visible {
             continue;
         }
@@ -400,7 +407,8 @@ fn goal_blob_matches_the_analytic_goal_mask() {
         // goal pixel: where the robot body cuts the goal in two (the
         // zoomed frames with the goal close behind) they differ by design.
         if f64::from(got.blob.area_px) < 0.9 * f64::from(mask.count) {
-            report.push(format!("{}: goal in pieces ({} of {} px kept), skipped", f.name, got.blob.area_px, mask.count));
+            report
+                .push(format!("{}: goal in pieces ({} of {} px kept), skipped", f.name, got.blob.area_px, mask.count));
             split += 1;
             continue;
         }
@@ -409,7 +417,10 @@ fn goal_blob_matches_the_analytic_goal_mask() {
         let want = (-dx).atan2(-dy).to_degrees();
         let d = ang_diff(got.blob.theta_deg, want);
         let off = (got.blob.u_px - mask.centroid.0).hypot(got.blob.v_px - mask.centroid.1);
-        report.push(format!("{}: θ {d:+.2}°, centroid {off:.2} px, area {} vs {} px", f.name, got.blob.area_px, mask.count));
+        report.push(format!(
+            "{}: θ {d:+.2}°, centroid {off:.2} px, area {} vs {} px",
+            f.name, got.blob.area_px, mask.count
+        ));
         // Bounds: the ball's (same outline argument), and 1° on the
         // direction; measured ≤ 0.12 px and ≤ 0.14°.
         let tol = if f.manifest.noise_sigma > 0.0 { 2.5 } else { 1.5 } * f64::from(m.width_px) / 320.0;

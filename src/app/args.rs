@@ -1,4 +1,22 @@
-//! Parsers for the compound command-line values (`X,Y,HEADING_DEG`, `WxH`).
+//! Options shared by several subcommands, and the parsers for compound
+//! command-line values (`X,Y,HEADING_DEG`, `WxH`).
+
+/// The camera overrides of `render`, `servo` and `dataset` (each `None`
+/// keeps the scene's value).
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct CameraArgs {
+    /// Image size WxH (px); the sensor keeps its physical size (pitch
+    /// scales), and the scene's pixel-valued settings (servo target radius
+    /// and gain, state thresholds, smallest blob) scale with the width.
+    #[arg(long, value_parser = parse_size)]
+    pub size: Option<(u32, u32)>,
+    /// Supersamples per pixel along each axis (N → N×N).
+    #[arg(long)]
+    pub spp: Option<u32>,
+    /// Gaussian sensor noise σ (8-bit levels).
+    #[arg(long)]
+    pub noise: Option<f64>,
+}
 
 /// `X,Y,HEADING_DEG` (mm, mm, degrees) → (x, y, heading in rad).
 pub fn parse_robot(s: &str) -> Result<(f64, f64, f64), String> {

@@ -74,8 +74,21 @@ fn frames(scene: &Scene, n: usize) -> Vec<FrameSpec> {
         .collect()
 }
 
-/// Image-mode (or oracle) environment steps per second with B environments:
-/// render + perception + quantize + ε-greedy Q-update + simulation step.
+/// Environment speed with B environments, medians over the repeats.
+struct EnvRate {
+    /// Steps per second: render + perception + quantize + ε-greedy Q-update
+    /// + simulation step.
+    steps_per_s: f64,
+    /// Image mode: frames per second of rendering with the GPU features
+    /// alone, replaying the very frames the timed run rendered (same poses,
+    /// zoom and batches), timed right after it.
+    replay_fps: Option<f64>,
+    /// Median over the repeats of steps/s ÷ replay frames/s, each pair
+    /// measured back to back, so load changes between figures cancel.
+    ratio: Option<f64>,
+}
+
+/// Times `frames_per_run` observe/step rounds of a `VecEnv` in `mode`.
 fn env_steps(
     ctx: Option<&GpuContext>,
     scene: &Scene,
@@ -83,8 +96,12 @@ fn env_steps(
     b: usize,
     frames_per_run: usize,
     repeats: usize,
-) -> Result<f64, AppError> {
+) -> Result<EnvRate, AppError> {
     let mut env = VecEnv::new(ctx, scene, mode, true, b)?;
+    let mut replay = match (ctx, mode) {
+        (Some(ctx), ObsMode::Image) => Some(Renderer::new(ctx, scene)?),
+        _ => None,
+    };
     let q = Quantizer::new(&scene.state, true)?;
     let mut agent = Agent::new(q.num_states(), scene.learning.clone())?;
     agent.set_slots(b);
@@ -93,9 +110,12 @@ fn env_steps(
         env.reset(i, &mut rng)?;
     }
     let mut prev: Vec<Option<ImageFeatures>> = vec![None; b];
-    rate(repeats, || {
+    let mut rendered: Vec<Vec<FrameSpec>> = Vec::with_capacity(frames_per_run);
+    let mut run = |rendered: &mut Vec<Vec<FrameSpec>>| -> Result<(), AppError> {
+        rendered.clear();
         for _ in 0..frames_per_run {
             let obs: Vec<ImageFeatures> = env.observe()?.iter().map(|o| o.features).collect();
+            rendered.push(env.last_frames().to_vec());
             for i in 0..b {
                 let s = q.quantize(&obs[i], prev[i].as_ref());
                 prev[i] = Some(obs[i]);
@@ -108,8 +128,27 @@ fn env_steps(
                 }
             }
         }
-        Ok((frames_per_run * b) as u64)
-    })
+        Ok(())
+    };
+    run(&mut rendered)?; // warm-up
+    let (mut steps, mut fps, mut ratios) = (vec![], vec![], vec![]);
+    for _ in 0..repeats.max(1) {
+        let t = Instant::now();
+        run(&mut rendered)?;
+        let rate = (frames_per_run * b) as f64 / t.elapsed().as_secs_f64();
+        steps.push(rate);
+        if let Some(r) = replay.as_mut() {
+            let t = Instant::now();
+            for batch in &rendered {
+                r.render_moments(batch)?;
+            }
+            let replay_rate = (frames_per_run * b) as f64 / t.elapsed().as_secs_f64();
+            fps.push(replay_rate);
+            ratios.push(rate / replay_rate);
+        }
+    }
+    let some_median = |v: Vec<f64>| (!v.is_empty()).then(|| median(v));
+    Ok(EnvRate { steps_per_s: median(steps), replay_fps: some_median(fps), ratio: some_median(ratios) })
 }
 
 /// Measures everything and prints a table as it goes.
@@ -118,7 +157,8 @@ pub fn bench(ctx: &GpuContext, args: &BenchArgs) -> Result<Vec<Figure>, AppError
     let reps = args.repeats;
     let mut out = Vec::new();
     let mut report = |name: String, value: f64, unit: &'static str| {
-        println!("{name:<58} {value:>12.1} {unit}");
+        let digits = if unit == "ratio" { 2 } else { 1 };
+        println!("{name:<58} {value:>12.digits$} {unit}");
         out.push(Figure { name, value, unit });
     };
     println!("adapter: {}", ctx.summary());
@@ -183,12 +223,15 @@ pub fn bench(ctx: &GpuContext, args: &BenchArgs) -> Result<Vec<Figure>, AppError
     }
 
     // Environment steps: image mode per B, and oracle mode.
-    for &(b, fps) in &render_alone {
-        let steps = env_steps(Some(ctx), &small, ObsMode::Image, b, (1024 * work / b).max(2), reps)?;
-        report(format!("image-mode env steps/s, B = {b}"), steps, "steps/s");
-        report(format!("  image-mode steps/s ÷ render-alone frames/s, B = {b}"), steps / fps, "ratio");
+    for &(b, _) in &render_alone {
+        let e = env_steps(Some(ctx), &small, ObsMode::Image, b, (1024 * work / b).max(2), reps)?;
+        report(format!("image-mode env steps/s, B = {b}"), e.steps_per_s, "steps/s");
+        if let (Some(fps), Some(ratio)) = (e.replay_fps, e.ratio) {
+            report(format!("  render + GPU features, the same frames (frames/s), B = {b}"), fps, "fps");
+            report(format!("  steps/s ÷ frames/s (median of paired runs), B = {b}"), ratio, "ratio");
+        }
     }
-    let steps = env_steps(None, &small, ObsMode::Oracle, 16, 64 * work, reps)?;
-    report("oracle-mode env steps/s, B = 16".into(), steps, "steps/s");
+    let e = env_steps(None, &small, ObsMode::Oracle, 16, 64 * work, reps)?;
+    report("oracle-mode env steps/s, B = 16".into(), e.steps_per_s, "steps/s");
     Ok(out)
 }

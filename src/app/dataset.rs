@@ -32,7 +32,7 @@ use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
-use crate::app::{AppError, load_scene, parse_size};
+use crate::app::{AppError, CameraArgs, scene_with_camera};
 use crate::calib::{CalibFormat, write_calibration};
 use crate::gpu::{AdapterSummary, GpuContext};
 use crate::labels::{FrameLabels, frame_labels};
@@ -69,15 +69,8 @@ pub struct DatasetArgs {
     /// Output folder (created if missing); complete frames already there are kept.
     #[arg(long)]
     pub out: PathBuf,
-    /// Image size WxH (px); the sensor keeps its physical size (pitch scales).
-    #[arg(long, value_parser = parse_size)]
-    pub size: Option<(u32, u32)>,
-    /// Supersamples per pixel along each axis (N → N×N); the scene's when omitted.
-    #[arg(long)]
-    pub spp: Option<u32>,
-    /// Gaussian sensor noise σ (8-bit levels); the scene's when omitted.
-    #[arg(long)]
-    pub noise: Option<f64>,
+    #[command(flatten)]
+    pub camera: CameraArgs,
     /// Frames rendered per GPU dispatch.
     #[arg(long, default_value_t = 8)]
     pub batch: u32,
@@ -223,17 +216,7 @@ impl DatasetArgs {
     /// The scene with this command's overrides applied, validated, and its
     /// field; checks `--n` and `--batch`. Needs no GPU.
     pub fn setup(&self) -> Result<(Scene, Field), AppError> {
-        let mut scene = load_scene(self.scene.as_deref())?;
-        if let Some((w, h)) = self.size {
-            scene = scene.resized(w, h)?;
-        }
-        if let Some(n) = self.spp {
-            scene.camera.supersampling = n;
-        }
-        if let Some(s) = self.noise {
-            scene.camera.noise_sigma = s;
-        }
-        scene.validate()?;
+        let scene = scene_with_camera(self.scene.as_deref(), &self.camera, None)?;
         if !(1..=MAX_FRAMES).contains(&self.n) {
             return Err(AppError::BadArgument(format!("--n {} must be in 1..={MAX_FRAMES}", self.n)));
         }

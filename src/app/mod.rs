@@ -13,7 +13,7 @@ pub mod replay;
 pub mod servo;
 pub mod train;
 
-pub use args::{parse_ball, parse_robot, parse_size};
+pub use args::{CameraArgs, parse_ball, parse_robot, parse_size};
 pub use calib::{CalibArgs, calib};
 pub use dataset::{DatasetArgs, DatasetOutcome, dataset};
 pub use perceive::{PerceiveArgs, perceive};
@@ -62,24 +62,17 @@ pub enum AppError {
     BadArgument(String),
 }
 
-/// The scene with the camera overrides of `render`/`servo` applied (size in
-/// px, supersamples per axis, noise σ in 8-bit levels, focal length in mm),
-/// validated.
-pub fn scene_with_camera(
-    path: Option<&Path>,
-    size: Option<(u32, u32)>,
-    spp: Option<u32>,
-    noise: Option<f64>,
-    focal: Option<f64>,
-) -> Result<Scene, SceneError> {
+/// The scene with the camera overrides applied (see [`CameraArgs`]; the
+/// start focal length in mm), validated.
+pub fn scene_with_camera(path: Option<&Path>, camera: &CameraArgs, focal: Option<f64>) -> Result<Scene, SceneError> {
     let mut scene = load_scene(path)?;
-    if let Some((w, h)) = size {
+    if let Some((w, h)) = camera.size {
         scene = scene.resized(w, h)?;
     }
-    if let Some(n) = spp {
+    if let Some(n) = camera.spp {
         scene.camera.supersampling = n;
     }
-    if let Some(s) = noise {
+    if let Some(s) = camera.noise {
         scene.camera.noise_sigma = s;
     }
     if let Some(f) = focal {

@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use crate::app::{AppError, parse_ball, parse_robot, parse_size, scene_with_camera};
+use crate::app::{AppError, CameraArgs, parse_ball, parse_robot, scene_with_camera};
 use crate::geometry::Pose;
 use crate::gpu::{AdapterSummary, GpuContext};
 use crate::labels::{FrameLabels, frame_labels};
@@ -24,15 +24,8 @@ pub struct RenderArgs {
     /// Focal length (mm); the scene's start value when omitted.
     #[arg(long)]
     pub focal: Option<f64>,
-    /// Image size WxH (px); the sensor keeps its physical size (pitch scales).
-    #[arg(long, value_parser = parse_size)]
-    pub size: Option<(u32, u32)>,
-    /// Supersamples per pixel along each axis (N → N×N).
-    #[arg(long)]
-    pub spp: Option<u32>,
-    /// Gaussian sensor noise σ (8-bit levels).
-    #[arg(long)]
-    pub noise: Option<f64>,
+    #[command(flatten)]
+    pub camera: CameraArgs,
     /// Seed of the sensor noise.
     #[arg(long, default_value_t = 0)]
     pub seed: u32,
@@ -57,7 +50,7 @@ pub struct RenderOutcome {
 impl RenderArgs {
     /// The scene with this command's overrides applied, validated.
     pub fn scene(&self) -> Result<Scene, AppError> {
-        Ok(scene_with_camera(self.scene.as_deref(), self.size, self.spp, self.noise, self.focal)?)
+        Ok(scene_with_camera(self.scene.as_deref(), &self.camera, self.focal)?)
     }
 
     /// The frame to render, checked against the scene.

@@ -4,7 +4,7 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use crate::app::{AppError, parse_ball, parse_robot, parse_size, scene_with_camera};
+use crate::app::{AppError, CameraArgs, parse_ball, parse_robot, scene_with_camera};
 use crate::geometry::Pose;
 use crate::gpu::{AdapterSummary, GpuContext};
 use crate::plot::{Corner, Panel, Series, stacked_chart};
@@ -31,16 +31,8 @@ pub struct ServoArgs {
     /// Number of frames.
     #[arg(long, default_value_t = 90)]
     pub frames: u32,
-    /// Image size WxH (px); the sensor keeps its physical size, and the
-    /// servo's target radius (px) and gain (mm/px) are rescaled with the width.
-    #[arg(long, value_parser = parse_size)]
-    pub size: Option<(u32, u32)>,
-    /// Supersamples per pixel along each axis (N → N×N).
-    #[arg(long)]
-    pub spp: Option<u32>,
-    /// Gaussian sensor noise σ (8-bit levels).
-    #[arg(long)]
-    pub noise: Option<f64>,
+    #[command(flatten)]
+    pub camera: CameraArgs,
     /// Seed of the sensor noise of the first frame (frame k uses seed + k).
     #[arg(long, default_value_t = 0)]
     pub seed: u32,
@@ -92,7 +84,7 @@ impl ServoArgs {
     /// attention camera (which checks the servo's gain). Needs no GPU, so a
     /// bad setting is reported before an adapter is looked for.
     pub fn setup(&self) -> Result<(Scene, AttentionCamera), AppError> {
-        let scene = scene_with_camera(self.scene.as_deref(), self.size, self.spp, self.noise, self.focal)?;
+        let scene = scene_with_camera(self.scene.as_deref(), &self.camera, self.focal)?;
         if self.frames == 0 {
             return Err(AppError::BadArgument("--frames must be at least 1".into()));
         }

@@ -67,6 +67,33 @@ impl EnvArgs {
     }
 }
 
+/// How long to train and how to evaluate, shared by `train` and `compare`.
+#[derive(Debug, Clone, Copy, clap::Args)]
+pub struct ScheduleArgs {
+    /// Training trials (per learner and seed, for `compare`).
+    #[arg(long, default_value_t = 2000)]
+    pub trials: u64,
+    /// Evaluate greedily every this many trials.
+    #[arg(long, default_value_t = 250)]
+    pub eval_every: u64,
+    /// Number of fixed evaluation starts.
+    #[arg(long, default_value_t = 200)]
+    pub eval_trials: usize,
+}
+
+impl ScheduleArgs {
+    /// The training options for `seed`; every count must be at least 1.
+    pub fn options(&self, seed: u64) -> Result<TrainOptions, AppError> {
+        if self.trials == 0 || self.eval_every == 0 || self.eval_trials == 0 {
+            return Err(AppError::BadArgument(format!(
+                "--trials ({}), --eval-every ({}) and --eval-trials ({}) must be at least 1",
+                self.trials, self.eval_every, self.eval_trials
+            )));
+        }
+        Ok(TrainOptions { trials: self.trials, seed, eval_every: self.eval_every, eval_trials: self.eval_trials })
+    }
+}
+
 /// Options of `omnikeeper train`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct TrainArgs {
@@ -75,18 +102,11 @@ pub struct TrainArgs {
     /// Attention control (the zoom servo): on or off.
     #[arg(long, value_enum)]
     pub attention: OnOff,
-    /// Training trials.
-    #[arg(long, default_value_t = 2000)]
-    pub trials: u64,
+    #[command(flatten)]
+    pub schedule: ScheduleArgs,
     /// Seed of the run.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Evaluate greedily every this many trials.
-    #[arg(long, default_value_t = 250)]
-    pub eval_every: u64,
-    /// Number of fixed evaluation starts.
-    #[arg(long, default_value_t = 200)]
-    pub eval_trials: usize,
     /// Output folder (learning_curve.csv/.png, qtable.bin, run.json).
     #[arg(long)]
     pub out: PathBuf,
@@ -203,22 +223,11 @@ pub fn train_command(
     stop: &AtomicBool,
     progress: bool,
 ) -> Result<TrainOutcome, AppError> {
-    if args.trials == 0 || args.eval_every == 0 || args.eval_trials == 0 {
-        return Err(AppError::BadArgument(format!(
-            "--trials ({}), --eval-every ({}) and --eval-trials ({}) must be at least 1",
-            args.trials, args.eval_every, args.eval_trials
-        )));
-    }
+    let opts = args.schedule.options(args.seed)?;
     let scene = args.env.scene()?;
     let attention = args.attention.is_on();
     std::fs::create_dir_all(&args.out)
         .map_err(|e| AppError::BadArgument(format!("cannot create {}: {e}", args.out.display())))?;
-    let opts = TrainOptions {
-        trials: args.trials,
-        seed: args.seed,
-        eval_every: args.eval_every,
-        eval_trials: args.eval_trials,
-    };
     let quantizer_states = scene.state.num_states(attention);
     let state = if args.resume {
         let (table, meta) = load_q(&args.out.join(QTABLE_FILE))?;
@@ -242,8 +251,8 @@ pub fn train_command(
         }
     };
     let mut env = args.env.vec_env(ctx, &scene, attention, args.env.envs)?;
-    let mut eval_env = args.env.vec_env(ctx, &scene, attention, args.env.envs.min(args.eval_trials))?;
-    let bar = if progress { indicatif::ProgressBar::new(args.trials) } else { indicatif::ProgressBar::hidden() };
+    let mut eval_env = args.env.vec_env(ctx, &scene, attention, args.env.envs.min(opts.eval_trials))?;
+    let bar = if progress { indicatif::ProgressBar::new(opts.trials) } else { indicatif::ProgressBar::hidden() };
     bar.set_style(
         indicatif::ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} trials {msg} ({elapsed} / ~{eta})")
             .expect("valid template")
@@ -281,7 +290,7 @@ pub fn train_command(
     let points = state.curve.iter().map(|p| (p.trial as f64, p.success)).collect();
     crate::plot::line_chart(
         &args.out.join(CURVE_PNG),
-        &format!("Greedy success rate on {} fixed starts ({label}, seed {})", args.eval_trials, args.seed),
+        &format!("Greedy success rate on {} fixed starts ({label}, seed {})", opts.eval_trials, args.seed),
         "training trials",
         "success rate",
         &[crate::plot::Series::new(label, points)],
@@ -333,18 +342,11 @@ pub fn eval_command(ctx: Option<&GpuContext>, args: &EvalArgs) -> Result<EvalRes
 pub struct CompareArgs {
     #[command(flatten)]
     pub env: EnvArgs,
-    /// Training trials per learner and seed.
-    #[arg(long, default_value_t = 2000)]
-    pub trials: u64,
+    #[command(flatten)]
+    pub schedule: ScheduleArgs,
     /// Number of seeds (0..K) per learner.
     #[arg(long, default_value_t = 5)]
     pub seeds: u64,
-    /// Evaluate greedily every this many trials.
-    #[arg(long, default_value_t = 250)]
-    pub eval_every: u64,
-    /// Number of fixed evaluation starts.
-    #[arg(long, default_value_t = 200)]
-    pub eval_trials: usize,
     /// Output folder: one run folder per learner and seed, compare.csv,
     /// compare.png, summary.json.
     #[arg(long)]
@@ -412,6 +414,7 @@ pub fn compare_command(
     if args.seeds == 0 {
         return Err(AppError::BadArgument("--seeds must be at least 1".into()));
     }
+    args.schedule.options(0)?; // checked before anything is written
     std::fs::create_dir_all(&args.out)
         .map_err(|e| AppError::BadArgument(format!("cannot create {}: {e}", args.out.display())))?;
     let mut runs: [Vec<TrainOutcome>; 2] = [Vec::new(), Vec::new()];
@@ -421,10 +424,8 @@ pub fn compare_command(
             let targs = TrainArgs {
                 env: args.env.clone(),
                 attention,
-                trials: args.trials,
+                schedule: args.schedule,
                 seed,
-                eval_every: args.eval_every,
-                eval_trials: args.eval_trials,
                 resume: dir.join(QTABLE_FILE).exists() && dir.join(RUN_JSON).exists(),
                 out: dir,
             };
@@ -433,7 +434,7 @@ pub fn compare_command(
                 && std::fs::read_to_string(targs.out.join(RUN_JSON))
                     .ok()
                     .and_then(|t| serde_json::from_str::<RunInfo>(&t).ok())
-                    .is_some_and(|i| i.trials_done >= args.trials);
+                    .is_some_and(|i| i.trials_done >= args.schedule.trials);
             let outcome = if done {
                 let info: RunInfo =
                     serde_json::from_str(&std::fs::read_to_string(targs.out.join(RUN_JSON)).expect("read above"))
@@ -464,7 +465,7 @@ pub fn compare_command(
     crate::io::write_atomic(&args.out.join("compare.csv"), csv.as_bytes())?;
     let summary = CompareSummary {
         seeds: args.seeds,
-        trials: args.trials,
+        trials: args.schedule.trials,
         obs: args.env.obs,
         size: args.env.size,
         threshold,

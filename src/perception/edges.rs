@@ -214,7 +214,8 @@ impl EdgeRefiner {
                 // A blend of about half and half is a tie (2×2 supersampling
                 // makes many): the pixel's centre is as likely out as in, so
                 // alternate pixels (a checkerboard) count and ties add no bias.
-                keep[k] = share > 0.5 + TIE || (share >= 0.5 - TIE && (win.x0 as usize + x + win.y0 as usize + y) % 2 == 0);
+                keep[k] =
+                    share > 0.5 + TIE || (share >= 0.5 - TIE && (win.x0 as usize + x + win.y0 as usize + y) % 2 == 0);
                 coverage += f64::from(share);
             }
         }
