@@ -10,13 +10,19 @@
 //!    centroid (which the blob's matches, `tests/perception.rs`) against the
 //!    goal-mouth centre's. Pure geometry, no rendering.
 //!
+//! 3. The camera-model goal fit (`goal_fit`) on 300 random rendered frames
+//!    per setting, robot in the keeper's area, random heading and zoom:
+//!    its goal-centre direction against the label's, where the label has the
+//!    goal centre in view.
+//!
 //! `cargo run --release --example perception_accuracy` (needs a GPU adapter
-//! or lavapipe for part 1).
+//! or lavapipe for parts 1 and 3).
 
 use nalgebra::Vector3;
 use omni_keeper::geometry::Pose;
+use omni_keeper::goal_fit::fit_segmented;
 use omni_keeper::gpu::GpuContext;
-use omni_keeper::labels::{ball_mask, goal_moments, mask_stats, point_label};
+use omni_keeper::labels::{ball_mask, frame_labels, goal_moments, mask_stats, point_label};
 use omni_keeper::perception::{PerceptionConfig, Segmenter};
 use omni_keeper::render::{FrameSpec, Renderer};
 use omni_keeper::scene::Scene;
@@ -24,7 +30,8 @@ use rand::{Rng, SeedableRng, rngs::StdRng};
 
 fn main() -> anyhow::Result<()> {
     ball_area()?;
-    goal_direction()
+    goal_direction()?;
+    goal_fit()
 }
 
 /// Mean and standard deviation.
@@ -148,5 +155,70 @@ fn goal_direction() -> anyhow::Result<()> {
         devs[n - 1],
         100.0 * over as f64 / n as f64
     );
+    Ok(())
+}
+
+fn goal_fit() -> anyhow::Result<()> {
+    let ctx = GpuContext::new()?;
+    println!("goal fit: fitted goal-centre direction vs the label's (goal centre in view)");
+    for (w, h, sigma, f_max) in
+        [(320u32, 240u32, 0.0, 12.0), (320, 240, 10.0, 12.0), (320, 240, 0.0, 20.0), (160, 120, 0.0, 12.0)]
+    {
+        let mut scene = Scene::default().resized(w, h)?;
+        scene.camera.noise_sigma = sigma;
+        let mut renderer = Renderer::new(&ctx, &scene)?;
+        let mut rng = StdRng::seed_from_u64(9);
+        let mut specs = vec![];
+        while specs.len() < 300 {
+            let (r, a) = (rng.random_range(300.0..2287.5), rng.random_range(0.05..std::f64::consts::PI - 0.05));
+            let pose = Pose::new(r * f64::cos(a), r * f64::sin(a), rng.random_range(-3.1..3.1));
+            let (d, b) = (rng.random_range(400.0..2500.0), rng.random_range(-3.1f64..3.1));
+            let ball = [pose.x + d * b.cos(), pose.y + d * b.sin()];
+            if scene.check_robot(&pose).is_ok() && scene.check_ball(&pose, ball).is_ok() {
+                let focal_mm = rng.random_range(8.0..f_max);
+                specs.push(FrameSpec { pose, ball, focal_mm, noise_seed: specs.len() as u32 });
+            }
+        }
+        let frames: Vec<_> = specs.chunks(50).map(|c| renderer.render(c)).collect::<Result<Vec<_>, _>>()?;
+        let mut seg = Segmenter::new(&scene.perception)?;
+        let (mut errs, mut centroid_errs, mut in_view, mut no_fit) = (vec![], vec![], 0, 0);
+        for (s, frame) in specs.iter().zip(frames.iter().flatten()) {
+            let label = frame_labels(&scene, &s.pose, s.ball, s.focal_mm)?.goal;
+            if !label.visible {
+                continue;
+            }
+            in_view += 1;
+            let cam = scene.camera_at(s.focal_mm)?;
+            let features = seg.segment((&frame.rgb).into(), None)?;
+            let diff = |a: f64| {
+                let d = (a - label.theta_deg).rem_euclid(360.0);
+                if d > 180.0 { 360.0 - d } else { d }
+            };
+            match fit_segmented(&scene, &cam, &seg, &features)? {
+                Some(fit) => {
+                    errs.push(diff(fit.centre_theta_deg));
+                    centroid_errs.push(diff(features.goal.blob.theta_deg));
+                }
+                None => no_fit += 1,
+            }
+        }
+        errs.sort_by(f64::total_cmp);
+        centroid_errs.sort_by(f64::total_cmp);
+        let n = errs.len().max(1);
+        let q = |e: &[f64], p: f64| {
+            e.get(((e.len() as f64 * p) as usize).min(e.len().saturating_sub(1))).copied().unwrap_or(f64::NAN)
+        };
+        println!(
+            "{w}×{h} σ {sigma:>2}, f 8–{f_max} mm: goal centre in view {in_view}, fitted {} ({no_fit} without a fit); \
+             error median {:.2}°, 95th percentile {:.2}°, max {:.2}°, over 5° {:.1} % (centroid: median {:.2}°, over 5° {:.0} %)",
+            errs.len(),
+            q(&errs, 0.5),
+            q(&errs, 0.95),
+            errs.last().copied().unwrap_or(f64::NAN),
+            100.0 * errs.iter().filter(|&&e| e > 5.0).count() as f64 / n as f64,
+            q(&centroid_errs, 0.5),
+            100.0 * centroid_errs.iter().filter(|&&e| e > 5.0).count() as f64 / n as f64,
+        );
+    }
     Ok(())
 }

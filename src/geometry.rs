@@ -183,7 +183,8 @@ impl OmniCamera {
         }
         let alpha = (p.z - c).atan2(rr);
         let tan_g = self.mirror.tan_gamma_from_alpha(alpha);
-        if !(tan_g > 0.0) {
+        // Not `tan_g <= 0.0`: a NaN must give no image point either.
+        if tan_g.is_nan() || tan_g <= 0.0 {
             return None;
         }
         let r_px = self.focal / tan_g / self.sensor.pitch;

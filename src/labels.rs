@@ -140,7 +140,13 @@ fn ball_first(scene: &Scene, pose: &Pose, o: Vector3<f64>, d: Vector3<f64>, cent
 
 /// Whether the ray `o + t d` (world mm) first meets a painted (inside) face of
 /// the goal, before the floor, the ball, the robot body or an outside face.
-fn goal_inside_first(scene: &Scene, pose: &Pose, o: Vector3<f64>, d: Vector3<f64>, ball: Vector3<f64>) -> bool {
+pub(crate) fn goal_inside_first(
+    scene: &Scene,
+    pose: &Pose,
+    o: Vector3<f64>,
+    d: Vector3<f64>,
+    ball: Option<Vector3<f64>>,
+) -> bool {
     let (gw, gd, gh) = (scene.goal.width_mm / 2.0, scene.goal.depth_mm, scene.goal.height_mm);
     // Nearest goal face and whether it shows its inside.
     let mut best: Option<(f64, bool)> = None;
@@ -179,7 +185,7 @@ fn goal_inside_first(scene: &Scene, pose: &Pose, o: Vector3<f64>, d: Vector3<f64
         return false;
     }
     let floor = d.z < 0.0 && -o.z / d.z < tg;
-    let by_ball = ray_sphere(o, d, ball, scene.ball.radius_mm).is_some_and(|t| t < tg);
+    let by_ball = ball.is_some_and(|c| ray_sphere(o, d, c, scene.ball.radius_mm).is_some_and(|t| t < tg));
     let by_robot = ray_cylinder(o, d, Vector2::new(pose.x, pose.y), scene.robot.radius_mm, scene.robot.height_mm)
         .is_some_and(|t| t < tg);
     !(floor || by_ball || by_robot)
@@ -234,7 +240,19 @@ pub fn goal_moments(scene: &Scene, cam: &OmniCamera, pose: &Pose, ball: [f64; 2]
     let centre = Vector3::new(ball[0], ball[1], scene.ball.radius_mm);
     let (w, h) = (cam.sensor.width, cam.sensor.height);
     let bbox = goal_bbox(scene, cam, pose).unwrap_or((0, w, 0, h));
-    moments(cam, pose, bbox, |o, d| goal_inside_first(scene, pose, o, d, centre))
+    moments(cam, pose, bbox, |o, d| goal_inside_first(scene, pose, o, d, Some(centre)))
+}
+
+/// The analytic goal mask: `mask[j * W + i]` is true where pixel `(i, j)`'s
+/// centre ray first meets a painted inside face of the goal (see
+/// [`goal_moments`]); the ball occludes when given.
+pub fn goal_mask(scene: &Scene, cam: &OmniCamera, pose: &Pose, ball: Option<[f64; 2]>) -> Vec<bool> {
+    let (w, h) = (cam.sensor.width, cam.sensor.height);
+    let ball = ball.map(|b| Vector3::new(b[0], b[1], scene.ball.radius_mm));
+    let mut mask = vec![false; (w * h) as usize];
+    let bbox = goal_bbox(scene, cam, pose).unwrap_or((0, w, 0, h));
+    for_each_ray(cam, pose, bbox, |i, j, o, d| mask[(j * w + i) as usize] = goal_inside_first(scene, pose, o, d, ball));
+    mask
 }
 
 /// The analytic ball mask: `mask[j * W + i]` is true where pixel `(i, j)`'s

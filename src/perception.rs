@@ -398,6 +398,15 @@ pub fn load_image(path: &Path) -> Result<RgbImage, PerceptionError> {
 // Output
 // ---------------------------------------------------------------------------
 
+/// The two colour classes of the segmenter.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Colour {
+    /// Ball red ([`PerceptionConfig::ball`]).
+    Ball,
+    /// Goal blue ([`PerceptionConfig::goal`]).
+    Goal,
+}
+
 /// Bounding box of a blob: inclusive pixel indices (px).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
 pub struct BBox {
@@ -471,7 +480,8 @@ impl Blob {
 /// direction of the goal-mouth centre: the blob is the inside seen through
 /// the mouth, and off the goal's axis its centroid leans towards the farther
 /// side wall (on the default field a median 7.4° over the keeper's area,
-/// `examples/perception_accuracy.rs`). Its distance
+/// `examples/perception_accuracy.rs`); [`crate::goal_fit`] finds the mouth
+/// centre with the camera model. Its distance
 /// measure is `min_r_px`: the radius of the goal pixel centre nearest the
 /// image centre, i.e. where the goal's blue region starts seen from the
 /// robot; in the omni image a nearer goal reaches closer to the centre.
@@ -859,6 +869,27 @@ impl Segmenter {
             }
         }
         (min_r2.sqrt(), TAU - max_gap(arcs))
+    }
+
+    /// Pixels of the last segmented frame (row-major, one per pixel) that
+    /// belong to a component of `colour` with at least `min_area_px` pixels:
+    /// every sizeable part of the goal where the robot body cuts it in two,
+    /// without the isolated pixels that sensor noise makes.
+    pub fn colour_mask(&self, colour: Colour, min_area_px: u32) -> Result<Vec<bool>, PerceptionError> {
+        let last = self.last.ok_or(PerceptionError::NoFrame)?;
+        let class = match colour {
+            Colour::Ball => BALL,
+            Colour::Goal => GOAL,
+        };
+        let w = last.width as usize;
+        let mut mask = vec![false; w * last.height as usize];
+        for run in self.runs.iter().filter(|r| r.label != DROPPED && r.class == class) {
+            if self.stats[run.label as usize].area >= u64::from(min_area_px) {
+                let row = run.y as usize * w;
+                mask[row + run.x0 as usize..row + run.x1 as usize].fill(true);
+            }
+        }
+        Ok(mask)
     }
 
     /// The colour-coded mask of the last segmented frame: kept ball

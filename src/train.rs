@@ -273,7 +273,7 @@ pub fn train(
                 monitor.trial_done(state.trials_done, opts.trials);
                 env.reset(i, &mut rng)?;
                 prev[i] = None;
-                if state.trials_done.is_multiple_of(opts.eval_every) || state.trials_done == opts.trials {
+                if state.trials_done % opts.eval_every == 0 || state.trials_done == opts.trials {
                     eval_point(&mut state, monitor)?;
                 }
                 if state.trials_done >= opts.trials {

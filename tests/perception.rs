@@ -14,6 +14,7 @@ use std::process::Command;
 
 use image::RgbImage;
 use omni_keeper::geometry::Pose;
+use omni_keeper::goal_fit::fit_segmented;
 use omni_keeper::labels::{FrameLabels, ball_mask, frame_labels, goal_moments, mask_stats};
 use omni_keeper::perception::{Features, PerceptionConfig, Segmenter, load_image, perceive_file};
 use omni_keeper::scene::Scene;
@@ -432,7 +433,8 @@ fn goal_blob_matches_the_analytic_goal_mask() {
     assert!(checked >= 12 && split <= 2, "{checked} checked, {split} split");
 }
 
-/// The goal direction against the goal-mouth centre's image. The blob is
+/// The blob centroid's direction (the paper's goal feature) against the
+/// goal-mouth centre's image. The blob is
 /// the goal's blue inside seen through the mouth, and its centroid is not
 /// the mouth centre's image: on the goal's axis they agree (measured
 /// ≤ 0.3°), off it the centroid drifts towards the farther side wall: 1.7°
@@ -441,9 +443,10 @@ fn goal_blob_matches_the_analytic_goal_mask() {
 /// analytic goal mask drifts the same way (the previous test holds the blob
 /// to it within 1°), so no centroid can do better: 5° holds on every fixture
 /// but `goal_near_oblique`, where the mask's own centroid is checked to be
-/// that far off instead.
+/// that far off instead. The goal-mouth direction within 5° everywhere is
+/// the goal fit's (`goal_fit_finds_the_goal_centre`).
 #[test]
-fn goal_direction_matches_the_goal_centre() {
+fn goal_centroid_direction_and_the_goal_centre() {
     let mut checked = 0;
     for f in load_fixtures() {
         let g = &f.labels.goal;
@@ -469,6 +472,47 @@ fn goal_direction_matches_the_goal_centre() {
         checked += 1;
     }
     assert!(checked >= 6, "{checked}");
+}
+
+/// The goal-mouth centre from the camera-model fit (`goal_fit`) on the
+/// segmenter's goal-coloured pixels: within 5° of the label's goal-centre
+/// direction on every fixture where the goal centre is in view, the oblique
+/// near goal and the goal cut by the frame included (measured ≤ 1.3°), and
+/// its distance within 10 % (measured ≤ 4 %).
+#[test]
+fn goal_fit_finds_the_goal_centre() {
+    let mut checked = 0;
+    for f in load_fixtures() {
+        let g = &f.labels.goal;
+        if !g.visible {
+            continue;
+        }
+        let m = &f.manifest;
+        let scene = scene_of(m);
+        let cam = scene.camera_at(m.focal_mm).unwrap();
+        let mut seg = Segmenter::new(&PerceptionConfig::default()).unwrap();
+        let features = seg.segment((&f.image).into(), None).unwrap();
+        let fit = fit_segmented(&scene, &cam, &seg, &features)
+            .unwrap()
+            .unwrap_or_else(|| panic!("{}: goal centre in view but no fit", f.name));
+        let d = ang_diff(fit.centre_theta_deg, g.theta_deg);
+        let dist = (m.robot[0]).hypot(m.robot[1]);
+        eprintln!(
+            "{}: fitted centre θ {d:+.2}° from the label (centroid {:+.2}°), distance {:.0} vs {dist:.0} mm",
+            f.name,
+            ang_diff(segment(&f.image).goal.blob.theta_deg, g.theta_deg),
+            fit.centre_distance_mm
+        );
+        assert!(d.abs() <= 5.0, "{}: fitted goal centre {d:+.2}° off", f.name);
+        assert!(
+            (fit.centre_distance_mm - dist).abs() <= 0.1 * dist,
+            "{}: distance {:.0} mm",
+            f.name,
+            fit.centre_distance_mm
+        );
+        checked += 1;
+    }
+    assert!(checked >= 12, "{checked}");
 }
 
 /// A photograph-like input: a crop at an odd size with the image centre
@@ -547,6 +591,39 @@ fn cli_prints_features_and_writes_the_mask() {
     let m = load_image(&mask).unwrap();
     let red = m.pixels().filter(|p| p.0 == [255, 0, 0]).count();
     assert_eq!(red as u32, want.ball.area_px);
+}
+
+#[test]
+fn cli_fits_the_goal_mouth_given_the_focal_length() {
+    let fx = load_fixtures();
+    let f = fx.iter().find(|f| f.name == "goal_near_oblique").unwrap();
+    let run = |extra: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_omnikeeper"))
+            .arg("perceive")
+            .arg(&f.png)
+            .args(["--focal", &f.manifest.focal_mm.to_string()])
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let out = run(&["--json"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let theta = v["goal_fit"]["centre_theta_deg"].as_f64().unwrap();
+    assert!(ang_diff(theta, f.labels.goal.theta_deg).abs() <= 5.0, "{theta} vs {}", f.labels.goal.theta_deg);
+    // The segmenter's features are all there too, unchanged.
+    assert_eq!(v["goal"]["area_px"], serde_json::to_value(segment(&f.image).goal.blob.area_px).unwrap());
+    let text = String::from_utf8(run(&[]).stdout).unwrap();
+    assert!(text.contains("goal mouth (camera-model fit): centre θ = "), "{text}");
+    // Without --focal there is no fit.
+    let plain =
+        Command::new(env!("CARGO_BIN_EXE_omnikeeper")).arg("perceive").arg(&f.png).arg("--json").output().unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&plain.stdout).unwrap();
+    assert!(v.get("goal_fit").is_none());
+    // The model's principal point is the image middle: no --centre with it.
+    let bad = run(&["--centre", "100,100"]);
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(!bad.status.success() && err.contains("--centre") && err.trim_end().lines().count() == 1, "{err}");
 }
 
 #[test]

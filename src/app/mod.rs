@@ -57,6 +57,8 @@ pub enum AppError {
     Dataset(#[from] dataset::DatasetError),
     #[error(transparent)]
     Replay(#[from] replay::ReplayError),
+    #[error(transparent)]
+    GoalFit(#[from] crate::goal_fit::GoalFitError),
     /// A command-line value is out of range.
     #[error("{0}")]
     BadArgument(String),

@@ -3,8 +3,11 @@
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
+use serde::Serialize;
+
 use crate::app::{AppError, load_scene};
-use crate::perception::{Features, perceive_file};
+use crate::goal_fit::{GoalFit, fit_segmented};
+use crate::perception::{Features, Segmenter, load_image};
 
 /// Options of `omnikeeper perceive`.
 #[derive(Debug, Clone, clap::Args)]
@@ -27,6 +30,23 @@ pub struct PerceiveArgs {
     /// pixels dark red/dark blue, the rest black.
     #[arg(long)]
     pub mask: Option<PathBuf>,
+    /// Focal length (mm) the image was taken at: also fit the goal mouth
+    /// with the scene's camera model and goal size, which gives the
+    /// direction of the goal-mouth centre (the blob centroid's is not) and
+    /// its distance. The image must come from the scene's camera, at any
+    /// size (the sensor keeps its size); not with --centre.
+    #[arg(long)]
+    pub focal: Option<f64>,
+}
+
+/// What `perceive` found: the segmenter's features and, with `--focal`,
+/// the goal fit (JSON: the features' keys plus `goal_fit`).
+#[derive(Debug, Clone, Serialize)]
+pub struct Perception {
+    #[serde(flatten)]
+    pub features: Features,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub goal_fit: Option<GoalFit>,
 }
 
 /// `U,V` (px).
@@ -35,14 +55,40 @@ pub fn parse_centre(s: &str) -> Result<(f64, f64), String> {
     Ok((v[0], v[1]))
 }
 
-/// Segments the image (and writes the mask when asked).
-pub fn perceive(args: &PerceiveArgs) -> Result<Features, AppError> {
+/// Segments the image (and writes the mask when asked); with `--focal`
+/// fits the goal mouth.
+pub fn perceive(args: &PerceiveArgs) -> Result<Perception, AppError> {
+    if args.focal.is_some() && args.centre.is_some() {
+        return Err(AppError::BadArgument(
+            "--focal and --centre together: the camera model's principal point is the image middle; drop --centre"
+                .into(),
+        ));
+    }
     let scene = load_scene(args.scene.as_deref())?;
-    Ok(perceive_file(&args.image, &scene.perception, args.centre, args.mask.as_deref())?)
+    // Settings first, so that a bad focal length fails before the image is read.
+    let camera = match args.focal {
+        Some(f) => Some(scene.check_focal(f).map(|()| f)?),
+        None => None,
+    };
+    let img = load_image(&args.image)?;
+    let mut seg = Segmenter::new(&scene.perception)?;
+    let features = seg.segment((&img).into(), args.centre)?;
+    if let Some(mask) = &args.mask {
+        seg.write_mask(mask)?;
+    }
+    let goal_fit = match camera {
+        Some(f) => {
+            let cam = scene.resized(img.width(), img.height())?.camera_at(f)?;
+            fit_segmented(&scene, &cam, &seg, &features)?
+        }
+        None => None,
+    };
+    Ok(Perception { features, goal_fit })
 }
 
-/// The features as a few lines of text (units in every line).
-pub fn describe(f: &Features) -> String {
+/// The features (and the goal fit) as a few lines of text (units in every line).
+pub fn describe(p: &Perception) -> String {
+    let f = &p.features;
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -68,6 +114,13 @@ pub fn describe(f: &Features) -> String {
         );
     } else {
         let _ = writeln!(s, "goal: not visible");
+    }
+    if let Some(g) = &p.goal_fit {
+        let _ = writeln!(
+            s,
+            "goal mouth (camera-model fit): centre θ = {:.2}°, {:.0} mm away; robot at ({:.0}, {:.0}) mm, heading {:.1}° in the goal's frame; misfit {:.3}",
+            g.centre_theta_deg, g.centre_distance_mm, g.robot[0], g.robot[1], g.robot[2], g.misfit
+        );
     }
     s
 }
