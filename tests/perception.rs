@@ -96,7 +96,7 @@ fn cases() -> Vec<(&'static str, Manifest)> {
     let touch = m(
         "ball touching the robot (300 mm, 45° left): its lower part hidden by the body",
         touch_r,
-        ball_at(touch_r, 300.0, 45.0),
+        ball_at(touch_r, 300.1, 45.0),
         10.0,
     );
     let absent_r = [0.0, 500.0, 90.0];
@@ -131,7 +131,7 @@ fn cases() -> Vec<(&'static str, Manifest)> {
         ("ball_touching_robot", touch.clone()),
         (
             "ball_touching_robot_zoomed",
-            m("ball touching the robot (300 mm, 45° left) at f = 17 mm", tz_r, ball_at(tz_r, 300.0, 45.0), 17.0),
+            m("ball touching the robot (300 mm, 45° left) at f = 17 mm", tz_r, ball_at(tz_r, 300.1, 45.0), 17.0),
         ),
         ("ball_absent_zoomed", absent.clone()),
         (
@@ -141,9 +141,9 @@ fn cases() -> Vec<(&'static str, Manifest)> {
         (
             "goal_near_oblique",
             m(
-                "goal near and oblique (700 mm, 600 mm off its axis), ball 1000 mm 120° right",
+                "goal near and oblique (700 mm, 600 mm off its axis), ball 1000 mm 100° left",
                 gobl_r,
-                ball_at(gobl_r, 1000.0, -120.0),
+                ball_at(gobl_r, 1000.0, 100.0),
                 10.0,
             ),
         ),
@@ -289,6 +289,10 @@ fn manifests_and_labels_on_disk_match_the_case_list() {
     assert!(fixtures.len() >= 12);
     for (f, (name, want)) in fixtures.iter().zip(cases()) {
         assert_eq!(f.manifest, want, "{name}: stored manifest differs from cases(); regenerate");
+        // A frame the `render` command accepts: robot and ball on the field.
+        let scene = scene_of(&want);
+        scene.check_robot(&pose_of(&want)).unwrap();
+        scene.check_ball(&pose_of(&want), want.ball).unwrap();
         assert_eq!(f.image.dimensions(), (want.width_px, want.height_px), "{name}");
         // Labels are pure f64 CPU maths: the same to rounding (JSON keeps 17 digits).
         let fresh = serde_json::to_value(labels_of(&want)).unwrap();
@@ -439,7 +443,7 @@ fn goal_blob_matches_the_analytic_goal_mask() {
 /// the mouth centre's image: on the goal's axis they agree (measured
 /// ≤ 0.3°), off it the centroid drifts towards the farther side wall: 1.7°
 /// at 1.8 m and 300 mm off, 4.3° for `goal_far_oblique` (2.9 m, 31° off
-/// the axis), 15.6° for `goal_near_oblique` (700 mm, 600 mm off). The
+/// the axis), 16.2° for `goal_near_oblique` (700 mm, 600 mm off). The
 /// analytic goal mask drifts the same way (the previous test holds the blob
 /// to it within 1°), so no centroid can do better: 5° holds on every fixture
 /// but `goal_near_oblique`, where the mask's own centroid is checked to be
@@ -477,7 +481,7 @@ fn goal_centroid_direction_and_the_goal_centre() {
 /// The goal-mouth centre from the camera-model fit (`goal_fit`) on the
 /// segmenter's goal-coloured pixels: within 5° of the label's goal-centre
 /// direction on every fixture where the goal centre is in view, the oblique
-/// near goal and the goal cut by the frame included (measured ≤ 1.3°), and
+/// near goal and the goal cut by the frame included (measured ≤ 0.9°), and
 /// its distance within 10 % (measured ≤ 4 %).
 #[test]
 fn goal_fit_finds_the_goal_centre() {
@@ -709,6 +713,37 @@ fn fixtures_match_a_fresh_render() {
         "{}\nsee test-output/fixture-*; if the change is intended, run with {REGENERATE_VAR}=1",
         failures.join("\n")
     );
+}
+
+/// The fixtures are what `omnikeeper render` makes from their manifests:
+/// the command line reproduces two of them (one with sensor noise) within
+/// the tolerance of `fixtures_match_a_fresh_render`. GPU; skipped without one.
+#[test]
+fn the_render_command_reproduces_fixtures() {
+    let Some(_ctx) = common::gpu() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    for f in load_fixtures().into_iter().filter(|f| ["goal_near_oblique", "noisy_ball_near"].contains(&f.name)) {
+        let m = &f.manifest;
+        let out = dir.path().join(format!("{}.png", f.name));
+        let status = Command::new(env!("CARGO_BIN_EXE_omnikeeper"))
+            .arg("render")
+            .arg(format!("--robot={},{},{}", m.robot[0], m.robot[1], m.robot[2]))
+            .arg(format!("--ball={},{}", m.ball[0], m.ball[1]))
+            .args(["--focal", &m.focal_mm.to_string(), "--size", &format!("{}x{}", m.width_px, m.height_px)])
+            .args(["--spp", &m.spp.to_string(), "--noise", &m.noise_sigma.to_string()])
+            .args(["--seed", &m.noise_seed.to_string(), "-o", out.to_str().unwrap()])
+            .status()
+            .unwrap();
+        assert!(status.success(), "{}", f.name);
+        let rendered = load_image(&out).unwrap();
+        let differ = rendered
+            .pixels()
+            .zip(f.image.pixels())
+            .filter(|(a, b)| a.0.iter().zip(b.0).any(|(x, y)| x.abs_diff(y) > 2))
+            .count();
+        let allowed = (0.005 * f64::from(m.width_px * m.height_px)) as usize;
+        assert!(differ <= allowed, "{}: {differ} px differ by > 2 levels (allowed {allowed})", f.name);
+    }
 }
 
 /// PNG with the encoder's best compression, written atomically.
