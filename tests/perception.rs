@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use image::RgbImage;
-use omni_keeper::geometry::Pose;
+use omni_keeper::geometry::{OmniCamera, Pose};
 use omni_keeper::goal_fit::fit_segmented;
 use omni_keeper::labels::{FrameLabels, ball_mask, frame_labels, goal_moments, mask_stats};
 use omni_keeper::perception::{Features, PerceptionConfig, Segmenter, load_image, perceive_file};
@@ -176,6 +176,13 @@ fn scene_of(m: &Manifest) -> Scene {
     s
 }
 
+/// The fixture's scene and its camera at the fixture's focal length.
+fn camera_of(m: &Manifest) -> (Scene, OmniCamera) {
+    let scene = scene_of(m);
+    let cam = scene.camera_at(m.focal_mm).unwrap();
+    (scene, cam)
+}
+
 fn pose_of(m: &Manifest) -> Pose {
     Pose::new(m.robot[0], m.robot[1], m.robot[2].to_radians())
 }
@@ -224,8 +231,7 @@ struct BallTruth {
 }
 
 fn ball_truth(m: &Manifest) -> BallTruth {
-    let scene = scene_of(m);
-    let cam = scene.camera_at(m.focal_mm).unwrap();
+    let (scene, cam) = camera_of(m);
     let (w, h) = (m.width_px, m.height_px);
     let mask = ball_mask(&scene, &cam, &pose_of(m), m.ball);
     let st = mask_stats(&mask, w, h);
@@ -392,8 +398,7 @@ fn goal_blob_matches_the_analytic_goal_mask() {
     let (mut checked, mut split) = (0, 0);
     for f in load_fixtures() {
         let m = &f.manifest;
-        let scene = scene_of(m);
-        let cam = scene.camera_at(m.focal_mm).unwrap();
+        let (scene, cam) = camera_of(m);
         let mask = goal_moments(&scene, &cam, &pose_of(m), m.ball);
         let got = segment(&f.image).goal;
         let min = PerceptionConfig::default().min_area_px;
@@ -463,8 +468,7 @@ fn goal_centroid_direction_and_the_goal_centre() {
         eprintln!("{}: goal θ {:.2}° vs label {:.2}° (Δ {d:+.2}°)", f.name, got.blob.theta_deg, g.theta_deg);
         if f.name == "goal_near_oblique" {
             let m = &f.manifest;
-            let scene = scene_of(m);
-            let cam = scene.camera_at(m.focal_mm).unwrap();
+            let (scene, cam) = camera_of(m);
             let mask = goal_moments(&scene, &cam, &pose_of(m), m.ball);
             let (cx, cy) = cam.sensor.centre();
             let want = (cx - mask.centroid.0).atan2(cy - mask.centroid.1).to_degrees();
@@ -492,8 +496,7 @@ fn goal_fit_finds_the_goal_centre() {
             continue;
         }
         let m = &f.manifest;
-        let scene = scene_of(m);
-        let cam = scene.camera_at(m.focal_mm).unwrap();
+        let (scene, cam) = camera_of(m);
         let mut seg = Segmenter::new(&PerceptionConfig::default()).unwrap();
         let features = seg.segment((&f.image).into(), None).unwrap();
         let fit = fit_segmented(&scene, &cam, &seg, &features)
