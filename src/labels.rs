@@ -1,8 +1,9 @@
 //! Ground truth for a frame, from the analytic model (never from the renderer):
 //! where the ball and the goal-mouth centre project (SPEC §2 eq. 1), whether
-//! they are in view, and the **analytic mask** of the ball (SPEC §5): every
-//! pixel centre back-projected through the inverse of eq. 1, intersected with
-//! the ball sphere, the robot body occluding.
+//! they are in view, and the **analytic masks** of the ball and the goal
+//! (SPEC §5): every pixel centre back-projected through the inverse of eq. 1,
+//! intersected with the ball sphere (the robot body occluding) or the goal's
+//! painted inside faces (floor, ball and robot occluding).
 
 use nalgebra::{Vector2, Vector3};
 use serde::{Deserialize, Serialize};
@@ -67,6 +68,10 @@ pub struct FrameLabels {
     pub ball_mask: MaskStats,
     /// Projection of the goal-mouth centre `(0, 0, goal height / 2)`.
     pub goal: PointLabel,
+    /// The goal's analytic mask (its painted inside, the ball and the robot
+    /// occluding): compare goal-blob centroids with this; its direction is
+    /// not `goal`'s off the goal's axis.
+    pub goal_mask: MaskStats,
 }
 
 fn wrap_deg(t: f64) -> f64 {
@@ -371,5 +376,6 @@ pub fn frame_labels(
         ball: point_label(scene, &cam, pose, ball_p).unwrap_or(off),
         ball_mask: mask_stats(&mask, cam.sensor.width, cam.sensor.height),
         goal: point_label(scene, &cam, pose, goal_p).unwrap_or(off),
+        goal_mask: mask_stats(&goal_mask(scene, &cam, pose, Some(ball)), cam.sensor.width, cam.sensor.height),
     })
 }

@@ -399,7 +399,11 @@ fn goal_blob_matches_the_analytic_goal_mask() {
     for f in load_fixtures() {
         let m = &f.manifest;
         let (scene, cam) = camera_of(m);
+        // The label's mask is the moments' (the same rays, the same test).
         let mask = goal_moments(&scene, &cam, &pose_of(m), m.ball);
+        let lm = &f.labels.goal_mask;
+        assert_eq!(mask.count, lm.area_px, "{}", f.name);
+        assert!((mask.centroid.0 - lm.centroid_u).abs() < 1e-9 && (mask.centroid.1 - lm.centroid_v).abs() < 1e-9);
         let got = segment(&f.image).goal;
         let min = PerceptionConfig::default().min_area_px;
         assert_eq!(
@@ -422,10 +426,7 @@ fn goal_blob_matches_the_analytic_goal_mask() {
             split += 1;
             continue;
         }
-        let (cx, cy) = cam.sensor.centre();
-        let (dx, dy) = (mask.centroid.0 - cx, mask.centroid.1 - cy);
-        let want = (-dx).atan2(-dy).to_degrees();
-        let d = ang_diff(got.blob.theta_deg, want);
+        let d = ang_diff(got.blob.theta_deg, lm.centroid_theta_deg);
         let off = (got.blob.u_px - mask.centroid.0).hypot(got.blob.v_px - mask.centroid.1);
         report.push(format!(
             "{}: θ {d:+.2}°, centroid {off:.2} px, area {} vs {} px",
