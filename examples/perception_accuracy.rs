@@ -15,8 +15,9 @@
 //!    its goal-centre direction against the label's, where the label has the
 //!    goal centre in view.
 //!
-//! `cargo run --release --example perception_accuracy` (needs a GPU adapter
-//! or lavapipe for parts 1 and 3).
+//! `cargo run --release --example perception_accuracy [area] [direction] [fit]`
+//! (all parts when none is named; parts 1 and 3 need a GPU adapter or
+//! lavapipe).
 
 use nalgebra::Vector3;
 use omni_keeper::geometry::Pose;
@@ -29,9 +30,19 @@ use omni_keeper::scene::Scene;
 use rand::{Rng, SeedableRng, rngs::StdRng};
 
 fn main() -> anyhow::Result<()> {
-    ball_area()?;
-    goal_direction()?;
-    goal_fit()
+    // Parts by name (`area`, `direction`, `fit`); all when none is given.
+    let parts: Vec<String> = std::env::args().skip(1).collect();
+    let want = |p: &str| parts.is_empty() || parts.iter().any(|a| a == p);
+    if want("area") {
+        ball_area()?;
+    }
+    if want("direction") {
+        goal_direction()?;
+    }
+    if want("fit") {
+        goal_fit()?;
+    }
+    Ok(())
 }
 
 /// Mean and standard deviation.
@@ -182,6 +193,7 @@ fn goal_fit() -> anyhow::Result<()> {
         let frames: Vec<_> = specs.chunks(50).map(|c| renderer.render(c)).collect::<Result<Vec<_>, _>>()?;
         let mut seg = Segmenter::new(&scene.perception)?;
         let (mut errs, mut centroid_errs, mut in_view, mut no_fit) = (vec![], vec![], 0, 0);
+        let mut worst_right_misfit = 0.0f64;
         for (s, frame) in specs.iter().zip(frames.iter().flatten()) {
             let label = frame_labels(&scene, &s.pose, s.ball, s.focal_mm)?.goal;
             if !label.visible {
@@ -196,6 +208,9 @@ fn goal_fit() -> anyhow::Result<()> {
             };
             match fit_segmented(&scene, &cam, &seg, &features)? {
                 Some(fit) => {
+                    if diff(fit.centre_theta_deg) <= 5.0 {
+                        worst_right_misfit = worst_right_misfit.max(fit.misfit);
+                    }
                     errs.push(diff(fit.centre_theta_deg));
                     centroid_errs.push(diff(features.goal.blob.theta_deg));
                 }
@@ -210,7 +225,8 @@ fn goal_fit() -> anyhow::Result<()> {
         };
         println!(
             "{w}×{h} σ {sigma:>2}, f 8–{f_max} mm: goal centre in view {in_view}, fitted {} ({no_fit} without a fit); \
-             error median {:.2}°, 95th percentile {:.2}°, max {:.2}°, over 5° {:.1} % (centroid: median {:.2}°, over 5° {:.0} %)",
+             error median {:.2}°, 95th percentile {:.2}°, max {:.2}°, over 5° {:.1} % (centroid: median {:.2}°, over 5° {:.0} %); \
+             largest misfit of a fit within 5°: {worst_right_misfit:.3}",
             errs.len(),
             q(&errs, 0.5),
             q(&errs, 0.95),

@@ -62,15 +62,23 @@ pub struct GoalFit {
     /// Ground distance robot centre → goal-mouth centre (mm).
     pub centre_distance_mm: f64,
     /// The robot's pose in the goal's frame (SPEC §1 world frame):
-    /// x (mm), y (mm), heading (deg, counter-clockwise from +x).
+    /// x (mm), y (mm), heading (deg, counter-clockwise from +x, in (−180, 180]).
     pub robot: [f64; 3],
     /// Disagreeing pixels of the best fit over the blue pixels (0 is a
-    /// perfect fit; unitless).
+    /// perfect fit, at most [`MAX_MISFIT`]; unitless).
     pub misfit: f64,
 }
 
 /// Fewest blue pixels the fit works with.
 const MIN_PIXELS: usize = 8;
+/// Largest misfit of an answer: above it no goal pose explains the blue
+/// pixels (measured on rendered frames: ≤ 0.31 for fits within 5°, σ = 10
+/// and goals cut by the frame included).
+pub const MAX_MISFIT: f64 = 0.5;
+/// Largest angle (rad, 2°) by which a post is put beyond its outermost pixel
+/// centre, so that a blue pixel next to the image centre cannot widen the
+/// extent much.
+const MAX_HALF_PIXEL: f64 = 2.0 * PI / 180.0;
 /// Places tried along the arc at first.
 const COARSE: usize = 96;
 /// Values tried per parameter and round of the refinement, and the rounds.
@@ -109,19 +117,20 @@ fn pose_at(gw: f64, p: Params) -> Option<Pose> {
     }
     let (rho, yc) = (gw / delta.sin(), gw / delta.tan());
     let (x, y) = (rho * p.t.sin(), yc + rho * p.t.cos());
-    if y <= 0.0 {
-        return None; // behind the goal line: the posts' order would flip
+    if y.is_nan() || y <= 0.0 {
+        return None; // behind the goal line (the posts' order would flip), or a NaN size
     }
     // Heading: world azimuth of each post minus its image angle.
     let ha = (-y).atan2(gw - x) - p.theta_a;
     let hb = (-y).atan2(-gw - x) - p.theta_b;
-    Some(Pose::new(x, y, hb + wrap(ha - hb) / 2.0))
+    Some(Pose::new(x, y, wrap(hb + wrap(ha - hb) / 2.0)))
 }
 
 /// Fits the goal mouth to the image's goal-coloured pixels `blue` (row-major,
 /// one per pixel of `cam`'s sensor), not counting pixels where `ignore` is
 /// true (the ball's colour). `Ok(None)` when there are fewer than 8 blue
-/// pixels or no pose explains them.
+/// pixels, when they span half a turn or more about the image centre, or when
+/// no pose explains them (misfit above [`MAX_MISFIT`]).
 pub fn fit_goal(
     scene: &Scene,
     cam: &OmniCamera,
@@ -221,8 +230,12 @@ pub fn fit_goal(
     let mut half = [out_a, out_b, step];
     for _ in 0..ROUNDS {
         let Some((_, p, _)) = best else { break };
+        // Samples clamped onto a bound are tried once.
         let around = |x: f64, half: f64, (lo, hi): (f64, f64)| {
-            (0..=FINE).map(move |k| (x - half + 2.0 * half * k as f64 / FINE as f64).clamp(lo, hi))
+            let mut v: Vec<f64> =
+                (0..=FINE).map(|k| (x - half + 2.0 * half * k as f64 / FINE as f64).clamp(lo, hi)).collect();
+            v.dedup();
+            v.into_iter()
         };
         let unbounded = (f64::NEG_INFINITY, f64::INFINITY);
         best = around(p.theta_a, half[0], a_range).map(|theta_a| eval(Params { theta_a, ..p })).fold(best, better);
@@ -235,13 +248,17 @@ pub fn fit_goal(
     let Some((m, _, pose)) = best else {
         return Ok(None);
     };
+    let misfit = m as f64 / polar.len() as f64;
+    if misfit > MAX_MISFIT {
+        return Ok(None);
+    }
     let (mx, my) = (-pose.x, -pose.y); // robot → mouth centre (0, 0), world
     let centre = wrap(my.atan2(mx) - pose.heading);
     Ok(Some(GoalFit {
         centre_theta_deg: centre.to_degrees(),
         centre_distance_mm: mx.hypot(my),
         robot: [pose.x, pose.y, pose.heading.to_degrees()],
-        misfit: m as f64 / polar.len() as f64,
+        misfit,
     }))
 }
 
@@ -297,16 +314,17 @@ fn extent(polar: &mut [(f64, f64)]) -> Option<Ends> {
     };
     let k = (0..n).max_by(|&a, &b| gap(a).total_cmp(&gap(b)))?;
     let (end, start) = (polar[k], polar[(k + 1) % n]);
-    let start_t = start.0 - 0.5 / start.1;
-    let mut end_t = end.0 + 0.5 / end.1;
+    let half = |r: f64| (0.5 / r).min(MAX_HALF_PIXEL);
+    let start_t = start.0 - half(start.1);
+    let mut end_t = end.0 + half(end.1);
     while end_t <= start_t {
         end_t += TAU;
     }
     (end_t - start_t < PI).then_some(Ends {
         theta_a: end_t,
         theta_b: start_t,
-        slack_a: 1.5 / end.1,
-        slack_b: 1.5 / start.1,
+        slack_a: 3.0 * half(end.1),
+        slack_b: 3.0 * half(start.1),
     })
 }
 
@@ -343,6 +361,11 @@ mod tests {
                 "({x}, {y}): distance {}",
                 fit.centre_distance_mm
             );
+            // The pose itself, heading folded into (−180, 180].
+            let h = fit.robot[2];
+            assert!(h > -180.0 && h <= 180.0, "heading {h}");
+            let dh = wrap((h - hd).to_radians()).to_degrees();
+            assert!(dh.abs() < 2.0 && (fit.robot[0] - x).hypot(fit.robot[1] - y) < 0.1 * dist, "{:?}", fit.robot);
         }
     }
 
@@ -361,6 +384,26 @@ mod tests {
         let fit = fit_goal(&scene, &cam, &mask, &vec![false; 320 * 240]).unwrap().expect("a fit");
         let d = wrap((fit.centre_theta_deg - label_theta(&scene, &cam, &pose)).to_radians()).to_degrees();
         assert!(d.abs() < 2.0, "centre direction off by {d:.2}°");
+    }
+
+    /// Blue that no goal pose explains (a small square, a thin column) gets
+    /// no answer rather than a confident-looking one.
+    #[test]
+    fn no_answer_for_blue_that_is_no_goal() {
+        let scene = Scene::default().resized(320, 240).unwrap();
+        let cam = scene.camera_at(10.0).unwrap();
+        let none = vec![false; 320 * 240];
+        let block = |u0: usize, v0: usize, w: usize, h: usize| {
+            let mut m = vec![false; 320 * 240];
+            for v in v0..v0 + h {
+                m[v * 320 + u0..v * 320 + u0 + w].fill(true);
+            }
+            m
+        };
+        for (name, blue) in [("square", block(200, 30, 3, 3)), ("column", block(250, 60, 1, 40))] {
+            let fit = fit_goal(&scene, &cam, &blue, &none).unwrap();
+            assert!(fit.is_none(), "{name}: {fit:?}");
+        }
     }
 
     #[test]

@@ -9,9 +9,9 @@
 //! least [`PerceptionConfig::min_area_px`] pixels is kept. Its outline is
 //! then re-decided pixel by pixel ([`PerceptionConfig::refine_edges`],
 //! `perception/edges.rs`): an outline pixel belongs to the blob when its
-//! colour, unmixed between the blob's and the background's next to it, is at
-//! least half the blob's, which takes the anti-aliasing and shading bias out
-//! of the area and the centroid. The result is reported as a [`Blob`]; the
+//! colour, unmixed between the blob's and the background's next to it, is
+//! more than half the blob's (exact halves count on alternate pixels), which
+//! takes the anti-aliasing and shading bias out of the area and the centroid. The result is reported as a [`Blob`]; the
 //! goal's kept runs also give its nearest radius and angular width
 //! ([`GoalBlob`]).
 //!
@@ -431,7 +431,8 @@ pub struct Blob {
     /// Sub-pixel area (px): with [`PerceptionConfig::refine_edges`], each
     /// outline pixel counts by the blob's share of it (its blend fraction),
     /// which follows the object's image area more closely than the count
-    /// does on small blobs; without it, `area_px`.
+    /// does on small blobs. `area_px` without refinement, or where the blob
+    /// fills its window and no background is left to unmix against.
     pub coverage_px: f64,
     /// Bounding box.
     pub bbox: BBox,
@@ -608,6 +609,8 @@ pub struct Segmenter {
     refined: Vec<Run>,
     /// Sub-pixel area of each refined kept component (px).
     coverage: [Option<f64>; 2],
+    /// The refined ball's runs (row order), which the goal may not take.
+    claimed: Vec<Run>,
     last: Option<LastFrame>,
 }
 
@@ -627,6 +630,7 @@ impl Segmenter {
             edges: EdgeRefiner::default(),
             refined: Vec::new(),
             coverage: [None; 2],
+            claimed: Vec::new(),
             last: None,
         })
     }
@@ -667,6 +671,7 @@ impl Segmenter {
         self.last = None;
         self.label(&img);
         self.coverage = [None; 2];
+        self.claimed.clear();
         let mut kept = self.measure();
         if self.cfg.refine_edges {
             kept = self.refine(&img, kept);
@@ -791,13 +796,15 @@ impl Segmenter {
             let class = slot as u8 + 1;
             let s = self.stats[root as usize];
             let win = Window::around(s.u_min, s.v_min, s.u_max, s.v_max, img.width, img.height);
-            let Self { ball, goal, runs, edges, refined, .. } = self;
+            let Self { ball, goal, runs, edges, refined, claimed, .. } = self;
             let (ball, goal) = (*ball, *goal);
             // The other colour's pixels never join (the row loop gives the
-            // ball precedence where both rules hold).
-            let other = move |px: [u8; 3]| {
+            // ball precedence where both rules hold), nor do pixels the
+            // refined ball took: a ball/goal blend joins one blob at most.
+            let claimed: &[Run] = claimed;
+            let other = move |x: u32, y: u32, px: [u8; 3]| {
                 let is_ball = ball.hit_rgb(px);
-                if class == BALL { !is_ball && goal.hit_rgb(px) } else { is_ball }
+                if class == BALL { !is_ball && goal.hit_rgb(px) } else { is_ball || in_runs(claimed, x, y) }
             };
             refined.clear();
             let own = runs.iter().filter(|r| r.label == root).map(|r| (r.y, r.x0, r.x1));
@@ -815,6 +822,10 @@ impl Segmenter {
                 stats.add(run);
             }
             runs.extend_from_slice(refined);
+            if class == BALL {
+                self.claimed.clear();
+                self.claimed.extend_from_slice(&self.refined);
+            }
             self.stats[root as usize] = stats;
             if stats.area < u64::from(self.cfg.min_area_px) {
                 out[slot] = None;
@@ -934,6 +945,12 @@ fn classify_row<const C: usize>(row: &[u8], out: &mut [u8], ball: &Rule, goal: &
         any |= c;
     }
     any
+}
+
+/// Whether pixel `(x, y)` lies in one of `runs` (sorted by row).
+fn in_runs(runs: &[Run], x: u32, y: u32) -> bool {
+    let first = runs.partition_point(|r| r.y < y);
+    runs[first..].iter().take_while(|r| r.y == y).any(|r| (r.x0..r.x1).contains(&x))
 }
 
 /// Union-find root with path halving.
@@ -1256,6 +1273,30 @@ mod tests {
             worst_centre[0],
             worst_centre[1]
         );
+    }
+
+    /// A column of half-ball, half-goal blends between a red and a blue
+    /// block: each blend pixel joins one blob at most.
+    #[test]
+    fn a_ball_goal_blend_joins_one_blob_at_most() {
+        let mut img = canvas(20, 14, CARPET);
+        for v in 2..12 {
+            for u in 2..13 {
+                let c = match u {
+                    2..=6 => BALL_C,
+                    7 => [120, 45, 112],
+                    _ => GOAL_C,
+                };
+                img.put_pixel(u, v, image::Rgb(c));
+            }
+        }
+        let mut seg = Segmenter::new(&PerceptionConfig::default()).unwrap();
+        let f = seg.segment((&img).into(), None).unwrap();
+        let ball = seg.colour_mask(Colour::Ball, 1).unwrap();
+        let goal = seg.colour_mask(Colour::Goal, 1).unwrap();
+        assert!(ball.iter().zip(&goal).all(|(b, g)| !(b & g)), "a pixel in both blobs");
+        let blend_taken = (2..12).filter(|&v| ball[v * 20 + 7] || goal[v * 20 + 7]).count();
+        assert_eq!(f.ball.area_px + f.goal.blob.area_px, 2 * 50 + blend_taken as u32);
     }
 
     #[test]

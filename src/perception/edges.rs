@@ -94,8 +94,8 @@ pub(super) struct EdgeRefiner {
 impl EdgeRefiner {
     /// Refines the blob made of `runs` (`(y, x0, x1)`: columns `[x0, x1)` of
     /// image row `y`, all inside `win`) and calls `emit(y, x0, x1)` for each
-    /// run of the refined blob, row by row. Pixels for which `excluded` is
-    /// true (the other colour's pixels) never join. Returns `None`, without
+    /// run of the refined blob, row by row. Pixels for which
+    /// `excluded(x, y, colour)` is true (the other colour's) never join. Returns `None`, without
     /// emitting anything, when there is no background pixel to unmix against
     /// (the blob fills its window): the caller keeps the blob as it was.
     /// Otherwise returns the blob's sub-pixel area (px): the sum over the
@@ -106,7 +106,7 @@ impl EdgeRefiner {
         img: &ImageView<'_>,
         win: Window,
         runs: impl Iterator<Item = (u32, u32, u32)>,
-        excluded: impl Fn([u8; 3]) -> bool,
+        excluded: impl Fn(u32, u32, [u8; 3]) -> bool,
         mut emit: impl FnMut(u32, u32, u32),
     ) -> Option<f64> {
         let Self { member, classes, keep } = self;
@@ -192,7 +192,7 @@ impl EdgeRefiner {
                     FAR => 0.0,
                     _ => {
                         let c = colour(img, win.x0 + x as u32, win.y0 + y as u32);
-                        if class == NEAR && excluded(c.map(|v| v as u8)) {
+                        if class == NEAR && excluded(win.x0 + x as u32, win.y0 + y as u32, c.map(|v| v as u8)) {
                             0.0
                         } else {
                             let alpha = unmix(img, classes, win, x, y, c).or_else(|| {
