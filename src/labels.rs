@@ -254,10 +254,8 @@ pub fn goal_moments(scene: &Scene, cam: &OmniCamera, pose: &Pose, ball: [f64; 2]
 pub fn goal_mask(scene: &Scene, cam: &OmniCamera, pose: &Pose, ball: Option<[f64; 2]>) -> Vec<bool> {
     let (w, h) = (cam.sensor.width, cam.sensor.height);
     let ball = ball.map(|b| Vector3::new(b[0], b[1], scene.ball.radius_mm));
-    let mut mask = vec![false; (w * h) as usize];
     let bbox = goal_bbox(scene, cam, pose).unwrap_or((0, w, 0, h));
-    for_each_ray(cam, pose, bbox, |i, j, o, d| mask[(j * w + i) as usize] = goal_inside_first(scene, pose, o, d, ball));
-    mask
+    mask(cam, pose, bbox, |o, d| goal_inside_first(scene, pose, o, d, ball))
 }
 
 /// The analytic ball mask: `mask[j * W + i]` is true where pixel `(i, j)`'s
@@ -265,9 +263,21 @@ pub fn goal_mask(scene: &Scene, cam: &OmniCamera, pose: &Pose, ball: Option<[f64
 pub fn ball_mask(scene: &Scene, cam: &OmniCamera, pose: &Pose, ball: [f64; 2]) -> Vec<bool> {
     let (w, h) = (cam.sensor.width, cam.sensor.height);
     let centre = Vector3::new(ball[0], ball[1], scene.ball.radius_mm);
-    let mut mask = vec![false; (w * h) as usize];
     let bbox = ball_bbox(cam, pose, centre, scene.ball.radius_mm).unwrap_or((0, w, 0, h));
-    for_each_ray(cam, pose, bbox, |i, j, o, d| mask[(j * w + i) as usize] = ball_first(scene, pose, o, d, centre));
+    mask(cam, pose, bbox, |o, d| ball_first(scene, pose, o, d, centre))
+}
+
+/// The full-image mask (`[j * W + i]`) of the pixels in `bbox` whose centre
+/// ray `hit` accepts; the sibling of [`moments`].
+fn mask(
+    cam: &OmniCamera,
+    pose: &Pose,
+    bbox: (u32, u32, u32, u32),
+    mut hit: impl FnMut(Vector3<f64>, Vector3<f64>) -> bool,
+) -> Vec<bool> {
+    let w = cam.sensor.width;
+    let mut mask = vec![false; (w * cam.sensor.height) as usize];
+    for_each_ray(cam, pose, bbox, |i, j, o, d| mask[(j * w + i) as usize] = hit(o, d));
     mask
 }
 

@@ -688,6 +688,24 @@ impl Segmenter {
         Ok(Features { width_px: img.width, height_px: img.height, centre_px: [centre.0, centre.1], ball, goal })
     }
 
+    /// Loads `path` ([`load_image`]), segments it about `centre` (px; `None`
+    /// means `(W/2, H/2)`), and, if `mask_out` is given, writes the mask PNG
+    /// there. This is what `omnikeeper perceive` runs; the segmenter keeps
+    /// the frame for [`Segmenter::colour_mask`] and the like.
+    pub fn segment_file(
+        &mut self,
+        path: &Path,
+        centre: Option<(f64, f64)>,
+        mask_out: Option<&Path>,
+    ) -> Result<Features, PerceptionError> {
+        let img = load_image(path)?;
+        let features = self.segment((&img).into(), centre)?;
+        if let Some(mask) = mask_out {
+            self.write_mask(mask)?;
+        }
+        Ok(features)
+    }
+
     /// [`Segmenter::segment`] on any decoded image; 8-bit RGB and RGBA are
     /// read in place, other pixel formats are converted to 8-bit RGB first.
     pub fn segment_image(
@@ -1025,9 +1043,7 @@ fn write_png_atomic(img: &RgbImage, path: &Path) -> Result<(), PerceptionError> 
     Ok(())
 }
 
-/// Loads `path`, segments it with `cfg` about `centre` (px; `None` means
-/// `(W/2, H/2)`), and, if `mask_out` is given, writes the mask PNG there.
-/// This is what `omnikeeper perceive` runs.
+/// [`Segmenter::segment_file`] with a fresh segmenter for `cfg`.
 ///
 /// ```
 /// use omni_keeper::perception::{perceive_file, PerceptionConfig};
@@ -1060,13 +1076,7 @@ pub fn perceive_file(
     centre: Option<(f64, f64)>,
     mask_out: Option<&Path>,
 ) -> Result<Features, PerceptionError> {
-    let img = load_image(path)?;
-    let mut seg = Segmenter::new(cfg)?;
-    let features = seg.segment((&img).into(), centre)?;
-    if let Some(mask) = mask_out {
-        seg.write_mask(mask)?;
-    }
-    Ok(features)
+    Segmenter::new(cfg)?.segment_file(path, centre, mask_out)
 }
 
 #[cfg(test)]

@@ -7,7 +7,7 @@ use serde::Serialize;
 
 use crate::app::{AppError, load_scene};
 use crate::goal_fit::{GoalFit, fit_segmented};
-use crate::perception::{Features, Segmenter, load_image};
+use crate::perception::{Features, Segmenter};
 
 /// Options of `omnikeeper perceive`.
 #[derive(Debug, Clone, clap::Args)]
@@ -70,15 +70,11 @@ pub fn perceive(args: &PerceiveArgs) -> Result<Perception, AppError> {
         Some(f) => Some(scene.check_focal(f).map(|()| f)?),
         None => None,
     };
-    let img = load_image(&args.image)?;
     let mut seg = Segmenter::new(&scene.perception)?;
-    let features = seg.segment((&img).into(), args.centre)?;
-    if let Some(mask) = &args.mask {
-        seg.write_mask(mask)?;
-    }
+    let features = seg.segment_file(&args.image, args.centre, args.mask.as_deref())?;
     let goal_fit = match camera {
         Some(f) => {
-            let cam = scene.resized(img.width(), img.height())?.camera_at(f)?;
+            let cam = scene.resized(features.width_px, features.height_px)?.camera_at(f)?;
             fit_segmented(&scene, &cam, &seg, &features)?
         }
         None => None,
