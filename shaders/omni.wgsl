@@ -1,8 +1,8 @@
 // omni-keeper renderer: per pixel and supersample, the camera ray from the
 // pinhole at the lower mirror focus F_c = (0, 0, -c) through the sensor point
 // is intersected with the hyperboloid, reflected about its normal and traced
-// into the field (floor and lines, goal, ball, robot body, ball and robot
-// shadows).
+// into the field (floor and lines, goal, ball, robot body, and the shadows
+// of the ball, the robot and the goal's faces).
 //
 // Entry points:
 // - `render_image` writes one u32 per pixel, RGBA8 with the object id (see
@@ -143,6 +143,7 @@ struct Derived {
     inv_light_a: f32,
     light_vertical: bool,
     inv_light_z: f32,
+    inv_light: vec3<f32>,  // 1 / light_dir per axis (BIG where that axis is 0)
 }
 var<private> K: Derived;
 
@@ -163,6 +164,7 @@ fn derive() {
         1.0 / max(la, 1e-20),
         la < 1e-12,
         1.0 / l.z,
+        select(1.0 / l, vec3<f32>(BIG), abs(l) < vec3<f32>(1e-12)),
     );
 }
 @group(0) @binding(1) var<storage, read> envs: array<Env>;
@@ -212,6 +214,29 @@ fn floor_albedo(x: f32, y: f32) -> vec4<f32> {
     return vec4<f32>(select(a, P.line.xyz, on_line), select(0.0, 1.0, on_line));
 }
 
+// Whether the shadow ray q + s l (s > 0, l towards the light) meets one of
+// the goal's four faces (back wall, side walls, roof: thin rectangles).
+fn goal_shadow(q: vec3<f32>) -> bool {
+    let l = P.light_dir.xyz;
+    let il = K.inv_light;
+    let gw = P.goal_hw;
+    let gd = P.goal_d;
+    let gh = P.goal_h;
+    let sb = (-gd - q.y) * il.y;
+    let pb = q.xz + sb * l.xz;
+    let back = sb > 0.0 && sb < BIG && abs(pb.x) <= gw && pb.y >= 0.0 && pb.y <= gh;
+    let sl = (-gw - q.x) * il.x;
+    let pl = q.yz + sl * l.yz;
+    let left = sl > 0.0 && sl < BIG && pl.x >= -gd && pl.x <= 0.0 && pl.y >= 0.0 && pl.y <= gh;
+    let sr = (gw - q.x) * il.x;
+    let pr = q.yz + sr * l.yz;
+    let right = sr > 0.0 && sr < BIG && pr.x >= -gd && pr.x <= 0.0 && pr.y >= 0.0 && pr.y <= gh;
+    let sf = (gh - q.z) * il.z;
+    let pf = q.xy + sf * l.xy;
+    let roof = sf > 0.0 && sf < BIG && abs(pf.x) <= gw && pf.y >= -gd && pf.y <= 0.0;
+    return back || left || right || roof;
+}
+
 // Nearest hit along o + t d (d unit) and its shaded colour. Rays start on the
 // mirror: above the robot's top and inside its radius, so of the robot body
 // only the top disc can be hit.
@@ -248,19 +273,24 @@ fn trace_scene(o: vec3<f32>, d: vec3<f32>, v: View) -> Sample {
     t = select(t, tback, hit_back);
     id = select(id, select(ID_GOAL_OUTER, ID_GOAL, in_back), hit_back);
     n = select(n, vec3<f32>(0.0, select(-1.0, 1.0, in_back), 0.0), hit_back);
-    let in_sides = abs(o.x) < gw;
+    // Each side wall shows its inside (painted, normal towards the mouth's
+    // axis) to a viewer on the axis side of its own plane: the left wall
+    // (x = −gw) when o.x > −gw, the right one (x = +gw) when o.x < gw. From
+    // beside the goal the far wall's inside is seen through the mouth.
+    let in_l = o.x > -gw;
     let tl = (-gw - o.x) * inv.x;
     let pl = o.yz + tl * d.yz;
     let hit_l = tl > 0.0 && tl < t && pl.x >= -gd && pl.x <= 0.0 && pl.y >= 0.0 && pl.y <= gh;
     t = select(t, tl, hit_l);
-    id = select(id, select(ID_GOAL_OUTER, ID_GOAL, in_sides), hit_l);
-    n = select(n, vec3<f32>(select(-1.0, 1.0, in_sides), 0.0, 0.0), hit_l);
+    id = select(id, select(ID_GOAL_OUTER, ID_GOAL, in_l), hit_l);
+    n = select(n, vec3<f32>(select(-1.0, 1.0, in_l), 0.0, 0.0), hit_l);
+    let in_r = o.x < gw;
     let tx = (gw - o.x) * inv.x;
     let px = o.yz + tx * d.yz;
     let hit_x = tx > 0.0 && tx < t && px.x >= -gd && px.x <= 0.0 && px.y >= 0.0 && px.y <= gh;
     t = select(t, tx, hit_x);
-    id = select(id, select(ID_GOAL_OUTER, ID_GOAL, in_sides), hit_x);
-    n = select(n, vec3<f32>(select(1.0, -1.0, in_sides), 0.0, 0.0), hit_x);
+    id = select(id, select(ID_GOAL_OUTER, ID_GOAL, in_r), hit_x);
+    n = select(n, vec3<f32>(select(1.0, -1.0, in_r), 0.0, 0.0), hit_x);
     let troof = (gh - o.z) * inv.z;
     let pf = o.xy + troof * d.xy;
     let hit_roof = troof > 0.0 && troof < t && abs(pf.x) <= gw && pf.y >= -gd && pf.y <= 0.0;
@@ -302,7 +332,7 @@ fn trace_scene(o: vec3<f32>, d: vec3<f32>, v: View) -> Sample {
         let lo = max(max(s0, -q.z * K.inv_light_z), 0.0);
         let hi = min(s1, (P.robot_h - q.z) * K.inv_light_z);
         let robot_shadow = id != ID_ROBOT && round_ok && lo <= hi;
-        lambert = select(lambert, 0.0, ball_shadow || robot_shadow);
+        lambert = select(lambert, 0.0, ball_shadow || robot_shadow || goal_shadow(q));
     }
     let shaded = albedo * (P.ambient + P.diffuse * lambert);
     return Sample(select(shaded, P.sky.xyz, id == ID_NONE), id);

@@ -168,11 +168,14 @@ pub(crate) fn goal_inside_first(
         }
     }
     if d.x.abs() > 1e-12 {
-        for xw in [-gw, gw] {
+        // Each side wall shows its inside to a viewer on the axis side of its
+        // own plane (from beside the goal, the far wall's inside is seen
+        // through the mouth).
+        for (xw, inside) in [(-gw, o.x > -gw), (gw, o.x < gw)] {
             let t = (xw - o.x) / d.x;
             let p = o + t * d;
             if (-gd..=0.0).contains(&p.y) && (0.0..=gh).contains(&p.z) {
-                consider(t, o.x.abs() < gw);
+                consider(t, inside);
             }
         }
     }

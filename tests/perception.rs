@@ -111,6 +111,10 @@ fn cases() -> Vec<(&'static str, Manifest)> {
     let gside_r = [1500.0, 2500.0, 45.0];
     let gobl_r = [-600.0, 700.0, 30.0];
     let tz_r = [0.0, 1500.0, 90.0];
+    // Beside the goal (|x| > 750 mm): the far side wall's inside is seen
+    // through the mouth, and the roof's shadow falls inside.
+    let beside_r = [1300.0, 500.0, 180.0];
+    let beside_near_r = [-1000.0, 300.0, -30.0];
     vec![
         ("ball_near", near.clone()),
         ("ball_far", far.clone()),
@@ -155,6 +159,24 @@ fn cases() -> Vec<(&'static str, Manifest)> {
                 gside_r,
                 ball_at(gside_r, 1200.0, 100.0),
                 10.0,
+            ),
+        ),
+        (
+            "goal_beside",
+            m(
+                "robot beside the goal (1300 mm right of its axis, 500 mm out), ball 900 mm 40° right",
+                beside_r,
+                ball_at(beside_r, 900.0, -40.0),
+                10.0,
+            ),
+        ),
+        (
+            "goal_beside_near",
+            m(
+                "robot beside the goal, near (1000 mm left of its axis, 300 mm out), ball 1100 mm 80° left, f = 8 mm",
+                beside_near_r,
+                ball_at(beside_near_r, 1100.0, 80.0),
+                8.0,
             ),
         ),
         ("noisy_ball_near", noisy(near, 7)),
@@ -321,6 +343,7 @@ fn the_set_covers_the_cases_it_claims() {
     assert!(count(&|_, t| t.cut_by_robot && t.area >= min) >= 2, "partly hidden by the robot");
     assert!(count(&|f, _| f.labels.ball.theta_deg.abs() > 150.0 && f.labels.ball.visible) >= 1, "behind");
     assert!(count(&|f, _| f.manifest.noise_sigma == 10.0) >= 4, "noisy");
+    assert!(count(&|f, _| f.labels.robot.x_mm.abs() > 750.0 && f.labels.goal_mask.area_px > 0) >= 2, "beside the goal");
     let goal_dists: Vec<f64> = fx.iter().filter(|f| f.labels.goal.visible).map(|f| f.labels.robot.y_mm).collect();
     assert!(goal_dists.iter().any(|&y| y < 1000.0) && goal_dists.iter().any(|&y| y > 2500.0), "{goal_dists:?}");
 }
@@ -448,16 +471,18 @@ fn goal_blob_matches_the_analytic_goal_mask() {
 /// the goal's blue inside seen through the mouth, and its centroid is not
 /// the mouth centre's image: on the goal's axis they agree (measured
 /// ≤ 0.3°), off it the centroid drifts towards the farther side wall: 1.7°
-/// at 1.8 m and 300 mm off, 4.3° for `goal_far_oblique` (2.9 m, 31° off
-/// the axis), 16.2° for `goal_near_oblique` (700 mm, 600 mm off). The
-/// analytic goal mask drifts the same way (the previous test holds the blob
-/// to it within 1°), so no centroid can do better: 5° holds on every fixture
-/// but `goal_near_oblique`, where the mask's own centroid is checked to be
-/// that far off instead. The goal-mouth direction within 5° everywhere is
+/// at 1.8 m and 300 mm off, 2.2° for `goal_far_oblique` (2.9 m, 31° off
+/// the axis), 16.2° for `goal_near_oblique` (700 mm, 600 mm off), 7.8° for
+/// `goal_beside`. The analytic goal mask drifts the same way (the previous
+/// test holds the blob to it), so no centroid can do better: 5° holds on
+/// every fixture but those where the mask's own centroid is that far off
+/// (`goal_near_oblique` and the beside-goal frames), where the blob is held
+/// to the mask's centroid instead. The goal-mouth direction within 5° everywhere is
 /// the goal fit's (`goal_fit_finds_the_goal_centre`).
 #[test]
 fn goal_centroid_direction_and_the_goal_centre() {
     let mut checked = 0;
+    let mut leaning = vec![];
     for f in load_fixtures() {
         let g = &f.labels.goal;
         if !g.visible {
@@ -467,19 +492,27 @@ fn goal_centroid_direction_and_the_goal_centre() {
         assert!(got.blob.visible, "{}: goal centre in view but no goal blob", f.name);
         let d = ang_diff(got.blob.theta_deg, g.theta_deg);
         eprintln!("{}: goal θ {:.2}° vs label {:.2}° (Δ {d:+.2}°)", f.name, got.blob.theta_deg, g.theta_deg);
-        if f.name == "goal_near_oblique" {
-            let m = &f.manifest;
-            let (scene, cam) = camera_of(m);
-            let mask = goal_moments(&scene, &cam, &pose_of(m), m.ball);
-            let (cx, cy) = cam.sensor.centre();
-            let want = (cx - mask.centroid.0).atan2(cy - mask.centroid.1).to_degrees();
-            let mask_d = ang_diff(want, g.theta_deg);
-            assert!(mask_d.abs() > 10.0, "goal_near_oblique: the mask's centroid is only {mask_d:+.2}° off");
+        // Off the goal's axis the analytic mask's own centroid leans towards
+        // the far side wall: where it is over 5° from the mouth centre, the
+        // blob is held against the mask's centroid instead (the feature's
+        // property, not the segmenter's).
+        let m = &f.manifest;
+        let (scene, cam) = camera_of(m);
+        let mask = goal_moments(&scene, &cam, &pose_of(m), m.ball);
+        let (cx, cy) = cam.sensor.centre();
+        let want = (cx - mask.centroid.0).atan2(cy - mask.centroid.1).to_degrees();
+        if ang_diff(want, g.theta_deg).abs() > 5.0 {
+            // Bound: the blob's centroid matches the mask's within 0.14° on
+            // every fixture (`goal_blob_matches_the_analytic_goal_mask`).
+            assert!(ang_diff(got.blob.theta_deg, want).abs() < 0.5, "{}: blob vs mask centroid", f.name);
+            leaning.push(f.name);
             continue;
         }
         assert!(d.abs() <= 5.0, "{}: goal direction off by {d:.2}°", f.name);
         checked += 1;
     }
+    // The near oblique goal leans by over 10°, and so do both beside-goal frames.
+    assert!(leaning.contains(&"goal_near_oblique") && leaning.len() >= 2, "{leaning:?}");
     assert!(checked >= 6, "{checked}");
 }
 

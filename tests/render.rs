@@ -5,7 +5,7 @@
 mod common;
 
 use omni_keeper::geometry::Pose;
-use omni_keeper::labels::{ball_mask, mask_stats};
+use omni_keeper::labels::{ball_mask, goal_mask, mask_stats};
 use omni_keeper::render::{Frame, FrameSpec, Renderer, object_id};
 use omni_keeper::scene::Scene;
 
@@ -255,4 +255,200 @@ fn batch_equals_single_frames() {
         assert_eq!(one.rgb, b.rgb);
         assert_eq!(one.ids, b.ids);
     }
+}
+
+/// What a pixel-centre ray must show of the goal, decided without the
+/// renderer's (or the labels') inside/outside face logic: only from where the
+/// ray crosses the mouth rectangle and where it meets the goal box's four
+/// thin faces, the floor, the ball and the robot body (all in f64).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum GoalTruth {
+    /// Through the mouth, then a goal face before anything else: painted inside.
+    Inside,
+    /// Through the mouth, then the floor under the goal: carpet.
+    FloorInGoal,
+    /// A goal face without crossing the mouth first: an outside face.
+    Outside,
+    /// Nothing of the goal (or hidden before it): not judged here.
+    Other,
+}
+
+/// Nearest `t > 0` where `o + t d` meets the axis-aligned rectangle in the
+/// plane `coord[axis] = at` with the other two coordinates in the ranges.
+fn hit_rect(
+    o: nalgebra::Vector3<f64>,
+    d: nalgebra::Vector3<f64>,
+    axis: usize,
+    at: f64,
+    ranges: [(usize, f64, f64); 2],
+) -> Option<f64> {
+    if d[axis].abs() < 1e-12 {
+        return None;
+    }
+    let t = (at - o[axis]) / d[axis];
+    let p = o + t * d;
+    (t > 1e-9 && ranges.iter().all(|&(k, lo, hi)| p[k] >= lo && p[k] <= hi)).then_some(t)
+}
+
+fn goal_truth(scene: &Scene, pose: &Pose, ball: [f64; 2], o: nalgebra::Vector3<f64>, d: nalgebra::Vector3<f64>) -> GoalTruth {
+    use omni_keeper::geometry::{ray_cylinder, ray_sphere};
+    let (gw, gd, gh) = (scene.goal.width_mm / 2.0, scene.goal.depth_mm, scene.goal.height_mm);
+    let inf = f64::INFINITY;
+    let faces = [
+        hit_rect(o, d, 1, -gd, [(0, -gw, gw), (2, 0.0, gh)]),
+        hit_rect(o, d, 0, -gw, [(1, -gd, 0.0), (2, 0.0, gh)]),
+        hit_rect(o, d, 0, gw, [(1, -gd, 0.0), (2, 0.0, gh)]),
+        hit_rect(o, d, 2, gh, [(0, -gw, gw), (1, -gd, 0.0)]),
+    ];
+    let t_box = faces.iter().flatten().fold(inf, |a, &t| a.min(t));
+    let t_mouth = hit_rect(o, d, 1, 0.0, [(0, -gw, gw), (2, 0.0, gh)]).unwrap_or(inf);
+    let t_floor = if d.z < 0.0 { -o.z / d.z } else { inf };
+    let centre = nalgebra::Vector3::new(ball[0], ball[1], scene.ball.radius_mm);
+    let t_ball = ray_sphere(o, d, centre, scene.ball.radius_mm).unwrap_or(inf);
+    let axis = nalgebra::Vector2::new(pose.x, pose.y);
+    let t_robot = ray_cylinder(o, d, axis, scene.robot.radius_mm, scene.robot.height_mm).unwrap_or(inf);
+    let blocker = t_ball.min(t_robot);
+    if t_mouth < t_box.min(t_floor).min(blocker) {
+        if t_box < t_floor.min(blocker) {
+            GoalTruth::Inside
+        } else if t_floor < blocker {
+            GoalTruth::FloorInGoal
+        } else {
+            GoalTruth::Other
+        }
+    } else if t_box < t_floor.min(blocker).min(t_mouth) {
+        GoalTruth::Outside
+    } else {
+        GoalTruth::Other
+    }
+}
+
+/// Regression for "beside the goal, the far side wall's inside is drawn as its
+/// outside": over random poses all around the goal (in front of it and beside
+/// it, |x| > 750 mm, near and far, f = 6–20 mm), every pixel whose centre ray
+/// crosses the mouth and then meets a goal face is goal-inside (id 4), one that
+/// meets a goal face without crossing the mouth is an outside face (id 7), and
+/// one that crosses the mouth onto the floor is floor. The truth comes from
+/// `goal_truth` above, which shares no face logic with the shader or the labels.
+#[test]
+fn goal_ids_follow_the_mouth_from_every_side() {
+    use rand::{Rng, SeedableRng};
+    let Some(ctx) = common::gpu() else { return };
+    let mut scene = Scene::default().resized(320, 240).unwrap();
+    scene.camera.supersampling = 1;
+    let mut r = Renderer::new(&ctx, &scene).unwrap();
+    let mut rng = rand::rngs::StdRng::seed_from_u64(11);
+    let (half_w, rr) = (scene.half_width(), scene.robot.radius_mm);
+    let specs: Vec<FrameSpec> = (0..240)
+        .map(|k| {
+            // Half the poses beside the goal (|x| > 750 mm), half in front of it.
+            let gw = scene.goal.width_mm / 2.0;
+            let x = if k % 2 == 0 {
+                rng.random_range(gw + 10.0..half_w - rr) * if rng.random_bool(0.5) { 1.0 } else { -1.0 }
+            } else {
+                rng.random_range(-gw..gw)
+            };
+            let y = rng.random_range(rr + 10.0..if k % 4 < 2 { 900.0 } else { 3000.0 });
+            let pose = Pose::new(x, y, rng.random_range(-std::f64::consts::PI..std::f64::consts::PI));
+            let ball = loop {
+                let b = [rng.random_range(-half_w + 100.0..half_w - 100.0), rng.random_range(100.0..4000.0)];
+                if (b[0] - x).hypot(b[1] - y) > rr + scene.ball.radius_mm + 1.0 {
+                    break b;
+                }
+            };
+            FrameSpec { pose, ball, focal_mm: rng.random_range(6.0..20.0), noise_seed: 0 }
+        })
+        .collect();
+    let frames = r.render(&specs).unwrap();
+    let (w, h) = (320u32, 240u32);
+    let (mut judged, mut beside_inside, mut total_inside, mut worst) = (0usize, 0usize, 0usize, 0.0f64);
+    for (k, (spec, frame)) in specs.iter().zip(&frames).enumerate() {
+        let cam = scene.camera_at(spec.focal_mm).unwrap();
+        let o = cam.focus_world(&spec.pose);
+        let (s, c) = spec.pose.heading.sin_cos();
+        let mut truth = vec![GoalTruth::Other; (w * h) as usize];
+        for j in 0..h {
+            for i in 0..w {
+                if let Some(dm) = cam.back_project(i as f64 + 0.5, j as f64 + 0.5) {
+                    let d = nalgebra::Vector3::new(c * dm.x - s * dm.y, s * dm.x + c * dm.y, dm.z);
+                    truth[(j * w + i) as usize] = goal_truth(&scene, &spec.pose, spec.ball, o, d);
+                }
+            }
+        }
+        let inside = truth.iter().filter(|t| **t == GoalTruth::Inside).count();
+        // The analytic goal mask of the labels (f64, the same rays) agrees with
+        // the mouth test on every pixel it judges.
+        let mask = goal_mask(&scene, &cam, &spec.pose, Some(spec.ball));
+        let label_wrong = truth
+            .iter()
+            .zip(&mask)
+            .filter(|(t, m)| match t {
+                GoalTruth::Inside => !**m,
+                GoalTruth::Outside | GoalTruth::FloorInGoal => **m,
+                GoalTruth::Other => false,
+            })
+            .count();
+        assert_eq!(label_wrong, 0, "pose {k}: the analytic goal mask disagrees with the mouth test");
+        // A pixel whose centre lies within f32 rounding of an edge may go
+        // either way: a mismatch counts only where every 8-neighbour has the
+        // same truth as the pixel (an interior pixel).
+        let interior = |i: u32, j: u32| {
+            let t = truth[(j * w + i) as usize];
+            (-1i32..=1).all(|dj| {
+                (-1i32..=1).all(|di| {
+                    let (a, b) = (i as i32 + di, j as i32 + dj);
+                    a < 0 || b < 0 || a >= w as i32 || b >= h as i32 || truth[(b as u32 * w + a as u32) as usize] == t
+                })
+            })
+        };
+        let mut wrong = 0usize;
+        let mut edge_wrong = 0usize;
+        for j in 0..h {
+            for i in 0..w {
+                let t = truth[(j * w + i) as usize];
+                let id = frame.ids.get_pixel(i, j)[0];
+                let ok = match t {
+                    GoalTruth::Inside => id == object_id::GOAL,
+                    GoalTruth::Outside => id == object_id::GOAL_OUTER,
+                    GoalTruth::FloorInGoal => id == object_id::FLOOR,
+                    GoalTruth::Other => continue,
+                };
+                judged += 1;
+                if !ok {
+                    if interior(i, j) {
+                        wrong += 1;
+                    } else {
+                        edge_wrong += 1;
+                    }
+                }
+            }
+        }
+        total_inside += inside;
+        if spec.pose.x.abs() > scene.goal.width_mm / 2.0 {
+            beside_inside += inside;
+        }
+        if inside > 0 {
+            worst = worst.max(edge_wrong as f64 / inside as f64);
+        }
+        // Bound: no interior pixel may be wrong; outline pixels within f32
+        // rounding of an edge stay under 1 % of the goal's area (+ 2 px).
+        let allowed = (0.01 * inside as f64).floor() as usize + 2;
+        if wrong > 0 || edge_wrong > allowed {
+            let dir = common::output_dir();
+            frame.rgb.save(dir.join(format!("goal-ids-{k}-actual.png"))).unwrap();
+            panic!(
+                "pose {k} ({:.0}, {:.0}, {:.1} rad) f {:.1}: {wrong} interior and {edge_wrong} outline pixels \
+                 disagree with the mouth test (goal inside {inside} px, allowed {allowed} on the outline)",
+                spec.pose.x, spec.pose.y, spec.pose.heading, spec.focal_mm
+            );
+        }
+    }
+    eprintln!(
+        "{judged} goal pixels judged over {} poses; {total_inside} inside, {beside_inside} of them from beside \
+         the goal; worst outline disagreement {:.2} % of the goal's area",
+        specs.len(),
+        100.0 * worst
+    );
+    // The poses really exercise the case: plenty of inside pixels seen from beside the goal.
+    assert!(beside_inside > 20_000 && total_inside > 50_000, "{beside_inside} / {total_inside}");
 }
