@@ -793,3 +793,23 @@ fn save_png_best(path: &Path, img: &RgbImage) {
         .unwrap();
     omni_keeper::io::write_atomic(path, &bytes).unwrap();
 }
+
+/// Regression: outline refinement pulled a sliver of grey wall into the goal
+/// blob. Between the goal's shaded blue and the black mirror holder, a grey
+/// pixel (150, 150, 150) "unmixes" to a blue share of 2.2 against black; no
+/// blend of those two explains it, so it keeps the colour rule's verdict.
+#[test]
+fn refinement_leaves_a_third_colour_out_of_the_blob() {
+    const SHADED_BLUE: [u8; 3] = [14, 27, 90];
+    let mut img = RgbImage::from_pixel(24, 16, image::Rgb([0, 0, 0]));
+    for v in 3..13 {
+        for u in 3..13 {
+            img.put_pixel(u, v, image::Rgb(SHADED_BLUE));
+        }
+        // A one-pixel grey column right of the blob, black beyond.
+        img.put_pixel(13, v, image::Rgb([150, 150, 150]));
+    }
+    let f = segment(&img);
+    assert!(f.goal.blob.visible);
+    assert_eq!(f.goal.blob.area_px, 100, "the grey column joined the blob");
+}

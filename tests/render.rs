@@ -290,7 +290,13 @@ fn hit_rect(
     (t > 1e-9 && ranges.iter().all(|&(k, lo, hi)| p[k] >= lo && p[k] <= hi)).then_some(t)
 }
 
-fn goal_truth(scene: &Scene, pose: &Pose, ball: [f64; 2], o: nalgebra::Vector3<f64>, d: nalgebra::Vector3<f64>) -> GoalTruth {
+fn goal_truth(
+    scene: &Scene,
+    pose: &Pose,
+    ball: [f64; 2],
+    o: nalgebra::Vector3<f64>,
+    d: nalgebra::Vector3<f64>,
+) -> GoalTruth {
     use omni_keeper::geometry::{ray_cylinder, ray_sphere};
     let (gw, gd, gh) = (scene.goal.width_mm / 2.0, scene.goal.depth_mm, scene.goal.height_mm);
     let inf = f64::INFINITY;
@@ -451,4 +457,196 @@ fn goal_ids_follow_the_mouth_from_every_side() {
     );
     // The poses really exercise the case: plenty of inside pixels seen from beside the goal.
     assert!(beside_inside > 20_000 && total_inside > 50_000, "{beside_inside} / {total_inside}");
+}
+
+/// Where a pixel-centre ray that goes through the mouth lands: the hit point
+/// and the normal facing the viewer (inward on the goal's faces, up on the
+/// floor under it), for `GoalTruth::Inside` and `FloorInGoal` only.
+fn goal_surface(
+    scene: &Scene,
+    pose: &Pose,
+    ball: [f64; 2],
+    o: nalgebra::Vector3<f64>,
+    d: nalgebra::Vector3<f64>,
+) -> Option<(GoalTruth, nalgebra::Vector3<f64>, nalgebra::Vector3<f64>)> {
+    use nalgebra::Vector3;
+    let truth = goal_truth(scene, pose, ball, o, d);
+    let (gw, gd, gh) = (scene.goal.width_mm / 2.0, scene.goal.depth_mm, scene.goal.height_mm);
+    let faces = [
+        (hit_rect(o, d, 1, -gd, [(0, -gw, gw), (2, 0.0, gh)]), Vector3::y()),
+        (hit_rect(o, d, 0, -gw, [(1, -gd, 0.0), (2, 0.0, gh)]), Vector3::x()),
+        (hit_rect(o, d, 0, gw, [(1, -gd, 0.0), (2, 0.0, gh)]), -Vector3::x()),
+        (hit_rect(o, d, 2, gh, [(0, -gw, gw), (1, -gd, 0.0)]), -Vector3::z()),
+    ];
+    match truth {
+        GoalTruth::Inside => {
+            let (t, n) = faces.iter().filter_map(|(t, n)| t.map(|t| (t, *n))).min_by(|a, b| a.0.total_cmp(&b.0))?;
+            Some((truth, o + t * d, n))
+        }
+        GoalTruth::FloorInGoal => Some((truth, o + (-o.z / d.z) * d, Vector3::z())),
+        _ => None,
+    }
+}
+
+/// Whether the point `q` (world mm) is in the shadow of the goal's faces, the
+/// ball or the robot body: the ray towards the light `l` (unit) meets one.
+fn in_shadow(scene: &Scene, pose: &Pose, ball: [f64; 2], q: nalgebra::Vector3<f64>, l: nalgebra::Vector3<f64>) -> bool {
+    use omni_keeper::geometry::{ray_cylinder, ray_sphere};
+    let (gw, gd, gh) = (scene.goal.width_mm / 2.0, scene.goal.depth_mm, scene.goal.height_mm);
+    let goal = hit_rect(q, l, 1, -gd, [(0, -gw, gw), (2, 0.0, gh)]).is_some()
+        || hit_rect(q, l, 0, -gw, [(1, -gd, 0.0), (2, 0.0, gh)]).is_some()
+        || hit_rect(q, l, 0, gw, [(1, -gd, 0.0), (2, 0.0, gh)]).is_some()
+        || hit_rect(q, l, 2, gh, [(0, -gw, gw), (1, -gd, 0.0)]).is_some();
+    let centre = nalgebra::Vector3::new(ball[0], ball[1], scene.ball.radius_mm);
+    let by_ball = ray_sphere(q, l, centre, scene.ball.radius_mm).is_some();
+    let axis = nalgebra::Vector2::new(pose.x, pose.y);
+    let by_robot = ray_cylinder(q, l, axis, scene.robot.radius_mm, scene.robot.height_mm).is_some();
+    goal || by_ball || by_robot
+}
+
+/// The goal casts shadows (on its own inside and on the floor under it): every
+/// goal-inside and goal-floor pixel of a 1-spp frame has the colour of a
+/// plain-Rust shading of the same surface point (albedo × (ambient + diffuse ×
+/// Lambert), no direct light where the ray to the light meets the goal's
+/// faces, the ball or the robot), computed here in f64 without the shader.
+/// And the segmenter still finds the shaded blue.
+#[test]
+fn goal_shadows_match_a_plain_shading_and_the_segmenter_finds_them() {
+    use omni_keeper::perception::{PerceptionConfig, Segmenter};
+    use rand::{Rng, SeedableRng};
+    let Some(ctx) = common::gpu() else { return };
+    let mut scene = Scene::default().resized(320, 240).unwrap();
+    scene.camera.supersampling = 1;
+    assert!(scene.light.shadows, "the default scene has shadows on");
+    let mut r = Renderer::new(&ctx, &scene).unwrap();
+    let mut rng = rand::rngs::StdRng::seed_from_u64(12);
+    let gw = scene.goal.width_mm / 2.0;
+    let specs: Vec<FrameSpec> = (0..60)
+        .map(|k| {
+            let x = if k % 2 == 0 { rng.random_range(-1800.0..1800.0) } else { rng.random_range(-gw..gw) };
+            let pose = Pose::new(x, rng.random_range(250.0..1600.0), rng.random_range(-3.14..3.14));
+            // The ball well away from the robot, sometimes near the mouth (its shadow falls inside).
+            let ball = loop {
+                let b = [rng.random_range(-1200.0..1200.0), rng.random_range(120.0..2500.0)];
+                if (b[0] - pose.x).hypot(b[1] - pose.y) > 320.0 {
+                    break b;
+                }
+            };
+            FrameSpec { pose, ball, focal_mm: rng.random_range(6.0..14.0), noise_seed: 0 }
+        })
+        .collect();
+    let frames = r.render(&specs).unwrap();
+    let l = nalgebra::Vector3::from(scene.light.direction).normalize();
+    let shade_of = |albedo: [u8; 3], lit: f64| {
+        albedo.map(|a| (a as f64 * (scene.light.ambient + scene.light.diffuse * lit)).round().clamp(0.0, 255.0) as u8)
+    };
+    let mut segmenter = Segmenter::new(&PerceptionConfig::default()).unwrap();
+    let mut rule_only =
+        Segmenter::new(&PerceptionConfig { refine_edges: false, ..PerceptionConfig::default() }).unwrap();
+    let mut worst_refined: f64 = 0.0;
+    let (w, h) = (320u32, 240u32);
+    let (mut judged, mut inside_px, mut inside_shaded, mut max_dark, mut floor_shaded) = (0, 0, 0, 0u8, 0);
+    let mut shaded_frames = 0;
+    for (k, (spec, frame)) in specs.iter().zip(&frames).enumerate() {
+        let cam = scene.camera_at(spec.focal_mm).unwrap();
+        let o = cam.focus_world(&spec.pose);
+        let (s, c) = spec.pose.heading.sin_cos();
+        let mut frame_inside = 0;
+        let mut frame_shaded = 0;
+        for j in 0..h {
+            for i in 0..w {
+                let Some(dm) = cam.back_project(i as f64 + 0.5, j as f64 + 0.5) else { continue };
+                let d = nalgebra::Vector3::new(c * dm.x - s * dm.y, s * dm.x + c * dm.y, dm.z);
+                let Some((truth, p, n)) = goal_surface(&scene, &spec.pose, spec.ball, o, d) else { continue };
+                let lambert = n.dot(&l).max(0.0);
+                let q = p + 1e-6 * n;
+                let shadow = in_shadow(&scene, &spec.pose, spec.ball, q, l);
+                // Points within 2 mm of a shadow's edge (or a face's) may go
+                // either way in f32: judged only where the neighbourhood agrees.
+                let (t1, t2) = if n.z.abs() > 0.5 {
+                    (nalgebra::Vector3::x(), nalgebra::Vector3::y())
+                } else {
+                    (nalgebra::Vector3::z(), n.cross(&nalgebra::Vector3::z()))
+                };
+                let steady = [t1, -t1, t2, -t2]
+                    .iter()
+                    .all(|t| in_shadow(&scene, &spec.pose, spec.ball, q + 2.0 * t, l) == shadow);
+                let neighbours_same = [(-1i32, 0i32), (1, 0), (0, -1), (0, 1)].iter().all(|(di, dj)| {
+                    let (a, b) = (i as i32 + di, j as i32 + dj);
+                    if a < 0 || b < 0 || a >= w as i32 || b >= h as i32 {
+                        return true;
+                    }
+                    cam.back_project(a as f64 + 0.5, b as f64 + 0.5).is_some_and(|dm| {
+                        let d = nalgebra::Vector3::new(c * dm.x - s * dm.y, s * dm.x + c * dm.y, dm.z);
+                        goal_surface(&scene, &spec.pose, spec.ball, o, d)
+                            .is_some_and(|(t, _, nn)| t == truth && nn == n)
+                    })
+                });
+                let (albedo, is_inside) = match truth {
+                    GoalTruth::Inside => (scene.goal.color, true),
+                    _ => (scene.field.carpet_color, false),
+                };
+                let lit_shade = shade_of(albedo, lambert);
+                if is_inside {
+                    frame_inside += 1;
+                }
+                if shadow && lambert > 0.0 {
+                    if is_inside {
+                        frame_shaded += 1;
+                        max_dark = max_dark.max(lit_shade[2] - shade_of(albedo, 0.0)[2]);
+                    } else {
+                        floor_shaded += 1;
+                    }
+                }
+                if !(steady && neighbours_same) {
+                    continue;
+                }
+                let want = shade_of(albedo, if shadow { 0.0 } else { lambert });
+                let got = frame.rgb.get_pixel(i, j).0;
+                judged += 1;
+                // Bound: f32 shading against f64 rounds to the same 8-bit level
+                // or one off.
+                assert!(
+                    got.iter().zip(want).all(|(g, w)| g.abs_diff(w) <= 1),
+                    "pose {k} pixel ({i}, {j}) {truth:?}: rendered {got:?}, plain shading {want:?} \
+                     (shadow {shadow}, Lambert {lambert:.3})"
+                );
+            }
+        }
+        inside_px += frame_inside;
+        inside_shaded += frame_shaded;
+        // The segmenter keeps the shaded blue: its goal blob holds (nearly)
+        // every goal-inside pixel of the frame.
+        if frame_inside >= 200 && frame_shaded * 5 >= frame_inside {
+            shaded_frames += 1;
+            let ids = frame.ids.pixels().filter(|p| p[0] == object_id::GOAL).count() as f64;
+            let rule = rule_only.segment((&frame.rgb).into(), None).unwrap().goal.blob.area_px as f64;
+            let refined = segmenter.segment((&frame.rgb).into(), None).unwrap().goal.blob.area_px as f64;
+            // Bound: at 1 spp every goal pixel is pure albedo × shade, which
+            // the colour rule accepts lit or shaded; only where the ball or
+            // the robot cuts the region in two does the largest component
+            // lose a piece, so 97 % of the id count, and never more than it.
+            assert!(
+                rule >= 0.97 * ids && rule <= ids,
+                "pose {k}: goal blob {rule} px (colour rule) vs {ids} goal-inside pixels ({frame_shaded} shaded)"
+            );
+            worst_refined = worst_refined.max((refined / ids - 1.0).abs());
+            // Bound: outline refinement re-decides outline pixels by
+            // unmixing them between the blob's colour and its background's;
+            // at 1 spp there is no blend, and only where lit and shaded blue
+            // meet the outline does it move a pixel (measured ≤ 1 %).
+            assert!(
+                (refined / ids - 1.0).abs() <= 0.02,
+                "pose {k}: goal blob {refined} px (refined) vs {ids} goal-inside pixels ({frame_shaded} shaded)"
+            );
+        }
+    }
+    eprintln!(
+        "{judged} goal/floor pixels held to the plain shading; goal inside: {inside_px} px, {:.0} % of them in \
+         shadow (up to {max_dark} levels darker in blue); {floor_shaded} shaded floor pixels under the goal; \
+         {shaded_frames} frames segmented, refined goal area within {:.2} % of the id count",
+        100.0 * inside_shaded as f64 / inside_px.max(1) as f64,
+        100.0 * worst_refined
+    );
+    assert!(judged > 50_000 && inside_shaded > 5_000 && floor_shaded > 1_000 && shaded_frames >= 10);
 }

@@ -50,6 +50,14 @@ const TIE: f32 = 0.01;
 /// pair: about 1.5 σ of the noisiest sensor the fixtures use (σ = 10).
 const RESIDUAL_SCALE: f32 = 15.0;
 
+/// Largest misfit (8-bit levels, Euclidean over the three channels) of the
+/// best (blob, background) blend for a pixel to count as that blend: a true
+/// blend under σ = 10 sensor noise misses by about 17 levels; a pixel that
+/// no blend explains (a third surface within reach, such as a sliver of
+/// grey wall between the goal's shaded blue and the black mirror holder)
+/// keeps the colour rule's verdict instead of being unmixed.
+const MAX_MISFIT: f32 = 4.0 * RESIDUAL_SCALE;
+
 /// A pixel rectangle `[x0, x1) × [y0, y1)` of the image (px).
 #[derive(Debug, Clone, Copy)]
 pub(super) struct Window {
@@ -205,8 +213,9 @@ impl EdgeRefiner {
                                         (f.unwrap_or(cf), b.unwrap_or(cb))
                                     }
                                 };
-                                unmix_with(c, f, b).map(|(alpha, _)| alpha)
+                                unmix_with(c, f, b)
                             });
+                            let alpha = alpha.filter(|(_, res2)| *res2 <= MAX_MISFIT * MAX_MISFIT).map(|(a, _)| a);
                             alpha.map_or(if class == RIM { 1.0 } else { 0.0 }, |a| a.clamp(0.0, 1.0))
                         }
                     }
@@ -264,8 +273,9 @@ fn unmix_with(c: [f32; 3], f: [f32; 3], b: [f32; 3]) -> Option<(f32, f32)> {
 /// blend of the two. So where two backgrounds meet (carpet and a white
 /// line) the one actually behind the pixel wins, where the blob's shading
 /// changes (lit top, shaded rim) the nearby shade wins, and among alike
-/// pairs the sensor noise averages out. `None` without a usable pair.
-fn unmix(img: &ImageView<'_>, classes: &[u8], win: Window, x: usize, y: usize, c: [f32; 3]) -> Option<f32> {
+/// pairs the sensor noise averages out. With it, the smallest squared misfit
+/// of any pair (8-bit levels²). `None` without a usable pair.
+fn unmix(img: &ImageView<'_>, classes: &[u8], win: Window, x: usize, y: usize, c: [f32; 3]) -> Option<(f32, f32)> {
     const N: usize = ((2 * REACH + 1) * (2 * REACH + 1)) as usize;
     let (w, h) = (win.width() as i64, win.height() as i64);
     let (x, y) = (x as i64, y as i64);
@@ -285,17 +295,18 @@ fn unmix(img: &ImageView<'_>, classes: &[u8], win: Window, x: usize, y: usize, c
             }
         }
     }
-    let (mut sum, mut weight) = (0.0f32, 0.0f32);
+    let (mut sum, mut weight, mut best) = (0.0f32, 0.0f32, f32::INFINITY);
     for f in &fg[..nf] {
         for b in &bg[..nb] {
             if let Some((alpha, res2)) = unmix_with(c, *f, *b) {
                 let wt = weight_of(res2);
                 sum += wt * alpha;
                 weight += wt;
+                best = best.min(res2);
             }
         }
     }
-    (weight > 0.0).then(|| sum / weight)
+    (weight > 0.0).then(|| (sum / weight, best))
 }
 
 /// Mean colour of the window pixels of `class` within [`REACH`] of `(x, y)`.
