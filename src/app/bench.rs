@@ -203,6 +203,35 @@ pub fn bench(ctx: &GpuContext, args: &BenchArgs) -> Result<Vec<Figure>, AppError
         report(format!("render + GPU features 160x120, B = {b} (frames/s)"), fps, "fps");
         render_alone.push((b, fps));
     }
+    // What shadows (ball, robot and the goal's faces) cost the training
+    // loop: B = 256 with them on (the default) and off, timed in alternation
+    // so that load changes cancel in the ratio.
+    {
+        let mut unshaded = small.clone();
+        unshaded.light.shadows = !small.light.shadows;
+        let mut other = Renderer::new(ctx, &unshaded)?;
+        let batch = frames(&small, 256);
+        let per_run = (8 * work).max(2);
+        let mut time = |r: &mut Renderer| -> Result<f64, AppError> {
+            let t = Instant::now();
+            for _ in 0..per_run {
+                r.render_moments(&batch)?;
+            }
+            Ok((per_run * 256) as f64 / t.elapsed().as_secs_f64())
+        };
+        time(&mut other)?;
+        let (mut with, mut without, mut ratios) = (vec![], vec![], vec![]);
+        for _ in 0..reps.max(1) {
+            let (a, b) = (time(&mut r)?, time(&mut other)?);
+            let (on, off) = if small.light.shadows { (a, b) } else { (b, a) };
+            with.push(on);
+            without.push(off);
+            ratios.push(on / off);
+        }
+        report("render + GPU features 160x120, B = 256, shadows on (frames/s)".into(), median(with), "fps");
+        report("  the same, shadows off (frames/s)".into(), median(without), "fps");
+        report("  shadows on ÷ off (median of paired runs)".into(), median(ratios), "ratio");
+    }
     let pose = Pose::new(0.0, 900.0, 1.0);
     let (_, fps_256) = render_alone.iter().copied().find(|(b, _)| *b == 256).unwrap_or(render_alone[0]);
     report("  pixels/s at B = 256 (1 sample per pixel)".into(), fps_256 * 160.0 * 120.0 / 1e6, "M px/s");
