@@ -212,7 +212,7 @@ pub fn bench(ctx: &GpuContext, args: &BenchArgs) -> Result<Vec<Figure>, AppError
         let mut other = Renderer::new(ctx, &unshaded)?;
         let batch = frames(&small, 256);
         let per_run = (8 * work).max(2);
-        let mut time = |r: &mut Renderer| -> Result<f64, AppError> {
+        let time = |r: &mut Renderer| -> Result<f64, AppError> {
             let t = Instant::now();
             for _ in 0..per_run {
                 r.render_moments(&batch)?;
