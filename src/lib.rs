@@ -14,6 +14,7 @@ pub mod env;
 pub mod geometry;
 pub mod goal_fit;
 pub mod gpu;
+pub mod intercept;
 pub mod io;
 pub mod labels;
 pub mod learn;
