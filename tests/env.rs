@@ -92,7 +92,7 @@ fn gpu_features_agree_with_the_cpu_segmenter() {
     assert!(share >= 0.99, "same quantized state on only {share:.3} of frames");
     // Refinement moves the goal's nearest radius or the ball's centroid by a
     // few hundredths of a pixel, which crosses a state threshold now and
-    // then: measured 0.988.
+    // then: measured 0.996.
     assert!(share_refined >= 0.97, "same quantized state as the refined segmenter on only {share_refined:.3}");
 }
 
