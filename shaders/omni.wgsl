@@ -214,27 +214,37 @@ fn floor_albedo(x: f32, y: f32) -> vec4<f32> {
     return vec4<f32>(select(a, P.line.xyz, on_line), select(0.0, 1.0, on_line));
 }
 
-// Whether the shadow ray q + s l (s > 0, l towards the light) meets one of
-// the goal's four faces (back wall, side walls, roof: thin rectangles).
-fn goal_shadow(q: vec3<f32>) -> bool {
-    let l = P.light_dir.xyz;
-    let il = K.inv_light;
+// Ray parameters at which `o + t d` (with `inv` = 1 / d per axis) meets the
+// goal's four faces, thin rectangles: x the back wall (y = −depth), y the left
+// side wall (x = −w/2), z the right one (x = +w/2), w the roof (z = height);
+// BIG where the ray misses a face or meets it behind its origin.
+fn goal_faces(o: vec3<f32>, d: vec3<f32>, inv: vec3<f32>) -> vec4<f32> {
     let gw = P.goal_hw;
     let gd = P.goal_d;
     let gh = P.goal_h;
-    let sb = (-gd - q.y) * il.y;
-    let pb = q.xz + sb * l.xz;
-    let back = sb > 0.0 && sb < BIG && abs(pb.x) <= gw && pb.y >= 0.0 && pb.y <= gh;
-    let sl = (-gw - q.x) * il.x;
-    let pl = q.yz + sl * l.yz;
-    let left = sl > 0.0 && sl < BIG && pl.x >= -gd && pl.x <= 0.0 && pl.y >= 0.0 && pl.y <= gh;
-    let sr = (gw - q.x) * il.x;
-    let pr = q.yz + sr * l.yz;
-    let right = sr > 0.0 && sr < BIG && pr.x >= -gd && pr.x <= 0.0 && pr.y >= 0.0 && pr.y <= gh;
-    let sf = (gh - q.z) * il.z;
-    let pf = q.xy + sf * l.xy;
-    let roof = sf > 0.0 && sf < BIG && abs(pf.x) <= gw && pf.y >= -gd && pf.y <= 0.0;
-    return back || left || right || roof;
+    let tb = (-gd - o.y) * inv.y;
+    let pb = o.xz + tb * d.xz;
+    let tl = (-gw - o.x) * inv.x;
+    let pl = o.yz + tl * d.yz;
+    let tr = (gw - o.x) * inv.x;
+    let pr = o.yz + tr * d.yz;
+    let tf = (gh - o.z) * inv.z;
+    let pf = o.xy + tf * d.xy;
+    // Side walls span y ∈ [−depth, 0], z ∈ [0, height].
+    let side_lo = vec2<f32>(-gd, 0.0);
+    let side_hi = vec2<f32>(0.0, gh);
+    return vec4<f32>(
+        select(BIG, tb, tb > 0.0 && abs(pb.x) <= gw && pb.y >= 0.0 && pb.y <= gh),
+        select(BIG, tl, tl > 0.0 && all(pl >= side_lo) && all(pl <= side_hi)),
+        select(BIG, tr, tr > 0.0 && all(pr >= side_lo) && all(pr <= side_hi)),
+        select(BIG, tf, tf > 0.0 && abs(pf.x) <= gw && pf.y >= -gd && pf.y <= 0.0),
+    );
+}
+
+// Whether the shadow ray q + s l (s > 0, l towards the light) meets one of
+// the goal's four faces.
+fn goal_shadow(q: vec3<f32>) -> bool {
+    return any(goal_faces(q, P.light_dir.xyz, K.inv_light) < vec4<f32>(BIG));
 }
 
 // Nearest hit along o + t d (d unit) and its shaded colour. Rays start on the
@@ -263,39 +273,30 @@ fn trace_scene(o: vec3<f32>, d: vec3<f32>, v: View) -> Sample {
     t = select(t, tb, hit_b);
     id = select(id, ID_BALL, hit_b);
     // Goal: back wall, two side walls, roof; the inside faces are painted.
-    let gw = P.goal_hw;
-    let gd = P.goal_d;
-    let gh = P.goal_h;
-    let tback = (-gd - o.y) * inv.y;
-    let pb = o.xz + tback * d.xz;
-    let hit_back = tback > 0.0 && tback < t && abs(pb.x) <= gw && pb.y >= 0.0 && pb.y <= gh;
-    let in_back = o.y > -gd;
-    t = select(t, tback, hit_back);
+    // Each face shows its inside (normal towards the goal's interior) to a
+    // viewer on the interior side of its own plane: the back wall when
+    // o.y > −depth, the left wall (x = −w/2) when o.x > −w/2, the right one
+    // when o.x < w/2, the roof when o.z < height. From beside the goal the far
+    // side wall's inside is seen through the mouth.
+    let g = goal_faces(o, d, inv);
+    let hit_back = g.x < t;
+    let in_back = o.y > -P.goal_d;
+    t = select(t, g.x, hit_back);
     id = select(id, select(ID_GOAL_OUTER, ID_GOAL, in_back), hit_back);
     n = select(n, vec3<f32>(0.0, select(-1.0, 1.0, in_back), 0.0), hit_back);
-    // Each side wall shows its inside (painted, normal towards the mouth's
-    // axis) to a viewer on the axis side of its own plane: the left wall
-    // (x = −gw) when o.x > −gw, the right one (x = +gw) when o.x < gw. From
-    // beside the goal the far wall's inside is seen through the mouth.
-    let in_l = o.x > -gw;
-    let tl = (-gw - o.x) * inv.x;
-    let pl = o.yz + tl * d.yz;
-    let hit_l = tl > 0.0 && tl < t && pl.x >= -gd && pl.x <= 0.0 && pl.y >= 0.0 && pl.y <= gh;
-    t = select(t, tl, hit_l);
-    id = select(id, select(ID_GOAL_OUTER, ID_GOAL, in_l), hit_l);
-    n = select(n, vec3<f32>(select(-1.0, 1.0, in_l), 0.0, 0.0), hit_l);
-    let in_r = o.x < gw;
-    let tx = (gw - o.x) * inv.x;
-    let px = o.yz + tx * d.yz;
-    let hit_x = tx > 0.0 && tx < t && px.x >= -gd && px.x <= 0.0 && px.y >= 0.0 && px.y <= gh;
-    t = select(t, tx, hit_x);
-    id = select(id, select(ID_GOAL_OUTER, ID_GOAL, in_r), hit_x);
-    n = select(n, vec3<f32>(select(1.0, -1.0, in_r), 0.0, 0.0), hit_x);
-    let troof = (gh - o.z) * inv.z;
-    let pf = o.xy + troof * d.xy;
-    let hit_roof = troof > 0.0 && troof < t && abs(pf.x) <= gw && pf.y >= -gd && pf.y <= 0.0;
-    let in_roof = o.z < gh;
-    t = select(t, troof, hit_roof);
+    let hit_lw = g.y < t;
+    let in_l = o.x > -P.goal_hw;
+    t = select(t, g.y, hit_lw);
+    id = select(id, select(ID_GOAL_OUTER, ID_GOAL, in_l), hit_lw);
+    n = select(n, vec3<f32>(select(-1.0, 1.0, in_l), 0.0, 0.0), hit_lw);
+    let hit_rw = g.z < t;
+    let in_r = o.x < P.goal_hw;
+    t = select(t, g.z, hit_rw);
+    id = select(id, select(ID_GOAL_OUTER, ID_GOAL, in_r), hit_rw);
+    n = select(n, vec3<f32>(select(1.0, -1.0, in_r), 0.0, 0.0), hit_rw);
+    let hit_roof = g.w < t;
+    let in_roof = o.z < P.goal_h;
+    t = select(t, g.w, hit_roof);
     id = select(id, select(ID_GOAL_OUTER, ID_GOAL, in_roof), hit_roof);
     n = select(n, vec3<f32>(0.0, 0.0, select(1.0, -1.0, in_roof)), hit_roof);
 

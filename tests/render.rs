@@ -257,6 +257,15 @@ fn batch_equals_single_frames() {
     }
 }
 
+/// The world-frame direction (unit) of pixel `(i, j)`'s centre ray from the
+/// mirror focus: the inverse of eq. 1, rotated by the heading; `None` outside
+/// the rim.
+fn pixel_ray(cam: &omni_keeper::geometry::OmniCamera, pose: &Pose, i: i64, j: i64) -> Option<nalgebra::Vector3<f64>> {
+    let (s, c) = pose.heading.sin_cos();
+    let dm = cam.back_project(i as f64 + 0.5, j as f64 + 0.5)?;
+    Some(nalgebra::Vector3::new(c * dm.x - s * dm.y, s * dm.x + c * dm.y, dm.z))
+}
+
 /// What a pixel-centre ray must show of the goal, decided without the
 /// renderer's (or the labels') inside/outside face logic: only from where the
 /// ray crosses the mouth rectangle and where it meets the goal box's four
@@ -371,12 +380,10 @@ fn goal_ids_follow_the_mouth_from_every_side() {
     for (k, (spec, frame)) in specs.iter().zip(&frames).enumerate() {
         let cam = scene.camera_at(spec.focal_mm).unwrap();
         let o = cam.focus_world(&spec.pose);
-        let (s, c) = spec.pose.heading.sin_cos();
         let mut truth = vec![GoalTruth::Other; (w * h) as usize];
         for j in 0..h {
             for i in 0..w {
-                if let Some(dm) = cam.back_project(i as f64 + 0.5, j as f64 + 0.5) {
-                    let d = nalgebra::Vector3::new(c * dm.x - s * dm.y, s * dm.x + c * dm.y, dm.z);
+                if let Some(d) = pixel_ray(&cam, &spec.pose, i as i64, j as i64) {
                     truth[(j * w + i) as usize] = goal_truth(&scene, &spec.pose, spec.ball, o, d);
                 }
             }
@@ -550,13 +557,11 @@ fn goal_shadows_match_a_plain_shading_and_the_segmenter_finds_them() {
     for (k, (spec, frame)) in specs.iter().zip(&frames).enumerate() {
         let cam = scene.camera_at(spec.focal_mm).unwrap();
         let o = cam.focus_world(&spec.pose);
-        let (s, c) = spec.pose.heading.sin_cos();
         let mut frame_inside = 0;
         let mut frame_shaded = 0;
         for j in 0..h {
             for i in 0..w {
-                let Some(dm) = cam.back_project(i as f64 + 0.5, j as f64 + 0.5) else { continue };
-                let d = nalgebra::Vector3::new(c * dm.x - s * dm.y, s * dm.x + c * dm.y, dm.z);
+                let Some(d) = pixel_ray(&cam, &spec.pose, i as i64, j as i64) else { continue };
                 let Some((truth, p, n)) = goal_surface(&scene, &spec.pose, spec.ball, o, d) else { continue };
                 let lambert = n.dot(&l).max(0.0);
                 let q = p + 1e-6 * n;
@@ -576,8 +581,7 @@ fn goal_shadows_match_a_plain_shading_and_the_segmenter_finds_them() {
                     if a < 0 || b < 0 || a >= w as i32 || b >= h as i32 {
                         return true;
                     }
-                    cam.back_project(a as f64 + 0.5, b as f64 + 0.5).is_some_and(|dm| {
-                        let d = nalgebra::Vector3::new(c * dm.x - s * dm.y, s * dm.x + c * dm.y, dm.z);
+                    pixel_ray(&cam, &spec.pose, a as i64, b as i64).is_some_and(|d| {
                         goal_surface(&scene, &spec.pose, spec.ball, o, d)
                             .is_some_and(|(t, _, nn)| t == truth && nn == n)
                     })
