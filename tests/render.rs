@@ -531,7 +531,11 @@ fn goal_shadows_match_a_plain_shading_and_the_segmenter_finds_them() {
     let specs: Vec<FrameSpec> = (0..60)
         .map(|k| {
             let x = if k % 2 == 0 { rng.random_range(-1800.0..1800.0) } else { rng.random_range(-gw..gw) };
-            let pose = Pose::new(x, rng.random_range(250.0..1600.0), rng.random_range(-3.14..3.14));
+            let pose = Pose::new(
+                x,
+                rng.random_range(250.0..1600.0),
+                rng.random_range(-std::f64::consts::PI..std::f64::consts::PI),
+            );
             // The ball well away from the robot, sometimes near the mouth (its shadow falls inside).
             let ball = loop {
                 let b = [rng.random_range(-1200.0..1200.0), rng.random_range(120.0..2500.0)];
