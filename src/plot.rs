@@ -209,6 +209,18 @@ fn finite_runs(points: &[(f64, f64)]) -> Vec<Vec<(f64, f64)>> {
     runs
 }
 
+/// An axis tick's text: whole numbers without a decimal point (trial counts
+/// print as "2000", not "2000.0"), others with at most three decimals and no
+/// trailing zeros.
+fn tick_label(x: &f64) -> String {
+    if (x - x.round()).abs() <= 1e-9 * x.abs().max(1.0) {
+        format!("{}", x.round() as i64)
+    } else {
+        let s = format!("{x:.3}");
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    }
+}
+
 fn draw(title: &str, x_label: &str, panels: &[Panel], size: (u32, u32), text: bool) -> Result<RgbImage, PlotError> {
     let no_data = || PlotError::NoData { title: title.to_string() };
     if panels.is_empty() {
@@ -237,7 +249,7 @@ fn draw(title: &str, x_label: &str, panels: &[Panel], size: (u32, u32), text: bo
                 let mut mesh = chart.configure_mesh();
                 mesh.light_line_style(TRANSPARENT).bold_line_style(RGBColor(225, 225, 225));
                 if text {
-                    mesh.y_desc(panel.y_label.as_str()).label_style(("sans-serif", 14));
+                    mesh.y_desc(panel.y_label.as_str()).label_style(("sans-serif", 14)).x_label_formatter(&tick_label);
                     if k == last {
                         mesh.x_desc(x_label);
                     }
@@ -292,6 +304,17 @@ fn draw(title: &str, x_label: &str, panels: &[Panel], size: (u32, u32), text: bo
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn tick_labels_are_whole_numbers_where_they_can_be() {
+        assert_eq!(tick_label(&2000.0), "2000");
+        assert_eq!(tick_label(&0.0), "0");
+        assert_eq!(tick_label(&-250.0), "-250");
+        assert_eq!(tick_label(&0.5), "0.5");
+        assert_eq!(tick_label(&1.25), "1.25");
+        assert_eq!(tick_label(&(0.1 + 0.2)), "0.3");
+    }
+
     use super::*;
 
     fn sine(n: usize, phase: f64) -> Vec<(f64, f64)> {
