@@ -3,6 +3,7 @@
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
 
 /// Writing an output file failed.
 #[derive(Debug, thiserror::Error)]
@@ -15,26 +16,36 @@ pub enum IoError {
     #[error("cannot encode {path}: {source}")]
     Encode { path: String, source: image::ImageError },
     /// The file exists and overwriting was not asked for.
-    #[error("{path} exists; pass --force to overwrite it")]
+    #[error("output file {path} already exists (use --force to overwrite it)")]
     Exists { path: String },
 }
 
-fn tmp_path(path: &Path) -> PathBuf {
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    path.with_file_name(format!(".{name}.tmp{}", std::process::id()))
+/// A fresh temporary sibling of `path`: the process id and a per-process
+/// counter keep two writers (threads or processes) of one file apart.
+fn tmp_path(path: &Path) -> Result<PathBuf, IoError> {
+    static COUNTER: AtomicU64 = AtomicU64::new(0);
+    let name = path.file_name().ok_or_else(|| {
+        write_err(path)(std::io::Error::new(std::io::ErrorKind::InvalidInput, "the output path names no file"))
+    })?;
+    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+    Ok(path.with_file_name(format!(".{}.{}-{n}.tmp", name.to_string_lossy(), std::process::id())))
 }
 
 fn write_err(path: &Path) -> impl FnOnce(std::io::Error) -> IoError + '_ {
     move |source| IoError::Write { path: path.display().to_string(), source }
 }
 
-/// Writes `bytes` to `path` atomically (temp file in the same folder, fsync, rename).
+/// Writes `bytes` to `path` atomically: a fresh temporary file in the same
+/// folder, synced, then renamed over `path`, so a reader sees the old file or
+/// the whole new one. The temporary file is removed if any step fails. This
+/// is the crate's one atomic writer.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), IoError> {
-    let tmp = tmp_path(path);
+    let tmp = tmp_path(path)?;
     let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
+        let mut f = std::fs::OpenOptions::new().write(true).create_new(true).open(&tmp)?;
         f.write_all(bytes)?;
         f.sync_all()?;
+        drop(f);
         std::fs::rename(&tmp, path)
     })();
     if result.is_err() {
@@ -43,9 +54,10 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), IoError> {
     result.map_err(write_err(path))
 }
 
-/// Refuses to replace an existing file unless `force`.
+/// Refuses to replace an existing file unless `force`. A symbolic link
+/// counts as existing even when it dangles, so it is never written through.
 pub fn check_overwrite(path: &Path, force: bool) -> Result<(), IoError> {
-    if !force && path.exists() {
+    if !force && path.symlink_metadata().is_ok() {
         return Err(IoError::Exists { path: path.display().to_string() });
     }
     Ok(())

@@ -1,0 +1,137 @@
+//! The unified (Mei) model: exact for the hyperbolic mirror.
+
+use nalgebra::Vector3;
+
+use super::spec_to_file_px;
+use crate::geometry::OmniCamera;
+
+/// The unified (Mei) camera model in OpenCV `cv::omnidir` / Kalibr `omni`
+/// form, pixel centres at integers.
+///
+/// Projection of a camera-frame point `X` (see [`mirror_to_camera`]):
+/// `Xs = X/|X|`; `x = xs/(zs + ξ)`, `y = ys/(zs + ξ)`; radial-tangential
+/// distortion `(k1, k2, p1, p2)`; `u = fx·x + skew·y + cx`, `v = fy·y + cy`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MeiModel {
+    /// Mirror parameter ξ (unitless); `2bc/(b² + c²)` for the hyperbolic mirror.
+    pub xi: f64,
+    /// Generalised focal length along `u` (px): `f·a²/((b² + c²)·pitch)`.
+    pub fx: f64,
+    /// Generalised focal length along `v` (px); equals `fx` (square pixels).
+    pub fy: f64,
+    /// Principal point column (px, integer-centre convention): `W/2 − 0.5`.
+    pub cx: f64,
+    /// Principal point row (px, integer-centre convention): `H/2 − 0.5`.
+    pub cy: f64,
+    /// Skew `K[0][1]` (px); 0.
+    pub skew: f64,
+    /// Radial distortion (unitless); 0: the model is exact.
+    pub k1: f64,
+    /// Radial distortion (unitless); 0.
+    pub k2: f64,
+    /// Tangential distortion (unitless); 0.
+    pub p1: f64,
+    /// Tangential distortion (unitless); 0.
+    pub p2: f64,
+    /// Image width (px).
+    pub width: u32,
+    /// Image height (px).
+    pub height: u32,
+}
+
+impl MeiModel {
+    /// The exact unified model of `cam` (derivation in the module docs).
+    pub fn from_camera(cam: &OmniCamera) -> Self {
+        let m = &cam.mirror;
+        let (b, c) = (m.b(), m.c());
+        let b2c2 = m.b2 + c * c;
+        let gamma = cam.focal * m.a2 / (b2c2 * cam.sensor.pitch);
+        let (cu, cv) = cam.sensor.centre();
+        let (cx, cy) = spec_to_file_px(cu, cv);
+        Self {
+            xi: 2.0 * b * c / b2c2,
+            fx: gamma,
+            fy: gamma,
+            cx,
+            cy,
+            skew: 0.0,
+            k1: 0.0,
+            k2: 0.0,
+            p1: 0.0,
+            p2: 0.0,
+            width: cam.sensor.width,
+            height: cam.sensor.height,
+        }
+    }
+
+    /// The 3×3 camera matrix `K` (px), row-major: `[fx, skew, cx; 0, fy, cy; 0, 0, 1]`.
+    pub fn camera_matrix(&self) -> [[f64; 3]; 3] {
+        [[self.fx, self.skew, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]]
+    }
+
+    /// Distortion coefficients in OpenCV `omnidir` order `[k1, k2, p1, p2]`.
+    pub fn distortion(&self) -> [f64; 4] {
+        [self.k1, self.k2, self.p1, self.p2]
+    }
+
+    /// Projects a camera-frame point (any unit; only its direction counts) to
+    /// integer-centre pixel coordinates `(u, v)` (px), as `cv::omnidir::projectPoints`
+    /// does. `None` at the origin or where the model has no image: `zs ≤ −min(ξ, 1/ξ)`
+    /// (Kalibr's validity test; for ξ ≤ 1 it is `zs + ξ ≤ 0`).
+    pub fn project(&self, p: Vector3<f64>) -> Option<(f64, f64)> {
+        let n = p.norm();
+        if !n.is_finite() || n <= 0.0 {
+            return None;
+        }
+        let s = p / n;
+        let fov = if self.xi <= 1.0 { self.xi } else { 1.0 / self.xi };
+        if s.z <= -fov {
+            return None;
+        }
+        let den = s.z + self.xi;
+        let (x, y) = (s.x / den, s.y / den);
+        let (xd, yd) = self.distort(x, y);
+        Some((self.fx * xd + self.skew * yd + self.cx, self.fy * yd + self.cy))
+    }
+
+    /// Inverse of [`MeiModel::project`]: the unit camera-frame direction of
+    /// integer-centre pixel `(u, v)` (px), as `cv::omnidir::undistortPoints` lifts
+    /// it to the sphere (distortion removed by the same 20 fixed-point steps).
+    /// `None` where the pixel has no preimage (possible only for ξ > 1).
+    pub fn unproject(&self, u: f64, v: f64) -> Option<Vector3<f64>> {
+        let yp = (v - self.cy) / self.fy;
+        let xp = (u - self.cx - self.skew * yp) / self.fx;
+        let (mut x, mut y) = (xp, yp);
+        if self.distortion().iter().any(|&k| k != 0.0) {
+            for _ in 0..20 {
+                let r2 = x * x + y * y;
+                let radial = 1.0 + self.k1 * r2 + self.k2 * r2 * r2;
+                let nx = (xp - 2.0 * self.p1 * x * y - self.p2 * (r2 + 2.0 * x * x)) / radial;
+                let ny = (yp - 2.0 * self.p2 * x * y - self.p1 * (r2 + 2.0 * y * y)) / radial;
+                x = nx;
+                y = ny;
+            }
+        }
+        // Unit sphere point on the ray from (0, 0, −ξ) through (x, y, 1):
+        // Xs = λ(x, y, 1) − (0, 0, ξ), λ = (ξ + √(1 + (1 − ξ²) r²)) / (1 + r²).
+        let r2 = x * x + y * y;
+        let disc = 1.0 + (1.0 - self.xi * self.xi) * r2;
+        if disc.is_nan() || disc < 0.0 {
+            return None;
+        }
+        let lambda = (self.xi + disc.sqrt()) / (1.0 + r2);
+        let s = Vector3::new(lambda * x, lambda * y, lambda - self.xi);
+        let n = s.norm();
+        (n.is_finite() && n > 0.0).then(|| s / n)
+    }
+
+    /// OpenCV's radial-tangential distortion of normalised coordinates.
+    fn distort(&self, x: f64, y: f64) -> (f64, f64) {
+        let r2 = x * x + y * y;
+        let radial = 1.0 + self.k1 * r2 + self.k2 * r2 * r2;
+        (
+            x * radial + 2.0 * self.p1 * x * y + self.p2 * (r2 + 2.0 * x * x),
+            y * radial + self.p1 * (r2 + 2.0 * y * y) + 2.0 * self.p2 * x * y,
+        )
+    }
+}
