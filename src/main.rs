@@ -188,7 +188,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             println!(
                 "seed {}: {} after {} frames ({:.2} s); wrote {} files in {} ({} frame PNGs, {} with {} frames, {}) on {}",
                 args.seed,
-                app::replay::outcome_name(out.outcome),
+                out.outcome.name(),
                 out.rows.len(),
                 out.duration_s,
                 out.files,

@@ -109,6 +109,18 @@ impl Outcome {
     pub fn is_terminal(self) -> bool {
         self != Outcome::Running
     }
+
+    /// `running`, `blocked`, `goal`, `out` or `timeout`, as in the CSV files
+    /// and the serialised form.
+    pub fn name(self) -> &'static str {
+        match self {
+            Outcome::Running => "running",
+            Outcome::Blocked => "blocked",
+            Outcome::Goal => "goal",
+            Outcome::Out => "out",
+            Outcome::Timeout => "timeout",
+        }
+    }
 }
 
 /// Command of one wheel.
@@ -132,6 +144,15 @@ impl Wheel {
             Wheel::Forward => 1.0,
             Wheel::Stop => 0.0,
             Wheel::Backward => -1.0,
+        }
+    }
+
+    /// `fwd`, `stop` or `back`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Wheel::Forward => "fwd",
+            Wheel::Stop => "stop",
+            Wheel::Backward => "back",
         }
     }
 
@@ -177,6 +198,15 @@ impl Action {
     /// Dense index in `0..9`.
     pub fn index(self) -> usize {
         3 * self.left.index() + self.right.index()
+    }
+
+    /// A short description of the action of index `i`, e.g. `L fwd, R back`
+    /// (`invalid action i` for an index ≥ [`NUM_ACTIONS`]).
+    pub fn name_of(i: usize) -> String {
+        match Action::from_index(i) {
+            Some(a) => format!("L {}, R {}", a.left.name(), a.right.name()),
+            None => format!("invalid action {i}"),
+        }
     }
 
     /// Left and right wheel ground speeds (mm/s) at `wheel_speed` (mm/s).

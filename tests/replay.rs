@@ -7,9 +7,10 @@ mod common;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use omni_keeper::app::replay::{
-    BALL_PATH_COLOUR, CSV_FILE, GIF_FILE, GIF_MAX_FULL_FRAMES, HEADING_COLOUR, MIN_TOPDOWN_HEIGHT, ROBOT_PATH_COLOUR,
-    TOPDOWN_MARGIN_PX, TOPDOWN_SCALE_STRIP_PX, TopDown, frame_file,
+use omni_keeper::app::replay::{CSV_FILE, GIF_FILE, GIF_MAX_FULL_FRAMES, frame_file};
+use omni_keeper::plot::{
+    BALL_PATH_COLOUR, HEADING_COLOUR, MIN_TOPDOWN_HEIGHT, ROBOT_PATH_COLOUR, TOPDOWN_MARGIN_PX, TOPDOWN_SCALE_STRIP_PX,
+    TopDown,
 };
 use omni_keeper::app::{ReplayArgs, load_scene, replay};
 use omni_keeper::env::{ObsMode, VecEnv};

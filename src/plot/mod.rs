@@ -1,4 +1,5 @@
-//! Line charts as PNG files: the servo plot, learning curves.
+//! Pictures as PNG files: line charts (the servo plot, learning curves) and
+//! the replay's top-down view of the field ([`TopDown`]).
 //!
 //! A small, generic layer over `plotters`: a chart is one or more stacked
 //! [`Panel`]s sharing the x axis, each holding [`Series`] of `(x, y)` points
@@ -17,6 +18,13 @@
 //! ball was not seen is NaN and leaves a gap.
 
 use std::path::Path;
+
+mod topdown;
+
+pub use topdown::{
+    BALL_PATH_COLOUR, CAPTION_HEIGHT, HEADING_COLOUR, MIN_TOPDOWN_HEIGHT, PANEL_GAP, ROBOT_PATH_COLOUR, TOPDOWN_MARGIN_PX,
+    TOPDOWN_SCALE_STRIP_PX, TopDown, compose, fonts_available,
+};
 
 use image::RgbImage;
 use plotters::prelude::*;
@@ -41,6 +49,14 @@ pub enum PlotError {
     Draw {
         /// The chart's title.
         title: String,
+        /// The backend's message.
+        message: String,
+    },
+    /// Drawing a picture (the top-down view, a caption) failed.
+    #[error("cannot draw the {what}: {message}")]
+    Picture {
+        /// What was being drawn.
+        what: &'static str,
         /// The backend's message.
         message: String,
     },
