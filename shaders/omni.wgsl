@@ -48,7 +48,7 @@ struct Params {
     cx: f32,            // principal point (px, continuous)
     cy: f32,
     noise_sigma: f32,   // 8-bit levels
-    flags: u32,         // reserved
+    _reserved: u32,     // unused (keeps the layout)
     n_envs: u32,
     _pad0: u32,
     field_hw: f32,      // half field width (mm)

@@ -18,7 +18,7 @@
 use nalgebra::Vector2;
 use rand::Rng;
 
-use crate::geometry::Pose;
+use crate::geometry::{Pose, image_polar};
 use crate::gpu::GpuContext;
 use crate::perception::{Features, PerceptionError, Segmenter};
 use crate::render::{BlobMoments, FrameSpec, RenderError, Renderer};
@@ -84,10 +84,7 @@ pub struct Observation {
 /// goal direction at the blue centroid, goal distance the smallest blue radius.
 /// An object is seen when it covers at least `min_area_px` pixels.
 pub fn features_from_moments(m: &BlobMoments, centre: (f64, f64), min_area_px: u32) -> ImageFeatures {
-    let polar = |(u, v): (f64, f64)| {
-        let (dx, dy) = (u - centre.0, v - centre.1);
-        (dx.hypot(dy), (-dx).atan2(-dy))
-    };
+    let polar = |(u, v): (f64, f64)| image_polar(u - centre.0, v - centre.1);
     let min = min_area_px.max(1);
     ImageFeatures {
         ball: (m.red_count >= min).then(|| {

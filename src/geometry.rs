@@ -9,7 +9,29 @@
 //! the hyperboloid centre, `X` along the robot heading, `Y` to its left, `Z` up.
 //! Image: `u` right, `v` down, origin at the top-left corner, pixels in px.
 
+use std::f64::consts::{PI, TAU};
+
 use nalgebra::{Vector2, Vector3};
+
+/// Angle `a` (rad) folded into (−π, π]; an angle already there is returned
+/// unchanged (bit for bit). The crate's one angle wrap.
+pub fn wrap_pi(a: f64) -> f64 {
+    if a > -PI && a <= PI {
+        return a;
+    }
+    let w = a.rem_euclid(TAU); // [0, 2π)
+    if w > PI { w - TAU } else { w }
+}
+
+/// Image polar coordinates (SPEC §3) of the offset `(dx, dy)` (px) of an image
+/// point from the image centre: `r = hypot(dx, dy)` (px) and
+/// `θ = atan2(−dx, −dy)` (rad), counter-clockwise from image-up in (−π, π]
+/// (image-left +π/2, image-down π; −0 is returned as +0). The crate's one
+/// image-polar conversion.
+pub fn image_polar(dx: f64, dy: f64) -> (f64, f64) {
+    let t = (-dx).atan2(-dy) + 0.0; // + 0.0 turns −0 into +0
+    (dx.hypot(dy), if t <= -PI { t + TAU } else { t })
+}
 
 /// Robot pose on the floor (SPEC §1).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -325,6 +347,25 @@ pub fn ray_cylinder(o: Vector3<f64>, d: Vector3<f64>, axis: Vector2<f64>, radius
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn wrap_pi_folds_into_half_open_interval() {
+        assert_eq!(wrap_pi(PI), PI);
+        assert_eq!(wrap_pi(-PI), PI);
+        assert_eq!(wrap_pi(-0.5), -0.5); // inside: bit for bit
+        // 3π − 2π: rem_euclid's rounding is below 1e-15 rad.
+        assert!((wrap_pi(3.0 * PI) - PI).abs() < 1e-15);
+        assert!((wrap_pi(-2.5 * PI) + 0.5 * PI).abs() < 1e-15);
+    }
+
+    #[test]
+    fn image_polar_is_counter_clockwise_from_image_up() {
+        assert_eq!(image_polar(0.0, -5.0), (5.0, 0.0)); // up
+        assert_eq!(image_polar(-10.0, 0.0), (10.0, PI / 2.0)); // left
+        assert_eq!(image_polar(10.0, 0.0), (10.0, -PI / 2.0)); // right
+        assert_eq!(image_polar(0.0, 2.0), (2.0, PI)); // down, not −π
+        assert!(image_polar(0.0, 0.0).1.is_sign_positive());
+    }
 
     fn paper_camera(focal: f64) -> OmniCamera {
         OmniCamera {

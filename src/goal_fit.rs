@@ -29,7 +29,7 @@ use std::f64::consts::{PI, TAU};
 use nalgebra::Vector3;
 use serde::Serialize;
 
-use crate::geometry::{OmniCamera, Pose};
+use crate::geometry::{OmniCamera, Pose, image_polar, wrap_pi as wrap};
 use crate::labels::goal_inside_first;
 use crate::perception::{Colour, Features, PerceptionError, Segmenter};
 use crate::scene::Scene;
@@ -153,8 +153,7 @@ pub fn fit_goal(
     for (k, _) in blue.iter().enumerate().filter(|(_, b)| **b) {
         let (i, j) = (k as u32 % w, k as u32 / w);
         let (dx, dy) = (f64::from(i) + 0.5 - cx, f64::from(j) + 0.5 - cy);
-        let r = dx.hypot(dy);
-        let theta = (-dx).atan2(-dy);
+        let (r, theta) = image_polar(dx, dy);
         // The mirror's rim may cut the goal's top (a near goal rises above
         // the mirror's view): the masks model that. The frame may cut the
         // goal too, and with it a post: noted per end below.
@@ -280,12 +279,6 @@ pub fn fit_segmented(
     let blue = seg.colour_mask(Colour::Goal, min)?;
     let red = seg.colour_mask(Colour::Ball, 1)?;
     fit_goal(scene, cam, &blue, &red)
-}
-
-/// Angle folded into (−π, π].
-fn wrap(a: f64) -> f64 {
-    let a = a.rem_euclid(TAU);
-    if a > PI { a - TAU } else { a }
 }
 
 /// Where the posts are seen: the blue region's angular extent.

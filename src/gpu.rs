@@ -119,9 +119,15 @@ pub fn scoped<T>(device: &wgpu::Device, context: &'static str, f: impl FnOnce() 
     }
 }
 
-/// Blocks until `buffer` (MAP_READ) is mapped, copies `len` bytes out into
-/// `dst` and unmaps it. `dst` is the caller's, so no allocation per call.
-pub fn read_buffer(device: &wgpu::Device, buffer: &wgpu::Buffer, len: u64, dst: &mut Vec<u8>) -> Result<(), GpuError> {
+/// Blocks until `buffer` (MAP_READ) is mapped, hands its first `len` bytes to
+/// `f` and unmaps it: the crate's one GPU read-back. `f` reads the mapped
+/// bytes in place, so the caller decides where they go (no allocation here).
+pub fn read_buffer<T>(
+    device: &wgpu::Device,
+    buffer: &wgpu::Buffer,
+    len: u64,
+    f: impl FnOnce(&[u8]) -> T,
+) -> Result<T, GpuError> {
     let slice = buffer.slice(..len);
     let (tx, rx) = mpsc::channel();
     slice.map_async(wgpu::MapMode::Read, move |r| {
@@ -129,11 +135,10 @@ pub fn read_buffer(device: &wgpu::Device, buffer: &wgpu::Buffer, len: u64, dst: 
     });
     device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| GpuError::Map(e.to_string()))?;
     rx.recv().map_err(|e| GpuError::Map(e.to_string()))?.map_err(|e| GpuError::Map(e.to_string()))?;
-    {
+    let out = {
         let view = slice.get_mapped_range().map_err(|e| GpuError::Map(e.to_string()))?;
-        dst.clear();
-        dst.extend_from_slice(&view);
-    }
+        f(&view)
+    };
     buffer.unmap();
-    Ok(())
+    Ok(out)
 }

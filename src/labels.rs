@@ -8,7 +8,7 @@
 use nalgebra::{Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::geometry::{OmniCamera, Pose, ray_cylinder, ray_sphere};
+use crate::geometry::{OmniCamera, Pose, image_polar, ray_cylinder, ray_sphere, wrap_pi};
 use crate::scene::Scene;
 
 /// Projection of one scene point.
@@ -74,15 +74,9 @@ pub struct FrameLabels {
     pub goal_mask: MaskStats,
 }
 
+/// An angle (rad) in degrees, folded into (−180, 180].
 fn wrap_deg(t: f64) -> f64 {
-    let mut d = t.to_degrees();
-    while d <= -180.0 {
-        d += 360.0;
-    }
-    while d > 180.0 {
-        d -= 360.0;
-    }
-    d
+    wrap_pi(t).to_degrees()
 }
 
 /// Whether the straight line from the mirror focus to `p` (world mm) passes
@@ -349,13 +343,13 @@ pub fn mask_stats(mask: &[bool], width: u32, height: u32) -> MaskStats {
         sv += (k as u32 / width) as f64 + 0.5;
     }
     let (u, v) = if n > 0 { (su / n as f64, sv / n as f64) } else { (0.0, 0.0) };
-    let (dx, dy) = (u - width as f64 / 2.0, v - height as f64 / 2.0);
+    let (r, theta) = if n > 0 { image_polar(u - width as f64 / 2.0, v - height as f64 / 2.0) } else { (0.0, 0.0) };
     MaskStats {
         area_px: n,
         centroid_u: u,
         centroid_v: v,
-        centroid_r_px: if n > 0 { dx.hypot(dy) } else { 0.0 },
-        centroid_theta_deg: if n > 0 { wrap_deg((-dx).atan2(-dy)) } else { 0.0 },
+        centroid_r_px: r,
+        centroid_theta_deg: theta.to_degrees(),
     }
 }
 

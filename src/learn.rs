@@ -15,17 +15,16 @@
 //! The header holds `n_states`, `n_actions`, `attention` (which state space the
 //! table is for), `trials` (how many it was trained on), the [`LearnConfig`]
 //! and `checksum`, the FNV-1a 64-bit hash of the value bytes as 16 hex digits.
-//! Values are stored as raw bits, so a reload is exact. A file is written to a
-//! temporary file beside the target, synced, then renamed over it, so a reader
-//! never sees half a table.
+//! Values are stored as raw bits, so a reload is exact. A file is written with
+//! [`crate::io::write_atomic`], so a reader never sees half a table.
 
-use std::io::Write;
 use std::path::Path;
 
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
-/// Number of actions of the learner; equal to [`crate::sim::NUM_ACTIONS`].
+/// Number of actions: (left, right) wheel command ∈ {forward, stop,
+/// backward}² (SPEC §7); [`crate::sim::Action`] spells them out.
 pub const N_ACTIONS: usize = 9;
 
 /// How often the learner decides.
@@ -86,9 +85,12 @@ pub enum LearnError {
     /// The Q-table file does not exist.
     #[error("Q-table file {path} not found")]
     Missing { path: String },
-    /// Reading or writing the file failed.
+    /// Reading the file failed.
     #[error("Q-table file {path}: {source}")]
     Io { path: String, source: std::io::Error },
+    /// Writing the file (or its temporary sibling) failed.
+    #[error(transparent)]
+    Write(#[from] crate::io::IoError),
     /// The file does not start with the magic line.
     #[error("{path} is not an omni-keeper Q-table (first line {found:?})")]
     BadMagic { path: String, found: String },
@@ -271,7 +273,6 @@ fn fnv1a64(bytes: &[u8]) -> u64 {
 
 /// Writes `table` and `meta` to `path` atomically (format in the module doc).
 pub fn save_q(path: &Path, table: &QTable, meta: &QMeta) -> Result<(), LearnError> {
-    let io = |source| LearnError::Io { path: path.display().to_string(), source };
     let mut values = Vec::with_capacity(table.values.len() * 8);
     for v in &table.values {
         values.extend_from_slice(&v.to_le_bytes());
@@ -283,22 +284,11 @@ pub fn save_q(path: &Path, table: &QTable, meta: &QMeta) -> Result<(), LearnErro
         checksum: format!("{:016x}", fnv1a64(&values)),
     };
     let json = serde_json::to_string(&header).expect("header serializes");
-    let name = path.file_name().ok_or_else(|| io(std::io::Error::other("path has no file name")))?;
-    let tmp = path.with_file_name(format!(".{}.tmp-{}", name.to_string_lossy(), std::process::id()));
-    let write = || -> std::io::Result<()> {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(Q_MAGIC.as_bytes())?;
-        f.write_all(b"\n")?;
-        f.write_all(json.as_bytes())?;
-        f.write_all(b"\n")?;
-        f.write_all(&values)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    };
-    write().map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        io(e)
-    })
+    let mut bytes = Vec::with_capacity(Q_MAGIC.len() + json.len() + 2 + values.len());
+    for part in [Q_MAGIC.as_bytes(), b"\n", json.as_bytes(), b"\n", &values] {
+        bytes.extend_from_slice(part);
+    }
+    Ok(crate::io::write_atomic(path, &bytes)?)
 }
 
 /// Reads a table written by [`save_q`], checking magic, header, size and
@@ -471,8 +461,12 @@ mod tests {
     use rand::rngs::StdRng;
 
     #[test]
-    fn n_actions_matches_the_sim() {
-        assert_eq!(N_ACTIONS, crate::sim::NUM_ACTIONS);
+    fn every_table_column_is_one_sim_action() {
+        use crate::sim::Action;
+        for i in 0..N_ACTIONS {
+            assert_eq!(Action::from_index(i).map(Action::index), Some(i));
+        }
+        assert_eq!(Action::from_index(N_ACTIONS), None);
     }
 
     #[test]

@@ -111,7 +111,8 @@ pub struct Params {
     pub cx: f32,
     pub cy: f32,
     pub noise_sigma: f32,
-    pub flags: u32,
+    /// Unused; keeps the WGSL layout.
+    pub _reserved: u32,
     pub n_envs: u32,
     pub _pad0: u32,
     pub field_hw: f32,
@@ -256,7 +257,7 @@ impl Params {
             cx: cx as f32,
             cy: cy as f32,
             noise_sigma: scene.camera.noise_sigma as f32,
-            flags: 0,
+            _reserved: 0,
             n_envs: 0,
             _pad0: 0,
             field_hw: scene.half_width() as f32,
@@ -303,29 +304,6 @@ struct Buffers {
     out_staging: wgpu::Buffer,
     feat_staging: wgpu::Buffer,
     bind_group: wgpu::BindGroup,
-}
-
-/// Blocks until `buffer` (MAP_READ) is mapped, hands its first `len` bytes to
-/// `f` and unmaps it.
-fn with_mapped<T>(
-    device: &wgpu::Device,
-    buffer: &wgpu::Buffer,
-    len: u64,
-    f: impl FnOnce(&[u8]) -> T,
-) -> Result<T, GpuError> {
-    let slice = buffer.slice(..len);
-    let (tx, rx) = std::sync::mpsc::channel();
-    slice.map_async(wgpu::MapMode::Read, move |r| {
-        let _ = tx.send(r);
-    });
-    device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| GpuError::Map(e.to_string()))?;
-    rx.recv().map_err(|e| GpuError::Map(e.to_string()))?.map_err(|e| GpuError::Map(e.to_string()))?;
-    let out = {
-        let view = slice.get_mapped_range().map_err(|e| GpuError::Map(e.to_string()))?;
-        f(&view)
-    };
-    buffer.unmap();
-    Ok(out)
 }
 
 /// The renderer: pipelines, uniforms and buffers, made once and reused.
@@ -599,7 +577,7 @@ impl Renderer {
         let px = (w * h) as usize;
         // Split RGBA8 + id straight out of the mapped staging buffer (no
         // intermediate copy): this is most of the host time of a frame.
-        with_mapped(&self.device, &b.out_staging, len, |bytes| {
+        crate::gpu::read_buffer(&self.device, &b.out_staging, len, |bytes| {
             bytes
                 .chunks_exact(px * 4)
                 .map(|chunk| {
@@ -632,7 +610,7 @@ impl Renderer {
         let b = self.buffers.as_ref().expect("buffers exist after dispatch");
         let moments = &mut self.moments;
         moments.clear();
-        with_mapped(&self.device, &b.feat_staging, (size_of::<FeatureGpu>() * n) as u64, |bytes| {
+        crate::gpu::read_buffer(&self.device, &b.feat_staging, (size_of::<FeatureGpu>() * n) as u64, |bytes| {
             // Read unaligned: no alignment is promised for the mapped range.
             moments.extend(
                 bytes

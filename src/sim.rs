@@ -28,7 +28,8 @@ use nalgebra::Vector2;
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::geometry::Pose;
+use crate::geometry::{Pose, wrap_pi};
+use crate::learn::N_ACTIONS;
 use crate::scene::Scene;
 
 /// Simulation timing and start distributions.
@@ -165,9 +166,6 @@ impl Wheel {
     }
 }
 
-/// Number of actions: (left, right) ∈ {forward, stop, backward}² (SPEC §7).
-pub const NUM_ACTIONS: usize = 9;
-
 /// One of the 9 actions: a command per wheel, held for one step.
 ///
 /// Index `3 · left + right` with forward = 0, stop = 1, backward = 2; so 0 is
@@ -186,13 +184,13 @@ impl Action {
     pub const STOP: Action = Action { left: Wheel::Stop, right: Wheel::Stop };
 
     /// All 9 actions in index order.
-    pub fn all() -> [Action; NUM_ACTIONS] {
+    pub fn all() -> [Action; N_ACTIONS] {
         std::array::from_fn(|i| Action::from_index(i).expect("index < 9"))
     }
 
-    /// The action of index `i` (< [`NUM_ACTIONS`]).
+    /// The action of index `i` (< [`N_ACTIONS`]).
     pub fn from_index(i: usize) -> Option<Action> {
-        (i < NUM_ACTIONS).then(|| Action { left: Wheel::ALL[i / 3], right: Wheel::ALL[i % 3] })
+        (i < N_ACTIONS).then(|| Action { left: Wheel::ALL[i / 3], right: Wheel::ALL[i % 3] })
     }
 
     /// Dense index in `0..9`.
@@ -201,7 +199,7 @@ impl Action {
     }
 
     /// A short description of the action of index `i`, e.g. `L fwd, R back`
-    /// (`invalid action i` for an index ≥ [`NUM_ACTIONS`]).
+    /// (`invalid action i` for an index ≥ [`N_ACTIONS`]).
     pub fn name_of(i: usize) -> String {
         match Action::from_index(i) {
             Some(a) => format!("L {}, R {}", a.left.name(), a.right.name()),
@@ -231,12 +229,6 @@ pub fn drive(pose: &Pose, v_left: f64, v_right: f64, track: f64, dt: f64) -> Pos
         (rho * (phi1.sin() - phi0.sin()), -rho * (phi1.cos() - phi0.cos()))
     };
     Pose::new(pose.x + dx, pose.y + dy, wrap_pi(phi1))
-}
-
-/// Wraps an angle (rad) into (−π, π].
-fn wrap_pi(a: f64) -> f64 {
-    let w = a.rem_euclid(2.0 * PI); // [0, 2π)
-    if w > PI { w - 2.0 * PI } else { w }
 }
 
 /// The state of one trial.
@@ -672,7 +664,7 @@ mod tests {
             let mut w = f.reset(&mut rng).unwrap();
             let mut trace = vec![w.clone()];
             while !w.outcome.is_terminal() {
-                let a = Action::from_index(rng.random_range(0..NUM_ACTIONS)).unwrap();
+                let a = Action::from_index(rng.random_range(0..N_ACTIONS)).unwrap();
                 f.step(&mut w, a).unwrap();
                 trace.push(w.clone());
             }

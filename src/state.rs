@@ -47,7 +47,7 @@ use std::f64::consts::PI;
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
-use crate::geometry::Pose;
+use crate::geometry::{Pose, wrap_pi};
 use crate::scene::{Scene, SceneError};
 
 /// Quantization thresholds (SPEC §8). Pixel thresholds are radii from the image
@@ -264,12 +264,6 @@ pub struct State {
 pub struct Quantizer {
     config: StateConfig,
     attention: bool,
-}
-
-/// Wraps an angle (rad) into (−π, π].
-fn wrap_pi(a: f64) -> f64 {
-    let w = a.rem_euclid(2.0 * PI);
-    if w > PI { w - 2.0 * PI } else { w }
 }
 
 impl Quantizer {

@@ -138,7 +138,7 @@ pub fn evaluate(
                     let s = quantizer.quantize(&obs[i], prev.as_ref());
                     table.expect("greedy evaluation needs a Q-table").greedy(s)
                 }
-                Policy::Random => rand::Rng::random_range(&mut policy_rng, 0..crate::sim::NUM_ACTIONS),
+                Policy::Random => rand::Rng::random_range(&mut policy_rng, 0..crate::learn::N_ACTIONS),
                 Policy::StandStill => Action::STOP.index(),
             };
             *prev = Some(obs[i]);

@@ -2,8 +2,8 @@
 
 use std::f64::consts::{PI, TAU};
 
-use super::features::theta_of;
 use super::segment::Run;
+use crate::geometry::{image_polar, wrap_pi};
 
 /// Pass 2, over the runs of the kept goal component only: the smallest
 /// radius of a pixel centre (px) and the angular width (rad) about the
@@ -38,13 +38,8 @@ pub(super) fn goal_extent<'a>(
         // Off that line the direction turns monotonically along the run
         // through less than π, so the run covers the shorter arc between
         // its end pixels.
-        let (ta, tb) = (theta_of(dxa, dy), theta_of(dxb, dy));
-        let mut d = tb - ta;
-        if d > PI {
-            d -= TAU;
-        } else if d < -PI {
-            d += TAU;
-        }
+        let (ta, tb) = (image_polar(dxa, dy).1, image_polar(dxb, dy).1);
+        let d = wrap_pi(tb - ta);
         let (start, len) = if d >= 0.0 { (ta, d) } else { (tb, -d) };
         let end = start + len;
         if end > PI {

@@ -1,10 +1,9 @@
 //! What perception reports: blobs and the goal's extent, in image polar coordinates.
 
-use std::f64::consts::{PI, TAU};
-
 use serde::Serialize;
 
 use super::segment::Stats;
+use crate::geometry::image_polar;
 
 /// The two colour classes of the segmenter.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -62,8 +61,7 @@ impl Blob {
         let n = s.area as f64;
         let u = s.sum2u as f64 / (2.0 * n);
         let v = s.sum2v as f64 / (2.0 * n);
-        let (dx, dy) = (u - centre.0, v - centre.1);
-        let theta = theta_of(dx, dy);
+        let (r, theta) = image_polar(u - centre.0, v - centre.1);
         Self {
             visible: true,
             area_px: s.area as u32,
@@ -71,7 +69,7 @@ impl Blob {
             bbox: BBox { u_min: s.u_min, v_min: s.v_min, u_max: s.u_max, v_max: s.v_max },
             u_px: u,
             v_px: v,
-            r_px: dx.hypot(dy),
+            r_px: r,
             theta_rad: theta,
             theta_deg: theta.to_degrees(),
         }
@@ -124,10 +122,4 @@ pub struct Features {
     pub ball: Blob,
     /// The blue goal.
     pub goal: GoalBlob,
-}
-
-/// `θ = atan2(−dx, −dy)` folded into (−π, π].
-pub(super) fn theta_of(dx: f64, dy: f64) -> f64 {
-    let t = (-dx).atan2(-dy) + 0.0; // + 0.0 turns −0 into +0
-    if t <= -PI { t + TAU } else { t }
 }

@@ -2,7 +2,7 @@ use std::f64::consts::TAU;
 
 use image::{DynamicImage, RgbImage};
 
-use super::features::theta_of;
+use crate::geometry::image_polar;
 use super::*;
 use rand::{Rng, SeedableRng, rngs::StdRng};
 
@@ -395,7 +395,7 @@ fn sector(r0: f64, r1: f64, lo: f64, span: f64) -> GoalBlob {
         |x, y| {
             let (dx, dy) = (x - c, y - c);
             let r = dx.hypot(dy);
-            let t = theta_of(dx, dy).to_degrees();
+            let t = image_polar(dx, dy).1.to_degrees();
             (r0..=r1).contains(&r) && (t - lo).rem_euclid(360.0) <= span
         },
         |_, _| GOAL_C,
