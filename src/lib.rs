@@ -10,6 +10,7 @@
 
 pub mod app;
 pub mod calib;
+pub mod camera;
 pub mod env;
 pub mod geometry;
 pub mod goal_fit;

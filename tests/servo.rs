@@ -17,7 +17,7 @@ use omni_keeper::geometry::Pose;
 use omni_keeper::labels::{ball_mask, mask_stats};
 use omni_keeper::render::Renderer;
 use omni_keeper::scene::{DEFAULT_SCENE_TOML, Scene};
-use omni_keeper::servo::AttentionCamera;
+use omni_keeper::camera::AttentionCamera;
 
 fn scene_1spp() -> Scene {
     let mut s = Scene::default();

@@ -48,7 +48,7 @@ pub enum AppError {
     #[error(transparent)]
     Perception(#[from] crate::perception::PerceptionError),
     #[error(transparent)]
-    Attention(#[from] crate::servo::AttentionError),
+    Attention(#[from] crate::camera::AttentionError),
     #[error(transparent)]
     Plot(#[from] crate::plot::PlotError),
     #[error(transparent)]

@@ -10,7 +10,7 @@ use crate::gpu::{AdapterSummary, GpuContext};
 use crate::plot::{Corner, Panel, Series, stacked_chart};
 use crate::render::Renderer;
 use crate::scene::Scene;
-use crate::servo::{AttentionCamera, Observation};
+use crate::camera::{AttentionCamera, CameraFrame};
 
 /// Options of `omnikeeper servo`.
 #[derive(Debug, Clone, clap::Args)]
@@ -135,7 +135,7 @@ pub fn servo_loop(
     pose: &Pose,
     path: &[[f64; 2]],
     seed: u32,
-    mut on_frame: impl FnMut(u32, &Observation) -> Result<(), AppError>,
+    mut on_frame: impl FnMut(u32, &CameraFrame) -> Result<(), AppError>,
 ) -> Result<Vec<ServoRow>, AppError> {
     let dt = renderer.scene().sim.dt_s;
     let target = camera.servo().map_or(renderer.scene().servo.target_radius_px, |s| s.config().target_radius_px);
