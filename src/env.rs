@@ -28,7 +28,7 @@ use crate::sim::{Action, Field, SimError, Step, World};
 use crate::state::{GoalPolar, ImageFeatures, Polar, StateError, oracle_features};
 
 /// Where the features come from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum ObsMode {
     /// Rendered frames, features by the GPU colour-moment pass.
@@ -39,13 +39,23 @@ pub enum ObsMode {
     Oracle,
 }
 
-impl std::fmt::Display for ObsMode {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
+impl ObsMode {
+    /// Every mode, in the order `--help` lists them.
+    pub const ALL: [ObsMode; 3] = [ObsMode::Image, ObsMode::ImageCpu, ObsMode::Oracle];
+
+    /// `image`, `image-cpu` or `oracle`: the serialised and command-line name.
+    pub fn name(self) -> &'static str {
+        match self {
             ObsMode::Image => "image",
             ObsMode::ImageCpu => "image-cpu",
             ObsMode::Oracle => "oracle",
-        })
+        }
+    }
+}
+
+impl std::fmt::Display for ObsMode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
     }
 }
 

@@ -1,5 +1,6 @@
-//! `omnikeeper`: the command line. Parses, calls the library, maps errors to a
-//! one-line message and a non-zero exit code.
+//! `omnikeeper`: the command line. Parses, runs the library command, prints
+//! the `Display` of its [`Report`] (or the error chain as one line) and sets
+//! the exit code.
 
 use std::io::IsTerminal;
 use std::process::ExitCode;
@@ -7,7 +8,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::Context;
 use clap::{Parser, Subcommand};
-use omni_keeper::app;
+use omni_keeper::app::{self, Report};
 use omni_keeper::gpu::GpuContext;
 
 #[derive(Parser)]
@@ -54,159 +55,75 @@ fn gpu_for(obs: omni_keeper::env::ObsMode) -> anyhow::Result<Option<GpuContext>>
 /// Ctrl-C sets this flag; long runs poll it and stop after a checkpoint.
 static STOP: AtomicBool = AtomicBool::new(false);
 
-fn run(cli: Cli) -> anyhow::Result<()> {
-    match cli.command {
-        Command::Info => {
-            let ctx = GpuContext::new()?;
-            println!("adapter: {}", app::info(&ctx));
-        }
+/// Runs the command and returns what it prints.
+fn run(cli: Cli) -> anyhow::Result<Report> {
+    let progress = std::io::stderr().is_terminal();
+    let on_ctrl_c = || {
+        let _ = ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed));
+    };
+    Ok(match cli.command {
+        Command::Info => Report::Info(app::info(&GpuContext::new()?)),
         Command::Render(args) => {
             let ctx = GpuContext::new()?;
-            let out = app::render(&ctx, &args).with_context(|| format!("rendering {}", args.output.display()))?;
-            let b = &out.labels.ball;
-            println!(
-                "wrote {} ({}x{}, f = {} mm) on {}; ball at r = {:.1} px, θ = {:.1}°{}",
-                args.output.display(),
-                out.labels.width_px,
-                out.labels.height_px,
-                out.labels.focal_mm,
-                out.adapter.name,
-                b.r_px,
-                b.theta_deg,
-                if b.visible { "" } else { " (not visible)" }
-            );
+            let outcome = app::render(&ctx, &args).with_context(|| format!("rendering {}", args.output.display()))?;
+            Report::Render { output: args.output, outcome }
         }
         Command::Train(args) => {
             let ctx = gpu_for(args.env.obs)?;
-            let _ = ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed));
-            let out = app::train::train_command(ctx.as_ref(), &args, &STOP, std::io::stderr().is_terminal())?;
-            let last = out.curve.last().expect("a run has at least one evaluation");
-            println!(
-                "trained {} trials ({} steps, {:.1} s, {:.0} steps/s); greedy success {:.3} on {} starts; wrote {}",
-                out.info.trials_done,
-                out.info.steps,
-                out.info.wall_s,
-                out.info.steps as f64 / out.info.wall_s.max(1e-9),
-                last.success,
-                args.schedule.eval_trials,
-                args.out.display()
-            );
+            on_ctrl_c();
+            let outcome = app::train::train_command(ctx.as_ref(), &args, &STOP, progress)?;
+            Report::Train { out: args.out, eval_trials: args.schedule.eval_trials, outcome }
         }
         Command::Compare(args) => {
             let ctx = gpu_for(args.env.obs)?;
-            let _ = ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed));
-            let s = app::train::compare_command(ctx.as_ref(), &args, &STOP, std::io::stderr().is_terminal())?;
-            println!("{} seeds × {} trials, obs {}, {}x{}", s.seeds, s.trials, s.obs, s.size.0, s.size.1);
-            println!("| learner | final success (mean) | trials to {:.3} | steps | wall (s) |", s.threshold);
-            println!("|---|---|---|---|---|");
-            for l in [&s.without, &s.with] {
-                println!(
-                    "| attention {} | {:.3} | {} | {} | {:.0} |",
-                    if l.attention { "on" } else { "off" },
-                    l.final_mean,
-                    l.trials_to_threshold.map_or("not reached".to_string(), |t| t.to_string()),
-                    l.steps,
-                    l.wall_s
-                );
-            }
-            println!("wrote {}", args.out.display());
+            on_ctrl_c();
+            let summary = app::train::compare_command(ctx.as_ref(), &args, &STOP, progress)?;
+            Report::Compare { out: args.out, summary }
         }
-        Command::Eval(args) => {
-            let ctx = gpu_for(args.env.obs)?;
-            let r = app::train::eval_command(ctx.as_ref(), &args)?;
-            let (lo, hi) = r.success_ci95();
-            println!(
-                "{} trials: success {:.3} (95% CI {:.3}-{:.3}), goal conceded {:.3}, out {:.3}, timeout {}",
-                r.trials,
-                r.success_rate(),
-                lo,
-                hi,
-                r.goal_rate(),
-                r.out_rate(),
-                r.timeouts
-            );
-        }
-        Command::Bench(args) => {
-            let ctx = GpuContext::new()?;
-            app::bench::bench(&ctx, &args)?;
-        }
+        Command::Eval(args) => Report::Eval(app::train::eval_command(gpu_for(args.env.obs)?.as_ref(), &args)?),
+        Command::Bench(args) => Report::Bench(app::bench::bench(&GpuContext::new()?, &args)?),
         Command::Perceive(args) => {
-            let f = app::perceive(&args).with_context(|| format!("perceiving {}", args.image.display()))?;
-            if args.json {
-                println!("{}", serde_json::to_string_pretty(&f).context("serialising the features")?);
-            } else {
-                print!("{}", app::perceive::describe(&f));
-            }
-            if let Some(m) = &args.mask {
-                eprintln!("wrote mask {}", m.display());
-            }
+            let perception = app::perceive(&args).with_context(|| format!("perceiving {}", args.image.display()))?;
+            Report::Perceive { perception, json: args.json, mask: args.mask }
         }
         Command::Servo(args) => {
             // Settings first (an unstable gain fails here), then the GPU.
             args.setup().context("servo settings")?;
             let ctx = GpuContext::new()?;
-            let out = app::servo(&ctx, &args).with_context(|| format!("servo run into {}", args.out.display()))?;
-            let last = out.rows.last().expect("at least one frame");
-            println!(
-                "ran {} frames{}; wrote {} and {} on {}; last frame: f = {:.2} mm, r = {} (target {:.1} px)",
-                out.rows.len(),
-                if args.no_frames { "" } else { " (frame_NNNN.png)" },
-                out.csv.display(),
-                out.plot.display(),
-                out.adapter.name,
-                last.focal_mm,
-                last.r_px.map_or("not seen".to_string(), |r| format!("{r:.1} px")),
-                last.r_target_px
-            );
+            let outcome = app::servo(&ctx, &args).with_context(|| format!("servo run into {}", args.out.display()))?;
+            Report::Servo { frames: !args.no_frames, outcome }
         }
         Command::Calib(args) => {
-            let r = app::calib(&args).with_context(|| format!("writing {}", args.output.display()))?;
-            println!("{}", app::calib::summary(&r));
+            Report::Calib(app::calib(&args).with_context(|| format!("writing {}", args.output.display()))?)
         }
         Command::Dataset(args) => {
             // Settings first (a bad scene or count fails here), then the GPU.
             args.setup().context("dataset settings")?;
             let ctx = GpuContext::new()?;
-            let _ = ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed));
-            let out = app::dataset(&ctx, &args, &STOP, std::io::stderr().is_terminal())
+            on_ctrl_c();
+            let outcome = app::dataset(&ctx, &args, &STOP, progress)
                 .with_context(|| format!("dataset in {}", args.out.display()))?;
-            println!(
-                "{} frames in {} ({} rendered, {} already complete) on {}; wrote {}",
-                out.frames,
-                args.out.display(),
-                out.rendered.len(),
-                out.skipped,
-                out.adapter.name,
-                out.index.display()
-            );
+            Report::Dataset { out: args.out, outcome }
         }
         Command::Replay(args) => {
             // The Q-table and its fit to the state space first, then the GPU.
             args.setup().context("replay settings")?;
             let ctx = GpuContext::new()?;
-            let out = app::replay(&ctx, &args).with_context(|| format!("replay into {}", args.out.display()))?;
-            println!(
-                "seed {}: {} after {} frames ({:.2} s); wrote {} files in {} ({} frame PNGs, {} with {} frames, {}) on {}",
-                args.seed,
-                out.outcome.name(),
-                out.rows.len(),
-                out.duration_s,
-                out.files,
-                args.out.display(),
-                out.rows.len(),
-                app::replay::GIF_FILE,
-                out.gif_frames,
-                app::replay::CSV_FILE,
-                out.adapter.name
-            );
+            let outcome = app::replay(&ctx, &args).with_context(|| format!("replay into {}", args.out.display()))?;
+            Report::Replay { seed: args.seed, out: args.out, outcome }
         }
-    }
-    Ok(())
+    })
 }
 
 fn main() -> ExitCode {
     match run(Cli::parse()) {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(report) => {
+            println!("{report}");
+            if let Some(note) = report.note() {
+                eprintln!("{note}");
+            }
+            ExitCode::SUCCESS
+        }
         Err(e) => {
             // One line: the context chain, outermost first; a cause that an
             // outer message already quotes is not repeated.

@@ -39,7 +39,7 @@ pub enum TrainError {
 }
 
 /// The policy an evaluation runs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Policy {
     /// Greedy on the Q-table.
@@ -48,6 +48,26 @@ pub enum Policy {
     Random,
     /// Both wheels stopped: the keeper stays where it starts.
     StandStill,
+}
+
+impl Policy {
+    /// Every policy, in the order `--help` lists them.
+    pub const ALL: [Policy; 3] = [Policy::Greedy, Policy::Random, Policy::StandStill];
+
+    /// `greedy`, `random` or `stand-still`: the serialised and command-line name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Policy::Greedy => "greedy",
+            Policy::Random => "random",
+            Policy::StandStill => "stand-still",
+        }
+    }
+}
+
+impl std::fmt::Display for Policy {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
 }
 
 /// Outcome counts of an evaluation.

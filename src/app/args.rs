@@ -18,6 +18,19 @@ pub struct CameraArgs {
     pub noise: Option<f64>,
 }
 
+/// A command-line parser for a library enum that does not know clap: `all`
+/// its values, `name` their spellings, which `--help` lists as the possible
+/// values and which are the only ones accepted.
+pub fn named<T: Copy + Send + Sync + 'static>(
+    all: &'static [T],
+    name: fn(T) -> &'static str,
+) -> impl clap::builder::TypedValueParser<Value = T> {
+    use clap::builder::TypedValueParser;
+    clap::builder::PossibleValuesParser::new(all.iter().map(|&v| name(v)))
+        // clap has checked the name, so the search finds it.
+        .map(move |s: String| all.iter().copied().find(|&v| name(v) == s).unwrap_or(all[0]))
+}
+
 /// `X,Y,HEADING_DEG` (mm, mm, degrees) → (x, y, heading in rad).
 pub fn parse_robot(s: &str) -> Result<(f64, f64, f64), String> {
     let v = parse_list(s, 3, "X,Y,HEADING_DEG (mm, mm, deg)")?;

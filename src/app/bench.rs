@@ -10,7 +10,7 @@ use rand::{Rng, SeedableRng};
 use crate::app::{AppError, load_scene};
 use crate::env::{ObsMode, VecEnv};
 use crate::geometry::Pose;
-use crate::gpu::GpuContext;
+use crate::gpu::{AdapterSummary, GpuContext};
 use crate::learn::Agent;
 use crate::perception::{PerceptionConfig, Segmenter};
 use crate::render::{FrameSpec, Renderer};
@@ -151,17 +151,30 @@ fn env_steps(
     Ok(EnvRate { steps_per_s: median(steps), replay_fps: some_median(fps), ratio: some_median(ratios) })
 }
 
-/// Measures everything and prints a table as it goes.
-pub fn bench(ctx: &GpuContext, args: &BenchArgs) -> Result<Vec<Figure>, AppError> {
+/// What `bench` measured, on which adapter; its `Display` is the table.
+#[derive(Debug, Clone)]
+pub struct BenchReport {
+    pub adapter: AdapterSummary,
+    pub figures: Vec<Figure>,
+}
+
+impl std::fmt::Display for BenchReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "adapter: {}", self.adapter)?;
+        for Figure { name, value, unit } in &self.figures {
+            let digits = if *unit == "ratio" { 2 } else { 1 };
+            write!(f, "\n{name:<58} {value:>12.digits$} {unit}")?;
+        }
+        Ok(())
+    }
+}
+
+/// Measures everything; the caller prints the [`BenchReport`].
+pub fn bench(ctx: &GpuContext, args: &BenchArgs) -> Result<BenchReport, AppError> {
     let base = load_scene(args.scene.as_deref())?;
     let reps = args.repeats;
     let mut out = Vec::new();
-    let mut report = |name: String, value: f64, unit: &'static str| {
-        let digits = if unit == "ratio" { 2 } else { 1 };
-        println!("{name:<58} {value:>12.digits$} {unit}");
-        out.push(Figure { name, value, unit });
-    };
-    println!("adapter: {}", ctx.summary());
+    let mut report = |name: String, value: f64, unit: &'static str| out.push(Figure { name, value, unit });
     let work = if args.quick { 1 } else { 4 };
 
     // Render alone, frames read back: 640×480 at 2×2, 160×120 at 1.
@@ -233,5 +246,5 @@ pub fn bench(ctx: &GpuContext, args: &BenchArgs) -> Result<Vec<Figure>, AppError
     }
     let e = env_steps(None, &small, ObsMode::Oracle, 16, 64 * work, reps)?;
     report("oracle-mode env steps/s, B = 16".into(), e.steps_per_s, "steps/s");
-    Ok(out)
+    Ok(BenchReport { adapter: ctx.summary(), figures: out })
 }

@@ -17,7 +17,7 @@ pub struct CalibArgs {
     pub focal: f64,
     /// File format: opencv (cv::omnidir YAML), kalibr (camchain YAML) or
     /// ocamcalib (calib_results.txt).
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = crate::app::args::named(&CalibFormat::ALL, CalibFormat::name))]
     pub format: CalibFormat,
     /// Image size WxH (px); the sensor keeps its physical size (pitch scales).
     #[arg(long, value_parser = parse_size)]

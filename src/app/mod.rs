@@ -10,6 +10,7 @@ pub mod dataset;
 pub mod perceive;
 pub mod render;
 pub mod replay;
+pub mod report;
 pub mod servo;
 pub mod train;
 
@@ -19,6 +20,7 @@ pub use dataset::{DatasetArgs, DatasetOutcome, dataset};
 pub use perceive::{PerceiveArgs, perceive};
 pub use render::{RenderArgs, RenderOutcome, info, render};
 pub use replay::{ReplayArgs, ReplayError, ReplayOutcome, replay};
+pub use report::Report;
 pub use servo::{ServoArgs, ServoOutcome, ServoRow, servo};
 
 use std::path::Path;

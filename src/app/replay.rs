@@ -87,7 +87,7 @@ pub struct ReplayArgs {
     pub attention: Option<OnOff>,
     /// Where the policy's features come from; defaults to the run's mode
     /// (`run.json` beside the Q-table), else `image`.
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = crate::app::args::named(&ObsMode::ALL, ObsMode::name))]
     pub obs: Option<ObsMode>,
     /// Image size WxH the policy observes at (px); defaults to the run's
     /// (`run.json` beside the Q-table), else 160x120.

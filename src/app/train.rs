@@ -6,6 +6,7 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
+use crate::app::args::named;
 use crate::app::{AppError, load_scene, parse_size};
 use crate::env::{ObsMode, VecEnv};
 use crate::gpu::GpuContext;
@@ -37,7 +38,7 @@ pub struct EnvArgs {
     pub scene: Option<PathBuf>,
     /// Where the features come from: rendered images (GPU moments), rendered
     /// images segmented on the CPU, or the analytic oracle.
-    #[arg(long, value_enum, default_value_t = ObsMode::Image)]
+    #[arg(long, value_parser = named(&ObsMode::ALL, ObsMode::name), default_value_t = ObsMode::Image)]
     pub obs: ObsMode,
     /// Image size WxH for training (px); the sensor keeps its physical size.
     #[arg(long, value_parser = parse_size, default_value = "160x120")]
@@ -310,7 +311,7 @@ pub struct EvalArgs {
     #[arg(long, value_enum)]
     pub attention: Option<OnOff>,
     /// Policy: greedy on the Q-table, random actions, or standing still.
-    #[arg(long, value_enum, default_value_t = Policy::Greedy)]
+    #[arg(long, value_parser = named(&Policy::ALL, Policy::name), default_value_t = Policy::Greedy)]
     pub policy: Policy,
     /// Number of evaluation trials (the fixed evaluation starts).
     #[arg(long, default_value_t = 500)]

@@ -6,26 +6,33 @@ use super::{MeiModel, OcamFit};
 use crate::geometry::OmniCamera;
 
 /// Which calibration file to write.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum CalibFormat {
     /// OpenCV `cv::FileStorage` YAML for `cv::omnidir` (unified model).
-    #[value(name = "opencv")]
     OpenCv,
     /// Kalibr camchain YAML, `omni` camera with `radtan` distortion.
-    #[value(name = "kalibr")]
     Kalibr,
     /// OCamCalib (Scaramuzza) `calib_results.txt`.
-    #[value(name = "ocamcalib")]
     OcamCalib,
+}
+
+impl CalibFormat {
+    /// Every format, in the order `--help` lists them.
+    pub const ALL: [CalibFormat; 3] = [CalibFormat::OpenCv, CalibFormat::Kalibr, CalibFormat::OcamCalib];
+
+    /// `opencv`, `kalibr` or `ocamcalib`: the command-line name.
+    pub fn name(self) -> &'static str {
+        match self {
+            CalibFormat::OpenCv => "opencv",
+            CalibFormat::Kalibr => "kalibr",
+            CalibFormat::OcamCalib => "ocamcalib",
+        }
+    }
 }
 
 impl fmt::Display for CalibFormat {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
-            CalibFormat::OpenCv => "opencv",
-            CalibFormat::Kalibr => "kalibr",
-            CalibFormat::OcamCalib => "ocamcalib",
-        })
+        f.write_str(self.name())
     }
 }
 

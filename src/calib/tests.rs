@@ -268,14 +268,10 @@ fn existing_output_is_kept_without_force() {
 }
 
 #[test]
-fn format_names_are_the_cli_values() {
-    use clap::ValueEnum;
-    let names: Vec<String> = CalibFormat::value_variants()
-        .iter()
-        .map(|v| v.to_possible_value().unwrap().get_name().to_string())
-        .collect();
+fn format_names_are_distinct_and_displayed() {
+    let names: Vec<&str> = CalibFormat::ALL.iter().map(|f| f.name()).collect();
     assert_eq!(names, ["opencv", "kalibr", "ocamcalib"]);
-    for v in CalibFormat::value_variants() {
-        assert_eq!(v.to_string(), v.to_possible_value().unwrap().get_name());
+    for f in CalibFormat::ALL {
+        assert_eq!(f.to_string(), f.name());
     }
 }
