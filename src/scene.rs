@@ -24,6 +24,17 @@ pub enum SceneError {
     /// A value is physically impossible or out of its allowed range.
     #[error("scene key `{key}` = {value}: {reason}")]
     Invalid { key: &'static str, value: String, reason: String },
+    /// A per-frame focal length outside the zoom range (or not finite): the
+    /// one message for every command that takes a focal length.
+    #[error("focal length {focal_mm} mm outside zoom range [{min_mm}, {max_mm}] mm")]
+    FocalOutOfRange {
+        /// The focal length asked for (mm).
+        focal_mm: f64,
+        /// `camera.zoom_min_mm` (mm).
+        min_mm: f64,
+        /// `camera.zoom_max_mm` (mm).
+        max_mm: f64,
+    },
 }
 
 fn invalid(key: &'static str, value: impl std::fmt::Display, reason: impl Into<String>) -> SceneError {
@@ -271,15 +282,12 @@ impl Scene {
         Ok(OmniCamera { mirror: self.mirror(), sensor: self.sensor(), focal })
     }
 
-    /// Rejects a focal length outside the zoom range.
+    /// Rejects a focal length (mm) outside the zoom range: the one check of a
+    /// per-frame focal length, with one message.
     pub fn check_focal(&self, focal: f64) -> Result<(), SceneError> {
         let (lo, hi) = (self.camera.zoom_min_mm, self.camera.zoom_max_mm);
         if !focal.is_finite() || focal < lo || focal > hi {
-            return Err(invalid(
-                "camera.focal_mm",
-                focal,
-                format!("focal length outside the zoom range [{lo}, {hi}] mm"),
-            ));
+            return Err(SceneError::FocalOutOfRange { focal_mm: focal, min_mm: lo, max_mm: hi });
         }
         Ok(())
     }
@@ -398,7 +406,8 @@ impl Scene {
                 format!("greater than camera.zoom_max_mm = {}", c.zoom_max_mm),
             ));
         }
-        self.check_focal(c.focal_mm)?;
+        // In a scene file the key is named too.
+        self.check_focal(c.focal_mm).map_err(|e| invalid("camera.focal_mm", c.focal_mm, e.to_string()))?;
         if c.supersampling == 0 || c.supersampling > 8 {
             return Err(invalid("camera.supersampling", c.supersampling, "must be in 1..=8 (samples per axis)"));
         }

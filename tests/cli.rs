@@ -125,3 +125,21 @@ fn render_writes_png_labels_and_mask() {
     let expected = labels.ball_mask.area_px as i64;
     assert!((n - expected).abs() <= 2 + expected / 50, "ball ids {n} vs analytic {expected}");
 }
+
+/// Issue 12: one check, one message for a per-frame focal length, whichever
+/// command takes it.
+#[test]
+fn a_bad_focal_length_reads_the_same_in_every_command() {
+    let dir = tempfile::tempdir().unwrap();
+    let calib_out = dir.path().join("c.yml").display().to_string();
+    let png = dir.path().join("x.png").display().to_string();
+    let want = "focal length 55 mm outside zoom range [5, 40] mm";
+    for args in [
+        vec!["calib", "--focal", "55", "--format", "opencv", "-o", &calib_out],
+        vec!["perceive", "--focal", "55", "tests/fixtures/goal_near.png"],
+        vec!["render", "--focal", "55", "-o", &png],
+    ] {
+        let msg = fails(&omnikeeper(&args));
+        assert!(msg.ends_with(want), "{args:?}: {msg}");
+    }
+}

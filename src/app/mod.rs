@@ -80,6 +80,8 @@ pub fn scene_with_camera(path: Option<&Path>, camera: &CameraArgs, focal: Option
         scene.camera.noise_sigma = s;
     }
     if let Some(f) = focal {
+        // A focal length from the command line gets the per-frame message.
+        scene.check_focal(f)?;
         scene.camera.focal_mm = f;
     }
     scene.validate()?;

@@ -86,11 +86,8 @@ use crate::scene::SceneError;
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum CalibError {
-    /// The requested focal length is outside the scene's zoom range.
-    #[error("focal length {focal_mm} mm outside zoom range [{min_mm}, {max_mm}] mm")]
-    FocalOutOfRange { focal_mm: f64, min_mm: f64, max_mm: f64 },
     /// The scene fails its own validation.
-    #[error("invalid scene: {0}")]
+    #[error(transparent)]
     Scene(#[from] SceneError),
     /// The output file exists and overwriting was not allowed, or writing it
     /// (or its temporary sibling) failed.

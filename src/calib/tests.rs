@@ -242,7 +242,7 @@ fn bad_focal_length_is_rejected() {
     let out = dir.path().join("x.yml");
     for f in [4.0, 55.0, f64::NAN] {
         let err = write_calibration(&Scene::default(), f, CalibFormat::OpenCv, &out, true).unwrap_err();
-        assert!(matches!(err, CalibError::FocalOutOfRange { .. }), "{err}");
+        assert!(matches!(err, CalibError::Scene(crate::scene::SceneError::FocalOutOfRange { .. })), "{err}");
         if f == 55.0 {
             assert_eq!(err.to_string(), "focal length 55 mm outside zoom range [5, 40] mm");
         }

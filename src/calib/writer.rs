@@ -33,11 +33,7 @@ pub fn write_calibration(
     force: bool,
 ) -> Result<CalibReport, CalibError> {
     scene.validate()?;
-    scene.check_focal(focal_mm).map_err(|_| CalibError::FocalOutOfRange {
-        focal_mm,
-        min_mm: scene.camera.zoom_min_mm,
-        max_mm: scene.camera.zoom_max_mm,
-    })?;
+    scene.check_focal(focal_mm)?;
     let cam = scene.camera_at(focal_mm)?;
     crate::io::check_overwrite(out, force)?;
     let mei = MeiModel::from_camera(&cam);
