@@ -6,7 +6,8 @@ use crate::geometry::Pose;
 use crate::perception::{Features, ImageView, PerceptionError, Segmenter};
 use crate::render::{Frame, FrameSpec, RenderError, Renderer};
 use crate::scene::Scene;
-use crate::servo::{ServoError, ServoMode, ZoomServo};
+use crate::scene::SceneError;
+use crate::servo::{ServoMode, ZoomServo};
 
 /// What can go wrong in the attention camera's loop.
 #[derive(Debug, thiserror::Error)]
@@ -14,7 +15,7 @@ use crate::servo::{ServoError, ServoMode, ZoomServo};
 pub enum AttentionError {
     /// The servo's settings are unusable.
     #[error(transparent)]
-    Servo(#[from] ServoError),
+    Servo(#[from] SceneError),
     /// The segmenter's settings are unusable or the frame is malformed.
     #[error(transparent)]
     Perception(#[from] PerceptionError),

@@ -23,7 +23,7 @@ use crate::gpu::GpuContext;
 use crate::perception::{Features, PerceptionError, Segmenter};
 use crate::render::{BlobMoments, FrameSpec, RenderError, Renderer};
 use crate::scene::Scene;
-use crate::servo::{ServoError, ZoomServo};
+use crate::servo::ZoomServo;
 use crate::sim::{Action, Field, SimError, Step, World};
 use crate::state::{GoalPolar, ImageFeatures, Polar, StateError, oracle_features};
 
@@ -70,7 +70,7 @@ pub enum EnvError {
     #[error(transparent)]
     Perception(#[from] PerceptionError),
     #[error(transparent)]
-    Servo(#[from] ServoError),
+    Scene(#[from] crate::scene::SceneError),
     #[error(transparent)]
     State(#[from] StateError),
     /// Image modes need a GPU context.

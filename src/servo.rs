@@ -22,95 +22,14 @@
 //! hidden by the robot body), the servo zooms out at its rate limit until the
 //! ball is found again, and reports [`ServoMode::Searching`].
 
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 
-use crate::scene::Scene;
+pub use crate::scene::ServoConfig;
+use crate::scene::{Scene, SceneError};
 
-/// Gains and limits of the focal-length servo.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields, default)]
-pub struct ServoConfig {
-    /// Gain `K` of `u_f = K (r_d − r)` (mm of focal length per px of error).
-    pub gain_mm_per_px: f64,
-    /// Desired ball image radius `r_d` (px, at the scene's resolution).
-    pub target_radius_px: f64,
-    /// Largest focal-length change per frame (mm); also the zoom-out speed
-    /// while searching for a lost ball.
-    pub rate_limit_mm_per_frame: f64,
-}
 
-impl Default for ServoConfig {
-    fn default() -> Self {
-        Self { gain_mm_per_px: 0.06, target_radius_px: 120.0, rate_limit_mm_per_frame: 1.5 }
-    }
-}
 
-/// A servo setting that cannot work.
-#[derive(Debug, thiserror::Error)]
-#[non_exhaustive]
-pub enum ServoError {
-    /// A value is out of range; the message says which and why.
-    #[error("servo key `{key}` = {value}: {reason}")]
-    Invalid { key: &'static str, value: f64, reason: String },
-}
 
-impl ServoConfig {
-    /// Largest image-radius-per-focal-length gain `g_max` (px/mm) of the
-    /// scene's camera: that of the horizon.
-    pub fn plant_gain_max(scene: &Scene) -> f64 {
-        1.0 / (scene.camera.pixel_pitch_mm * scene.mirror().tan_gamma_from_alpha(0.0))
-    }
-
-    /// Rejects gains that make the loop unstable with the one-frame delay,
-    /// a target radius the mirror cannot show, and bad limits.
-    pub fn validate(&self, scene: &Scene) -> Result<(), ServoError> {
-        let bad = |key, value, reason: String| Err(ServoError::Invalid { key, value, reason });
-        let g = Self::plant_gain_max(scene);
-        let k = self.gain_mm_per_px;
-        if !(k.is_finite() && k > 0.0) {
-            return bad("servo.gain_mm_per_px", k, "must be a finite number > 0".into());
-        }
-        if k * g >= 2.0 {
-            return bad(
-                "servo.gain_mm_per_px",
-                k,
-                format!(
-                    "unstable with the one-frame delay: K·g_max = {:.2} ≥ 2 (g_max = {g:.2} px/mm at the horizon); use K < {:.4}",
-                    k * g,
-                    2.0 / g
-                ),
-            );
-        }
-        let r = self.target_radius_px;
-        let (w, h) = (scene.camera.width_px as f64, scene.camera.height_px as f64);
-        if !(r.is_finite() && r > 0.0 && r < w.min(h) / 2.0) {
-            return bad(
-                "servo.target_radius_px",
-                r,
-                format!("must be in (0, {}) px to stay in the frame", w.min(h) / 2.0),
-            );
-        }
-        let rate = self.rate_limit_mm_per_frame;
-        if !(rate.is_finite() && rate > 0.0) {
-            return bad("servo.rate_limit_mm_per_frame", rate, "must be a finite number > 0".into());
-        }
-        Ok(())
-    }
-
-    /// The same servo for an image `ratio` times as wide (same sensor, pixel
-    /// pitch divided by `ratio`, as [`Scene::resized`] does): the target
-    /// radius scales by `ratio` (px), the gain by `1 / ratio` (mm/px), the
-    /// rate limit (mm) is unchanged. The loop then behaves the same in mm
-    /// whatever the resolution: `K g` is unchanged since `g` (px/mm) also
-    /// scales by `ratio`.
-    pub fn rescaled(&self, ratio: f64) -> Self {
-        Self {
-            gain_mm_per_px: self.gain_mm_per_px / ratio,
-            target_radius_px: self.target_radius_px * ratio,
-            rate_limit_mm_per_frame: self.rate_limit_mm_per_frame,
-        }
-    }
-}
 
 /// What the servo is doing.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -132,7 +51,7 @@ pub struct ZoomServo {
 
 impl ZoomServo {
     /// A servo for `scene`, starting at the scene's start focal length.
-    pub fn new(scene: &Scene) -> Result<Self, ServoError> {
+    pub fn new(scene: &Scene) -> Result<Self, SceneError> {
         scene.servo.validate(scene)?;
         Ok(Self {
             config: scene.servo.clone(),

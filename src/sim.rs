@@ -30,40 +30,18 @@ use serde::{Deserialize, Serialize};
 
 use crate::geometry::{Pose, wrap_pi};
 use crate::learn::N_ACTIONS;
-use crate::scene::Scene;
+pub use crate::scene::SimConfig;
+use crate::scene::{Scene, SceneError, invalid};
 
-/// Simulation timing and start distributions.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields, default)]
-pub struct SimConfig {
-    /// Time step (s), default 1/30: video rate, one perception and control
-    /// cycle per frame (SPEC §7).
-    pub dt_s: f64,
-    /// A trial ends after this long (s), default 10. The longest default roll
-    /// (corner of the start circle to the far post, ≈ 3.0 m at 600 mm/s) takes
-    /// ≈ 5.1 s, so with the defaults this limit only catches a stalled set-up.
-    pub time_limit_s: f64,
-    /// Radius (mm) of the start circle around the goal centre: the ball starts
-    /// on its half with `y > 0`, the robot anywhere inside it. `None` (default)
-    /// means half the field width (2287.5 mm at the defaults), the circle through
-    /// the two field corners on the goal line (SPEC §7).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub start_radius_mm: Option<f64>,
-}
 
-impl Default for SimConfig {
-    fn default() -> Self {
-        Self { dt_s: 1.0 / 30.0, time_limit_s: 10.0, start_radius_mm: None }
-    }
-}
 
 /// What can go wrong in the simulation.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum SimError {
     /// A simulation parameter is impossible.
-    #[error("sim parameter `{key}` = {value}: {reason}")]
-    Invalid { key: &'static str, value: String, reason: String },
+    #[error(transparent)]
+    Scene(#[from] SceneError),
     /// Rejection sampling found no start with the robot inside the field and
     /// clear of the ball.
     #[error("no valid start found in {tries} tries (robot must lie inside the field and clear of the ball)")]
@@ -76,9 +54,6 @@ pub enum SimError {
     Finished { outcome: Outcome },
 }
 
-fn invalid(key: &'static str, value: impl std::fmt::Display, reason: impl Into<String>) -> SimError {
-    SimError::Invalid { key, value: value.to_string(), reason: reason.into() }
-}
 
 /// How a trial stands after a step.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -311,15 +286,15 @@ impl Field {
             None => half_width,
         };
         if 2.0 * robot_radius >= (2.0 * half_width).min(length) {
-            return Err(invalid(
+            return Err(SimError::from(invalid(
                 "robot.radius_mm",
                 robot_radius,
                 format!("the body does not fit in the field ({} × {length} mm)", 2.0 * half_width),
-            ));
+            )));
         }
         let steps = (limit / dt - 1e-9).ceil();
         if steps > u32::MAX as f64 {
-            return Err(invalid("sim.time_limit_s", limit, format!("more than 2³² steps of {dt} s")));
+            return Err(SimError::from(invalid("sim.time_limit_s", limit, format!("more than 2³² steps of {dt} s"))));
         }
         Ok(Self {
             half_width,

@@ -45,114 +45,24 @@
 use std::f64::consts::PI;
 
 use nalgebra::Vector2;
-use serde::{Deserialize, Serialize};
 
 use crate::geometry::{Pose, wrap_pi};
+pub use crate::scene::StateConfig;
 use crate::scene::{Scene, SceneError};
 
-/// Quantization thresholds (SPEC §8). Pixel thresholds are radii from the image
-/// centre in the image as perceived; without attention control the focal length
-/// stays at its start value (10 mm), at which the distances quoted hold.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields, default)]
-pub struct StateConfig {
-    /// Number of direction sectors for ball and goal, default 8 (45° each,
-    /// SPEC §8), sector 0 centred on image-up (ahead).
-    pub sectors: u32,
-    /// Ball is "near" when its image radius is below this (px), default 100:
-    /// ground distance below ≈ 0.84 m at f = 10 mm (SPEC §3: 103.5 px at 1 m).
-    pub ball_near_below_px: f64,
-    /// Ball is "far" when its image radius is above this (px), default 112:
-    /// ground distance above ≈ 1.75 m at f = 10 mm (113.6 px at 2 m).
-    pub ball_far_above_px: f64,
-    /// No-change band of the ball direction (deg, per frame), default 1.0:
-    /// ≈ 1.8 px of arc at r = 105 px, about twice the centroid jitter of a
-    /// small moving blob; a ball crossing at 600 mm/s registers as turning out
-    /// to ≈ 1.1 m (20 mm per frame), and any robot turn (≥ 3.2°/frame with one
-    /// wheel driven) registers.
-    pub ball_turn_band_deg: f64,
-    /// No-change band of the ball image radius (px, per frame), default 0.5:
-    /// above the centroid jitter; a ball rolling straight at the robot at
-    /// 600 mm/s (20 mm per frame) changes r by ≈ 0.7 px/frame at 1 m and
-    /// ≈ 1.7 px/frame at 0.5 m (f = 10 mm), so "nearer" registers inside ≈ 1.1 m.
-    pub ball_radial_band_px: f64,
-    /// Goal is "far" when its distance measure, the smallest image radius of
-    /// its blue pixels (see [`oracle_features`]), is above this (px), default
-    /// 103: the goal's nearest blue point (the inside bottom of a post) more
-    /// than ≈ 1.5 m away at f = 10 mm.
-    pub goal_far_above_px: f64,
-}
 
-impl Default for StateConfig {
-    fn default() -> Self {
-        Self {
-            sectors: 8,
-            ball_near_below_px: 100.0,
-            ball_far_above_px: 112.0,
-            ball_turn_band_deg: 1.0,
-            ball_radial_band_px: 0.5,
-            goal_far_above_px: 103.0,
-        }
-    }
-}
 
 /// What can go wrong in the state module.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum StateError {
-    /// A quantizer threshold is impossible.
-    #[error("state parameter `{key}` = {value}: {reason}")]
-    Invalid { key: &'static str, value: String, reason: String },
-    /// The oracle was asked for an impossible camera (focal length out of range).
+    /// A quantizer threshold is impossible, or the oracle was asked for an
+    /// impossible camera (focal length out of range).
     #[error(transparent)]
     Scene(#[from] SceneError),
 }
 
-fn invalid(key: &'static str, value: impl std::fmt::Display, reason: impl Into<String>) -> StateError {
-    StateError::Invalid { key, value: value.to_string(), reason: reason.into() }
-}
 
-impl StateConfig {
-    /// Checks the thresholds.
-    pub fn validate(&self) -> Result<(), StateError> {
-        if !(1..=360).contains(&self.sectors) {
-            return Err(invalid("state.sectors", self.sectors, "must be in 1..=360"));
-        }
-        for (key, v) in [
-            ("state.ball_near_below_px", self.ball_near_below_px),
-            ("state.ball_far_above_px", self.ball_far_above_px),
-            ("state.ball_turn_band_deg", self.ball_turn_band_deg),
-            ("state.ball_radial_band_px", self.ball_radial_band_px),
-            ("state.goal_far_above_px", self.goal_far_above_px),
-        ] {
-            if !v.is_finite() || v < 0.0 {
-                return Err(invalid(key, v, "must be a finite number ≥ 0"));
-            }
-        }
-        if self.ball_near_below_px > self.ball_far_above_px {
-            return Err(invalid(
-                "state.ball_near_below_px",
-                self.ball_near_below_px,
-                format!("greater than state.ball_far_above_px = {}", self.ball_far_above_px),
-            ));
-        }
-        Ok(())
-    }
-
-    /// Number of states (see the module doc): 3689 without attention, 425 with
-    /// it, at 8 sectors.
-    pub fn num_states(&self, attention: bool) -> usize {
-        let (b, g) = self.counts(attention);
-        b * g + b + g + 1
-    }
-
-    /// Ball and goal substate combinations `(B, G)`.
-    fn counts(&self, attention: bool) -> (usize, usize) {
-        let s = self.sectors as usize;
-        let b = if attention { s * 3 } else { s * 27 };
-        (b, s * 2)
-    }
-}
 
 /// The paper's state count without attention control (both seen, 8 sectors).
 pub const PAPER_STATES: usize = 3456;
@@ -257,6 +167,22 @@ pub struct State {
     pub ball: Option<BallState>,
     /// Goal substates, `None` when the goal is not seen.
     pub goal: Option<GoalState>,
+}
+
+impl StateConfig {
+    /// Number of states (see the module doc): 3689 without attention, 425 with
+    /// it, at 8 sectors.
+    pub fn num_states(&self, attention: bool) -> usize {
+        let (b, g) = self.counts(attention);
+        b * g + b + g + 1
+    }
+
+    /// Ball and goal substate combinations `(B, G)`.
+    pub(crate) fn counts(&self, attention: bool) -> (usize, usize) {
+        let s = self.sectors as usize;
+        let b = if attention { s * 3 } else { s * 27 };
+        (b, s * 2)
+    }
 }
 
 /// The quantizer: thresholds plus the attention flag.

@@ -39,7 +39,7 @@ mod mask;
 mod segment;
 mod view;
 
-pub use colour::{Channel, ColourRule, PerceptionConfig};
+pub use crate::scene::{Channel, ColourRule, PerceptionConfig};
 pub use features::{BBox, Blob, Colour, Features, GoalBlob};
 pub use load::{load_image, perceive_file};
 pub use segment::Segmenter;
@@ -96,15 +96,8 @@ pub enum PerceptionError {
         cy: f64,
     },
     /// A perception setting is out of its allowed range.
-    #[error("perception key `{key}` = {value}: {reason}")]
-    Config {
-        /// The key, as written in the `[perception]` table.
-        key: &'static str,
-        /// The offending value.
-        value: String,
-        /// Why it is refused.
-        reason: &'static str,
-    },
+    #[error(transparent)]
+    Config(#[from] crate::scene::SceneError),
     /// The image file could not be opened or read.
     #[error("cannot read image file {}: {source}", .path.display())]
     Read {

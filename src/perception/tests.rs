@@ -544,7 +544,7 @@ fn config_is_validated() {
     assert!(e.to_string().contains("perception.goal.min_ratio") && e.to_string().contains("1.5"));
     let mut cfg = PerceptionConfig::default();
     cfg.ball.min_margin = 0;
-    assert!(matches!(cfg.validate(), Err(PerceptionError::Config { key: "perception.ball.min_margin", .. })));
+    assert!(matches!(cfg.validate(), Err(crate::scene::SceneError::Invalid { key: "perception.ball.min_margin", .. })));
     let cfg = PerceptionConfig { min_area_px: 0, ..PerceptionConfig::default() };
     assert!(cfg.validate().is_err());
 }

@@ -9,6 +9,18 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+mod learn;
+mod perception;
+mod servo;
+mod sim;
+mod state;
+
+pub use learn::{DecisionMode, LearnConfig};
+pub use perception::{Channel, ColourRule, PerceptionConfig};
+pub use servo::ServoConfig;
+pub use sim::SimConfig;
+pub use state::StateConfig;
+
 use crate::geometry::{Mirror, OmniCamera, Pose, Sensor};
 
 /// What can go wrong when loading or checking a scene.
@@ -37,7 +49,8 @@ pub enum SceneError {
     },
 }
 
-fn invalid(key: &'static str, value: impl std::fmt::Display, reason: impl Into<String>) -> SceneError {
+/// The one constructor of [`SceneError::Invalid`], for every section.
+pub(crate) fn invalid(key: &'static str, value: impl std::fmt::Display, reason: impl Into<String>) -> SceneError {
     SceneError::Invalid { key, value: value.to_string(), reason: reason.into() }
 }
 
@@ -233,15 +246,15 @@ pub struct Scene {
     pub ball: BallConfig,
     pub robot: RobotConfig,
     pub light: LightConfig,
-    pub perception: crate::perception::PerceptionConfig,
-    pub servo: crate::servo::ServoConfig,
-    pub sim: crate::sim::SimConfig,
-    pub state: crate::state::StateConfig,
-    pub learning: crate::learn::LearnConfig,
+    pub perception: PerceptionConfig,
+    pub servo: ServoConfig,
+    pub sim: SimConfig,
+    pub state: StateConfig,
+    pub learning: LearnConfig,
 }
 
 /// The default scene file, shipped in `assets/scenes/default.toml`.
-pub const DEFAULT_SCENE_TOML: &str = include_str!("../assets/scenes/default.toml");
+pub const DEFAULT_SCENE_TOML: &str = include_str!("../../assets/scenes/default.toml");
 
 impl Scene {
     /// Loads and validates a scene file.
@@ -297,7 +310,7 @@ impl Scene {
     /// ratio, as binning does. The settings given in pixels scale with it, so
     /// the same image content maps to the same states and the zoom loop
     /// behaves the same: servo target radius (and its gain inversely,
-    /// [`crate::servo::ServoConfig::rescaled`]), state radius thresholds and
+    /// [`ServoConfig::rescaled`]), state radius thresholds and
     /// bands, smallest blob area.
     pub fn resized(&self, width: u32, height: u32) -> Result<Scene, SceneError> {
         let mut s = self.clone();
