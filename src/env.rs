@@ -123,6 +123,7 @@ pub struct VecEnv {
     mode: ObsMode,
     attention: bool,
     worlds: Vec<World>,
+    /// One per environment with attention on; none with it off.
     servos: Vec<ZoomServo>,
     renderer: Option<Renderer>,
     segmenter: Option<Segmenter>,
@@ -152,7 +153,8 @@ impl VecEnv {
             ObsMode::ImageCpu => Some(Segmenter::new(&scene.perception)?),
             _ => None,
         };
-        let servo = ZoomServo::new(scene)?;
+        // Only attention control has a servo (and only then are its settings checked).
+        let servos = if attention { vec![ZoomServo::new(scene)?; n] } else { Vec::new() };
         // Placeholder worlds until each environment is reset.
         let world = field.place(
             Pose::new(0.0, scene.field.length_mm / 2.0, 0.0),
@@ -165,7 +167,7 @@ impl VecEnv {
             mode,
             attention,
             worlds: vec![world; n],
-            servos: vec![servo; n],
+            servos,
             renderer,
             segmenter,
             specs: Vec::with_capacity(n),
@@ -205,21 +207,28 @@ impl VecEnv {
 
     /// Focal length (mm) environment `i` renders its next frame with.
     pub fn focal(&self, i: usize) -> f64 {
-        self.servos[i].focal()
+        self.servos.get(i).map_or(self.scene.camera.focal_mm, ZoomServo::focal)
+    }
+
+    /// Back to the start focal length (attention on; off it never moves).
+    fn reset_zoom(&mut self, i: usize) {
+        if let Some(s) = self.servos.get_mut(i) {
+            s.reset(self.scene.camera.focal_mm);
+        }
     }
 
     /// Starts a new trial in environment `i` from the SPEC §7 distribution;
     /// the zoom returns to the scene's start focal length.
     pub fn reset<R: Rng + ?Sized>(&mut self, i: usize, rng: &mut R) -> Result<(), EnvError> {
         self.worlds[i] = self.field.reset(rng)?;
-        self.servos[i].reset(self.scene.camera.focal_mm);
+        self.reset_zoom(i);
         Ok(())
     }
 
     /// Starts environment `i` from a given world.
     pub fn set_world(&mut self, i: usize, world: World) {
         self.worlds[i] = world;
-        self.servos[i].reset(self.scene.camera.focal_mm);
+        self.reset_zoom(i);
     }
 
     /// The frames the last [`VecEnv::observe`] rendered (or, in oracle
@@ -239,7 +248,7 @@ impl VecEnv {
             self.specs.push(FrameSpec {
                 pose: w.robot,
                 ball: [w.ball.x, w.ball.y],
-                focal_mm: self.servos[i].focal(),
+                focal_mm: self.focal(i),
                 noise_seed: (self.frames_rendered.wrapping_mul(0x9e37_79b9).wrapping_add(i as u64)) as u32,
             });
         }

@@ -12,6 +12,7 @@ pub mod app;
 pub mod calib;
 pub mod camera;
 pub mod env;
+pub mod episode;
 pub mod geometry;
 pub mod goal_fit;
 pub mod gpu;

@@ -31,6 +31,47 @@ use crate::scene::{Scene, SceneError};
 
 
 
+/// Attention control: the zoom servo on or off. The one spelling of the
+/// setting (`--attention on|off` on the command line).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Attention {
+    /// The servo holds the ball at the target image radius.
+    On,
+    /// The focal length stays at the scene's `camera.focal_mm`.
+    Off,
+}
+
+impl Attention {
+    /// Both settings, in the order `--help` lists them.
+    pub const ALL: [Attention; 2] = [Attention::On, Attention::Off];
+
+    /// Whether the servo is on.
+    pub fn is_on(self) -> bool {
+        self == Attention::On
+    }
+
+    /// `on` or `off`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Attention::On => "on",
+            Attention::Off => "off",
+        }
+    }
+}
+
+impl From<bool> for Attention {
+    fn from(on: bool) -> Self {
+        if on { Attention::On } else { Attention::Off }
+    }
+}
+
+impl std::fmt::Display for Attention {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 /// What the servo is doing.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 pub enum ServoMode {

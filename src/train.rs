@@ -12,10 +12,11 @@ use rand::SeedableRng;
 use rand::rngs::StdRng;
 use serde::{Deserialize, Serialize};
 
-use crate::env::{EnvError, VecEnv};
+use crate::env::{EnvError, Observation, VecEnv};
+use crate::episode::{EpisodeRunner, Episodes, Next};
 use crate::learn::{Agent, LearnError, QTable};
-use crate::sim::{Action, Outcome};
-use crate::state::{ImageFeatures, Quantizer, StateError};
+use crate::sim::{Action, Outcome, Step};
+use crate::state::StateError;
 
 /// Seed of the fixed evaluation starts.
 pub const EVAL_SEED: u64 = 0x0e7a_15ee_d000;
@@ -135,47 +136,66 @@ pub fn evaluate(
     policy: Policy,
     starts: &[u64],
 ) -> Result<EvalResult, TrainError> {
-    let quantizer = Quantizer::new(&env.scene().state, env.attention())?;
-    let n = env.len();
-    let mut result = EvalResult::default();
-    let mut next = 0usize;
-    let mut active: Vec<Option<(u64, Option<ImageFeatures>)>> = vec![None; n];
-    let mut policy_rng = StdRng::seed_from_u64(EVAL_SEED ^ 0x5eed);
-    // Greedy actions need the state; a random policy draws from its own RNG.
-    for (i, slot) in active.iter_mut().enumerate() {
-        if next < starts.len() {
-            env.reset(i, &mut StdRng::seed_from_u64(starts[next]))?;
-            *slot = Some((starts[next], None));
-            next += 1;
+    let mut runner = EpisodeRunner::new(env)?;
+    // A random policy draws from its own RNG, so every evaluation is the same.
+    let mut eval = Evaluation {
+        table,
+        policy,
+        policy_rng: StdRng::seed_from_u64(EVAL_SEED ^ 0x5eed),
+        starts,
+        next: 0,
+        result: EvalResult::default(),
+    };
+    for i in 0..env.len() {
+        if !eval.start_next(env, i)? {
+            runner.retire(i);
         }
     }
-    while active.iter().any(Option::is_some) {
-        let obs: Vec<ImageFeatures> = env.observe()?.iter().map(|o| o.features).collect();
-        for i in 0..n {
-            let Some((_, prev)) = active[i].as_mut() else { continue };
-            let action = match policy {
-                Policy::Greedy => {
-                    let s = quantizer.quantize(&obs[i], prev.as_ref());
-                    table.expect("greedy evaluation needs a Q-table").greedy(s)
-                }
-                Policy::Random => rand::Rng::random_range(&mut policy_rng, 0..crate::learn::N_ACTIONS),
-                Policy::StandStill => Action::STOP.index(),
-            };
-            *prev = Some(obs[i]);
-            let step = env.step(i, Action::from_index(action).expect("action index < 9"))?;
-            if step.outcome.is_terminal() {
-                result.add(step.outcome);
-                if next < starts.len() {
-                    env.reset(i, &mut StdRng::seed_from_u64(starts[next]))?;
-                    active[i] = Some((starts[next], None));
-                    next += 1;
-                } else {
-                    active[i] = None;
-                }
-            }
+    while runner.any_active() {
+        runner.round(env, &mut eval)?;
+    }
+    Ok(eval.result)
+}
+
+/// The hooks of [`evaluate`].
+struct Evaluation<'a> {
+    table: Option<&'a QTable>,
+    policy: Policy,
+    policy_rng: StdRng,
+    starts: &'a [u64],
+    /// Index of the next start to hand out.
+    next: usize,
+    result: EvalResult,
+}
+
+impl Evaluation<'_> {
+    /// Resets environment `i` to the next start; false when none is left.
+    fn start_next(&mut self, env: &mut VecEnv, i: usize) -> Result<bool, EnvError> {
+        let Some(&seed) = self.starts.get(self.next) else { return Ok(false) };
+        env.reset(i, &mut StdRng::seed_from_u64(seed))?;
+        self.next += 1;
+        Ok(true)
+    }
+}
+
+impl Episodes for Evaluation<'_> {
+    type Error = TrainError;
+
+    fn act(&mut self, _: &VecEnv, _: usize, state: usize, _: &Observation) -> usize {
+        match self.policy {
+            Policy::Greedy => self.table.expect("greedy evaluation needs a Q-table").greedy(state),
+            Policy::Random => rand::Rng::random_range(&mut self.policy_rng, 0..crate::learn::N_ACTIONS),
+            Policy::StandStill => Action::STOP.index(),
         }
     }
-    Ok(result)
+
+    fn stepped(&mut self, env: &mut VecEnv, i: usize, step: &Step) -> Result<Next, TrainError> {
+        if !step.outcome.is_terminal() {
+            return Ok(Next::Continue);
+        }
+        self.result.add(step.outcome);
+        Ok(if self.start_next(env, i)? { Next::Continue } else { Next::Retire })
+    }
 }
 
 /// The fixed evaluation starts: `n` seeds derived from [`EVAL_SEED`].
@@ -247,64 +267,83 @@ pub fn train(
     mut state: TrainState,
     monitor: &mut dyn TrainMonitor,
 ) -> Result<TrainState, TrainError> {
-    let quantizer = Quantizer::new(&env.scene().state, env.attention())?;
-    let n = env.len();
-    state.agent.set_slots(n);
-    let starts = eval_starts(opts.eval_trials);
+    state.agent.set_slots(env.len());
     // A resumed run continues on a stream derived from the seed and the trials done.
-    let mut rng = StdRng::seed_from_u64(opts.seed ^ state.trials_done.wrapping_mul(0x2545_f491_4f6c_dd1d));
-    let config = state.agent.config.clone();
-    let mut eval_point = |state: &mut TrainState, monitor: &mut dyn TrainMonitor| -> Result<(), TrainError> {
-        let r = evaluate(eval_env, Some(&state.agent.table), Policy::Greedy, &starts)?;
+    let rng = StdRng::seed_from_u64(opts.seed ^ state.trials_done.wrapping_mul(0x2545_f491_4f6c_dd1d));
+    let mut t = Training { config: state.agent.config.clone(), state, rng, opts, eval_env, starts: eval_starts(opts.eval_trials), monitor };
+    if t.state.curve.is_empty() {
+        t.eval_point()?;
+    }
+    for i in 0..env.len() {
+        env.reset(i, &mut t.rng)?;
+    }
+    let mut runner = EpisodeRunner::new(env)?;
+    while t.state.trials_done < opts.trials {
+        if t.monitor.should_stop() {
+            return Err(TrainError::Interrupted);
+        }
+        runner.round(env, &mut t)?;
+    }
+    // Trials still running in other environments are not counted.
+    t.state.agent.abandon_trial();
+    Ok(t.state)
+}
+
+/// The hooks of [`train`]: ε-greedy actions, one-step updates, evaluation
+/// points.
+struct Training<'a> {
+    state: TrainState,
+    config: crate::learn::LearnConfig,
+    /// Action draws and trial starts, in the order the loop makes them.
+    rng: StdRng,
+    opts: &'a TrainOptions,
+    eval_env: &'a mut VecEnv,
+    starts: Vec<u64>,
+    monitor: &'a mut dyn TrainMonitor,
+}
+
+impl Training<'_> {
+    /// Evaluates the greedy policy now and adds a curve point.
+    fn eval_point(&mut self) -> Result<(), TrainError> {
+        let r = evaluate(self.eval_env, Some(&self.state.agent.table), Policy::Greedy, &self.starts)?;
+        let s = &mut self.state;
         let p = CurvePoint {
-            trial: state.trials_done,
+            trial: s.trials_done,
             success: r.success_rate(),
             goal_rate: r.goal_rate(),
             out_rate: r.out_rate(),
-            epsilon: config.epsilon(state.trials_done, opts.trials),
-            steps: state.steps,
+            epsilon: self.config.epsilon(s.trials_done, self.opts.trials),
+            steps: s.steps,
         };
-        state.curve.push(p);
-        monitor.evaluated(&p, &state.agent, &state.curve)
-    };
-    if state.curve.is_empty() {
-        eval_point(&mut state, monitor)?;
+        s.curve.push(p);
+        self.monitor.evaluated(&p, &s.agent, &s.curve)
     }
-    let mut prev: Vec<Option<ImageFeatures>> = vec![None; n];
-    for i in 0..n {
-        env.reset(i, &mut rng)?;
+}
+
+impl Episodes for Training<'_> {
+    type Error = TrainError;
+
+    fn act(&mut self, _: &VecEnv, i: usize, state: usize, _: &Observation) -> usize {
+        let eps = self.config.epsilon(self.state.trials_done, self.opts.trials);
+        self.state.agent.act_in(i, state, eps, &mut self.rng)
     }
-    while state.trials_done < opts.trials {
-        if monitor.should_stop() {
-            return Err(TrainError::Interrupted);
+
+    fn stepped(&mut self, env: &mut VecEnv, i: usize, step: &Step) -> Result<Next, TrainError> {
+        self.state.steps += 1;
+        let done = step.outcome.is_terminal();
+        self.state.agent.observe_in(i, step.reward, done);
+        if !done {
+            return Ok(Next::Continue);
         }
-        let obs: Vec<ImageFeatures> = env.observe()?.iter().map(|o| o.features).collect();
-        for i in 0..n {
-            let s = quantizer.quantize(&obs[i], prev[i].as_ref());
-            prev[i] = Some(obs[i]);
-            let eps = config.epsilon(state.trials_done, opts.trials);
-            let a = state.agent.act_in(i, s, eps, &mut rng);
-            let step = env.step(i, Action::from_index(a).expect("action index < 9"))?;
-            state.steps += 1;
-            let done = step.outcome.is_terminal();
-            state.agent.observe_in(i, step.reward, done);
-            if done {
-                state.trials_done += 1;
-                monitor.trial_done(state.trials_done, opts.trials);
-                env.reset(i, &mut rng)?;
-                prev[i] = None;
-                if state.trials_done % opts.eval_every == 0 || state.trials_done == opts.trials {
-                    eval_point(&mut state, monitor)?;
-                }
-                if state.trials_done >= opts.trials {
-                    break;
-                }
-            }
+        self.state.trials_done += 1;
+        let (done_trials, total) = (self.state.trials_done, self.opts.trials);
+        self.monitor.trial_done(done_trials, total);
+        env.reset(i, &mut self.rng)?;
+        if done_trials % self.opts.eval_every == 0 || done_trials == total {
+            self.eval_point()?;
         }
+        Ok(if done_trials >= total { Next::Stop } else { Next::Continue })
     }
-    // Trials still running in other environments are not counted.
-    state.agent.abandon_trial();
-    Ok(state)
 }
 
 #[cfg(test)]

@@ -5,13 +5,14 @@
 mod common;
 
 use nalgebra::Vector2;
-use omni_keeper::env::{ObsMode, VecEnv, features_from_moments, features_from_segmenter};
+use omni_keeper::env::{EnvError, ObsMode, Observation, VecEnv, features_from_moments, features_from_segmenter};
+use omni_keeper::episode::{EpisodeRunner, Episodes, Next};
 use omni_keeper::learn::Agent;
 use omni_keeper::perception::{PerceptionConfig, Segmenter};
 use omni_keeper::render::{FrameSpec, Renderer};
 use omni_keeper::scene::Scene;
-use omni_keeper::sim::Action;
-use omni_keeper::state::{Quantizer, oracle_features};
+use omni_keeper::sim::{Action, Step};
+use omni_keeper::state::{ImageFeatures, Quantizer, oracle_features};
 use omni_keeper::train::{Policy, Silent, TrainOptions, TrainState, eval_starts, evaluate, train};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
@@ -97,40 +98,61 @@ fn gpu_features_agree_with_the_cpu_segmenter() {
 }
 
 /// Runs random-policy trials in image mode and quantizes, at every step, both
-/// the image features and the oracle's features of the same world at the same
-/// focal length.
+/// the image features (the episode loop's state) and the oracle's features of
+/// the same world at the same focal length.
 fn state_agreement(ctx: &omni_keeper::gpu::GpuContext, attention: bool) -> (usize, usize) {
     let scene = small_scene();
     let mut env = VecEnv::new(Some(ctx), &scene, ObsMode::Image, attention, 32).unwrap();
-    let q = Quantizer::new(&scene.state, attention).unwrap();
     let mut rng = StdRng::seed_from_u64(11);
     for i in 0..env.len() {
         env.reset(i, &mut rng).unwrap();
     }
-    let mut prev_img = vec![None; env.len()];
-    let mut prev_orc = vec![None; env.len()];
-    let (mut same, mut total) = (0, 0);
+    let mut runner = EpisodeRunner::new(&env).unwrap();
+    let mut agreement = Agreement {
+        q: Quantizer::new(&scene.state, attention).unwrap(),
+        scene,
+        rng,
+        prev_orc: vec![None; env.len()],
+        same: 0,
+        total: 0,
+    };
     for _ in 0..150 {
-        let focal: Vec<f64> = (0..env.len()).map(|i| env.focal(i)).collect();
-        let obs = env.observe().unwrap().to_vec();
-        for i in 0..env.len() {
-            let w = env.world(i).clone();
-            let orc = oracle_features(&scene, &w.robot, Vector2::new(w.ball.x, w.ball.y), focal[i]).unwrap();
-            if q.quantize(&obs[i].features, prev_img[i].as_ref()) == q.quantize(&orc, prev_orc[i].as_ref()) {
-                same += 1;
-            }
-            total += 1;
-            prev_img[i] = Some(obs[i].features);
-            prev_orc[i] = Some(orc);
-            let a = Action::from_index(rng.random_range(0..9)).unwrap();
-            if env.step(i, a).unwrap().outcome.is_terminal() {
-                env.reset(i, &mut rng).unwrap();
-                prev_img[i] = None;
-                prev_orc[i] = None;
-            }
-        }
+        runner.round(&mut env, &mut agreement).unwrap();
     }
-    (same, total)
+    (agreement.same, agreement.total)
+}
+
+/// The hooks of [`state_agreement`]: random actions, oracle states beside.
+struct Agreement {
+    scene: Scene,
+    q: Quantizer,
+    rng: StdRng,
+    prev_orc: Vec<Option<ImageFeatures>>,
+    same: usize,
+    total: usize,
+}
+
+impl Episodes for Agreement {
+    type Error = EnvError;
+
+    fn act(&mut self, env: &VecEnv, i: usize, state: usize, obs: &Observation) -> usize {
+        let w = env.world(i);
+        let orc = oracle_features(&self.scene, &w.robot, Vector2::new(w.ball.x, w.ball.y), obs.focal_mm).unwrap();
+        if state == self.q.quantize(&orc, self.prev_orc[i].as_ref()) {
+            self.same += 1;
+        }
+        self.total += 1;
+        self.prev_orc[i] = Some(orc);
+        self.rng.random_range(0..9)
+    }
+
+    fn stepped(&mut self, env: &mut VecEnv, i: usize, step: &Step) -> Result<Next, EnvError> {
+        if step.outcome.is_terminal() {
+            env.reset(i, &mut self.rng)?;
+            self.prev_orc[i] = None;
+        }
+        Ok(Next::Continue)
+    }
 }
 
 #[test]

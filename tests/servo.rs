@@ -255,7 +255,7 @@ fn cli_rejects_an_unstable_gain_naming_the_key() {
         camera: Default::default(),
         seed: 0,
         focal: None,
-        no_attention: true,
+        attention: omni_keeper::servo::Attention::Off,
         no_frames: true,
         out: out_dir,
     };
@@ -307,7 +307,7 @@ fn cli_writes_frames_csv_and_plot() {
     // Attention off: the focal length stays put.
     let fixed = dir.path().join("fixed");
     let out = Command::new(env!("CARGO_BIN_EXE_omnikeeper"))
-        .args(["servo", "--robot", "0,500,90", "--ball", "0,1500", "--no-attention", "--no-frames"])
+        .args(["servo", "--robot", "0,500,90", "--ball", "0,1500", "--attention", "off", "--no-frames"])
         .args(["--frames", "4", "--size", "160x120", "--spp", "1", "--out"])
         .arg(&fixed)
         .output()

@@ -8,15 +8,15 @@ use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 
 use crate::app::{AppError, load_scene};
-use crate::env::{ObsMode, VecEnv};
+use crate::env::{ObsMode, Observation, VecEnv};
+use crate::episode::{EpisodeRunner, Episodes, Next};
 use crate::geometry::Pose;
 use crate::gpu::{AdapterSummary, GpuContext};
 use crate::learn::Agent;
 use crate::perception::{PerceptionConfig, Segmenter};
 use crate::render::{FrameSpec, Renderer};
 use crate::scene::Scene;
-use crate::sim::Action;
-use crate::state::{ImageFeatures, Quantizer};
+use crate::sim::Step;
 
 /// Options of `omnikeeper bench`.
 #[derive(Debug, Clone, clap::Args)]
@@ -102,44 +102,29 @@ fn env_steps(
         (Some(ctx), ObsMode::Image) => Some(Renderer::new(ctx, scene)?),
         _ => None,
     };
-    let q = Quantizer::new(&scene.state, true)?;
-    let mut agent = Agent::new(q.num_states(), scene.learning.clone())?;
-    agent.set_slots(b);
-    let mut rng = StdRng::seed_from_u64(2);
+    let mut runner = EpisodeRunner::new(&env)?;
+    let mut hooks = Learning { agent: Agent::new(runner.quantizer().num_states(), scene.learning.clone())?, rng: StdRng::seed_from_u64(2), rendered: Vec::with_capacity(frames_per_run) };
+    hooks.agent.set_slots(b);
     for i in 0..b {
-        env.reset(i, &mut rng)?;
+        env.reset(i, &mut hooks.rng)?;
     }
-    let mut prev: Vec<Option<ImageFeatures>> = vec![None; b];
-    let mut rendered: Vec<Vec<FrameSpec>> = Vec::with_capacity(frames_per_run);
-    let mut run = |rendered: &mut Vec<Vec<FrameSpec>>| -> Result<(), AppError> {
-        rendered.clear();
+    let mut run = |hooks: &mut Learning| -> Result<(), AppError> {
+        hooks.rendered.clear();
         for _ in 0..frames_per_run {
-            let obs: Vec<ImageFeatures> = env.observe()?.iter().map(|o| o.features).collect();
-            rendered.push(env.last_frames().to_vec());
-            for i in 0..b {
-                let s = q.quantize(&obs[i], prev[i].as_ref());
-                prev[i] = Some(obs[i]);
-                let a = agent.act_in(i, s, 0.1, &mut rng);
-                let step = env.step(i, Action::from_index(a).expect("< 9"))?;
-                agent.observe_in(i, step.reward, step.outcome.is_terminal());
-                if step.outcome.is_terminal() {
-                    env.reset(i, &mut rng)?;
-                    prev[i] = None;
-                }
-            }
+            runner.round(&mut env, hooks)?;
         }
         Ok(())
     };
-    run(&mut rendered)?; // warm-up
+    run(&mut hooks)?; // warm-up
     let (mut steps, mut fps, mut ratios) = (vec![], vec![], vec![]);
     for _ in 0..repeats.max(1) {
         let t = Instant::now();
-        run(&mut rendered)?;
+        run(&mut hooks)?;
         let rate = (frames_per_run * b) as f64 / t.elapsed().as_secs_f64();
         steps.push(rate);
         if let Some(r) = replay.as_mut() {
             let t = Instant::now();
-            for batch in &rendered {
+            for batch in &hooks.rendered {
                 r.render_moments(batch)?;
             }
             let replay_rate = (frames_per_run * b) as f64 / t.elapsed().as_secs_f64();
@@ -149,6 +134,36 @@ fn env_steps(
     }
     let some_median = |v: Vec<f64>| (!v.is_empty()).then(|| median(v));
     Ok(EnvRate { steps_per_s: median(steps), replay_fps: some_median(fps), ratio: some_median(ratios) })
+}
+
+/// The hooks of the environment-step figure: ε-greedy (ε = 0.1) actions and
+/// Q-updates, as in training, and the frames each round rendered.
+struct Learning {
+    agent: Agent,
+    rng: StdRng,
+    /// The frame specs of each round of the current run, to render again alone.
+    rendered: Vec<Vec<FrameSpec>>,
+}
+
+impl Episodes for Learning {
+    type Error = AppError;
+
+    fn act(&mut self, env: &VecEnv, i: usize, state: usize, _: &Observation) -> usize {
+        if i == 0 {
+            // The round's observation has just rendered these.
+            self.rendered.push(env.last_frames().to_vec());
+        }
+        self.agent.act_in(i, state, 0.1, &mut self.rng)
+    }
+
+    fn stepped(&mut self, env: &mut VecEnv, i: usize, step: &Step) -> Result<Next, AppError> {
+        let done = step.outcome.is_terminal();
+        self.agent.observe_in(i, step.reward, done);
+        if done {
+            env.reset(i, &mut self.rng)?;
+        }
+        Ok(Next::Continue)
+    }
 }
 
 /// What `bench` measured, on which adapter; its `Display` is the table.

@@ -6,7 +6,8 @@
 //! [`VecEnv::reset`], the same start distribution as training (SPEC §7). Each
 //! frame the environment observes (renders at the observation size, or
 //! projects in oracle mode), the state is quantized and the greedy action
-//! applied, exactly as in [`crate::train::evaluate`]. The omni panel is
+//! applied by the crate's one episode loop ([`crate::episode`]), as in
+//! [`crate::train::evaluate`]. The omni panel is
 //! rendered again, from the same world and focal length, at the replay size
 //! with 2 × 2 supersampling, so it can be looked at.
 //!
@@ -22,17 +23,19 @@ use image::RgbImage;
 use rand::SeedableRng;
 use rand::rngs::StdRng;
 
-use crate::app::train::{OnOff, RUN_JSON, RunInfo};
+use crate::app::args::named;
+use crate::app::train::{RUN_JSON, RunInfo};
+use crate::servo::Attention;
 use crate::app::{AppError, load_scene, parse_size};
-use crate::env::{ObsMode, VecEnv};
+use crate::env::{ObsMode, Observation, VecEnv};
+use crate::episode::{EpisodeRunner, Episodes, Next};
 use crate::geometry::Pose;
 use crate::plot::{MIN_TOPDOWN_HEIGHT, TopDown, compose, fonts_available};
 use crate::gpu::{AdapterSummary, GpuContext};
 use crate::learn::{N_ACTIONS, QMeta, QTable, load_q};
 use crate::render::{FrameSpec, Renderer};
 use crate::scene::Scene;
-use crate::sim::{Action, Field, Outcome};
-use crate::state::Quantizer;
+use crate::sim::{Action, Field, Outcome, Step};
 
 /// Observation size (px) when no `run.json` sits beside the Q-table: the
 /// training default of `omnikeeper train --size`.
@@ -83,8 +86,8 @@ pub struct ReplayArgs {
     #[arg(long, value_parser = parse_size, default_value = "320x240")]
     pub size: (u32, u32),
     /// Attention control; defaults to what the Q-table was trained with.
-    #[arg(long, value_enum)]
-    pub attention: Option<OnOff>,
+    #[arg(long, value_parser = named(&Attention::ALL, Attention::name))]
+    pub attention: Option<Attention>,
     /// Where the policy's features come from; defaults to the run's mode
     /// (`run.json` beside the Q-table), else `image`.
     #[arg(long, value_parser = crate::app::args::named(&ObsMode::ALL, ObsMode::name))]
@@ -118,7 +121,7 @@ impl ReplayArgs {
             .map(|d| d.join(RUN_JSON))
             .and_then(|p| std::fs::read_to_string(p).ok())
             .and_then(|t| serde_json::from_str::<RunInfo>(&t).ok());
-        let attention = self.attention.map_or(meta.attention, OnOff::is_on);
+        let attention = self.attention.map_or(meta.attention, Attention::is_on);
         let obs = self.obs.or(run.as_ref().map(|r| r.obs)).unwrap_or(ObsMode::Image);
         let obs_size = self.obs_size.or(run.as_ref().map(|r| r.size)).unwrap_or(DEFAULT_OBS_SIZE);
         let base = load_scene(self.scene.as_deref())?;
@@ -217,54 +220,25 @@ pub fn replay(ctx: &GpuContext, args: &ReplayArgs) -> Result<ReplayOutcome, AppE
     let field = Field::new(&setup.view_scene).map_err(crate::env::EnvError::from)?;
     let mut env = VecEnv::new(Some(ctx), &setup.obs_scene, setup.obs, setup.attention, 1)?;
     env.reset(0, &mut StdRng::seed_from_u64(args.seed))?;
-    let quantizer = Quantizer::new(&setup.obs_scene.state, setup.attention)?;
-    let mut renderer = Renderer::new(ctx, &setup.view_scene)?;
-    let topdown = TopDown::new(&setup.view_scene, args.size.1.max(MIN_TOPDOWN_HEIGHT));
-    let text = fonts_available();
-
-    let mut rows = Vec::new();
-    let mut robot_path = Vec::new();
-    let mut ball_path = Vec::new();
-    // The GIF's stride is known once the trial has ended, so it is encoded
-    // from the frames kept in memory then.
-    let mut frames = Vec::new();
-    let mut prev = None;
-    loop {
-        let world = env.world(0).clone();
-        let o = env.observe()?[0];
-        let state = quantizer.quantize(&o.features, prev.as_ref());
-        prev = Some(o.features);
-        let action = setup.table.greedy(state);
-        let step = env.step(0, Action::from_index(action).expect("a table of 9 actions"))?;
-        let k = rows.len();
-        let row = ReplayRow {
-            frame: k as u32,
-            t_s: world.time_s(field.dt),
-            robot: world.robot,
-            ball: [world.ball.x, world.ball.y],
-            focal_mm: o.focal_mm,
-            state,
-            action,
-            outcome: step.outcome,
-        };
-        robot_path.push(world.robot);
-        ball_path.push(row.ball);
-        let omni = renderer.render_one(&FrameSpec {
-            pose: world.robot,
-            ball: row.ball,
-            focal_mm: o.focal_mm,
-            noise_seed: k as u32,
-        })?;
-        let map = topdown.draw(&robot_path, &ball_path, text)?;
-        let caption = text.then(|| caption(&row, setup.obs));
-        let img = compose(&omni.rgb, &map, caption.as_deref())?;
-        crate::io::save_png(&args.out.join(frame_file(k)), &img)?;
-        frames.push(img);
-        rows.push(row);
-        if step.outcome.is_terminal() {
-            break;
-        }
+    let mut runner = EpisodeRunner::new(&env)?;
+    let mut trial = Trial {
+        table: &setup.table,
+        renderer: Renderer::new(ctx, &setup.view_scene)?,
+        topdown: TopDown::new(&setup.view_scene, args.size.1.max(MIN_TOPDOWN_HEIGHT)),
+        text: fonts_available(),
+        obs: setup.obs,
+        out: &args.out,
+        dt: field.dt,
+        pending: None,
+        rows: Vec::new(),
+        robot_path: Vec::new(),
+        ball_path: Vec::new(),
+        frames: Vec::new(),
+    };
+    while runner.any_active() {
+        runner.round(&mut env, &mut trial)?;
     }
+    let Trial { rows, frames, .. } = trial;
     let n = rows.len();
     let stride = if n > GIF_MAX_FULL_FRAMES { 2 } else { 1 };
     let gif_path = args.out.join(GIF_FILE);
@@ -282,6 +256,65 @@ pub fn replay(ctx: &GpuContext, args: &ReplayArgs) -> Result<ReplayOutcome, AppE
         gif: gif_path,
         csv,
     })
+}
+
+/// The hooks of [`replay`]: greedy actions, and after each step the row,
+/// the side-by-side frame and its file.
+struct Trial<'a> {
+    table: &'a QTable,
+    renderer: Renderer,
+    topdown: TopDown,
+    text: bool,
+    obs: ObsMode,
+    out: &'a Path,
+    /// Time step (s).
+    dt: f64,
+    /// The row of the decision being stepped, without its outcome.
+    pending: Option<ReplayRow>,
+    rows: Vec<ReplayRow>,
+    robot_path: Vec<Pose>,
+    ball_path: Vec<[f64; 2]>,
+    /// The composed frames, for the GIF once its stride is known.
+    frames: Vec<RgbImage>,
+}
+
+impl Episodes for Trial<'_> {
+    type Error = AppError;
+
+    fn act(&mut self, env: &VecEnv, i: usize, state: usize, obs: &Observation) -> usize {
+        let world = env.world(i);
+        let action = self.table.greedy(state);
+        self.pending = Some(ReplayRow {
+            frame: self.rows.len() as u32,
+            t_s: world.time_s(self.dt),
+            robot: world.robot,
+            ball: [world.ball.x, world.ball.y],
+            focal_mm: obs.focal_mm,
+            state,
+            action,
+            outcome: Outcome::Running,
+        });
+        action
+    }
+
+    fn stepped(&mut self, _: &mut VecEnv, _: usize, step: &Step) -> Result<Next, AppError> {
+        let row = ReplayRow { outcome: step.outcome, ..self.pending.take().expect("act comes before stepped") };
+        self.robot_path.push(row.robot);
+        self.ball_path.push(row.ball);
+        let omni = self.renderer.render_one(&FrameSpec {
+            pose: row.robot,
+            ball: row.ball,
+            focal_mm: row.focal_mm,
+            noise_seed: row.frame,
+        })?;
+        let map = self.topdown.draw(&self.robot_path, &self.ball_path, self.text)?;
+        let caption = self.text.then(|| caption(&row, self.obs));
+        let img = compose(&omni.rgb, &map, caption.as_deref())?;
+        crate::io::save_png(&self.out.join(frame_file(row.frame as usize)), &img)?;
+        self.frames.push(img);
+        self.rows.push(row);
+        Ok(if step.outcome.is_terminal() { Next::Retire } else { Next::Continue })
+    }
 }
 
 /// The caption line of a frame.

@@ -11,6 +11,7 @@ use crate::plot::{Corner, Panel, Series, stacked_chart};
 use crate::render::Renderer;
 use crate::scene::Scene;
 use crate::camera::{AttentionCamera, CameraFrame};
+use crate::servo::Attention;
 
 /// Options of `omnikeeper servo`.
 #[derive(Debug, Clone, clap::Args)]
@@ -39,9 +40,10 @@ pub struct ServoArgs {
     /// Start focal length (mm); the scene's `camera.focal_mm` when omitted.
     #[arg(long)]
     pub focal: Option<f64>,
-    /// Attention control off: keep the focal length fixed.
-    #[arg(long)]
-    pub no_attention: bool,
+    /// Attention control: on (the servo moves the zoom) or off (the focal
+    /// length stays fixed).
+    #[arg(long, value_parser = crate::app::args::named(&Attention::ALL, Attention::name), default_value_t = Attention::On)]
+    pub attention: Attention,
     /// Do not write the frames, only `servo.csv` and `servo.png`.
     #[arg(long)]
     pub no_frames: bool,
@@ -94,7 +96,7 @@ impl ServoArgs {
         let pose = self.pose();
         scene.check_robot(&pose)?;
         scene.check_ball(&pose, self.ball)?;
-        let camera = AttentionCamera::new(&scene, !self.no_attention)?;
+        let camera = AttentionCamera::new(&scene, self.attention.is_on())?;
         Ok((scene, camera))
     }
 

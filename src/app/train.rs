@@ -7,6 +7,7 @@ use std::time::Instant;
 use serde::{Deserialize, Serialize};
 
 use crate::app::args::named;
+pub use crate::servo::Attention;
 use crate::app::{AppError, load_scene, parse_size};
 use crate::env::{ObsMode, VecEnv};
 use crate::gpu::GpuContext;
@@ -15,20 +16,6 @@ use crate::scene::Scene;
 use crate::train::{
     CurvePoint, EvalResult, Policy, TrainError, TrainMonitor, TrainOptions, TrainState, eval_starts, evaluate, train,
 };
-
-/// `on` / `off`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum OnOff {
-    On,
-    Off,
-}
-
-impl OnOff {
-    pub fn is_on(self) -> bool {
-        self == OnOff::On
-    }
-}
 
 /// Camera and environment options shared by `train`, `eval` and `compare`.
 #[derive(Debug, Clone, clap::Args, Serialize, Deserialize)]
@@ -101,8 +88,8 @@ pub struct TrainArgs {
     #[command(flatten)]
     pub env: EnvArgs,
     /// Attention control (the zoom servo): on or off.
-    #[arg(long, value_enum)]
-    pub attention: OnOff,
+    #[arg(long, value_parser = named(&Attention::ALL, Attention::name))]
+    pub attention: Attention,
     #[command(flatten)]
     pub schedule: ScheduleArgs,
     /// Seed of the run.
@@ -308,8 +295,8 @@ pub struct EvalArgs {
     #[arg(long)]
     pub qtable: Option<PathBuf>,
     /// Attention control; defaults to what the Q-table was trained with.
-    #[arg(long, value_enum)]
-    pub attention: Option<OnOff>,
+    #[arg(long, value_parser = named(&Attention::ALL, Attention::name))]
+    pub attention: Option<Attention>,
     /// Policy: greedy on the Q-table, random actions, or standing still.
     #[arg(long, value_parser = named(&Policy::ALL, Policy::name), default_value_t = Policy::Greedy)]
     pub policy: Policy,
@@ -420,7 +407,7 @@ pub fn compare_command(
         .map_err(|e| AppError::BadArgument(format!("cannot create {}: {e}", args.out.display())))?;
     let mut runs: [Vec<TrainOutcome>; 2] = [Vec::new(), Vec::new()];
     for seed in 0..args.seeds {
-        for (k, attention) in [OnOff::Off, OnOff::On].into_iter().enumerate() {
+        for (k, attention) in [Attention::Off, Attention::On].into_iter().enumerate() {
             let dir = args.out.join(format!("seed{seed}-attention-{}", if attention.is_on() { "on" } else { "off" }));
             let targs = TrainArgs {
                 env: args.env.clone(),
