@@ -19,6 +19,7 @@ pub mod gpu;
 pub mod io;
 pub mod labels;
 pub mod learn;
+pub mod moments;
 pub mod perception;
 pub mod plot;
 pub mod render;

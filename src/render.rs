@@ -173,7 +173,8 @@ pub struct FeatureGpu {
 }
 
 impl FeatureGpu {
-    fn moments(&self) -> BlobMoments {
+    /// The moments in px: counts, centroids and the smallest blue radius.
+    pub fn moments(&self) -> BlobMoments {
         // Fixed point of the shader: FIX units per px.
         const FIX: f64 = 16.0;
         let wide = |lo: u32, hi: u32| ((hi as u64) << 32 | lo as u64) as f64 / FIX;
@@ -194,11 +195,33 @@ impl FeatureGpu {
     }
 }
 
+/// Per-row moments of one environment; keep in sync with `struct RowSums`
+/// in the shader (`tests/shaders.rs` checks the size).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct RowSums {
+    /// Red pixels of the row.
+    pub red_n: u32,
+    /// Σ of their column centres (FIX units per px).
+    pub red_su: u32,
+    /// Blue pixels of the row.
+    pub blue_n: u32,
+    /// Σ of their column centres (FIX units per px).
+    pub blue_su: u32,
+    /// Smallest squared column offset of a blue pixel centre from the
+    /// principal point (px²); `1e30` without one.
+    pub blue_du2: f32,
+    pub _pad0: u32,
+    pub _pad1: u32,
+    pub _pad2: u32,
+}
+
 /// Invocations per workgroup (`@workgroup_size` of every entry point): rows of
-/// one environment in the render passes, environments in the reduction.
-const WORKGROUP: u32 = 64;
-/// Bytes of one `RowSums` of the shader (per-row moments, GPU only).
-const ROW_SUMS_SIZE: u64 = 32;
+/// one environment in the render passes, environments in the reduction
+/// (`tests/shaders.rs` checks it against the shader).
+pub const WORKGROUP: u32 = 64;
+/// Bytes of one `RowSums` of the shader (per-row moments).
+const ROW_SUMS_SIZE: u64 = size_of::<RowSums>() as u64;
 
 /// What the pipelines are specialised on (the shader's pipeline constants).
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -1,7 +1,8 @@
 //! Every shader parses and validates with naga (no GPU needed), and each
 //! uniform/storage struct has the same size in WGSL as its `#[repr(C)]` twin.
 
-use omni_keeper::render::{EnvGpu, FeatureGpu, Params, SHADER_SOURCE};
+use omni_keeper::moments::RowSums;
+use omni_keeper::render::{EnvGpu, FeatureGpu, Params, SHADER_SOURCE, WORKGROUP};
 use wgpu::naga;
 
 fn module() -> (naga::Module, naga::valid::ModuleInfo) {
@@ -35,4 +36,14 @@ fn struct_sizes_match_rust() {
     assert_eq!(wgsl_size(&m, "Params") as usize, size_of::<Params>(), "Params");
     assert_eq!(wgsl_size(&m, "Env") as usize, size_of::<EnvGpu>(), "Env");
     assert_eq!(wgsl_size(&m, "Feature") as usize, size_of::<FeatureGpu>(), "Feature");
+    assert_eq!(wgsl_size(&m, "RowSums") as usize, size_of::<RowSums>(), "RowSums");
+}
+
+#[test]
+fn workgroup_sizes_match_rust() {
+    let (m, _) = module();
+    assert!(m.entry_points.len() >= 3, "render_image, render_features, reduce_features");
+    for e in &m.entry_points {
+        assert_eq!(e.workgroup_size, [WORKGROUP, 1, 1], "entry point {}", e.name);
+    }
 }

@@ -1,0 +1,69 @@
+//! The GPU moments pass against its plain-Rust twin (`omni_keeper::moments`):
+//! on random rendered frames the counts, fixed-point sums and smallest blue
+//! radius are equal exactly, not within a tolerance.
+
+mod common;
+
+use omni_keeper::moments::frame_moments;
+use omni_keeper::render::{BlobMoments, FrameSpec, Params, Renderer};
+use omni_keeper::scene::Scene;
+use omni_keeper::sim::{Action, Field};
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+
+/// Random worlds (SPEC §7 starts advanced by random steps) at random focal
+/// lengths, so balls and goals of every size, some cut by the frame edge.
+fn random_frames(scene: &Scene, n: usize, seed: u64) -> Vec<FrameSpec> {
+    let field = Field::new(scene).unwrap();
+    let mut rng = StdRng::seed_from_u64(seed);
+    (0..n)
+        .map(|k| {
+            let mut w = field.reset(&mut rng).unwrap();
+            for _ in 0..rng.random_range(0..60) {
+                let a = Action::from_index(rng.random_range(0..9)).unwrap();
+                if field.step(&mut w, a).unwrap().outcome.is_terminal() {
+                    break;
+                }
+            }
+            FrameSpec {
+                pose: w.robot,
+                ball: [w.ball.x, w.ball.y],
+                focal_mm: rng.random_range(scene.camera.zoom_min_mm..scene.camera.zoom_max_mm),
+                noise_seed: k as u32,
+            }
+        })
+        .collect()
+}
+
+/// Bit-for-bit equality (a count of 0 gives NaN centroids on both sides).
+fn same(a: &BlobMoments, b: &BlobMoments) -> bool {
+    let bits = |m: &BlobMoments| {
+        [m.red_centroid.0, m.red_centroid.1, m.blue_centroid.0, m.blue_centroid.1, m.blue_min_radius].map(f64::to_bits)
+    };
+    a.red_count == b.red_count && a.blue_count == b.blue_count && bits(a) == bits(b)
+}
+
+#[test]
+fn gpu_moments_equal_the_rust_twin_on_random_frames() {
+    let Some(ctx) = common::gpu() else { return };
+    // Noise on (holder pixels may then pass a rule too) and off, at two sizes.
+    for (size, noise, seed) in [((160, 120), 10.0, 1), ((160, 120), 0.0, 2), ((320, 240), 10.0, 3)] {
+        let mut scene = Scene::default().resized(size.0, size.1).unwrap();
+        scene.camera.supersampling = 1;
+        scene.camera.noise_sigma = noise;
+        let params = Params::from_scene(&scene);
+        let mut r = Renderer::new(&ctx, &scene).unwrap();
+        let frames = random_frames(&scene, 64, seed);
+        let images = r.render(&frames).unwrap();
+        let gpu = r.render_moments(&frames).unwrap().to_vec();
+        let (mut red, mut blue) = (0, 0);
+        for (k, (img, g)) in images.iter().zip(&gpu).enumerate() {
+            let cpu = frame_moments(&img.rgb, &params);
+            assert!(same(&cpu, g), "{size:?} σ = {noise}, frame {k}: GPU {g:?}, twin {cpu:?}");
+            red += usize::from(g.red_count > 0);
+            blue += usize::from(g.blue_count > 0);
+        }
+        // The frames must show both colours often, or equality says little.
+        assert!(red >= 16 && blue >= 16, "{size:?}: ball in {red}, goal in {blue} of 64 frames");
+    }
+}
