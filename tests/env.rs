@@ -9,9 +9,9 @@ use omni_keeper::env::{EnvError, ObsMode, Observation, VecEnv, features_from_mom
 use omni_keeper::episode::{EpisodeRunner, Episodes, Next};
 use omni_keeper::learn::Agent;
 use omni_keeper::perception::{PerceptionConfig, Segmenter};
-use omni_keeper::render::{FrameSpec, Renderer};
+use omni_keeper::render::Renderer;
 use omni_keeper::scene::Scene;
-use omni_keeper::sim::{Action, Step};
+use omni_keeper::sim::Step;
 use omni_keeper::state::{ImageFeatures, Quantizer, oracle_features};
 use omni_keeper::train::{Policy, Silent, TrainOptions, TrainState, eval_starts, evaluate, train};
 use rand::rngs::StdRng;
@@ -21,30 +21,6 @@ fn small_scene() -> Scene {
     let mut s = Scene::default().resized(160, 120).unwrap();
     s.camera.supersampling = 1;
     s
-}
-
-/// Random worlds from the SPEC §7 start distribution, advanced by a random
-/// number of random-policy steps, with random focal lengths in the zoom range.
-fn random_frames(scene: &Scene, n: usize, seed: u64) -> Vec<FrameSpec> {
-    let field = omni_keeper::sim::Field::new(scene).unwrap();
-    let mut rng = StdRng::seed_from_u64(seed);
-    (0..n)
-        .map(|k| {
-            let mut w = field.reset(&mut rng).unwrap();
-            for _ in 0..rng.random_range(0..60) {
-                let a = Action::from_index(rng.random_range(0..9)).unwrap();
-                if field.step(&mut w, a).unwrap().outcome.is_terminal() {
-                    break;
-                }
-            }
-            FrameSpec {
-                pose: w.robot,
-                ball: [w.ball.x, w.ball.y],
-                focal_mm: rng.random_range(scene.camera.zoom_min_mm..scene.camera.zoom_max_mm / 2.0),
-                noise_seed: k as u32,
-            }
-        })
-        .collect()
 }
 
 #[test]
@@ -58,7 +34,7 @@ fn gpu_features_agree_with_the_cpu_segmenter() {
     let mut seg = Segmenter::new(&PerceptionConfig { refine_edges: false, ..scene.perception.clone() }).unwrap();
     let mut refined = Segmenter::new(&scene.perception).unwrap();
     assert!(scene.perception.refine_edges);
-    let frames = random_frames(&scene, 256, 7);
+    let frames = common::random_frames(&scene, 256, 7, scene.camera.zoom_max_mm / 2.0);
     let images = r.render(&frames).unwrap();
     let moments = r.render_moments(&frames).unwrap().to_vec();
     let centre = scene.sensor().centre();

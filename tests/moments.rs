@@ -5,35 +5,8 @@
 mod common;
 
 use omni_keeper::moments::frame_moments;
-use omni_keeper::render::{BlobMoments, FrameSpec, Params, Renderer};
+use omni_keeper::render::{BlobMoments, Params, Renderer};
 use omni_keeper::scene::Scene;
-use omni_keeper::sim::{Action, Field};
-use rand::rngs::StdRng;
-use rand::{Rng, SeedableRng};
-
-/// Random worlds (SPEC §7 starts advanced by random steps) at random focal
-/// lengths, so balls and goals of every size, some cut by the frame edge.
-fn random_frames(scene: &Scene, n: usize, seed: u64) -> Vec<FrameSpec> {
-    let field = Field::new(scene).unwrap();
-    let mut rng = StdRng::seed_from_u64(seed);
-    (0..n)
-        .map(|k| {
-            let mut w = field.reset(&mut rng).unwrap();
-            for _ in 0..rng.random_range(0..60) {
-                let a = Action::from_index(rng.random_range(0..9)).unwrap();
-                if field.step(&mut w, a).unwrap().outcome.is_terminal() {
-                    break;
-                }
-            }
-            FrameSpec {
-                pose: w.robot,
-                ball: [w.ball.x, w.ball.y],
-                focal_mm: rng.random_range(scene.camera.zoom_min_mm..scene.camera.zoom_max_mm),
-                noise_seed: k as u32,
-            }
-        })
-        .collect()
-}
 
 /// Bit-for-bit equality (a count of 0 gives NaN centroids on both sides).
 fn same(a: &BlobMoments, b: &BlobMoments) -> bool {
@@ -53,7 +26,7 @@ fn gpu_moments_equal_the_rust_twin_on_random_frames() {
         scene.camera.noise_sigma = noise;
         let params = Params::from_scene(&scene);
         let mut r = Renderer::new(&ctx, &scene).unwrap();
-        let frames = random_frames(&scene, 64, seed);
+        let frames = common::random_frames(&scene, 64, seed, scene.camera.zoom_max_mm);
         let images = r.render(&frames).unwrap();
         let gpu = r.render_moments(&frames).unwrap().to_vec();
         let (mut red, mut blue) = (0, 0);
