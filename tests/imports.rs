@@ -76,3 +76,26 @@ fn library_modules_import_one_way() {
         }
     }
 }
+
+/// Issue 12: files split by concern; none of `src/` grows past this many
+/// lines (the largest, `src/render.rs`, has about 630).
+const MAX_LINES: usize = 700;
+
+#[test]
+fn no_source_file_is_over_the_limit() {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let (mut stack, mut seen) = (vec![src], 0);
+    while let Some(dir) = stack.pop() {
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                stack.push(path);
+            } else if path.extension().is_some_and(|e| e == "rs") {
+                seen += 1;
+                let n = std::fs::read_to_string(&path).unwrap().lines().count();
+                assert!(n <= MAX_LINES, "{} has {n} lines (limit {MAX_LINES})", path.display());
+            }
+        }
+    }
+    assert!(seen > 20, "only {seen} source files found");
+}
