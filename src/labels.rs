@@ -344,13 +344,7 @@ pub fn mask_stats(mask: &[bool], width: u32, height: u32) -> MaskStats {
     }
     let (u, v) = if n > 0 { (su / n as f64, sv / n as f64) } else { (0.0, 0.0) };
     let (r, theta) = if n > 0 { image_polar(u - width as f64 / 2.0, v - height as f64 / 2.0) } else { (0.0, 0.0) };
-    MaskStats {
-        area_px: n,
-        centroid_u: u,
-        centroid_v: v,
-        centroid_r_px: r,
-        centroid_theta_deg: theta.to_degrees(),
-    }
+    MaskStats { area_px: n, centroid_u: u, centroid_v: v, centroid_r_px: r, centroid_theta_deg: theta.to_degrees() }
 }
 
 /// All labels of the frame a robot at `pose` sees of a ball at `ball` (mm).

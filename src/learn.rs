@@ -29,9 +29,6 @@ pub use crate::scene::{DecisionMode, LearnConfig};
 /// backward}² (SPEC §7); [`crate::sim::Action`] spells them out.
 pub const N_ACTIONS: usize = 9;
 
-
-
-
 /// What can go wrong in learning and with Q-table files.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
@@ -68,7 +65,6 @@ pub enum LearnError {
     )]
     Shape { expected_states: usize, expected_actions: usize, found_states: usize, found_actions: usize },
 }
-
 
 impl LearnConfig {
     /// ε for trial `trial` (0-based) of `total` trials: linear from

@@ -1,12 +1,15 @@
 //! omni-keeper: a robot goalkeeper that learns from synthetic omnidirectional
 //! camera images (a hyperbolic mirror over an upward camera with a servoed zoom).
 //!
-//! Data flows one way, one module per stage:
-//! [`scene`] → [`render`] (on [`gpu`]) → image → [`perception`] → features →
-//! [`state`] → [`learn`] agent → action → [`sim`]; [`geometry`] is the analytic
-//! oracle the renderer is tested against, and [`servo`] closes the zoom loop.
-//! [`goal_fit`] finds the goal mouth from the goal's pixels and the camera
-//! model, beside the paper's image features.
+//! Data flows one way, one module per stage, and the imports point the
+//! same way (`tests/imports.rs`): [`geometry`] (the analytic oracle) →
+//! [`scene`] (every setting, one section per stage) → [`render`] (on
+//! [`gpu`]; [`moments`] is its moments pass in plain Rust) and [`labels`] →
+//! image → [`perception`] → features → [`servo`] / [`camera`] (the zoom loop)
+//! → [`state`] → [`learn`] → action → [`sim`] → [`env`] → [`episode`] (the
+//! one episode loop) → [`train`] → [`app`]. [`goal_fit`] finds the goal
+//! mouth from the goal's pixels and the camera model; [`io`], [`plot`] and
+//! [`calib`] write files.
 
 pub mod app;
 pub mod calib;

@@ -27,10 +27,6 @@ use serde::Serialize;
 pub use crate::scene::ServoConfig;
 use crate::scene::{Scene, SceneError};
 
-
-
-
-
 /// Attention control: the zoom servo on or off. The one spelling of the
 /// setting (`--attention on|off` on the command line).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]

@@ -50,8 +50,6 @@ use crate::geometry::{Pose, wrap_pi};
 pub use crate::scene::StateConfig;
 use crate::scene::{Scene, SceneError};
 
-
-
 /// What can go wrong in the state module.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
@@ -61,8 +59,6 @@ pub enum StateError {
     #[error(transparent)]
     Scene(#[from] SceneError),
 }
-
-
 
 /// The paper's state count without attention control (both seen, 8 sectors).
 pub const PAPER_STATES: usize = 3456;

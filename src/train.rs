@@ -270,7 +270,15 @@ pub fn train(
     state.agent.set_slots(env.len());
     // A resumed run continues on a stream derived from the seed and the trials done.
     let rng = StdRng::seed_from_u64(opts.seed ^ state.trials_done.wrapping_mul(0x2545_f491_4f6c_dd1d));
-    let mut t = Training { config: state.agent.config.clone(), state, rng, opts, eval_env, starts: eval_starts(opts.eval_trials), monitor };
+    let mut t = Training {
+        config: state.agent.config.clone(),
+        state,
+        rng,
+        opts,
+        eval_env,
+        starts: eval_starts(opts.eval_trials),
+        monitor,
+    };
     if t.state.curve.is_empty() {
         t.eval_point()?;
     }

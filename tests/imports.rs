@@ -18,7 +18,8 @@ fn import_graph() -> BTreeMap<String, BTreeSet<String>> {
                 continue;
             }
             let rel = path.strip_prefix(&src).unwrap();
-            let top = rel.components().next().unwrap().as_os_str().to_string_lossy().trim_end_matches(".rs").to_string();
+            let top =
+                rel.components().next().unwrap().as_os_str().to_string_lossy().trim_end_matches(".rs").to_string();
             if matches!(top.as_str(), "lib" | "main" | "app") || rel.ends_with("tests.rs") {
                 continue;
             }

@@ -8,14 +8,14 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use omni_keeper::app::replay::{CSV_FILE, GIF_FILE, GIF_MAX_FULL_FRAMES, frame_file};
-use omni_keeper::plot::{
-    BALL_PATH_COLOUR, HEADING_COLOUR, MIN_TOPDOWN_HEIGHT, ROBOT_PATH_COLOUR, TOPDOWN_MARGIN_PX, TOPDOWN_SCALE_STRIP_PX,
-    TopDown,
-};
 use omni_keeper::app::{ReplayArgs, load_scene, replay};
 use omni_keeper::env::{ObsMode, VecEnv};
 use omni_keeper::geometry::Pose;
 use omni_keeper::learn::{LearnConfig, N_ACTIONS, QMeta, QTable, save_q};
+use omni_keeper::plot::{
+    BALL_PATH_COLOUR, HEADING_COLOUR, MIN_TOPDOWN_HEIGHT, ROBOT_PATH_COLOUR, TOPDOWN_MARGIN_PX, TOPDOWN_SCALE_STRIP_PX,
+    TopDown,
+};
 use omni_keeper::scene::Scene;
 use omni_keeper::sim::{Action, Field, Outcome};
 use omni_keeper::state::Quantizer;

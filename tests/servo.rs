@@ -13,11 +13,11 @@ use std::process::Command;
 
 use nalgebra::Vector3;
 use omni_keeper::app::servo::{ServoRow, ball_path, servo_loop};
+use omni_keeper::camera::AttentionCamera;
 use omni_keeper::geometry::Pose;
 use omni_keeper::labels::{ball_mask, mask_stats};
 use omni_keeper::render::Renderer;
 use omni_keeper::scene::{DEFAULT_SCENE_TOML, Scene};
-use omni_keeper::camera::AttentionCamera;
 
 fn scene_1spp() -> Scene {
     let mut s = Scene::default();

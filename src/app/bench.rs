@@ -103,7 +103,11 @@ fn env_steps(
         _ => None,
     };
     let mut runner = EpisodeRunner::new(&env)?;
-    let mut hooks = Learning { agent: Agent::new(runner.quantizer().num_states(), scene.learning.clone())?, rng: StdRng::seed_from_u64(2), rendered: Vec::with_capacity(frames_per_run) };
+    let mut hooks = Learning {
+        agent: Agent::new(runner.quantizer().num_states(), scene.learning.clone())?,
+        rng: StdRng::seed_from_u64(2),
+        rendered: Vec::with_capacity(frames_per_run),
+    };
     hooks.agent.set_slots(b);
     for i in 0..b {
         env.reset(i, &mut hooks.rng)?;

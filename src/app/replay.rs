@@ -25,16 +25,16 @@ use rand::rngs::StdRng;
 
 use crate::app::args::named;
 use crate::app::train::{RUN_JSON, RunInfo};
-use crate::servo::Attention;
 use crate::app::{AppError, load_scene, parse_size};
 use crate::env::{ObsMode, Observation, VecEnv};
 use crate::episode::{EpisodeRunner, Episodes, Next};
 use crate::geometry::Pose;
-use crate::plot::{MIN_TOPDOWN_HEIGHT, TopDown, compose, fonts_available};
 use crate::gpu::{AdapterSummary, GpuContext};
 use crate::learn::{N_ACTIONS, QMeta, QTable, load_q};
+use crate::plot::{MIN_TOPDOWN_HEIGHT, TopDown, compose, fonts_available};
 use crate::render::{FrameSpec, Renderer};
 use crate::scene::Scene;
+use crate::servo::Attention;
 use crate::sim::{Action, Field, Outcome, Step};
 
 /// Observation size (px) when no `run.json` sits beside the Q-table: the
@@ -394,4 +394,3 @@ fn remove_stale_frames(dir: &Path, n: usize) -> std::io::Result<()> {
     }
     Ok(())
 }
-

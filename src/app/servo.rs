@@ -5,12 +5,12 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use crate::app::{AppError, CameraArgs, parse_ball, parse_robot, scene_with_camera};
+use crate::camera::{AttentionCamera, CameraFrame};
 use crate::geometry::Pose;
 use crate::gpu::{AdapterSummary, GpuContext};
 use crate::plot::{Corner, Panel, Series, stacked_chart};
 use crate::render::Renderer;
 use crate::scene::Scene;
-use crate::camera::{AttentionCamera, CameraFrame};
 use crate::servo::Attention;
 
 /// Options of `omnikeeper servo`.

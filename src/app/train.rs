@@ -7,12 +7,12 @@ use std::time::Instant;
 use serde::{Deserialize, Serialize};
 
 use crate::app::args::named;
-pub use crate::servo::Attention;
 use crate::app::{AppError, load_scene, parse_size};
 use crate::env::{ObsMode, VecEnv};
 use crate::gpu::GpuContext;
 use crate::learn::{Agent, QMeta, load_q, save_q};
 use crate::scene::Scene;
+pub use crate::servo::Attention;
 use crate::train::{
     CurvePoint, EvalResult, Policy, TrainError, TrainMonitor, TrainOptions, TrainState, eval_starts, evaluate, train,
 };

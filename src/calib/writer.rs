@@ -2,7 +2,9 @@
 
 use std::path::{Path, PathBuf};
 
-use super::{CalibError, CalibFormat, MeiModel, OcamFit, fit_ocam, kalibr_yaml, ocamcalib_txt, opencv_yaml, source_description};
+use super::{
+    CalibError, CalibFormat, MeiModel, OcamFit, fit_ocam, kalibr_yaml, ocamcalib_txt, opencv_yaml, source_description,
+};
 use crate::scene::Scene;
 
 /// What [`write_calibration`] wrote.

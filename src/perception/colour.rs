@@ -2,13 +2,6 @@
 
 use crate::scene::{Channel, ColourRule};
 
-
-
-
-
-
-
-
 impl Channel {
     /// Byte index of the channel in a pixel.
     pub(crate) fn index(self) -> usize {

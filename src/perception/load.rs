@@ -50,7 +50,8 @@ impl Segmenter {
             DynamicImage::ImageRgba8(i) => self.segment(i.into(), centre),
             other => self.segment((&other.to_rgb8()).into(), centre),
         }
-    }}
+    }
+}
 
 /// [`Segmenter::segment_file`] with a fresh segmenter for `cfg`.
 ///

@@ -2,8 +2,8 @@ use std::f64::consts::TAU;
 
 use image::{DynamicImage, RgbImage};
 
-use crate::geometry::image_polar;
 use super::*;
+use crate::geometry::image_polar;
 use rand::{Rng, SeedableRng, rngs::StdRng};
 
 // Renderer colours (SPEC §4, assets/scenes/default.toml).
@@ -98,11 +98,8 @@ fn shadowed_disc_centroid_and_area() {
     let (cx, cy, r) = (101.3, 77.6, 25.0);
     let mut img = canvas(240, 180, CARPET);
     // Left half in shadow at 35 % brightness, right half lit.
-    let n = paint(
-        &mut img,
-        |x, y| (x - cx).hypot(y - cy) <= r,
-        |x, _| if x < cx { shade(BALL_C, 0.35) } else { BALL_C },
-    );
+    let n =
+        paint(&mut img, |x, y| (x - cx).hypot(y - cy) <= r, |x, _| if x < cx { shade(BALL_C, 0.35) } else { BALL_C });
     let f = perceive(&img);
     assert!(f.ball.visible);
     assert!(!f.goal.blob.visible);
@@ -323,11 +320,7 @@ fn noisy_background_has_no_ball_or_goal() {
     for (i, &c) in NEGATIVES.iter().enumerate() {
         for (j, &s) in shades.iter().enumerate() {
             let (u0, v0) = (80.0 * i as f64, 60.0 * j as f64);
-            paint(
-                &mut img,
-                |x, y| (u0..u0 + 80.0).contains(&x) && (v0..v0 + 60.0).contains(&y),
-                |_, _| shade(c, s),
-            );
+            paint(&mut img, |x, y| (u0..u0 + 80.0).contains(&x) && (v0..v0 + 60.0).contains(&y), |_, _| shade(c, s));
         }
     }
     add_noise(&mut img, 10.0, 7);

@@ -22,8 +22,8 @@ use std::path::Path;
 mod topdown;
 
 pub use topdown::{
-    BALL_PATH_COLOUR, CAPTION_HEIGHT, HEADING_COLOUR, MIN_TOPDOWN_HEIGHT, PANEL_GAP, ROBOT_PATH_COLOUR, TOPDOWN_MARGIN_PX,
-    TOPDOWN_SCALE_STRIP_PX, TopDown, compose, fonts_available,
+    BALL_PATH_COLOUR, CAPTION_HEIGHT, HEADING_COLOUR, MIN_TOPDOWN_HEIGHT, PANEL_GAP, ROBOT_PATH_COLOUR,
+    TOPDOWN_MARGIN_PX, TOPDOWN_SCALE_STRIP_PX, TopDown, compose, fonts_available,
 };
 
 use image::RgbImage;

@@ -70,7 +70,11 @@ impl ColourRule {
 
     fn validate(&self, prefix: &'static [&'static str; 2]) -> Result<(), SceneError> {
         if self.min_margin == 0 {
-            return Err(invalid(prefix[0], self.min_margin.to_string(), "must be at least 1 so that the dominant channel is strictly largest"));
+            return Err(invalid(
+                prefix[0],
+                self.min_margin.to_string(),
+                "must be at least 1 so that the dominant channel is strictly largest",
+            ));
         }
         if !(0.0..=1.0).contains(&self.min_ratio) {
             return Err(invalid(prefix[1], self.min_ratio.to_string(), "must be in [0, 1]"));

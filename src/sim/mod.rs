@@ -33,8 +33,6 @@ use crate::learn::N_ACTIONS;
 pub use crate::scene::SimConfig;
 use crate::scene::{Scene, SceneError, invalid};
 
-
-
 /// What can go wrong in the simulation.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
@@ -53,7 +51,6 @@ pub enum SimError {
     #[error("the trial has already ended ({outcome:?})")]
     Finished { outcome: Outcome },
 }
-
 
 /// How a trial stands after a step.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
