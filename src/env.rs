@@ -18,17 +18,17 @@
 use nalgebra::Vector2;
 use rand::Rng;
 
-use crate::geometry::Pose;
+use crate::geometry::{Pose, image_polar};
 use crate::gpu::GpuContext;
 use crate::perception::{Features, PerceptionError, Segmenter};
 use crate::render::{BlobMoments, FrameSpec, RenderError, Renderer};
 use crate::scene::Scene;
-use crate::servo::{ServoError, ZoomServo};
+use crate::servo::ZoomServo;
 use crate::sim::{Action, Field, SimError, Step, World};
 use crate::state::{GoalPolar, ImageFeatures, Polar, StateError, oracle_features};
 
 /// Where the features come from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum ObsMode {
     /// Rendered frames, features by the GPU colour-moment pass.
@@ -39,13 +39,23 @@ pub enum ObsMode {
     Oracle,
 }
 
-impl std::fmt::Display for ObsMode {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
+impl ObsMode {
+    /// Every mode, in the order `--help` lists them.
+    pub const ALL: [ObsMode; 3] = [ObsMode::Image, ObsMode::ImageCpu, ObsMode::Oracle];
+
+    /// `image`, `image-cpu` or `oracle`: the serialised and command-line name.
+    pub fn name(self) -> &'static str {
+        match self {
             ObsMode::Image => "image",
             ObsMode::ImageCpu => "image-cpu",
             ObsMode::Oracle => "oracle",
-        })
+        }
+    }
+}
+
+impl std::fmt::Display for ObsMode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
     }
 }
 
@@ -60,7 +70,7 @@ pub enum EnvError {
     #[error(transparent)]
     Perception(#[from] PerceptionError),
     #[error(transparent)]
-    Servo(#[from] ServoError),
+    Scene(#[from] crate::scene::SceneError),
     #[error(transparent)]
     State(#[from] StateError),
     /// Image modes need a GPU context.
@@ -84,10 +94,7 @@ pub struct Observation {
 /// goal direction at the blue centroid, goal distance the smallest blue radius.
 /// An object is seen when it covers at least `min_area_px` pixels.
 pub fn features_from_moments(m: &BlobMoments, centre: (f64, f64), min_area_px: u32) -> ImageFeatures {
-    let polar = |(u, v): (f64, f64)| {
-        let (dx, dy) = (u - centre.0, v - centre.1);
-        (dx.hypot(dy), (-dx).atan2(-dy))
-    };
+    let polar = |(u, v): (f64, f64)| image_polar(u - centre.0, v - centre.1);
     let min = min_area_px.max(1);
     ImageFeatures {
         ball: (m.red_count >= min).then(|| {
@@ -116,6 +123,7 @@ pub struct VecEnv {
     mode: ObsMode,
     attention: bool,
     worlds: Vec<World>,
+    /// One per environment with attention on; none with it off.
     servos: Vec<ZoomServo>,
     renderer: Option<Renderer>,
     segmenter: Option<Segmenter>,
@@ -145,7 +153,8 @@ impl VecEnv {
             ObsMode::ImageCpu => Some(Segmenter::new(&scene.perception)?),
             _ => None,
         };
-        let servo = ZoomServo::new(scene)?;
+        // Only attention control has a servo (and only then are its settings checked).
+        let servos = if attention { vec![ZoomServo::new(scene)?; n] } else { Vec::new() };
         // Placeholder worlds until each environment is reset.
         let world = field.place(
             Pose::new(0.0, scene.field.length_mm / 2.0, 0.0),
@@ -158,7 +167,7 @@ impl VecEnv {
             mode,
             attention,
             worlds: vec![world; n],
-            servos: vec![servo; n],
+            servos,
             renderer,
             segmenter,
             specs: Vec::with_capacity(n),
@@ -198,21 +207,28 @@ impl VecEnv {
 
     /// Focal length (mm) environment `i` renders its next frame with.
     pub fn focal(&self, i: usize) -> f64 {
-        self.servos[i].focal()
+        self.servos.get(i).map_or(self.scene.camera.focal_mm, ZoomServo::focal)
+    }
+
+    /// Back to the start focal length (attention on; off it never moves).
+    fn reset_zoom(&mut self, i: usize) {
+        if let Some(s) = self.servos.get_mut(i) {
+            s.reset(self.scene.camera.focal_mm);
+        }
     }
 
     /// Starts a new trial in environment `i` from the SPEC §7 distribution;
     /// the zoom returns to the scene's start focal length.
     pub fn reset<R: Rng + ?Sized>(&mut self, i: usize, rng: &mut R) -> Result<(), EnvError> {
         self.worlds[i] = self.field.reset(rng)?;
-        self.servos[i].reset(self.scene.camera.focal_mm);
+        self.reset_zoom(i);
         Ok(())
     }
 
     /// Starts environment `i` from a given world.
     pub fn set_world(&mut self, i: usize, world: World) {
         self.worlds[i] = world;
-        self.servos[i].reset(self.scene.camera.focal_mm);
+        self.reset_zoom(i);
     }
 
     /// The frames the last [`VecEnv::observe`] rendered (or, in oracle
@@ -232,7 +248,7 @@ impl VecEnv {
             self.specs.push(FrameSpec {
                 pose: w.robot,
                 ball: [w.ball.x, w.ball.y],
-                focal_mm: self.servos[i].focal(),
+                focal_mm: self.focal(i),
                 noise_seed: (self.frames_rendered.wrapping_mul(0x9e37_79b9).wrapping_add(i as u64)) as u32,
             });
         }

@@ -15,80 +15,36 @@
 //! The header holds `n_states`, `n_actions`, `attention` (which state space the
 //! table is for), `trials` (how many it was trained on), the [`LearnConfig`]
 //! and `checksum`, the FNV-1a 64-bit hash of the value bytes as 16 hex digits.
-//! Values are stored as raw bits, so a reload is exact. A file is written to a
-//! temporary file beside the target, synced, then renamed over it, so a reader
-//! never sees half a table.
+//! Values are stored as raw bits, so a reload is exact. A file is written with
+//! [`crate::io::write_atomic`], so a reader never sees half a table.
 
-use std::io::Write;
 use std::path::Path;
 
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
-/// Number of actions of the learner; equal to [`crate::sim::NUM_ACTIONS`].
+pub use crate::scene::{DecisionMode, LearnConfig};
+
+/// Number of actions: (left, right) wheel command ∈ {forward, stop,
+/// backward}² (SPEC §7); [`crate::sim::Action`] spells them out.
 pub const N_ACTIONS: usize = 9;
-
-/// How often the learner decides.
-#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize, PartialEq, Eq)]
-#[serde(rename_all = "snake_case")]
-pub enum DecisionMode {
-    /// An action is held until the quantized state changes (or the trial
-    /// ends); one update and one discount per decision (the 1996 work's remedy
-    /// for state–action deviation). The default.
-    #[default]
-    Hold,
-    /// A decision and an update every frame.
-    PerFrame,
-}
-
-/// Learning parameters (SPEC §9). Dimensionless unless stated.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields, default)]
-pub struct LearnConfig {
-    /// Learning rate α, default 0.25.
-    pub alpha: f64,
-    /// Discount γ per decision, default 0.99.
-    pub gamma: f64,
-    /// Exploration rate ε at the first trial, default 0.3.
-    pub epsilon_start: f64,
-    /// Exploration rate ε after the decay, default 0.02.
-    pub epsilon_end: f64,
-    /// Fraction of the trials over which ε falls linearly from start to end,
-    /// default 0.6.
-    pub epsilon_decay_fraction: f64,
-    /// Initial value of every Q entry, default 0.
-    pub q_init: f64,
-    /// Decision mode, default `hold`.
-    pub decision: DecisionMode,
-}
-
-impl Default for LearnConfig {
-    fn default() -> Self {
-        Self {
-            alpha: 0.25,
-            gamma: 0.99,
-            epsilon_start: 0.3,
-            epsilon_end: 0.02,
-            epsilon_decay_fraction: 0.6,
-            q_init: 0.0,
-            decision: DecisionMode::Hold,
-        }
-    }
-}
 
 /// What can go wrong in learning and with Q-table files.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum LearnError {
     /// A learning parameter is out of range.
-    #[error("learning parameter `{key}` = {value}: {reason}")]
-    Invalid { key: &'static str, value: String, reason: String },
+    #[error(transparent)]
+    Scene(#[from] crate::scene::SceneError),
     /// The Q-table file does not exist.
     #[error("Q-table file {path} not found")]
     Missing { path: String },
-    /// Reading or writing the file failed.
+    /// Reading the file failed.
     #[error("Q-table file {path}: {source}")]
     Io { path: String, source: std::io::Error },
+    /// Writing the file (or its temporary sibling) failed.
+    #[error(transparent)]
+    Write(#[from] crate::io::IoError),
     /// The file does not start with the magic line.
     #[error("{path} is not an omni-keeper Q-table (first line {found:?})")]
     BadMagic { path: String, found: String },
@@ -110,32 +66,7 @@ pub enum LearnError {
     Shape { expected_states: usize, expected_actions: usize, found_states: usize, found_actions: usize },
 }
 
-fn invalid(key: &'static str, value: f64, reason: &str) -> LearnError {
-    LearnError::Invalid { key, value: value.to_string(), reason: reason.to_string() }
-}
-
 impl LearnConfig {
-    /// Checks every parameter.
-    pub fn validate(&self) -> Result<(), LearnError> {
-        if !(self.alpha.is_finite() && self.alpha > 0.0 && self.alpha <= 1.0) {
-            return Err(invalid("learning.alpha", self.alpha, "must be in (0, 1]"));
-        }
-        for (key, v) in [
-            ("learning.gamma", self.gamma),
-            ("learning.epsilon_start", self.epsilon_start),
-            ("learning.epsilon_end", self.epsilon_end),
-            ("learning.epsilon_decay_fraction", self.epsilon_decay_fraction),
-        ] {
-            if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
-                return Err(invalid(key, v, "must be in [0, 1]"));
-            }
-        }
-        if !self.q_init.is_finite() {
-            return Err(invalid("learning.q_init", self.q_init, "must be finite"));
-        }
-        Ok(())
-    }
-
     /// ε for trial `trial` (0-based) of `total` trials: linear from
     /// `epsilon_start` at trial 0 to `epsilon_end` at
     /// `epsilon_decay_fraction · total`, constant after.
@@ -271,7 +202,6 @@ fn fnv1a64(bytes: &[u8]) -> u64 {
 
 /// Writes `table` and `meta` to `path` atomically (format in the module doc).
 pub fn save_q(path: &Path, table: &QTable, meta: &QMeta) -> Result<(), LearnError> {
-    let io = |source| LearnError::Io { path: path.display().to_string(), source };
     let mut values = Vec::with_capacity(table.values.len() * 8);
     for v in &table.values {
         values.extend_from_slice(&v.to_le_bytes());
@@ -283,22 +213,11 @@ pub fn save_q(path: &Path, table: &QTable, meta: &QMeta) -> Result<(), LearnErro
         checksum: format!("{:016x}", fnv1a64(&values)),
     };
     let json = serde_json::to_string(&header).expect("header serializes");
-    let name = path.file_name().ok_or_else(|| io(std::io::Error::other("path has no file name")))?;
-    let tmp = path.with_file_name(format!(".{}.tmp-{}", name.to_string_lossy(), std::process::id()));
-    let write = || -> std::io::Result<()> {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(Q_MAGIC.as_bytes())?;
-        f.write_all(b"\n")?;
-        f.write_all(json.as_bytes())?;
-        f.write_all(b"\n")?;
-        f.write_all(&values)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    };
-    write().map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        io(e)
-    })
+    let mut bytes = Vec::with_capacity(Q_MAGIC.len() + json.len() + 2 + values.len());
+    for part in [Q_MAGIC.as_bytes(), b"\n", json.as_bytes(), b"\n", &values] {
+        bytes.extend_from_slice(part);
+    }
+    Ok(crate::io::write_atomic(path, &bytes)?)
 }
 
 /// Reads a table written by [`save_q`], checking magic, header, size and
@@ -471,8 +390,12 @@ mod tests {
     use rand::rngs::StdRng;
 
     #[test]
-    fn n_actions_matches_the_sim() {
-        assert_eq!(N_ACTIONS, crate::sim::NUM_ACTIONS);
+    fn every_table_column_is_one_sim_action() {
+        use crate::sim::Action;
+        for i in 0..N_ACTIONS {
+            assert_eq!(Action::from_index(i).map(Action::index), Some(i));
+        }
+        assert_eq!(Action::from_index(N_ACTIONS), None);
     }
 
     #[test]

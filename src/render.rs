@@ -111,7 +111,8 @@ pub struct Params {
     pub cx: f32,
     pub cy: f32,
     pub noise_sigma: f32,
-    pub flags: u32,
+    /// Unused; keeps the WGSL layout.
+    pub _reserved: u32,
     pub n_envs: u32,
     pub _pad0: u32,
     pub field_hw: f32,
@@ -172,7 +173,8 @@ pub struct FeatureGpu {
 }
 
 impl FeatureGpu {
-    fn moments(&self) -> BlobMoments {
+    /// The moments in px: counts, centroids and the smallest blue radius.
+    pub fn moments(&self) -> BlobMoments {
         // Fixed point of the shader: FIX units per px.
         const FIX: f64 = 16.0;
         let wide = |lo: u32, hi: u32| ((hi as u64) << 32 | lo as u64) as f64 / FIX;
@@ -193,11 +195,33 @@ impl FeatureGpu {
     }
 }
 
+/// Per-row moments of one environment; keep in sync with `struct RowSums`
+/// in the shader (`tests/shaders.rs` checks the size).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct RowSums {
+    /// Red pixels of the row.
+    pub red_n: u32,
+    /// Σ of their column centres (FIX units per px).
+    pub red_su: u32,
+    /// Blue pixels of the row.
+    pub blue_n: u32,
+    /// Σ of their column centres (FIX units per px).
+    pub blue_su: u32,
+    /// Smallest squared column offset of a blue pixel centre from the
+    /// principal point (px²); `1e30` without one.
+    pub blue_du2: f32,
+    pub _pad0: u32,
+    pub _pad1: u32,
+    pub _pad2: u32,
+}
+
 /// Invocations per workgroup (`@workgroup_size` of every entry point): rows of
-/// one environment in the render passes, environments in the reduction.
-const WORKGROUP: u32 = 64;
-/// Bytes of one `RowSums` of the shader (per-row moments, GPU only).
-const ROW_SUMS_SIZE: u64 = 32;
+/// one environment in the render passes, environments in the reduction
+/// (`tests/shaders.rs` checks it against the shader).
+pub const WORKGROUP: u32 = 64;
+/// Bytes of one `RowSums` of the shader (per-row moments).
+const ROW_SUMS_SIZE: u64 = size_of::<RowSums>() as u64;
 
 /// What the pipelines are specialised on (the shader's pipeline constants).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -256,7 +280,7 @@ impl Params {
             cx: cx as f32,
             cy: cy as f32,
             noise_sigma: scene.camera.noise_sigma as f32,
-            flags: 0,
+            _reserved: 0,
             n_envs: 0,
             _pad0: 0,
             field_hw: scene.half_width() as f32,
@@ -303,29 +327,6 @@ struct Buffers {
     out_staging: wgpu::Buffer,
     feat_staging: wgpu::Buffer,
     bind_group: wgpu::BindGroup,
-}
-
-/// Blocks until `buffer` (MAP_READ) is mapped, hands its first `len` bytes to
-/// `f` and unmaps it.
-fn with_mapped<T>(
-    device: &wgpu::Device,
-    buffer: &wgpu::Buffer,
-    len: u64,
-    f: impl FnOnce(&[u8]) -> T,
-) -> Result<T, GpuError> {
-    let slice = buffer.slice(..len);
-    let (tx, rx) = std::sync::mpsc::channel();
-    slice.map_async(wgpu::MapMode::Read, move |r| {
-        let _ = tx.send(r);
-    });
-    device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| GpuError::Map(e.to_string()))?;
-    rx.recv().map_err(|e| GpuError::Map(e.to_string()))?.map_err(|e| GpuError::Map(e.to_string()))?;
-    let out = {
-        let view = slice.get_mapped_range().map_err(|e| GpuError::Map(e.to_string()))?;
-        f(&view)
-    };
-    buffer.unmap();
-    Ok(out)
 }
 
 /// The renderer: pipelines, uniforms and buffers, made once and reused.
@@ -599,7 +600,7 @@ impl Renderer {
         let px = (w * h) as usize;
         // Split RGBA8 + id straight out of the mapped staging buffer (no
         // intermediate copy): this is most of the host time of a frame.
-        with_mapped(&self.device, &b.out_staging, len, |bytes| {
+        crate::gpu::read_buffer(&self.device, &b.out_staging, len, |bytes| {
             bytes
                 .chunks_exact(px * 4)
                 .map(|chunk| {
@@ -632,7 +633,7 @@ impl Renderer {
         let b = self.buffers.as_ref().expect("buffers exist after dispatch");
         let moments = &mut self.moments;
         moments.clear();
-        with_mapped(&self.device, &b.feat_staging, (size_of::<FeatureGpu>() * n) as u64, |bytes| {
+        crate::gpu::read_buffer(&self.device, &b.feat_staging, (size_of::<FeatureGpu>() * n) as u64, |bytes| {
             // Read unaligned: no alignment is promised for the mapped range.
             moments.extend(
                 bytes

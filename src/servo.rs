@@ -22,96 +22,49 @@
 //! hidden by the robot body), the servo zooms out at its rate limit until the
 //! ball is found again, and reports [`ServoMode::Searching`].
 
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 
-use crate::geometry::Pose;
-use crate::perception::{Features, ImageView, PerceptionError, Segmenter};
-use crate::render::{Frame, FrameSpec, RenderError, Renderer};
-use crate::scene::Scene;
+pub use crate::scene::ServoConfig;
+use crate::scene::{Scene, SceneError};
 
-/// Gains and limits of the focal-length servo.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields, default)]
-pub struct ServoConfig {
-    /// Gain `K` of `u_f = K (r_d − r)` (mm of focal length per px of error).
-    pub gain_mm_per_px: f64,
-    /// Desired ball image radius `r_d` (px, at the scene's resolution).
-    pub target_radius_px: f64,
-    /// Largest focal-length change per frame (mm); also the zoom-out speed
-    /// while searching for a lost ball.
-    pub rate_limit_mm_per_frame: f64,
+/// Attention control: the zoom servo on or off. The one spelling of the
+/// setting (`--attention on|off` on the command line).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Attention {
+    /// The servo holds the ball at the target image radius.
+    On,
+    /// The focal length stays at the scene's `camera.focal_mm`.
+    Off,
 }
 
-impl Default for ServoConfig {
-    fn default() -> Self {
-        Self { gain_mm_per_px: 0.06, target_radius_px: 120.0, rate_limit_mm_per_frame: 1.5 }
+impl Attention {
+    /// Both settings, in the order `--help` lists them.
+    pub const ALL: [Attention; 2] = [Attention::On, Attention::Off];
+
+    /// Whether the servo is on.
+    pub fn is_on(self) -> bool {
+        self == Attention::On
+    }
+
+    /// `on` or `off`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Attention::On => "on",
+            Attention::Off => "off",
+        }
     }
 }
 
-/// A servo setting that cannot work.
-#[derive(Debug, thiserror::Error)]
-#[non_exhaustive]
-pub enum ServoError {
-    /// A value is out of range; the message says which and why.
-    #[error("servo key `{key}` = {value}: {reason}")]
-    Invalid { key: &'static str, value: f64, reason: String },
+impl From<bool> for Attention {
+    fn from(on: bool) -> Self {
+        if on { Attention::On } else { Attention::Off }
+    }
 }
 
-impl ServoConfig {
-    /// Largest image-radius-per-focal-length gain `g_max` (px/mm) of the
-    /// scene's camera: that of the horizon.
-    pub fn plant_gain_max(scene: &Scene) -> f64 {
-        1.0 / (scene.camera.pixel_pitch_mm * scene.mirror().tan_gamma_from_alpha(0.0))
-    }
-
-    /// Rejects gains that make the loop unstable with the one-frame delay,
-    /// a target radius the mirror cannot show, and bad limits.
-    pub fn validate(&self, scene: &Scene) -> Result<(), ServoError> {
-        let bad = |key, value, reason: String| Err(ServoError::Invalid { key, value, reason });
-        let g = Self::plant_gain_max(scene);
-        let k = self.gain_mm_per_px;
-        if !(k.is_finite() && k > 0.0) {
-            return bad("servo.gain_mm_per_px", k, "must be a finite number > 0".into());
-        }
-        if k * g >= 2.0 {
-            return bad(
-                "servo.gain_mm_per_px",
-                k,
-                format!(
-                    "unstable with the one-frame delay: K·g_max = {:.2} ≥ 2 (g_max = {g:.2} px/mm at the horizon); use K < {:.4}",
-                    k * g,
-                    2.0 / g
-                ),
-            );
-        }
-        let r = self.target_radius_px;
-        let (w, h) = (scene.camera.width_px as f64, scene.camera.height_px as f64);
-        if !(r.is_finite() && r > 0.0 && r < w.min(h) / 2.0) {
-            return bad(
-                "servo.target_radius_px",
-                r,
-                format!("must be in (0, {}) px to stay in the frame", w.min(h) / 2.0),
-            );
-        }
-        let rate = self.rate_limit_mm_per_frame;
-        if !(rate.is_finite() && rate > 0.0) {
-            return bad("servo.rate_limit_mm_per_frame", rate, "must be a finite number > 0".into());
-        }
-        Ok(())
-    }
-
-    /// The same servo for an image `ratio` times as wide (same sensor, pixel
-    /// pitch divided by `ratio`, as [`Scene::resized`] does): the target
-    /// radius scales by `ratio` (px), the gain by `1 / ratio` (mm/px), the
-    /// rate limit (mm) is unchanged. The loop then behaves the same in mm
-    /// whatever the resolution: `K g` is unchanged since `g` (px/mm) also
-    /// scales by `ratio`.
-    pub fn rescaled(&self, ratio: f64) -> Self {
-        Self {
-            gain_mm_per_px: self.gain_mm_per_px / ratio,
-            target_radius_px: self.target_radius_px * ratio,
-            rate_limit_mm_per_frame: self.rate_limit_mm_per_frame,
-        }
+impl std::fmt::Display for Attention {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
     }
 }
 
@@ -135,7 +88,7 @@ pub struct ZoomServo {
 
 impl ZoomServo {
     /// A servo for `scene`, starting at the scene's start focal length.
-    pub fn new(scene: &Scene) -> Result<Self, ServoError> {
+    pub fn new(scene: &Scene) -> Result<Self, SceneError> {
         scene.servo.validate(scene)?;
         Ok(Self {
             config: scene.servo.clone(),
@@ -181,138 +134,6 @@ impl ZoomServo {
         };
         self.focal = (self.focal + step).clamp(self.zoom.0, self.zoom.1);
         self.focal
-    }
-}
-
-/// What can go wrong in the attention camera's loop.
-#[derive(Debug, thiserror::Error)]
-#[non_exhaustive]
-pub enum AttentionError {
-    /// The servo's settings are unusable.
-    #[error(transparent)]
-    Servo(#[from] ServoError),
-    /// The segmenter's settings are unusable or the frame is malformed.
-    #[error(transparent)]
-    Perception(#[from] PerceptionError),
-    /// Rendering the frame failed.
-    #[error(transparent)]
-    Render(#[from] RenderError),
-}
-
-/// One frame seen by the [`AttentionCamera`].
-#[derive(Debug, Clone)]
-pub struct Observation {
-    /// The rendered frame.
-    pub frame: Frame,
-    /// What the segmenter found in it.
-    pub features: Features,
-    /// Focal length the frame was rendered with (mm).
-    pub focal_mm: f64,
-    /// Focal length set for the next frame (mm); equal to `focal_mm` with
-    /// attention off.
-    pub next_focal_mm: f64,
-    /// The servo's mode after this frame; `None` with attention off.
-    pub mode: Option<ServoMode>,
-}
-
-/// The camera with attention control: it owns the focal length, the
-/// [`ZoomServo`] and the [`Segmenter`].
-///
-/// Each frame is rendered at the current focal length, segmented, and the
-/// ball's measured image radius (the blob centroid's distance from the image
-/// centre, px) goes to the servo, which sets the focal length of the **next**
-/// frame (one frame of delay, as on the robot). A ball not seen makes the
-/// servo zoom out ([`ServoMode::Searching`]). With attention off the focal
-/// length stays at the scene's `camera.focal_mm` and no servo exists (its
-/// settings are then not checked).
-///
-/// [`AttentionCamera::observe`] renders with a [`Renderer`]; a caller that
-/// renders or segments by itself (e.g. batched, with
-/// [`Renderer::render_moments`]) renders at [`AttentionCamera::focal`] and
-/// passes the result to [`AttentionCamera::observe_image`] or the measured
-/// radius to [`AttentionCamera::feed`].
-#[derive(Debug, Clone)]
-pub struct AttentionCamera {
-    servo: Option<ZoomServo>,
-    segmenter: Segmenter,
-    fixed_focal: f64,
-}
-
-impl AttentionCamera {
-    /// A camera for `scene`, starting at the scene's `camera.focal_mm`;
-    /// `attention` switches the zoom servo on. Checks the servo settings
-    /// (with attention on) and the perception settings.
-    pub fn new(scene: &Scene, attention: bool) -> Result<Self, AttentionError> {
-        let servo = if attention { Some(ZoomServo::new(scene)?) } else { None };
-        Ok(Self { servo, segmenter: Segmenter::new(&scene.perception)?, fixed_focal: scene.camera.focal_mm })
-    }
-
-    /// Whether the zoom servo is on.
-    pub fn attention(&self) -> bool {
-        self.servo.is_some()
-    }
-
-    /// Focal length (mm) the next frame is to be rendered with.
-    pub fn focal(&self) -> f64 {
-        self.servo.as_ref().map_or(self.fixed_focal, ZoomServo::focal)
-    }
-
-    /// The servo's mode; `None` with attention off.
-    pub fn mode(&self) -> Option<ServoMode> {
-        self.servo.as_ref().map(ZoomServo::mode)
-    }
-
-    /// The servo; `None` with attention off.
-    pub fn servo(&self) -> Option<&ZoomServo> {
-        self.servo.as_ref()
-    }
-
-    /// Restarts the servo at focal length `focal` (mm, clamped to the zoom
-    /// range), e.g. at the start of a trial. With attention off it does nothing.
-    pub fn reset(&mut self, focal: f64) {
-        if let Some(s) = &mut self.servo {
-            s.reset(focal);
-        }
-    }
-
-    /// Takes the ball radius (px) measured on a frame rendered at
-    /// [`AttentionCamera::focal`] (`None`: not seen) and returns the focal
-    /// length (mm) of the next frame.
-    pub fn feed(&mut self, ball_radius_px: Option<f64>) -> f64 {
-        match &mut self.servo {
-            Some(s) => s.update(ball_radius_px),
-            None => self.fixed_focal,
-        }
-    }
-
-    /// Segments a frame rendered at [`AttentionCamera::focal`], feeds the
-    /// ball's radius to the servo, and returns the features and the focal
-    /// length (mm) of the next frame. `centre` is the image centre (px),
-    /// `None` for the middle of the image.
-    pub fn observe_image(
-        &mut self,
-        img: ImageView<'_>,
-        centre: Option<(f64, f64)>,
-    ) -> Result<(Features, f64), AttentionError> {
-        let features = self.segmenter.segment(img, centre)?;
-        let next = self.feed(features.ball.visible.then_some(features.ball.r_px));
-        Ok((features, next))
-    }
-
-    /// Renders the world (robot `pose`, ball centre `ball` on the floor, mm)
-    /// at the current focal length with sensor-noise seed `noise_seed`,
-    /// segments it, and advances the servo.
-    pub fn observe(
-        &mut self,
-        renderer: &mut Renderer,
-        pose: &Pose,
-        ball: [f64; 2],
-        noise_seed: u32,
-    ) -> Result<Observation, AttentionError> {
-        let focal_mm = self.focal();
-        let frame = renderer.render_one(&FrameSpec { pose: *pose, ball, focal_mm, noise_seed })?;
-        let (features, next_focal_mm) = self.observe_image((&frame.rgb).into(), None)?;
-        Ok(Observation { frame, features, focal_mm, next_focal_mm, mode: self.mode() })
     }
 }
 
@@ -382,40 +203,5 @@ mod tests {
         let k_g = |s: &Scene| s.servo.gain_mm_per_px * ServoConfig::plant_gain_max(s);
         assert!((k_g(&small) - k_g(&scene)).abs() < 1e-9);
         assert!(ZoomServo::new(&small).is_ok());
-    }
-
-    #[test]
-    fn attention_camera_feeds_the_servo_with_one_frame_of_delay() {
-        let scene = Scene::default();
-        let mut cam = AttentionCamera::new(&scene, true).unwrap();
-        assert_eq!(cam.focal(), 10.0);
-        // A red disc of radius 6 px centred 50 px above the image centre:
-        // r = 50 < 120, so the next frame zooms in by K (120 − 50) = 4.2 mm,
-        // rate-limited to 1.5 mm.
-        let mut img = image::RgbImage::from_pixel(640, 480, image::Rgb([40, 140, 50]));
-        for (x, y, p) in img.enumerate_pixels_mut() {
-            if (x as f64 + 0.5 - 320.0).hypot(y as f64 + 0.5 - 190.0) < 6.0 {
-                *p = image::Rgb([210, 30, 25]);
-            }
-        }
-        let (f, next) = cam.observe_image((&img).into(), None).unwrap();
-        assert!((f.ball.r_px - 50.0).abs() < 1e-9);
-        assert!((next - 11.5).abs() < 1e-12 && cam.focal() == next);
-        assert_eq!(cam.mode(), Some(ServoMode::Tracking));
-        // No ball: zoom out at the rate limit.
-        let empty = image::RgbImage::from_pixel(640, 480, image::Rgb([40, 140, 50]));
-        let (_, next) = cam.observe_image((&empty).into(), None).unwrap();
-        assert!((next - 10.0).abs() < 1e-12);
-        assert_eq!(cam.mode(), Some(ServoMode::Searching));
-
-        // Attention off: f fixed, and an unstable gain is not even looked at.
-        let mut bad = Scene::default();
-        bad.servo.gain_mm_per_px = 1.0;
-        assert!(matches!(AttentionCamera::new(&bad, true), Err(AttentionError::Servo(_))));
-        let mut off = AttentionCamera::new(&bad, false).unwrap();
-        let (_, next) = off.observe_image((&img).into(), None).unwrap();
-        assert_eq!((next, off.focal(), off.mode()), (10.0, 10.0, None));
-        off.reset(30.0);
-        assert_eq!(off.focal(), 10.0);
     }
 }

@@ -13,11 +13,11 @@ use std::process::Command;
 
 use nalgebra::Vector3;
 use omni_keeper::app::servo::{ServoRow, ball_path, servo_loop};
+use omni_keeper::camera::AttentionCamera;
 use omni_keeper::geometry::Pose;
 use omni_keeper::labels::{ball_mask, mask_stats};
 use omni_keeper::render::Renderer;
 use omni_keeper::scene::{DEFAULT_SCENE_TOML, Scene};
-use omni_keeper::servo::AttentionCamera;
 
 fn scene_1spp() -> Scene {
     let mut s = Scene::default();
@@ -255,7 +255,7 @@ fn cli_rejects_an_unstable_gain_naming_the_key() {
         camera: Default::default(),
         seed: 0,
         focal: None,
-        no_attention: true,
+        attention: omni_keeper::servo::Attention::Off,
         no_frames: true,
         out: out_dir,
     };
@@ -307,7 +307,7 @@ fn cli_writes_frames_csv_and_plot() {
     // Attention off: the focal length stays put.
     let fixed = dir.path().join("fixed");
     let out = Command::new(env!("CARGO_BIN_EXE_omnikeeper"))
-        .args(["servo", "--robot", "0,500,90", "--ball", "0,1500", "--no-attention", "--no-frames"])
+        .args(["servo", "--robot", "0,500,90", "--ball", "0,1500", "--attention", "off", "--no-frames"])
         .args(["--frames", "4", "--size", "160x120", "--spp", "1", "--out"])
         .arg(&fixed)
         .output()

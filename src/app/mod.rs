@@ -10,6 +10,7 @@ pub mod dataset;
 pub mod perceive;
 pub mod render;
 pub mod replay;
+pub mod report;
 pub mod servo;
 pub mod train;
 
@@ -19,6 +20,7 @@ pub use dataset::{DatasetArgs, DatasetOutcome, dataset};
 pub use perceive::{PerceiveArgs, perceive};
 pub use render::{RenderArgs, RenderOutcome, info, render};
 pub use replay::{ReplayArgs, ReplayError, ReplayOutcome, replay};
+pub use report::Report;
 pub use servo::{ServoArgs, ServoOutcome, ServoRow, servo};
 
 use std::path::Path;
@@ -48,7 +50,7 @@ pub enum AppError {
     #[error(transparent)]
     Perception(#[from] crate::perception::PerceptionError),
     #[error(transparent)]
-    Attention(#[from] crate::servo::AttentionError),
+    Attention(#[from] crate::camera::AttentionError),
     #[error(transparent)]
     Plot(#[from] crate::plot::PlotError),
     #[error(transparent)]
@@ -78,6 +80,8 @@ pub fn scene_with_camera(path: Option<&Path>, camera: &CameraArgs, focal: Option
         scene.camera.noise_sigma = s;
     }
     if let Some(f) = focal {
+        // A focal length from the command line gets the per-frame message.
+        scene.check_focal(f)?;
         scene.camera.focal_mm = f;
     }
     scene.validate()?;

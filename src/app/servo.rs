@@ -5,12 +5,13 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use crate::app::{AppError, CameraArgs, parse_ball, parse_robot, scene_with_camera};
+use crate::camera::{AttentionCamera, CameraFrame};
 use crate::geometry::Pose;
 use crate::gpu::{AdapterSummary, GpuContext};
 use crate::plot::{Corner, Panel, Series, stacked_chart};
 use crate::render::Renderer;
 use crate::scene::Scene;
-use crate::servo::{AttentionCamera, Observation};
+use crate::servo::Attention;
 
 /// Options of `omnikeeper servo`.
 #[derive(Debug, Clone, clap::Args)]
@@ -39,9 +40,10 @@ pub struct ServoArgs {
     /// Start focal length (mm); the scene's `camera.focal_mm` when omitted.
     #[arg(long)]
     pub focal: Option<f64>,
-    /// Attention control off: keep the focal length fixed.
-    #[arg(long)]
-    pub no_attention: bool,
+    /// Attention control: on (the servo moves the zoom) or off (the focal
+    /// length stays fixed).
+    #[arg(long, value_parser = crate::app::args::named(&Attention::ALL, Attention::name), default_value_t = Attention::On)]
+    pub attention: Attention,
     /// Do not write the frames, only `servo.csv` and `servo.png`.
     #[arg(long)]
     pub no_frames: bool,
@@ -94,7 +96,7 @@ impl ServoArgs {
         let pose = self.pose();
         scene.check_robot(&pose)?;
         scene.check_ball(&pose, self.ball)?;
-        let camera = AttentionCamera::new(&scene, !self.no_attention)?;
+        let camera = AttentionCamera::new(&scene, self.attention.is_on())?;
         Ok((scene, camera))
     }
 
@@ -135,7 +137,7 @@ pub fn servo_loop(
     pose: &Pose,
     path: &[[f64; 2]],
     seed: u32,
-    mut on_frame: impl FnMut(u32, &Observation) -> Result<(), AppError>,
+    mut on_frame: impl FnMut(u32, &CameraFrame) -> Result<(), AppError>,
 ) -> Result<Vec<ServoRow>, AppError> {
     let dt = renderer.scene().sim.dt_s;
     let target = camera.servo().map_or(renderer.scene().servo.target_radius_px, |s| s.config().target_radius_px);

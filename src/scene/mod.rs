@@ -9,6 +9,18 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+mod learn;
+mod perception;
+mod servo;
+mod sim;
+mod state;
+
+pub use learn::{DecisionMode, LearnConfig};
+pub use perception::{Channel, ColourRule, PerceptionConfig};
+pub use servo::ServoConfig;
+pub use sim::SimConfig;
+pub use state::StateConfig;
+
 use crate::geometry::{Mirror, OmniCamera, Pose, Sensor};
 
 /// What can go wrong when loading or checking a scene.
@@ -24,9 +36,21 @@ pub enum SceneError {
     /// A value is physically impossible or out of its allowed range.
     #[error("scene key `{key}` = {value}: {reason}")]
     Invalid { key: &'static str, value: String, reason: String },
+    /// A per-frame focal length outside the zoom range (or not finite): the
+    /// one message for every command that takes a focal length.
+    #[error("focal length {focal_mm} mm outside zoom range [{min_mm}, {max_mm}] mm")]
+    FocalOutOfRange {
+        /// The focal length asked for (mm).
+        focal_mm: f64,
+        /// `camera.zoom_min_mm` (mm).
+        min_mm: f64,
+        /// `camera.zoom_max_mm` (mm).
+        max_mm: f64,
+    },
 }
 
-fn invalid(key: &'static str, value: impl std::fmt::Display, reason: impl Into<String>) -> SceneError {
+/// The one constructor of [`SceneError::Invalid`], for every section.
+pub(crate) fn invalid(key: &'static str, value: impl std::fmt::Display, reason: impl Into<String>) -> SceneError {
     SceneError::Invalid { key, value: value.to_string(), reason: reason.into() }
 }
 
@@ -222,15 +246,15 @@ pub struct Scene {
     pub ball: BallConfig,
     pub robot: RobotConfig,
     pub light: LightConfig,
-    pub perception: crate::perception::PerceptionConfig,
-    pub servo: crate::servo::ServoConfig,
-    pub sim: crate::sim::SimConfig,
-    pub state: crate::state::StateConfig,
-    pub learning: crate::learn::LearnConfig,
+    pub perception: PerceptionConfig,
+    pub servo: ServoConfig,
+    pub sim: SimConfig,
+    pub state: StateConfig,
+    pub learning: LearnConfig,
 }
 
 /// The default scene file, shipped in `assets/scenes/default.toml`.
-pub const DEFAULT_SCENE_TOML: &str = include_str!("../assets/scenes/default.toml");
+pub const DEFAULT_SCENE_TOML: &str = include_str!("../../assets/scenes/default.toml");
 
 impl Scene {
     /// Loads and validates a scene file.
@@ -271,15 +295,12 @@ impl Scene {
         Ok(OmniCamera { mirror: self.mirror(), sensor: self.sensor(), focal })
     }
 
-    /// Rejects a focal length outside the zoom range.
+    /// Rejects a focal length (mm) outside the zoom range: the one check of a
+    /// per-frame focal length, with one message.
     pub fn check_focal(&self, focal: f64) -> Result<(), SceneError> {
         let (lo, hi) = (self.camera.zoom_min_mm, self.camera.zoom_max_mm);
         if !focal.is_finite() || focal < lo || focal > hi {
-            return Err(invalid(
-                "camera.focal_mm",
-                focal,
-                format!("focal length outside the zoom range [{lo}, {hi}] mm"),
-            ));
+            return Err(SceneError::FocalOutOfRange { focal_mm: focal, min_mm: lo, max_mm: hi });
         }
         Ok(())
     }
@@ -289,7 +310,7 @@ impl Scene {
     /// ratio, as binning does. The settings given in pixels scale with it, so
     /// the same image content maps to the same states and the zoom loop
     /// behaves the same: servo target radius (and its gain inversely,
-    /// [`crate::servo::ServoConfig::rescaled`]), state radius thresholds and
+    /// [`ServoConfig::rescaled`]), state radius thresholds and
     /// bands, smallest blob area.
     pub fn resized(&self, width: u32, height: u32) -> Result<Scene, SceneError> {
         let mut s = self.clone();
@@ -398,7 +419,8 @@ impl Scene {
                 format!("greater than camera.zoom_max_mm = {}", c.zoom_max_mm),
             ));
         }
-        self.check_focal(c.focal_mm)?;
+        // In a scene file the key is named too.
+        self.check_focal(c.focal_mm).map_err(|e| invalid("camera.focal_mm", c.focal_mm, e.to_string()))?;
         if c.supersampling == 0 || c.supersampling > 8 {
             return Err(invalid("camera.supersampling", c.supersampling, "must be in 1..=8 (samples per axis)"));
         }
