@@ -25,7 +25,8 @@ use crate::render::{BlobMoments, FrameSpec, RenderError, Renderer};
 use crate::scene::Scene;
 use crate::servo::{ServoError, ZoomServo};
 use crate::sim::{Action, Field, SimError, Step, World};
-use crate::state::{GoalPolar, ImageFeatures, Polar, StateError, oracle_features};
+use crate::oracle::{OracleError, mask_features};
+use crate::state::{GoalPolar, ImageFeatures, Polar, StateError};
 
 /// Where the features come from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
@@ -63,6 +64,8 @@ pub enum EnvError {
     Servo(#[from] ServoError),
     #[error(transparent)]
     State(#[from] StateError),
+    #[error(transparent)]
+    Oracle(#[from] OracleError),
     /// Image modes need a GPU context.
     #[error("observation mode `{0}` renders frames and needs a GPU adapter")]
     NeedsGpu(ObsMode),
@@ -243,7 +246,7 @@ impl VecEnv {
                 for (o, s) in self.obs.iter_mut().zip(&self.specs) {
                     let ball = Vector2::new(s.ball[0], s.ball[1]);
                     *o = Observation {
-                        features: oracle_features(&self.scene, &s.pose, ball, s.focal_mm)?,
+                        features: mask_features(&self.scene, &s.pose, ball, s.focal_mm)?,
                         focal_mm: s.focal_mm,
                     };
                 }

@@ -17,6 +17,7 @@ pub mod gpu;
 pub mod io;
 pub mod labels;
 pub mod learn;
+pub mod oracle;
 pub mod perception;
 pub mod plot;
 pub mod render;

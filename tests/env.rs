@@ -11,7 +11,8 @@ use omni_keeper::perception::{PerceptionConfig, Segmenter};
 use omni_keeper::render::{FrameSpec, Renderer};
 use omni_keeper::scene::Scene;
 use omni_keeper::sim::Action;
-use omni_keeper::state::{Quantizer, oracle_features};
+use omni_keeper::oracle::mask_features;
+use omni_keeper::state::Quantizer;
 use omni_keeper::train::{Policy, Silent, TrainOptions, TrainState, eval_starts, evaluate, train};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
@@ -115,7 +116,7 @@ fn state_agreement(ctx: &omni_keeper::gpu::GpuContext, attention: bool) -> (usiz
         let obs = env.observe().unwrap().to_vec();
         for i in 0..env.len() {
             let w = env.world(i).clone();
-            let orc = oracle_features(&scene, &w.robot, Vector2::new(w.ball.x, w.ball.y), focal[i]).unwrap();
+            let orc = mask_features(&scene, &w.robot, Vector2::new(w.ball.x, w.ball.y), focal[i]).unwrap();
             if q.quantize(&obs[i].features, prev_img[i].as_ref()) == q.quantize(&orc, prev_orc[i].as_ref()) {
                 same += 1;
             }
