@@ -20,12 +20,12 @@ use rand::Rng;
 
 use crate::geometry::Pose;
 use crate::gpu::GpuContext;
+use crate::oracle::{OracleError, mask_features};
 use crate::perception::{Features, PerceptionError, Segmenter};
 use crate::render::{BlobMoments, FrameSpec, RenderError, Renderer};
 use crate::scene::Scene;
 use crate::servo::{ServoError, ZoomServo};
 use crate::sim::{Action, Field, SimError, Step, World};
-use crate::oracle::{OracleError, mask_features};
 use crate::state::{GoalPolar, ImageFeatures, Polar, StateError};
 
 /// Where the features come from.

@@ -46,7 +46,6 @@ use std::f64::consts::PI;
 
 use serde::{Deserialize, Serialize};
 
-
 /// Quantization thresholds (SPEC §8). Pixel thresholds are radii from the image
 /// centre in the image as perceived; without attention control the focal length
 /// stays at its start value (10 mm), at which the distances quoted hold.
