@@ -13,14 +13,17 @@
 //! - `image-cpu`: render → read frames back → CPU segmenter with the scene's
 //!   `[perception]` settings (the reference; its outline refinement, on by
 //!   default, is one thing the GPU pass does not do);
-//! - `oracle`: features from the analytic projection, no rendering.
+//! - `oracle`: features from the closed-form image regions, no rendering
+//!   ([`crate::oracle::Oracle`]);
+//! - `oracle-mask`: the same features from ray-traced analytic pixel masks
+//!   (the oracle's reference, ≈ 100× slower).
 
 use nalgebra::Vector2;
 use rand::Rng;
 
 use crate::geometry::Pose;
 use crate::gpu::GpuContext;
-use crate::oracle::{OracleError, mask_features};
+use crate::oracle::{Oracle, OracleError, mask_features};
 use crate::perception::{Features, PerceptionError, Segmenter};
 use crate::render::{BlobMoments, FrameSpec, RenderError, Renderer};
 use crate::scene::Scene;
@@ -36,8 +39,17 @@ pub enum ObsMode {
     Image,
     /// Rendered frames read back and segmented on the CPU (reference, slower).
     ImageCpu,
-    /// Analytic projection of the ball and goal (no rendering).
+    /// Closed-form image features of the ball and goal (no rendering).
     Oracle,
+    /// Ray-traced analytic pixel masks (the oracle's reference, slow).
+    OracleMask,
+}
+
+impl ObsMode {
+    /// Whether this mode renders frames (and so needs a GPU context).
+    pub fn renders(self) -> bool {
+        matches!(self, ObsMode::Image | ObsMode::ImageCpu)
+    }
 }
 
 impl std::fmt::Display for ObsMode {
@@ -46,6 +58,7 @@ impl std::fmt::Display for ObsMode {
             ObsMode::Image => "image",
             ObsMode::ImageCpu => "image-cpu",
             ObsMode::Oracle => "oracle",
+            ObsMode::OracleMask => "oracle-mask",
         })
     }
 }
@@ -122,6 +135,7 @@ pub struct VecEnv {
     servos: Vec<ZoomServo>,
     renderer: Option<Renderer>,
     segmenter: Option<Segmenter>,
+    oracle: Option<Oracle>,
     specs: Vec<FrameSpec>,
     obs: Vec<Observation>,
     frames_rendered: u64,
@@ -140,10 +154,9 @@ impl VecEnv {
             return Err(EnvError::Empty);
         }
         let field = Field::new(scene)?;
-        let renderer = match mode {
-            ObsMode::Oracle => None,
-            _ => Some(Renderer::new(ctx.ok_or(EnvError::NeedsGpu(mode))?, scene)?),
-        };
+        let renderer =
+            if mode.renders() { Some(Renderer::new(ctx.ok_or(EnvError::NeedsGpu(mode))?, scene)?) } else { None };
+        let oracle = (mode == ObsMode::Oracle).then(|| Oracle::new(scene)).transpose()?;
         let segmenter = match mode {
             ObsMode::ImageCpu => Some(Segmenter::new(&scene.perception)?),
             _ => None,
@@ -164,6 +177,7 @@ impl VecEnv {
             servos: vec![servo; n],
             renderer,
             segmenter,
+            oracle,
             specs: Vec::with_capacity(n),
             obs: vec![Observation::default(); n],
             frames_rendered: 0,
@@ -242,13 +256,14 @@ impl VecEnv {
         self.frames_rendered += 1;
         let centre = self.scene.sensor().centre();
         match self.mode {
-            ObsMode::Oracle => {
+            ObsMode::Oracle | ObsMode::OracleMask => {
                 for (o, s) in self.obs.iter_mut().zip(&self.specs) {
                     let ball = Vector2::new(s.ball[0], s.ball[1]);
-                    *o = Observation {
-                        features: mask_features(&self.scene, &s.pose, ball, s.focal_mm)?,
-                        focal_mm: s.focal_mm,
+                    let features = match &self.oracle {
+                        Some(oracle) => oracle.features(&s.pose, ball, s.focal_mm)?,
+                        None => mask_features(&self.scene, &s.pose, ball, s.focal_mm)?,
                     };
+                    *o = Observation { features, focal_mm: s.focal_mm };
                 }
             }
             ObsMode::Image => {
