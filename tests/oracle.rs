@@ -125,3 +125,116 @@ fn closed_form_states_match_the_mask_oracle() {
         assert!(share >= 0.995, "attention {attention}: {share:.4} < 0.995");
     }
 }
+
+/// The closed form and the mask oracle on one frame, at 160×120 and at
+/// 640×480 (16× the pixels, so boundaries are probed more finely): the same
+/// pixel counts, centroids and smallest radii. Returns the 640×480 moments.
+fn same_moments(pose: Pose, ball: [f64; 2], focal: f64) -> (MaskMoments, MaskMoments) {
+    let mut out = None;
+    for scene in [small_scene(), Scene::default()] {
+        let oracle = Oracle::new(&scene).unwrap();
+        let ball = Vector2::new(ball[0], ball[1]);
+        let closed = oracle.moments(&pose, ball, focal).unwrap();
+        let mask = mask_moments(&scene, &pose, ball, focal);
+        for (what, c, m) in [("ball", closed.0, mask.0), ("goal", closed.1, mask.1)] {
+            let (dn, dc, dr) = moment_error(&c, &m);
+            // Each side decides the same inequality per pixel centre: only f64
+            // rounding (≈ 1e-12 px) separates them.
+            assert!(
+                dn == 0 && dc < 1e-9 && dr < 1e-9,
+                "{what} at {}x{}, {pose:?}, ball {ball:?}, f {focal}: closed {c:?} vs mask {m:?}",
+                scene.camera.width_px,
+                scene.camera.height_px
+            );
+        }
+        out = Some(closed);
+    }
+    out.unwrap()
+}
+
+/// Whether the full-size ball or goal mask has a pixel on the frame's edge.
+fn touches_frame(mask: &[bool], w: usize, h: usize) -> bool {
+    (0..w).any(|i| mask[i] || mask[(h - 1) * w + i]) || (0..h).any(|j| mask[j * w] || mask[j * w + w - 1])
+}
+
+#[test]
+fn ball_partly_behind_the_robot_body() {
+    let pose = Pose::new(0.0, 1000.0, 0.0);
+    let (b, _) = same_moments(pose, [300.0, 1000.0], 10.0); // touching the body
+    // Without the body (1 mm high) more of the ball shows.
+    let mut flat = Scene::default();
+    flat.robot.height_mm = 1.0;
+    let open = Oracle::new(&flat).unwrap().moments(&pose, Vector2::new(300.0, 1000.0), 10.0).unwrap().0;
+    assert!(b.count > 0 && b.count < open.count, "hidden {} px vs open {} px", b.count, open.count);
+}
+
+#[test]
+fn ball_cut_by_the_frame_at_long_focal_lengths() {
+    let scene = Scene::default();
+    let pose = Pose::new(0.0, 1000.0, std::f64::consts::FRAC_PI_2); // facing +y
+    // Ahead (cut at the top edge) and to the left (cut at the left edge).
+    for (ball, focal) in [([0.0, 2000.0], 23.0), ([0.0, 1550.0], 30.0), ([-400.0, 1000.0], 40.0)] {
+        let (b, _) = same_moments(pose, ball, focal);
+        let cam = scene.camera_at(focal).unwrap();
+        let mask = omni_keeper::labels::ball_mask(&scene, &cam, &pose, ball);
+        assert!(b.count > 0 && touches_frame(&mask, 640, 480), "ball {ball:?} at f {focal} is not cut by the frame");
+    }
+}
+
+#[test]
+fn goal_cut_by_the_frame() {
+    let scene = Scene::default();
+    for (pose, focal) in
+        [(Pose::new(0.0, 1500.0, -std::f64::consts::FRAC_PI_2), 20.0), (Pose::new(900.0, 800.0, 2.0), 30.0)]
+    {
+        let (_, g) = same_moments(pose, [1500.0, 3000.0], focal);
+        let cam = scene.camera_at(focal).unwrap();
+        let mask = omni_keeper::labels::goal_mask(&scene, &cam, &pose, None);
+        assert!(
+            g.count > 0 && touches_frame(&mask, 640, 480),
+            "goal from {pose:?} at f {focal} is not cut by the frame"
+        );
+    }
+}
+
+#[test]
+fn ball_in_front_of_the_goal() {
+    let pose = Pose::new(0.0, 2000.0, -std::f64::consts::FRAC_PI_2); // facing the goal
+    let (_, hidden) = same_moments(pose, [100.0, 1000.0], 10.0);
+    let (_, open) = same_moments(pose, [1500.0, 3500.0], 10.0);
+    assert!(
+        hidden.count > 0 && hidden.count < open.count,
+        "goal {} px behind the ball vs {} px",
+        hidden.count,
+        open.count
+    );
+}
+
+#[test]
+fn robot_beside_the_goal_sees_the_far_side_wall_inside() {
+    // Beyond a post (|x| > 750 mm) the near wall shows its outside (white)
+    // and the far wall its inside through the mouth.
+    for pose in [Pose::new(1500.0, 300.0, 3.0), Pose::new(-1200.0, 250.0, 0.3), Pose::new(2000.0, 900.0, 2.5)] {
+        let (_, g) = same_moments(pose, [0.0, 2500.0], 10.0);
+        assert!(g.count > 0, "no goal seen from {pose:?}");
+    }
+}
+
+#[test]
+fn goal_close_up_floor_and_body_cut_it() {
+    // Close to the mouth: rays through its lower part land on the goal's
+    // carpet floor, and the body hides the mouth's bottom edge.
+    for pose in [Pose::new(0.0, 200.0, 1.0), Pose::new(400.0, 350.0, -2.0), Pose::new(-700.0, 220.0, 0.0)] {
+        let (_, g) = same_moments(pose, [1000.0, 2500.0], 10.0);
+        assert!(g.count > 0, "no goal seen from {pose:?}");
+    }
+}
+
+#[test]
+fn bad_input_is_an_error_naming_the_value() {
+    let oracle = Oracle::new(&small_scene()).unwrap();
+    let e = oracle.features(&Pose::new(0.0, 1000.0, 0.0), Vector2::new(0.0, 2000.0), 41.0).unwrap_err().to_string();
+    assert!(e.contains("41"), "{e}");
+    let e = oracle.features(&Pose::new(0.0, -10.0, 0.0), Vector2::new(0.0, 2000.0), 10.0).unwrap_err().to_string();
+    assert!(e.contains("-10"), "{e}");
+}
