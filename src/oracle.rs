@@ -153,7 +153,9 @@ struct View<'a> {
     /// Ball centre from the focus (mm) and `|C|² − ρ²` (mm²).
     c: Vector3<f64>,
     k: f64,
-    /// Inward edge normals of the mouth's and the goal floor's cones.
+    /// Inward edge normals of the mouth's cone (bottom, right post, top, left
+    /// post) and the goal floor's (front = the mouth's bottom, right, back,
+    /// left).
     mouth: [Vector3<f64>; 4],
     floor: [Vector3<f64>; 4],
 }
@@ -168,8 +170,10 @@ fn cone(q: [Vector3<f64>; 4]) -> [Vector3<f64>; 4] {
     })
 }
 
-fn inside(n: &[Vector3<f64>; 4], d: &Vector3<f64>) -> bool {
-    n.iter().all(|n| n.dot(d) > 0.0)
+/// `n · d` for the pixel direction `d = (y_s, −x_s, r tan α)` (module doc),
+/// written out so that the row-constant `n.x · y_s` leaves the inner loop.
+fn side(n: &Vector3<f64>, xs: f64, ys: f64, rt: f64) -> f64 {
+    n.x * ys - n.y * xs + n.z * rt
 }
 
 impl Oracle {
@@ -229,9 +233,9 @@ impl Oracle {
         }
         let view = self.view(pose, ball, focal_mm);
         let ball_box = view.ball_box();
-        let ball_m = view.scan(ball_box, |d| view.in_ball(d));
+        let ball_m = view.scan(ball_box, |xs, ys, rt, r2| view.in_ball(xs, ys, rt, r2));
         let goal_box = view.goal_box(pose);
-        let goal_m = view.scan(goal_box, |d| inside(&view.mouth, d) && !inside(&view.floor, d) && !view.in_ball(d));
+        let goal_m = view.scan(goal_box, |xs, ys, rt, r2| view.in_goal(xs, ys, rt, r2));
         Ok((ball_m, goal_m))
     }
 
@@ -276,9 +280,25 @@ impl View<'_> {
         if tg.is_nan() || tg <= o.tan_g_rim { rim } else { (self.f / tg / o.pitch).min(rim) }
     }
 
-    fn in_ball(&self, d: &Vector3<f64>) -> bool {
-        let cd = self.c.dot(d);
-        cd > 0.0 && cd * cd >= self.k * d.norm_squared()
+    /// Whether the pixel direction `(y_s, −x_s, r tan α)` (`r2` = `r²`, mm²)
+    /// meets the ball. Non-short-circuit `&` throughout the per-pixel tests:
+    /// no branch to mispredict at region edges.
+    fn in_ball(&self, xs: f64, ys: f64, rt: f64, r2: f64) -> bool {
+        let cd = side(&self.c, xs, ys, rt);
+        (cd > 0.0) & (cd * cd >= self.k * (r2 + rt * rt))
+    }
+
+    /// Whether the pixel direction sees the goal's blue inside: in the
+    /// mouth's cone, not in the goal floor's, not in the ball's. The scan's
+    /// azimuth span is the mouth cone's two post planes (vertical planes
+    /// through the axis), so only its bottom and top planes are tested here;
+    /// the floor cone shares the bottom plane, so its other three decide.
+    fn in_goal(&self, xs: f64, ys: f64, rt: f64, r2: f64) -> bool {
+        let [bottom, _, top, _] = &self.mouth;
+        let [_, f1, f2, f3] = &self.floor;
+        let mouth = (side(bottom, xs, ys, rt) > 0.0) & (side(top, xs, ys, rt) > 0.0);
+        let floor = (side(f1, xs, ys, rt) > 0.0) & (side(f2, xs, ys, rt) > 0.0) & (side(f3, xs, ys, rt) > 0.0);
+        mouth & !floor & !self.in_ball(xs, ys, rt, r2)
     }
 
     /// The ball's polar box: azimuths `ψ_C ± asin(ρ / R_C)`, elevations
@@ -321,9 +341,10 @@ impl View<'_> {
         }
     }
 
-    /// Moments of the pixel centres in `pb` whose direction `hit` accepts,
-    /// outside the body's disc and inside the rim.
-    fn scan(&self, pb: PolarBox, hit: impl Fn(&Vector3<f64>) -> bool) -> MaskMoments {
+    /// Moments of the pixel centres in `pb` whose direction `hit(x_s, y_s,
+    /// r tan α, r²)` accepts (sensor mm), outside the body's disc and inside
+    /// the rim.
+    fn scan(&self, pb: PolarBox, hit: impl Fn(f64, f64, f64, f64) -> bool) -> MaskMoments {
         let o = self.o;
         let (r0, r1) = (pb.r0.max(self.body2.sqrt() / o.pitch), pb.r1);
         if r0 >= r1 {
@@ -356,23 +377,22 @@ impl View<'_> {
                 [(o.cx - w1, o.cx + w1), (0.0, -1.0)]
             };
             let ys = -dv * p;
+            let (sa, sb) = pb.row_span(dv);
             for (a, b) in runs {
+                let (a, b) = (a.max(o.cx + sa), b.min(o.cx + sb));
                 for i in lo(a, o.width).max(i0)..hi(b, o.width).min(i1) {
                     let u = i as f64 + 0.5;
                     let du = u - o.cx;
                     let xs = du * p;
                     let r2 = xs * xs + ys * ys;
-                    if r2 > self.rim2 || r2 <= self.body2 {
-                        continue;
-                    }
                     let rt = o.ka * self.f - o.kb * (r2 + f2).sqrt();
-                    let d = Vector3::new(ys, -xs, rt);
-                    if hit(&d) {
-                        n += 1;
-                        su += u;
-                        sv += v;
-                        rmin2 = rmin2.min(du * du + dv * dv);
-                    }
+                    let ok = (r2 <= self.rim2) & (r2 > self.body2) & hit(xs, ys, rt, r2);
+                    n += ok as u32;
+                    let w = ok as u32 as f64;
+                    su += w * u;
+                    sv += w * v;
+                    let q = du * du + dv * dv;
+                    rmin2 = if ok && q < rmin2 { q } else { rmin2 };
                 }
             }
         }
@@ -384,6 +404,36 @@ impl View<'_> {
 }
 
 impl PolarBox {
+    /// The image-offset range `du` (px) of the sweep's azimuths on the row at
+    /// offset `dv` (px). A pixel at `(du, dv)` has `(cos ψ, sin ψ) ∝ (−dv,
+    /// −du)`, so each side of the sweep is a half-line in `du`: within the
+    /// sweep from `s` to `e` when `s₀ du ≤ s₁ dv` and `e₀ du ≥ e₁ dv`.
+    /// For the goal these bounds are the mouth cone's post planes, so they
+    /// are exact: widened by 1e-9 px against rounding (≈ 1e-13 px) only, so
+    /// a pixel centre closer than that to a post's image could count.
+    fn row_span(&self, dv: f64) -> (f64, f64) {
+        const SLACK: f64 = 1e-9;
+        let (mut a, mut b) = (f64::NEG_INFINITY, f64::INFINITY);
+        let Some((s, e)) = self.sweep else {
+            return (a, b);
+        };
+        // `k du ≤ m` (`le`) or `k du ≥ m`.
+        let mut side = |k: f64, m: f64, le: bool| {
+            if k.abs() < 1e-12 {
+                return;
+            }
+            let x = m / k;
+            if le == (k > 0.0) {
+                b = b.min(x + SLACK);
+            } else {
+                a = a.max(x - SLACK);
+            }
+        };
+        side(s[0], s[1] * dv, true);
+        side(e[0], e[1] * dv, false);
+        (a, b)
+    }
+
     /// Image-offset bounds `(du_min, du_max, dv_min, dv_max)` (px) of the
     /// sector at radii `r0..r1`: its four corners and the cardinal points of
     /// the outer arc within its sweep. Image offsets of `(r, ψ)` are
