@@ -30,6 +30,9 @@ pub struct BenchArgs {
     /// Timed repeats per figure (the median is reported).
     #[arg(long, default_value_t = 3)]
     pub repeats: usize,
+    /// Only the oracle-mode figures (no rendering).
+    #[arg(long)]
+    pub oracle_only: bool,
 }
 
 /// One measured figure.
@@ -151,6 +154,77 @@ fn env_steps(
     Ok(EnvRate { steps_per_s: median(steps), replay_fps: some_median(fps), ratio: some_median(ratios) })
 }
 
+/// `steps` oracle-mode steps of one environment (B = 1) on the light step
+/// path: features, quantizer, ε-greedy Q-update and simulation step, no
+/// allocation per step.
+fn oracle_run(scene: &Scene, mode: ObsMode, attention: bool, steps: u64, seed: u64) -> Result<u64, AppError> {
+    let mut env = VecEnv::new(None, scene, mode, attention, 1)?;
+    let q = Quantizer::new(&scene.state, attention)?;
+    let mut agent = Agent::new(q.num_states(), scene.learning.clone())?;
+    agent.set_slots(1);
+    let mut rng = StdRng::seed_from_u64(seed);
+    env.reset(0, &mut rng)?;
+    let mut prev: Option<ImageFeatures> = None;
+    for _ in 0..steps {
+        let features = env.observe()?[0].features;
+        let s = q.quantize(&features, prev.as_ref());
+        prev = Some(features);
+        let a = agent.act_in(0, s, 0.1, &mut rng);
+        let step = env.step(0, Action::from_index(a).expect("< 9"))?;
+        agent.observe_in(0, step.reward, step.outcome.is_terminal());
+        if step.outcome.is_terminal() {
+            env.reset(0, &mut rng)?;
+            prev = None;
+        }
+    }
+    Ok(steps)
+}
+
+/// Oracle-mode steps/s: `threads` independent B = 1 runs of `steps` steps
+/// each, side by side; total steps over the wall time.
+fn oracle_rate(
+    scene: &Scene,
+    mode: ObsMode,
+    attention: bool,
+    steps: u64,
+    threads: usize,
+    repeats: usize,
+) -> Result<f64, AppError> {
+    rate(repeats, || {
+        std::thread::scope(|sc| {
+            let runs: Vec<_> = (0..threads)
+                .map(|t| sc.spawn(move || oracle_run(scene, mode, attention, steps, 3 + t as u64)))
+                .collect();
+            runs.into_iter().map(|r| r.join().expect("oracle bench thread")).sum()
+        })
+    })
+}
+
+/// The oracle-mode figures (160×120 at 1 sample per pixel, the training
+/// set-up): closed form on one thread and on every core, the mask oracle on
+/// one thread; attention off and on.
+pub fn oracle_figures(
+    base: &Scene,
+    quick: bool,
+    repeats: usize,
+    mut report: impl FnMut(String, f64, &'static str),
+) -> Result<(), AppError> {
+    let mut small = base.resized(160, 120)?;
+    small.camera.supersampling = 1;
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let steps = if quick { 20_000 } else { 200_000 };
+    for attention in [false, true] {
+        let on = if attention { "on" } else { "off" };
+        let r = oracle_rate(&small, ObsMode::Oracle, attention, steps, 1, repeats)?;
+        report(format!("oracle-mode env steps/s, B = 1, 1 thread, attention {on}"), r, "steps/s");
+        let r = oracle_rate(&small, ObsMode::Oracle, attention, steps, cores, repeats)?;
+        report(format!("oracle-mode env steps/s, B = 1, {cores} threads, attention {on}"), r, "steps/s");
+        let r = oracle_rate(&small, ObsMode::OracleMask, attention, steps / 50, 1, repeats)?;
+        report(format!("oracle-mask env steps/s, B = 1, 1 thread, attention {on}"), r, "steps/s");
+    }
+    Ok(())
+}
+
 /// Measures everything and prints a table as it goes.
 pub fn bench(ctx: &GpuContext, args: &BenchArgs) -> Result<Vec<Figure>, AppError> {
     let base = load_scene(args.scene.as_deref())?;
@@ -161,6 +235,10 @@ pub fn bench(ctx: &GpuContext, args: &BenchArgs) -> Result<Vec<Figure>, AppError
         println!("{name:<58} {value:>12.digits$} {unit}");
         out.push(Figure { name, value, unit });
     };
+    if args.oracle_only {
+        oracle_figures(&base, args.quick, reps, &mut report)?;
+        return Ok(out);
+    }
     println!("adapter: {}", ctx.summary());
     let work = if args.quick { 1 } else { 4 };
 
@@ -231,7 +309,6 @@ pub fn bench(ctx: &GpuContext, args: &BenchArgs) -> Result<Vec<Figure>, AppError
             report(format!("  steps/s ÷ frames/s (median of paired runs), B = {b}"), ratio, "ratio");
         }
     }
-    let e = env_steps(None, &small, ObsMode::Oracle, 16, 64 * work, reps)?;
-    report("oracle-mode env steps/s, B = 16".into(), e.steps_per_s, "steps/s");
+    oracle_figures(&base, args.quick, reps, &mut report)?;
     Ok(out)
 }
