@@ -24,6 +24,13 @@
 //!   complete, and a rerun skips such frames;
 //! - `index.csv`: one row per complete frame ([`INDEX_HEADER`]), rewritten
 //!   atomically after every batch and at the end.
+//!
+//! Pace: batch `n + 1` renders while batch `n`'s files are labelled, encoded
+//! and written on one worker thread per core. PNGs use the `image` crate's
+//! default, `fdeflate` fast compression with adaptive filtering, kept on
+//! purpose: on a 320×240 frame it encodes in ≈ 0.1 ms to 9 KiB, where zlib's
+//! default level takes ≈ 3 ms for 5 KiB and no compression writes 225 KiB;
+//! the few KiB saved are not worth a 20× slower writer.
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -313,6 +320,41 @@ fn write_frame(
     Ok(out)
 }
 
+/// Writes the files of frames `ks` (specs and frames alike ordered) on
+/// `workers` threads, and returns each frame's index row, in order.
+fn write_batch(
+    dir: &Path,
+    scene: &Scene,
+    seed: u64,
+    ks: &[u32],
+    specs: &[FrameSpec],
+    frames: &[Frame],
+    workers: usize,
+) -> Result<Vec<(u32, String)>, AppError> {
+    let per = ks.len().div_ceil(workers.max(1)).max(1);
+    std::thread::scope(|sc| {
+        let parts: Vec<_> = ks
+            .chunks(per)
+            .zip(specs.chunks(per))
+            .zip(frames.chunks(per))
+            .map(|((ks, specs), frames)| {
+                sc.spawn(move || {
+                    let rows = ks.iter().zip(specs).zip(frames).map(|((&k, spec), frame)| {
+                        let l = write_frame(dir, scene, seed, k, spec, frame)?;
+                        Ok((k, index_row(k, spec, &l)))
+                    });
+                    rows.collect::<Result<Vec<_>, AppError>>()
+                })
+            })
+            .collect();
+        let mut out = Vec::with_capacity(ks.len());
+        for p in parts {
+            out.extend(p.join().expect("dataset writer thread panicked")?);
+        }
+        Ok(out)
+    })
+}
+
 /// Builds (or completes) the dataset `args` asks for in `args.out`. Complete
 /// frames already there are checked against this run's settings and kept;
 /// the rest are rendered `args.batch` at a time. `stop` is polled between
@@ -358,22 +400,47 @@ pub fn dataset(
     let mut rendered = Vec::with_capacity(todo.len());
     if !todo.is_empty() {
         let mut renderer = Renderer::new(ctx, &scene)?;
-        for chunk in todo.chunks(args.batch as usize) {
-            if stop.load(Ordering::Relaxed) {
-                bar.finish_and_clear();
-                let done = skipped + rendered.len() as u32;
-                let dir = dir.display().to_string();
-                return Err(DatasetError::Interrupted { done, total: args.n, dir }.into());
+        let workers = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let (scene, seed) = (&scene, args.seed);
+        let mut stopped = false;
+        // Batch n + 1 renders while batch n's files are encoded and written on
+        // worker threads; the index follows each batch once its files stand.
+        std::thread::scope(|sc| -> Result<(), AppError> {
+            let mut writing = None;
+            let mut chunks = todo.chunks(args.batch as usize);
+            loop {
+                let next = match chunks.next() {
+                    Some(_) if stop.load(Ordering::Relaxed) => {
+                        stopped = true;
+                        None
+                    }
+                    Some(chunk) => {
+                        let batch: Vec<FrameSpec> = chunk.iter().map(|&k| specs[k as usize]).collect();
+                        let frames = renderer.render(&batch)?;
+                        Some((chunk, batch, frames))
+                    }
+                    None => None,
+                };
+                if let Some(h) = writing.take() {
+                    let h: std::thread::ScopedJoinHandle<'_, Result<Vec<(u32, String)>, AppError>> = h;
+                    for (k, row) in h.join().expect("dataset writer thread panicked")? {
+                        rows[k as usize] = Some(row);
+                        rendered.push(k);
+                        bar.inc(1);
+                    }
+                    index = write_index(dir, &rows)?;
+                }
+                let Some((chunk, batch, frames)) = next else {
+                    return Ok(());
+                };
+                writing = Some(sc.spawn(move || write_batch(dir, scene, seed, chunk, &batch, &frames, workers)));
             }
-            let batch: Vec<FrameSpec> = chunk.iter().map(|&k| specs[k as usize]).collect();
-            let frames = renderer.render(&batch)?;
-            for ((&k, spec), frame) in chunk.iter().zip(&batch).zip(&frames) {
-                let l = write_frame(dir, &scene, args.seed, k, spec, frame)?;
-                rows[k as usize] = Some(index_row(k, spec, &l));
-                rendered.push(k);
-                bar.inc(1);
-            }
-            index = write_index(dir, &rows)?;
+        })?;
+        if stopped {
+            bar.finish_and_clear();
+            let done = skipped + rendered.len() as u32;
+            let dir = dir.display().to_string();
+            return Err(DatasetError::Interrupted { done, total: args.n, dir }.into());
         }
     }
     bar.finish_and_clear();
