@@ -164,9 +164,9 @@ pub struct Polar {
 /// Where the goal is seen.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct GoalPolar {
-    /// The goal's image radius measure (px): from the segmenter, the radius of
-    /// the blue region's centroid or its nearest part; from the oracle, the
-    /// radius of the bottom of the back wall's middle. Grows with distance.
+    /// The goal's image radius measure (px): the smallest image radius of its
+    /// blue pixels, from the segmenter and from both oracles
+    /// ([`crate::oracle`]). Grows with distance.
     pub r_px: f64,
     /// Image angle of the goal (rad), CCW from image-up, in (−π, π].
     pub theta_rad: f64,
