@@ -360,7 +360,9 @@ impl View<'_> {
         let (i0, i1) = (lo(o.cx + du0, o.width), hi(o.cx + du1, o.width));
         let (j0, j1) = (lo(o.cy + dv0, o.height), hi(o.cy + dv1, o.height));
         let (f2, p) = (self.f * self.f, o.pitch);
-        let (mut n, mut su, mut sv, mut rmin2) = (0u32, 0.0, 0.0, f64::INFINITY);
+        // Integer sums of pixel indices: exact, so in any order the same
+        // centroid as the mask oracle's sums of pixel centres.
+        let (mut n, mut si, mut sj, mut rmin2) = (0u64, 0u64, 0u64, f64::INFINITY);
         for j in j0..j1 {
             let v = j as f64 + 0.5;
             let dv = v - o.cy;
@@ -378,28 +380,29 @@ impl View<'_> {
             };
             let ys = -dv * p;
             let (sa, sb) = pb.row_span(dv);
+            let (mut rn, mut du2min) = (0u64, f64::INFINITY);
             for (a, b) in runs {
                 let (a, b) = (a.max(o.cx + sa), b.min(o.cx + sb));
                 for i in lo(a, o.width).max(i0)..hi(b, o.width).min(i1) {
-                    let u = i as f64 + 0.5;
-                    let du = u - o.cx;
+                    let du = i as f64 + 0.5 - o.cx;
                     let xs = du * p;
                     let r2 = xs * xs + ys * ys;
                     let rt = o.ka * self.f - o.kb * (r2 + f2).sqrt();
                     let ok = (r2 <= self.rim2) & (r2 > self.body2) & hit(xs, ys, rt, r2);
-                    n += ok as u32;
-                    let w = ok as u32 as f64;
-                    su += w * u;
-                    sv += w * v;
-                    let q = du * du + dv * dv;
-                    rmin2 = if ok && q < rmin2 { q } else { rmin2 };
+                    rn += ok as u64;
+                    si += ok as u64 * i as u64;
+                    du2min = if ok { du2min.min(du * du) } else { du2min };
                 }
             }
+            n += rn;
+            sj += rn * j as u64;
+            rmin2 = rmin2.min(du2min + dv * dv);
         }
         if n == 0 {
             return MaskMoments::default();
         }
-        MaskMoments { count: n, centroid: (su / n as f64, sv / n as f64), min_radius: rmin2.sqrt() }
+        let mean = |s: u64| s as f64 / n as f64 + 0.5;
+        MaskMoments { count: n as u32, centroid: (mean(si), mean(sj)), min_radius: rmin2.sqrt() }
     }
 }
 
