@@ -254,6 +254,7 @@ pub fn bench(ctx: &GpuContext, args: &BenchArgs) -> Result<Vec<Figure>, AppError
         Ok(2 * work as u64)
     })?;
     report("render 640x480 2x2, read back (frames/s)".into(), fps, "fps");
+    report("  samples/s (4 per pixel, holder pixels included)".into(), fps * 640.0 * 480.0 * 4.0 / 1e6, "M/s");
     // The whole `dataset` command beside it: render, labels, PNGs, files.
     let dir = std::env::temp_dir().join(format!("omnikeeper-bench-dataset-{}", std::process::id()));
     let n = if args.quick { 24 } else { 100 };
@@ -272,7 +273,6 @@ pub fn bench(ctx: &GpuContext, args: &BenchArgs) -> Result<Vec<Figure>, AppError
     });
     let _ = std::fs::remove_dir_all(&dir);
     report(format!("dataset 640x480 2x2, {n} frames, whole command (frames/s)"), ds_fps?, "fps");
-    report("  samples/s (4 per pixel, holder pixels included)".into(), fps * 640.0 * 480.0 * 4.0 / 1e6, "M/s");
     let mut small = base.resized(160, 120)?;
     small.camera.supersampling = 1;
     r.set_scene(&small)?;
