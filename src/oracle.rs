@@ -61,11 +61,14 @@
 //! The tests decide the same sets of pixel centres as the ray-traced masks:
 //! each is the same inequality, rearranged. A pixel can differ only where
 //! its centre lies within the rounding error of `f64` (≈ 1e-12 px) of a
-//! region boundary, or where the ball pierces a goal wall (a ball beside a
-//! post, partly behind the goal line, counts as in front of the wall here).
-//! Measured by `tests/oracle.rs` on 20,000 random-policy frames: ball masks
-//! identical, 3 goal pixels different in all (≤ 0.07 px of centroid),
-//! quantized states identical on every step.
+//! region boundary (or within 1e-9 px of a post's image, see
+//! `PolarBox::row_span`). One case breaks the cone picture: a ball across
+//! the goal line beside a post can lie partly behind a side wall, and the
+//! cones cannot say which of the two is in front. When part of the ball lies
+//! behind the line outside the goal box, the pixels in both the mouth's and
+//! the ball's cones are ray traced as the mask oracle does. Measured by
+//! `tests/oracle.rs` on 20,000 random-policy frames: every ball and goal
+//! mask identical, quantized states identical on every step.
 //!
 //! Why not a continuous outline (Green's theorem on a few boundary points)?
 //! At the training resolution (160×120, one sample per pixel) the quantizer's
@@ -158,6 +161,10 @@ struct View<'a> {
     /// left).
     mouth: [Vector3<f64>; 4],
     floor: [Vector3<f64>; 4],
+    /// Some when part of the ball lies behind the goal line outside the goal
+    /// box, where a side wall may hide it: the robot pose and the ball centre
+    /// (world mm) for the ray-traced decision.
+    straddle: Option<(Pose, Vector3<f64>)>,
 }
 
 /// Inward edge normals of the cone over the convex polygon `q` (directions
@@ -234,8 +241,7 @@ impl Oracle {
         let view = self.view(pose, ball, focal_mm);
         let ball_box = view.ball_box();
         let ball_m = view.scan(ball_box, |xs, ys, rt, r2| view.in_ball(xs, ys, rt, r2));
-        let goal_box = view.goal_box(pose);
-        let goal_m = view.scan(goal_box, |xs, ys, rt, r2| view.in_goal(xs, ys, rt, r2));
+        let goal_m = view.scan(view.goal_box(pose), |xs, ys, rt, r2| view.in_goal(xs, ys, rt, r2));
         Ok((ball_m, goal_m))
     }
 
@@ -261,6 +267,8 @@ impl Oracle {
             k: c.norm_squared() - self.ball_r * self.ball_r,
             mouth,
             floor,
+            straddle: (ball.y.max(0.0).hypot((self.gw - ball.x.abs()).max(0.0)) < self.ball_r)
+                .then(|| (*pose, Vector3::new(ball.x, ball.y, self.ball_r))),
         }
     }
 
@@ -293,12 +301,25 @@ impl View<'_> {
     /// azimuth span is the mouth cone's two post planes (vertical planes
     /// through the axis), so only its bottom and top planes are tested here;
     /// the floor cone shares the bottom plane, so its other three decide.
+    /// Where a ball across the goal line may be behind a side wall, the
+    /// pixels in both cones are ray traced ([`crate::labels`]).
     fn in_goal(&self, xs: f64, ys: f64, rt: f64, r2: f64) -> bool {
         let [bottom, _, top, _] = &self.mouth;
         let [_, f1, f2, f3] = &self.floor;
         let mouth = (side(bottom, xs, ys, rt) > 0.0) & (side(top, xs, ys, rt) > 0.0);
         let floor = (side(f1, xs, ys, rt) > 0.0) & (side(f2, xs, ys, rt) > 0.0) & (side(f3, xs, ys, rt) > 0.0);
-        mouth & !floor & !self.in_ball(xs, ys, rt, r2)
+        let open = mouth & !floor;
+        let hidden = self.in_ball(xs, ys, rt, r2);
+        match self.straddle {
+            Some((pose, ball)) if open && hidden => {
+                let d = Vector3::new(ys, -xs, rt).normalize();
+                let (s, c) = pose.heading.sin_cos();
+                let d = Vector3::new(c * d.x - s * d.y, s * d.x + c * d.y, d.z);
+                let cam = Vector3::new(pose.x, pose.y, self.o.focus_z);
+                crate::labels::goal_inside_first(&self.o.scene, &pose, cam, d, Some(ball))
+            }
+            _ => open & !hidden,
+        }
     }
 
     /// The ball's polar box: azimuths `ψ_C ± asin(ρ / R_C)`, elevations

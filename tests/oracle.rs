@@ -238,3 +238,13 @@ fn bad_input_is_an_error_naming_the_value() {
     let e = oracle.features(&Pose::new(0.0, -10.0, 0.0), Vector2::new(0.0, 2000.0), 10.0).unwrap_err().to_string();
     assert!(e.contains("-10"), "{e}");
 }
+
+#[test]
+fn ball_across_the_goal_line_beside_a_post_hides_behind_the_side_wall() {
+    // Found by the random-policy comparison: the ball's part behind the goal
+    // line, outside the goal box, is behind the left wall for this viewer
+    // (the wall's inside is seen through the mouth in front of it).
+    let pose = Pose::new(1680.6693341047549, 393.2404966267639, -2.6793945420300465);
+    let (b, g) = same_moments(pose, [-833.1567105972845, 30.060631720237637], 10.348726100293547);
+    assert!(b.count > 0 && g.count > 0);
+}
