@@ -16,7 +16,7 @@
 //! - `oracle`: features from the closed-form image regions, no rendering
 //!   ([`crate::oracle::Oracle`]);
 //! - `oracle-mask`: the same features from ray-traced analytic pixel masks
-//!   (the oracle's reference, ≈ 100× slower).
+//!   (the oracle's reference, ≈ 15× slower).
 
 use nalgebra::Vector2;
 use rand::Rng;
