@@ -13,19 +13,23 @@
 //! - `image-cpu`: render → read frames back → CPU segmenter with the scene's
 //!   `[perception]` settings (the reference; its outline refinement, on by
 //!   default, is one thing the GPU pass does not do);
-//! - `oracle`: features from the analytic projection, no rendering.
+//! - `oracle`: features from the closed-form image regions, no rendering
+//!   ([`crate::oracle::Oracle`]);
+//! - `oracle-mask`: the same features from ray-traced analytic pixel masks
+//!   (the oracle's reference, ≈ 15× slower).
 
 use nalgebra::Vector2;
 use rand::Rng;
 
 use crate::geometry::{Pose, image_polar};
 use crate::gpu::GpuContext;
+use crate::oracle::{Oracle, OracleError, mask_features};
 use crate::perception::{Features, PerceptionError, Segmenter};
 use crate::render::{BlobMoments, FrameSpec, RenderError, Renderer};
 use crate::scene::Scene;
 use crate::servo::ZoomServo;
 use crate::sim::{Action, Field, SimError, Step, World};
-use crate::state::{GoalPolar, ImageFeatures, Polar, StateError, oracle_features};
+use crate::state::{GoalPolar, ImageFeatures, Polar, StateError};
 
 /// Where the features come from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -35,20 +39,29 @@ pub enum ObsMode {
     Image,
     /// Rendered frames read back and segmented on the CPU (reference, slower).
     ImageCpu,
-    /// Analytic projection of the ball and goal (no rendering).
+    /// Closed-form image features of the ball and goal (no rendering).
     Oracle,
+    /// Ray-traced analytic pixel masks (the oracle's reference, slow).
+    OracleMask,
 }
 
 impl ObsMode {
-    /// Every mode, in the order `--help` lists them.
-    pub const ALL: [ObsMode; 3] = [ObsMode::Image, ObsMode::ImageCpu, ObsMode::Oracle];
+    /// Whether this mode renders frames (and so needs a GPU context).
+    pub fn renders(self) -> bool {
+        matches!(self, ObsMode::Image | ObsMode::ImageCpu)
+    }
 
-    /// `image`, `image-cpu` or `oracle`: the serialised and command-line name.
+    /// Every mode, in the order `--help` lists them.
+    pub const ALL: [ObsMode; 4] = [ObsMode::Image, ObsMode::ImageCpu, ObsMode::Oracle, ObsMode::OracleMask];
+
+    /// `image`, `image-cpu`, `oracle` or `oracle-mask`: the serialised and
+    /// command-line name.
     pub fn name(self) -> &'static str {
         match self {
             ObsMode::Image => "image",
             ObsMode::ImageCpu => "image-cpu",
             ObsMode::Oracle => "oracle",
+            ObsMode::OracleMask => "oracle-mask",
         }
     }
 }
@@ -73,6 +86,8 @@ pub enum EnvError {
     Scene(#[from] crate::scene::SceneError),
     #[error(transparent)]
     State(#[from] StateError),
+    #[error(transparent)]
+    Oracle(#[from] OracleError),
     /// Image modes need a GPU context.
     #[error("observation mode `{0}` renders frames and needs a GPU adapter")]
     NeedsGpu(ObsMode),
@@ -127,6 +142,7 @@ pub struct VecEnv {
     servos: Vec<ZoomServo>,
     renderer: Option<Renderer>,
     segmenter: Option<Segmenter>,
+    oracle: Option<Oracle>,
     specs: Vec<FrameSpec>,
     obs: Vec<Observation>,
     frames_rendered: u64,
@@ -145,10 +161,9 @@ impl VecEnv {
             return Err(EnvError::Empty);
         }
         let field = Field::new(scene)?;
-        let renderer = match mode {
-            ObsMode::Oracle => None,
-            _ => Some(Renderer::new(ctx.ok_or(EnvError::NeedsGpu(mode))?, scene)?),
-        };
+        let renderer =
+            if mode.renders() { Some(Renderer::new(ctx.ok_or(EnvError::NeedsGpu(mode))?, scene)?) } else { None };
+        let oracle = (mode == ObsMode::Oracle).then(|| Oracle::new(scene)).transpose()?;
         let segmenter = match mode {
             ObsMode::ImageCpu => Some(Segmenter::new(&scene.perception)?),
             _ => None,
@@ -170,6 +185,7 @@ impl VecEnv {
             servos,
             renderer,
             segmenter,
+            oracle,
             specs: Vec::with_capacity(n),
             obs: vec![Observation::default(); n],
             frames_rendered: 0,
@@ -255,13 +271,14 @@ impl VecEnv {
         self.frames_rendered += 1;
         let centre = self.scene.sensor().centre();
         match self.mode {
-            ObsMode::Oracle => {
+            ObsMode::Oracle | ObsMode::OracleMask => {
                 for (o, s) in self.obs.iter_mut().zip(&self.specs) {
                     let ball = Vector2::new(s.ball[0], s.ball[1]);
-                    *o = Observation {
-                        features: oracle_features(&self.scene, &s.pose, ball, s.focal_mm)?,
-                        focal_mm: s.focal_mm,
+                    let features = match &self.oracle {
+                        Some(oracle) => oracle.features(&s.pose, ball, s.focal_mm)?,
+                        None => mask_features(&self.scene, &s.pose, ball, s.focal_mm)?,
                     };
+                    *o = Observation { features, focal_mm: s.focal_mm };
                 }
             }
             ObsMode::Image => {

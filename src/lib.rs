@@ -4,12 +4,13 @@
 //! Data flows one way, one module per stage, and the imports point the
 //! same way (`tests/imports.rs`): [`geometry`] (the analytic oracle) →
 //! [`scene`] (every setting, one section per stage) → [`render`] (on
-//! [`gpu`]; [`moments`] is its moments pass in plain Rust) and [`labels`] →
-//! image → [`perception`] → features → [`servo`] / [`camera`] (the zoom loop)
+//! [`gpu`]; [`moments`] is its moments pass in plain Rust) and [`labels`] /
+//! [`oracle`] (image features without rendering) → image → [`perception`] → features → [`servo`] / [`camera`] (the zoom loop)
 //! → [`state`] → [`learn`] → action → [`sim`] → [`env`] → [`episode`] (the
 //! one episode loop) → [`train`] → [`app`]. [`goal_fit`] finds the goal
-//! mouth from the goal's pixels and the camera model; [`io`], [`plot`] and
-//! [`calib`] write files.
+//! mouth from the goal's pixels and the camera model; [`intercept`] is a
+//! cheating keeper on the true positions (the learners' upper reference);
+//! [`io`], [`plot`] and [`calib`] write files.
 
 pub mod app;
 pub mod calib;
@@ -24,6 +25,7 @@ pub mod io;
 pub mod labels;
 pub mod learn;
 pub mod moments;
+pub mod oracle;
 pub mod perception;
 pub mod plot;
 pub mod render;

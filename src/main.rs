@@ -46,10 +46,7 @@ enum Command {
 
 /// A GPU context, or none when the command needs no rendering.
 fn gpu_for(obs: omni_keeper::env::ObsMode) -> anyhow::Result<Option<GpuContext>> {
-    Ok(match obs {
-        omni_keeper::env::ObsMode::Oracle => None,
-        _ => Some(GpuContext::new()?),
-    })
+    Ok(if obs.renders() { Some(GpuContext::new()?) } else { None })
 }
 
 /// Ctrl-C sets this flag; long runs poll it and stop after a checkpoint.

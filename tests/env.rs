@@ -8,11 +8,12 @@ use nalgebra::Vector2;
 use omni_keeper::env::{EnvError, ObsMode, Observation, VecEnv, features_from_moments, features_from_segmenter};
 use omni_keeper::episode::{EpisodeRunner, Episodes, Next};
 use omni_keeper::learn::Agent;
+use omni_keeper::oracle::mask_features;
 use omni_keeper::perception::{PerceptionConfig, Segmenter};
 use omni_keeper::render::Renderer;
 use omni_keeper::scene::Scene;
 use omni_keeper::sim::Step;
-use omni_keeper::state::{ImageFeatures, Quantizer, oracle_features};
+use omni_keeper::state::{ImageFeatures, Quantizer};
 use omni_keeper::train::{Policy, Silent, TrainOptions, TrainState, eval_starts, evaluate, train};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
@@ -113,7 +114,7 @@ impl Episodes for Agreement {
 
     fn act(&mut self, env: &VecEnv, i: usize, state: usize, obs: &Observation) -> usize {
         let w = env.world(i);
-        let orc = oracle_features(&self.scene, &w.robot, Vector2::new(w.ball.x, w.ball.y), obs.focal_mm).unwrap();
+        let orc = mask_features(&self.scene, &w.robot, Vector2::new(w.ball.x, w.ball.y), obs.focal_mm).unwrap();
         if state == self.q.quantize(&orc, self.prev_orc[i].as_ref()) {
             self.same += 1;
         }

@@ -30,6 +30,9 @@ pub struct BenchArgs {
     /// Timed repeats per figure (the median is reported).
     #[arg(long, default_value_t = 3)]
     pub repeats: usize,
+    /// Only the oracle-mode figures (no rendering).
+    #[arg(long)]
+    pub oracle_only: bool,
 }
 
 /// One measured figure.
@@ -106,14 +109,14 @@ fn env_steps(
     let mut hooks = Learning {
         agent: Agent::new(runner.quantizer().num_states(), scene.learning.clone())?,
         rng: StdRng::seed_from_u64(2),
-        rendered: Vec::with_capacity(frames_per_run),
+        rendered: Some(Vec::with_capacity(frames_per_run)),
     };
     hooks.agent.set_slots(b);
     for i in 0..b {
         env.reset(i, &mut hooks.rng)?;
     }
     let mut run = |hooks: &mut Learning| -> Result<(), AppError> {
-        hooks.rendered.clear();
+        hooks.rendered.as_mut().expect("kept").clear();
         for _ in 0..frames_per_run {
             runner.round(&mut env, hooks)?;
         }
@@ -128,7 +131,7 @@ fn env_steps(
         steps.push(rate);
         if let Some(r) = replay.as_mut() {
             let t = Instant::now();
-            for batch in &hooks.rendered {
+            for batch in hooks.rendered.iter().flatten() {
                 r.render_moments(batch)?;
             }
             let replay_rate = (frames_per_run * b) as f64 / t.elapsed().as_secs_f64();
@@ -145,17 +148,18 @@ fn env_steps(
 struct Learning {
     agent: Agent,
     rng: StdRng,
-    /// The frame specs of each round of the current run, to render again alone.
-    rendered: Vec<Vec<FrameSpec>>,
+    /// The frame specs of each round of the current run, to render again
+    /// alone (`None`: not kept, as in oracle mode).
+    rendered: Option<Vec<Vec<FrameSpec>>>,
 }
 
 impl Episodes for Learning {
     type Error = AppError;
 
     fn act(&mut self, env: &VecEnv, i: usize, state: usize, _: &Observation) -> usize {
-        if i == 0 {
+        if let (0, Some(rendered)) = (i, self.rendered.as_mut()) {
             // The round's observation has just rendered these.
-            self.rendered.push(env.last_frames().to_vec());
+            rendered.push(env.last_frames().to_vec());
         }
         self.agent.act_in(i, state, 0.1, &mut self.rng)
     }
@@ -168,6 +172,70 @@ impl Episodes for Learning {
         }
         Ok(Next::Continue)
     }
+}
+
+/// `steps` oracle-mode steps of one environment (B = 1) on the light step
+/// path: features, quantizer, ε-greedy Q-update and simulation step, no
+/// allocation per step.
+fn oracle_run(scene: &Scene, mode: ObsMode, attention: bool, steps: u64, seed: u64) -> Result<u64, AppError> {
+    let mut env = VecEnv::new(None, scene, mode, attention, 1)?;
+    let mut runner = EpisodeRunner::new(&env)?;
+    let mut hooks = Learning {
+        agent: Agent::new(runner.quantizer().num_states(), scene.learning.clone())?,
+        rng: StdRng::seed_from_u64(seed),
+        rendered: None,
+    };
+    hooks.agent.set_slots(1);
+    env.reset(0, &mut hooks.rng)?;
+    for _ in 0..steps {
+        runner.round(&mut env, &mut hooks)?;
+    }
+    Ok(steps)
+}
+
+/// Oracle-mode steps/s: `threads` independent B = 1 runs of `steps` steps
+/// each, side by side; total steps over the wall time.
+fn oracle_rate(
+    scene: &Scene,
+    mode: ObsMode,
+    attention: bool,
+    steps: u64,
+    threads: usize,
+    repeats: usize,
+) -> Result<f64, AppError> {
+    rate(repeats, || {
+        std::thread::scope(|sc| {
+            let runs: Vec<_> = (0..threads)
+                .map(|t| sc.spawn(move || oracle_run(scene, mode, attention, steps, 3 + t as u64)))
+                .collect();
+            runs.into_iter().map(|r| r.join().expect("oracle bench thread")).sum()
+        })
+    })
+}
+
+/// The oracle-mode figures (160×120 at 1 sample per pixel, the training
+/// set-up): closed form on one thread and on every core, the mask oracle on
+/// one thread; attention off and on.
+pub fn oracle_figures(
+    base: &Scene,
+    quick: bool,
+    repeats: usize,
+    mut report: impl FnMut(String, f64, &'static str),
+) -> Result<(), AppError> {
+    let mut small = base.resized(160, 120)?;
+    small.camera.supersampling = 1;
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let steps = if quick { 20_000 } else { 200_000 };
+    for attention in [false, true] {
+        let on = if attention { "on" } else { "off" };
+        let r = oracle_rate(&small, ObsMode::Oracle, attention, steps, 1, repeats)?;
+        report(format!("oracle-mode env steps/s, B = 1, 1 thread, attention {on}"), r, "steps/s");
+        let r = oracle_rate(&small, ObsMode::Oracle, attention, steps, cores, repeats)?;
+        report(format!("oracle-mode env steps/s, B = 1, {cores} threads, attention {on}"), r, "steps/s");
+        let r = oracle_rate(&small, ObsMode::OracleMask, attention, steps / 50, 1, repeats)?;
+        report(format!("oracle-mask env steps/s, B = 1, 1 thread, attention {on}"), r, "steps/s");
+    }
+    Ok(())
 }
 
 /// What `bench` measured, on which adapter; its `Display` is the table.
@@ -194,6 +262,10 @@ pub fn bench(ctx: &GpuContext, args: &BenchArgs) -> Result<BenchReport, AppError
     let reps = args.repeats;
     let mut out = Vec::new();
     let mut report = |name: String, value: f64, unit: &'static str| out.push(Figure { name, value, unit });
+    if args.oracle_only {
+        oracle_figures(&base, args.quick, reps, &mut report)?;
+        return Ok(BenchReport { adapter: ctx.summary(), figures: out });
+    }
     let work = if args.quick { 1 } else { 4 };
 
     // Render alone, frames read back: 640×480 at 2×2, 160×120 at 1.
@@ -209,6 +281,24 @@ pub fn bench(ctx: &GpuContext, args: &BenchArgs) -> Result<BenchReport, AppError
     })?;
     report("render 640x480 2x2, read back (frames/s)".into(), fps, "fps");
     report("  samples/s (4 per pixel, holder pixels included)".into(), fps * 640.0 * 480.0 * 4.0 / 1e6, "M/s");
+    // The whole `dataset` command beside it: render, labels, PNGs, files.
+    let dir = std::env::temp_dir().join(format!("omnikeeper-bench-dataset-{}", std::process::id()));
+    let n = if args.quick { 24 } else { 100 };
+    let ds_fps = rate(reps, || {
+        let _ = std::fs::remove_dir_all(&dir); // every run writes every frame
+        let a = crate::app::DatasetArgs {
+            scene: args.scene.clone(),
+            n,
+            seed: 1,
+            out: dir.clone(),
+            camera: crate::app::args::CameraArgs::default(),
+            batch: 8,
+        };
+        crate::app::dataset(ctx, &a, &std::sync::atomic::AtomicBool::new(false), false)?;
+        Ok(n as u64)
+    });
+    let _ = std::fs::remove_dir_all(&dir);
+    report(format!("dataset 640x480 2x2, {n} frames, whole command (frames/s)"), ds_fps?, "fps");
     let mut small = base.resized(160, 120)?;
     small.camera.supersampling = 1;
     r.set_scene(&small)?;
@@ -292,7 +382,6 @@ pub fn bench(ctx: &GpuContext, args: &BenchArgs) -> Result<BenchReport, AppError
             report(format!("  steps/s ÷ frames/s (median of paired runs), B = {b}"), ratio, "ratio");
         }
     }
-    let e = env_steps(None, &small, ObsMode::Oracle, 16, 64 * work, reps)?;
-    report("oracle-mode env steps/s, B = 16".into(), e.steps_per_s, "steps/s");
+    oracle_figures(&base, args.quick, reps, &mut report)?;
     Ok(BenchReport { adapter: ctx.summary(), figures: out })
 }

@@ -31,7 +31,7 @@ pub struct StateConfig {
     /// ≈ 1.7 px/frame at 0.5 m (f = 10 mm), so "nearer" registers inside ≈ 1.1 m.
     pub ball_radial_band_px: f64,
     /// Goal is "far" when its distance measure, the smallest image radius of
-    /// its blue pixels (see `crate::state::oracle_features`), is above this (px), default
+    /// its blue pixels (see [`crate::oracle`]), is above this (px), default
     /// 103: the goal's nearest blue point (the inside bottom of a post) more
     /// than ≈ 1.5 m away at f = 10 mm.
     pub goal_far_above_px: f64,

@@ -1,0 +1,597 @@
+//! The oracle: image features (SPEC §5) of a frame from the scene geometry
+//! alone, without rendering.
+//!
+//! Two implementations of the same measures:
+//!
+//! - [`mask_features`], the reference: every pixel centre of the ball's and
+//!   the goal's bounding boxes is back-projected through the inverse of eq. 1
+//!   and its ray traced against the ball sphere, the goal's faces, the floor
+//!   and the robot body ([`crate::labels`]'s analytic masks); about 100 µs a
+//!   frame at 160×120.
+//! - [`Oracle`], the fast path of `--obs oracle`: the same pixel centres, but
+//!   each tested against the objects' **image regions in closed form**, with
+//!   no ray tracing, over the pixels of a tight polar box only.
+//!
+//! # The image regions in closed form
+//!
+//! The mirror has a single viewpoint, the focus `F_m`, so a pixel sees along
+//! one direction `d` from `F_m` and an object's image region is the set of
+//! pixels whose direction lies in the object's *cone of directions* from
+//! `F_m`. Inverting eq. 1 for a pixel at sensor position `(x_s, y_s)` (mm),
+//! `r = |(x_s, y_s)|`, gives `tan γ = f / r` and
+//! `tan α = (k_a tan γ − k_b sec γ)`, `k_a = (b²+c²)/(b²−c²)`,
+//! `k_b = 2bc/(b²−c²)` (eq. 1 is an involution, see
+//! [`crate::geometry::Mirror::alpha_from_tan_gamma`]). Scaled by `r / cos α`
+//! (a positive factor, so every test below keeps its sign) the direction is
+//!
+//! ```text
+//! d = (y_s, −x_s, r·tan α),   r·tan α = k_a f − k_b sqrt(r² + f²)
+//! ```
+//!
+//! in the mirror frame (`X` ahead, `Y` left, `Z` up): one square root per
+//! pixel, no trigonometry. Against it:
+//!
+//! - **ball**: the sphere of centre `C` (from `F_m`) and radius `ρ` is met by
+//!   the ray `d` iff `C·d > 0` and `(C·d)² ≥ (|C|² − ρ²)|d|²` (the ray–sphere
+//!   discriminant);
+//! - **goal**: every ray from the field side through the mouth rectangle
+//!   meets an inside face or the goal's floor (a straight line leaves the
+//!   convex goal box once), and the floor is carpet. So the blue region is
+//!   the cone over the mouth rectangle **minus** the cone over the goal's
+//!   floor rectangle (rays through the mouth that land on the floor inside
+//!   the goal), minus the ball's cone (the ball stands in front of every
+//!   inside face). A cone over a convex polygon `q₁…q₄` is the set of `d`
+//!   with `nᵢ·d > 0` for the four edge normals `nᵢ = qᵢ × qᵢ₊₁` (oriented
+//!   inwards): four dot products;
+//! - **robot body**: the body is a cylinder coaxial with the mirror, below
+//!   `F_m`, so it hides exactly the directions below the elevation of its top
+//!   edge: the disc of image radius `r_body` around the centre;
+//! - **mirror rim**: `tan γ < tan γ_rim`, the outside of the disc of radius
+//!   `r_rim`; **frame**: the pixel grid itself.
+//!
+//! The pixels tested are those of a polar box `r ∈ [r₀, r₁]`, `ψ ∈ [ψ₀, ψ₁]`
+//! that holds the region exactly: the ball's azimuth range is `ψ_C ± asin(ρ /
+//! R_C)` (`R_C` its horizontal distance) and its elevation range `α_C ± β`,
+//! `sin β = ρ / |C|`; the goal mouth's azimuths are those of its posts and
+//! its elevations run from the bottom edge's to the top edge's at the edge's
+//! nearest point. Each row is cut to the annulus `r₀ ≤ r ≤ r₁`.
+//!
+//! # Error bound
+//!
+//! The tests decide the same sets of pixel centres as the ray-traced masks:
+//! each is the same inequality, rearranged. A pixel can differ only where
+//! its centre lies within the rounding error of `f64` (≈ 1e-12 px) of a
+//! region boundary (or within 1e-9 px of a post's image, see
+//! `PolarBox::row_span`). One case breaks the cone picture: a ball across
+//! the goal line beside a post can lie partly behind a side wall, and the
+//! cones cannot say which of the two is in front. When part of the ball lies
+//! behind the line outside the goal box, the pixels in both the mouth's and
+//! the ball's cones are ray traced as the mask oracle does. Measured by
+//! `tests/oracle.rs` on 20,000 random-policy frames: every ball and goal
+//! mask identical, quantized states identical on every step.
+//!
+//! Why not a continuous outline (Green's theorem on a few boundary points)?
+//! At the training resolution (160×120, one sample per pixel) the quantizer's
+//! bands are finer than a pixel: the radial no-change band is 0.125 px a
+//! frame. The pixel-sampled centroid differs from the continuous one by
+//! about a tenth of a pixel for a small ball, so the change substates of a
+//! continuous oracle disagree with the pixel masks (and with the rendered
+//! image, which samples the same pixel centres) on about half of the steps
+//! without attention (measured with a 4×4-supersampled mask: 54 % of states
+//! identical without attention, 93 % with it). The segmenter sees pixels,
+//! so the oracle counts pixels.
+
+use nalgebra::{Vector2, Vector3};
+
+use crate::geometry::Pose;
+use crate::labels::MaskMoments;
+use crate::scene::{Scene, SceneError};
+use crate::state::{GoalPolar, ImageFeatures, Polar};
+
+/// What can go wrong in the oracle.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum OracleError {
+    /// An impossible camera (focal length out of the zoom range).
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+    /// The closed form needs the mirror focus in front of the goal mouth and
+    /// below the goal's roof (then only the mouth shows the goal's inside).
+    #[error(
+        "closed-form oracle: mirror focus at y = {y_mm} mm, height {z_mm} mm; it must lie in front of the goal \
+         mouth (y > 0) and below the roof (height < {roof_mm} mm)"
+    )]
+    Viewpoint { y_mm: f64, z_mm: f64, roof_mm: f64 },
+}
+
+/// The closed-form oracle of a scene (see the module doc): constants fixed
+/// once, then [`Oracle::features`] per frame, with no allocation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Oracle {
+    scene: Scene,
+    /// Inverse eq. 1 coefficients `k_a`, `k_b` (dimensionless).
+    ka: f64,
+    kb: f64,
+    /// Pixel pitch (mm).
+    pitch: f64,
+    /// Image size (px).
+    width: u32,
+    height: u32,
+    /// Image centre (px).
+    cx: f64,
+    cy: f64,
+    /// `tan γ` of the ray through the mirror rim.
+    tan_g_rim: f64,
+    /// Height of the mirror focus above the floor (mm).
+    focus_z: f64,
+    /// `tan α` of the robot body's top edge seen from the focus (< 0).
+    body_tan: f64,
+    /// Ball radius (mm).
+    ball_r: f64,
+    /// Goal half width, depth and height (mm).
+    gw: f64,
+    gd: f64,
+    gh: f64,
+}
+
+/// An annular sector of the image about its centre: radii `r0..r1` (px),
+/// azimuths from `start` counter-clockwise by at most π to `end` (unit
+/// vectors `(cos ψ, sin ψ)`), or all azimuths.
+#[derive(Debug, Clone, Copy)]
+struct PolarBox {
+    r0: f64,
+    r1: f64,
+    sweep: Option<([f64; 2], [f64; 2])>,
+}
+
+/// The per-frame constants: camera, the cones of the ball, mouth and goal
+/// floor, all in the mirror frame from the focus.
+struct View<'a> {
+    o: &'a Oracle,
+    /// Focal length (mm).
+    f: f64,
+    /// Squared sensor radii (mm²) of the rim and of the body's edge.
+    rim2: f64,
+    body2: f64,
+    /// Ball centre from the focus (mm) and `|C|² − ρ²` (mm²).
+    c: Vector3<f64>,
+    k: f64,
+    /// Inward edge normals of the mouth's cone (bottom, right post, top, left
+    /// post) and the goal floor's (front = the mouth's bottom, right, back,
+    /// left).
+    mouth: [Vector3<f64>; 4],
+    floor: [Vector3<f64>; 4],
+    /// Some when part of the ball lies behind the goal line outside the goal
+    /// box, where a side wall may hide it: the robot pose and the ball centre
+    /// (world mm) for the ray-traced decision.
+    straddle: Option<(Pose, Vector3<f64>)>,
+}
+
+/// Inward edge normals of the cone over the convex polygon `q` (directions
+/// from the apex).
+fn cone(q: [Vector3<f64>; 4]) -> [Vector3<f64>; 4] {
+    let mean = (q[0] + q[1] + q[2] + q[3]) / 4.0;
+    std::array::from_fn(|i| {
+        let n = q[i].cross(&q[(i + 1) % 4]);
+        if n.dot(&mean) < 0.0 { -n } else { n }
+    })
+}
+
+/// `n · d` for the pixel direction `d = (y_s, −x_s, r tan α)` (module doc),
+/// written out so that the row-constant `n.x · y_s` leaves the inner loop.
+fn side(n: &Vector3<f64>, xs: f64, ys: f64, rt: f64) -> f64 {
+    n.x * ys - n.y * xs + n.z * rt
+}
+
+impl Oracle {
+    /// The oracle of `scene`, which must be valid ([`Scene::validate`]).
+    pub fn new(scene: &Scene) -> Result<Self, OracleError> {
+        scene.validate()?;
+        let mirror = scene.mirror();
+        let (b2, c) = (mirror.b2, mirror.c());
+        let (b, den) = (mirror.b(), mirror.b2 - c * c);
+        let focus_z = mirror.height + c;
+        let sensor = scene.sensor();
+        let (cx, cy) = sensor.centre();
+        Ok(Self {
+            scene: scene.clone(),
+            ka: (b2 + c * c) / den,
+            kb: 2.0 * b * c / den,
+            pitch: sensor.pitch,
+            width: sensor.width,
+            height: sensor.height,
+            cx,
+            cy,
+            tan_g_rim: mirror.tan_gamma_rim(),
+            focus_z,
+            body_tan: (scene.robot.height_mm - focus_z) / scene.robot.radius_mm,
+            ball_r: scene.ball.radius_mm,
+            gw: scene.goal.width_mm / 2.0,
+            gd: scene.goal.depth_mm,
+            gh: scene.goal.height_mm,
+        })
+    }
+
+    /// The scene this oracle was built for.
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+
+    /// Image features of a robot at `pose` (mm, rad) with the ball centre at
+    /// `ball` (mm, floor plane), at focal length `focal_mm` (mm, checked
+    /// against the zoom range): the measures of [`mask_features`], equal to
+    /// them (see the module doc).
+    pub fn features(&self, pose: &Pose, ball: Vector2<f64>, focal_mm: f64) -> Result<ImageFeatures, OracleError> {
+        let (b, g) = self.moments(pose, ball, focal_mm)?;
+        Ok(features_of((self.cx, self.cy), self.scene.perception.min_area_px, &b, &g))
+    }
+
+    /// Moments of the ball's and the goal's pixel masks: those of
+    /// [`crate::labels::ball_moments`] and [`crate::labels::goal_moments`].
+    pub fn moments(
+        &self,
+        pose: &Pose,
+        ball: Vector2<f64>,
+        focal_mm: f64,
+    ) -> Result<(MaskMoments, MaskMoments), OracleError> {
+        self.scene.check_focal(focal_mm)?;
+        if !(pose.y > 0.0 && self.focus_z < self.gh) {
+            return Err(OracleError::Viewpoint { y_mm: pose.y, z_mm: self.focus_z, roof_mm: self.gh });
+        }
+        let view = self.view(pose, ball, focal_mm);
+        let ball_box = view.ball_box();
+        let ball_m = view.scan(ball_box, |xs, ys, rt, r2| view.in_ball(xs, ys, rt, r2));
+        let goal_m = view.scan(view.goal_box(pose), |xs, ys, rt, r2| view.in_goal(xs, ys, rt, r2));
+        Ok((ball_m, goal_m))
+    }
+
+    fn view(&self, pose: &Pose, ball: Vector2<f64>, f: f64) -> View<'_> {
+        // Mirror frame from the focus: the robot frame, lowered by the focus height.
+        let at = |x: f64, y: f64, z: f64| {
+            let p = pose.world_to_robot(Vector3::new(x, y, z));
+            Vector3::new(p.x, p.y, p.z - self.focus_z)
+        };
+        let c = at(ball.x, ball.y, self.ball_r);
+        let (gw, gd, gh) = (self.gw, self.gd, self.gh);
+        let (p0, p1) = (at(-gw, 0.0, 0.0), at(gw, 0.0, 0.0));
+        let mouth = cone([p0, p1, at(gw, 0.0, gh), at(-gw, 0.0, gh)]);
+        let floor = cone([p0, p1, at(gw, -gd, 0.0), at(-gw, -gd, 0.0)]);
+        let r_sensor = |tan_g: f64| f / tan_g;
+        let body = self.tan_gamma(self.body_tan);
+        View {
+            o: self,
+            f,
+            rim2: r_sensor(self.tan_g_rim).powi(2),
+            body2: r_sensor(body).powi(2),
+            c,
+            k: c.norm_squared() - self.ball_r * self.ball_r,
+            mouth,
+            floor,
+            straddle: (ball.y.max(0.0).hypot((self.gw - ball.x.abs()).max(0.0)) < self.ball_r)
+                .then(|| (*pose, Vector3::new(ball.x, ball.y, self.ball_r))),
+        }
+    }
+
+    /// Eq. 1: `tan γ` of a scene direction of elevation `tan α`.
+    fn tan_gamma(&self, tan_a: f64) -> f64 {
+        self.ka * tan_a - self.kb * (1.0 + tan_a * tan_a).sqrt()
+    }
+}
+
+impl View<'_> {
+    /// Image radius (px) of elevation `tan α`, capped at the rim (beyond it,
+    /// and where eq. 1 has no image, nothing is seen).
+    fn radius_px(&self, tan_a: f64) -> f64 {
+        let o = self.o;
+        let tg = o.tan_gamma(tan_a);
+        let rim = self.f / o.tan_g_rim / o.pitch;
+        if tg.is_nan() || tg <= o.tan_g_rim { rim } else { (self.f / tg / o.pitch).min(rim) }
+    }
+
+    /// Whether the pixel direction `(y_s, −x_s, r tan α)` (`r2` = `r²`, mm²)
+    /// meets the ball. Non-short-circuit `&` throughout the per-pixel tests:
+    /// no branch to mispredict at region edges.
+    fn in_ball(&self, xs: f64, ys: f64, rt: f64, r2: f64) -> bool {
+        let cd = side(&self.c, xs, ys, rt);
+        (cd > 0.0) & (cd * cd >= self.k * (r2 + rt * rt))
+    }
+
+    /// Whether the pixel direction sees the goal's blue inside: in the
+    /// mouth's cone, not in the goal floor's, not in the ball's. The scan's
+    /// azimuth span is the mouth cone's two post planes (vertical planes
+    /// through the axis), so only its bottom and top planes are tested here;
+    /// the floor cone shares the bottom plane, so its other three decide.
+    /// Where a ball across the goal line may be behind a side wall, the
+    /// pixels in both cones are ray traced ([`crate::labels`]).
+    fn in_goal(&self, xs: f64, ys: f64, rt: f64, r2: f64) -> bool {
+        let [bottom, _, top, _] = &self.mouth;
+        let [_, f1, f2, f3] = &self.floor;
+        let mouth = (side(bottom, xs, ys, rt) > 0.0) & (side(top, xs, ys, rt) > 0.0);
+        let floor = (side(f1, xs, ys, rt) > 0.0) & (side(f2, xs, ys, rt) > 0.0) & (side(f3, xs, ys, rt) > 0.0);
+        let open = mouth & !floor;
+        let hidden = self.in_ball(xs, ys, rt, r2);
+        match self.straddle {
+            Some((pose, ball)) if open && hidden => {
+                let d = Vector3::new(ys, -xs, rt).normalize();
+                let (s, c) = pose.heading.sin_cos();
+                let d = Vector3::new(c * d.x - s * d.y, s * d.x + c * d.y, d.z);
+                let cam = Vector3::new(pose.x, pose.y, self.o.focus_z);
+                crate::labels::goal_inside_first(&self.o.scene, &pose, cam, d, Some(ball))
+            }
+            _ => open & !hidden,
+        }
+    }
+
+    /// The ball's polar box: azimuths `ψ_C ± asin(ρ / R_C)`, elevations
+    /// `α_C ± β` with `sin β = ρ / |C|`.
+    fn ball_box(&self) -> PolarBox {
+        let (c, rho) = (self.c, self.o.ball_r);
+        let rh = c.x.hypot(c.y);
+        let ta = c.z / rh;
+        let tb = rho / self.k.sqrt();
+        // tan(α_C − β) and tan(α_C + β); a sum past 90° is beyond the rim.
+        let lo = (ta - tb) / (1.0 + ta * tb);
+        let hi_den = 1.0 - ta * tb;
+        let r0 = if 1.0 + ta * tb <= 0.0 { 0.0 } else { self.radius_px(lo) };
+        let r1 = if hi_den <= 0.0 { self.radius_px(f64::INFINITY) } else { self.radius_px((ta + tb) / hi_den) };
+        let sweep = (rh > rho).then(|| {
+            let (s, cs) = (rho / rh, (1.0 - (rho / rh).powi(2)).sqrt());
+            let (u, v) = (c.x / rh, c.y / rh);
+            ([u * cs + v * s, v * cs - u * s], [u * cs - v * s, v * cs + u * s])
+        });
+        PolarBox { r0, r1, sweep }
+    }
+
+    /// The goal mouth's polar box: between its posts' azimuths, from the
+    /// bottom edge's lowest elevation to the top edge's highest (both at the
+    /// mouth's nearest point to the robot's axis).
+    fn goal_box(&self, pose: &Pose) -> PolarBox {
+        let o = self.o;
+        let post = |x: f64| {
+            let p = pose.world_to_robot(Vector3::new(x, 0.0, 0.0));
+            let n = p.x.hypot(p.y);
+            [p.x / n, p.y / n]
+        };
+        let (a, b) = (post(-o.gw), post(o.gw));
+        let sweep = if a[0] * b[1] - a[1] * b[0] >= 0.0 { (a, b) } else { (b, a) };
+        let near = if pose.x.abs() <= o.gw { pose.y } else { (pose.x.abs() - o.gw).hypot(pose.y) };
+        PolarBox {
+            r0: self.radius_px(-o.focus_z / near),
+            r1: self.radius_px((o.gh - o.focus_z) / near),
+            sweep: Some(sweep),
+        }
+    }
+
+    /// Moments of the pixel centres in `pb` whose direction `hit(x_s, y_s,
+    /// r tan α, r²)` accepts (sensor mm), outside the body's disc and inside
+    /// the rim.
+    fn scan(&self, pb: PolarBox, hit: impl Fn(f64, f64, f64, f64) -> bool) -> MaskMoments {
+        let o = self.o;
+        let (r0, r1) = (pb.r0.max(self.body2.sqrt() / o.pitch), pb.r1);
+        if r0 >= r1 {
+            return MaskMoments::default();
+        }
+        let (du0, du1, dv0, dv1) = pb.bounds(r0, r1);
+        // Pixel centres i + 0.5 within [cx + du0, cx + du1]; a hair of slack
+        // for rounding (the tests below are exact).
+        const SLACK: f64 = 1e-6;
+        let col = |x: f64| x - 0.5;
+        let lo = |x: f64, n: u32| (col(x) - SLACK).ceil().clamp(0.0, n as f64) as u32;
+        let hi = |x: f64, n: u32| ((col(x) + SLACK).floor() + 1.0).clamp(0.0, n as f64) as u32;
+        let (i0, i1) = (lo(o.cx + du0, o.width), hi(o.cx + du1, o.width));
+        let (j0, j1) = (lo(o.cy + dv0, o.height), hi(o.cy + dv1, o.height));
+        let (f2, p) = (self.f * self.f, o.pitch);
+        // Integer sums of pixel indices: exact, so in any order the same
+        // centroid as the mask oracle's sums of pixel centres.
+        let (mut n, mut si, mut sj, mut rmin2) = (0u64, 0u64, 0u64, f64::INFINITY);
+        for j in j0..j1 {
+            let v = j as f64 + 0.5;
+            let dv = v - o.cy;
+            let w1 = r1 * r1 - dv * dv;
+            if w1 < 0.0 {
+                continue;
+            }
+            let w1 = w1.sqrt();
+            let w0 = (r0 * r0 - dv * dv).max(0.0).sqrt();
+            // The row's runs outside the inner circle: one when it misses it.
+            let runs = if w0 > 0.0 {
+                [(o.cx - w1, o.cx - w0), (o.cx + w0, o.cx + w1)]
+            } else {
+                [(o.cx - w1, o.cx + w1), (0.0, -1.0)]
+            };
+            let ys = -dv * p;
+            let (sa, sb) = pb.row_span(dv);
+            let (mut rn, mut du2min) = (0u64, f64::INFINITY);
+            for (a, b) in runs {
+                let (a, b) = (a.max(o.cx + sa), b.min(o.cx + sb));
+                for i in lo(a, o.width).max(i0)..hi(b, o.width).min(i1) {
+                    let du = i as f64 + 0.5 - o.cx;
+                    let xs = du * p;
+                    let r2 = xs * xs + ys * ys;
+                    let rt = o.ka * self.f - o.kb * (r2 + f2).sqrt();
+                    let ok = (r2 <= self.rim2) & (r2 > self.body2) & hit(xs, ys, rt, r2);
+                    rn += ok as u64;
+                    si += ok as u64 * i as u64;
+                    du2min = if ok { du2min.min(du * du) } else { du2min };
+                }
+            }
+            n += rn;
+            sj += rn * j as u64;
+            rmin2 = rmin2.min(du2min + dv * dv);
+        }
+        if n == 0 {
+            return MaskMoments::default();
+        }
+        let mean = |s: u64| s as f64 / n as f64 + 0.5;
+        MaskMoments { count: n as u32, centroid: (mean(si), mean(sj)), min_radius: rmin2.sqrt() }
+    }
+}
+
+impl PolarBox {
+    /// The image-offset range `du` (px) of the sweep's azimuths on the row at
+    /// offset `dv` (px). A pixel at `(du, dv)` has `(cos ψ, sin ψ) ∝ (−dv,
+    /// −du)`, so each side of the sweep is a half-line in `du`: within the
+    /// sweep from `s` to `e` when `s₀ du ≤ s₁ dv` and `e₀ du ≥ e₁ dv`.
+    /// For the goal these bounds are the mouth cone's post planes, so they
+    /// are exact: widened by 1e-9 px against rounding (≈ 1e-13 px) only, so
+    /// a pixel centre closer than that to a post's image could count.
+    fn row_span(&self, dv: f64) -> (f64, f64) {
+        const SLACK: f64 = 1e-9;
+        let (mut a, mut b) = (f64::NEG_INFINITY, f64::INFINITY);
+        let Some((s, e)) = self.sweep else {
+            return (a, b);
+        };
+        // `k du ≤ m` (`le`) or `k du ≥ m`.
+        let mut side = |k: f64, m: f64, le: bool| {
+            if k.abs() < 1e-12 {
+                return;
+            }
+            let x = m / k;
+            if le == (k > 0.0) {
+                b = b.min(x + SLACK);
+            } else {
+                a = a.max(x - SLACK);
+            }
+        };
+        side(s[0], s[1] * dv, true);
+        side(e[0], e[1] * dv, false);
+        (a, b)
+    }
+
+    /// Image-offset bounds `(du_min, du_max, dv_min, dv_max)` (px) of the
+    /// sector at radii `r0..r1`: its four corners and the cardinal points of
+    /// the outer arc within its sweep. Image offsets of `(r, ψ)` are
+    /// `(−r sin ψ, −r cos ψ)` (SPEC §3).
+    fn bounds(&self, r0: f64, r1: f64) -> (f64, f64, f64, f64) {
+        let Some((s, e)) = self.sweep else {
+            return (-r1, r1, -r1, r1);
+        };
+        let mut b = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+        let mut add = |r: f64, c: [f64; 2]| {
+            let (du, dv) = (-r * c[1], -r * c[0]);
+            b = (b.0.min(du), b.1.max(du), b.2.min(dv), b.3.max(dv));
+        };
+        for c in [s, e] {
+            add(r0, c);
+            add(r1, c);
+        }
+        let cross = |a: [f64; 2], b: [f64; 2]| a[0] * b[1] - a[1] * b[0];
+        for c in [[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]] {
+            if cross(s, c) >= 0.0 && cross(c, e) >= 0.0 {
+                add(r1, c);
+            }
+        }
+        b
+    }
+}
+
+/// Analytic image features (the oracle) of a robot at `pose` (mm, rad) with the
+/// ball centre at `ball` (mm, floor plane), at focal length `focal_mm` (mm,
+/// checked against the zoom range).
+///
+/// The same measures the segmenter takes, on the **analytic masks** of
+/// [`crate::labels`] instead of pixels: every pixel centre is back-projected
+/// through the inverse of eq. 1 and its ray tested against the scene geometry
+/// (in `f64`, no renderer involved):
+///
+/// - ball: centroid of the pixels whose ray meets the ball before the robot
+///   body (SPEC §5: the centroid, not the projected centre);
+/// - goal: direction of the centroid of the pixels whose ray first meets a
+///   painted inside face of the goal, and its distance measure, the smallest
+///   image radius of those pixels.
+///
+/// An object is seen when its mask holds at least `perception.min_area_px`
+/// pixels, as for the segmenter.
+pub fn mask_features(
+    scene: &Scene,
+    pose: &Pose,
+    ball: Vector2<f64>,
+    focal_mm: f64,
+) -> Result<ImageFeatures, OracleError> {
+    let cam = scene.camera_at(focal_mm)?;
+    let b = crate::labels::ball_moments(scene, &cam, pose, [ball.x, ball.y]);
+    let g = crate::labels::goal_moments(scene, &cam, pose, [ball.x, ball.y]);
+    Ok(features_of(cam.sensor.centre(), scene.perception.min_area_px, &b, &g))
+}
+
+/// The features of a ball and a goal mask (SPEC §5): the ball at its
+/// centroid, the goal's direction at its centroid and its distance measure at
+/// its smallest radius; an object is seen with at least `min_area_px` pixels.
+/// `centre` is the image centre (px).
+fn features_of(centre: (f64, f64), min_area_px: u32, b: &MaskMoments, g: &MaskMoments) -> ImageFeatures {
+    let (cx, cy) = centre;
+    let min = min_area_px.max(1);
+    let polar = |(u, v): (f64, f64)| ((u - cx).hypot(v - cy), (cx - u).atan2(cy - v));
+    ImageFeatures {
+        ball: (b.count >= min).then(|| {
+            let (r_px, theta_rad) = polar(b.centroid);
+            Polar { r_px, theta_rad }
+        }),
+        goal: (g.count >= min).then(|| GoalPolar { r_px: g.min_radius, theta_rad: polar(g.centroid).1 }),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::f64::consts::PI;
+
+    use super::*;
+    use crate::state::{BallDistance, Quantizer, StateConfig};
+
+    fn q(attention: bool) -> Quantizer {
+        Quantizer::new(&StateConfig::default(), attention).unwrap()
+    }
+
+    #[test]
+    fn oracle_matches_the_spec_table_and_orientation() {
+        let scene = Scene::default();
+        let pose = Pose::new(0.0, 1000.0, PI / 2.0); // facing +y, away from the goal
+        // Ball 1 m ahead: SPEC §3 table puts its centre at 103.5 px; the mask
+        // centroid lies within 1.4 px of that (SPEC §5), straight up (θ = 0,
+        // the mask is mirror-symmetric about the image's vertical axis).
+        let f = mask_features(&scene, &pose, Vector2::new(0.0, 2000.0), 10.0).unwrap();
+        let b = f.ball.unwrap();
+        assert!((b.r_px - 103.5).abs() < 1.4, "{b:?}");
+        assert!(b.theta_rad.abs() < 1e-9);
+        // Goal behind (θ = π); its nearest blue pixels are at the inside
+        // bottom of a side wall at the mouth, the post base (±750, 0, 0):
+        // within a pixel of its projection.
+        let g = f.goal.unwrap();
+        assert!((g.theta_rad.abs() - PI).abs() < 1e-9);
+        let cam = scene.camera_at(10.0).unwrap();
+        let post = cam.project_world(&pose, nalgebra::Vector3::new(750.0, 0.0, 0.0)).unwrap();
+        assert!((g.r_px - post.r_px).abs() < 1.0, "{g:?} vs {}", post.r_px);
+        // Ball 2 m to the left: centre at 113.6 px, θ = +90°.
+        let f = mask_features(&scene, &pose, Vector2::new(-2000.0, 1000.0), 10.0).unwrap();
+        let b = f.ball.unwrap();
+        assert!((b.r_px - 113.6).abs() < 1.4 && (b.theta_rad - PI / 2.0).abs() < 0.01, "{b:?}");
+        let q = q(false);
+        let st = q.classify(&f, None);
+        assert_eq!(st.ball.unwrap().sector, 2);
+        assert_eq!(st.ball.unwrap().distance.unwrap().0, BallDistance::Far);
+        assert_eq!(st.goal.unwrap().sector, 4);
+    }
+
+    #[test]
+    fn oracle_hides_and_frames() {
+        let scene = Scene::default();
+        let pose = Pose::new(0.0, 1000.0, 0.0);
+        // A ball touching the body is partly hidden by it: its lower part is
+        // cut off, so its centroid sits farther out than the centre's image
+        // (SPEC §5: 5–17 px); without the body the centroid of this near ball
+        // is off by under 2.5 px (SPEC §5 measured ~1.4 px at 500 mm).
+        let cam = scene.camera_at(10.0).unwrap();
+        let centre = cam.project_world(&pose, nalgebra::Vector3::new(300.0, 1000.0, 100.0)).unwrap();
+        let f = mask_features(&scene, &pose, Vector2::new(300.0, 1000.0), 10.0).unwrap();
+        let hidden = f.ball.unwrap().r_px - centre.r_px;
+        let mut flat = scene.clone();
+        flat.robot.height_mm = 1.0;
+        let f = mask_features(&flat, &pose, Vector2::new(300.0, 1000.0), 10.0).unwrap();
+        let open = f.ball.unwrap().r_px - centre.r_px;
+        assert!(hidden > 5.0 && open.abs() < 2.5, "offset hidden {hidden:.2} px, open {open:.2} px");
+        // At f = 40 mm a ball 2 m away lands at ≈ 454 px: out of the frame.
+        let f = mask_features(&scene, &pose, Vector2::new(0.0, 3000.0), 40.0).unwrap();
+        assert!(f.ball.is_none());
+        assert!(mask_features(&scene, &pose, Vector2::new(0.0, 3000.0), 41.0).is_err());
+    }
+}
