@@ -45,8 +45,8 @@
 use std::f64::consts::PI;
 
 use crate::geometry::wrap_pi;
-pub use crate::scene::StateConfig;
 use crate::scene::SceneError;
+pub use crate::scene::StateConfig;
 
 /// What can go wrong in the state module.
 #[derive(Debug, thiserror::Error)]

@@ -49,18 +49,23 @@ pub enum Policy {
     Random,
     /// Both wheels stopped: the keeper stays where it starts.
     StandStill,
+    /// The cheating reference keeper of [`crate::intercept`]: drives to the
+    /// ball's path from the simulator's true positions, no camera.
+    Intercept,
 }
 
 impl Policy {
     /// Every policy, in the order `--help` lists them.
-    pub const ALL: [Policy; 3] = [Policy::Greedy, Policy::Random, Policy::StandStill];
+    pub const ALL: [Policy; 4] = [Policy::Greedy, Policy::Random, Policy::StandStill, Policy::Intercept];
 
-    /// `greedy`, `random` or `stand-still`: the serialised and command-line name.
+    /// `greedy`, `random`, `stand-still` or `intercept`: the serialised and
+    /// command-line name.
     pub fn name(self) -> &'static str {
         match self {
             Policy::Greedy => "greedy",
             Policy::Random => "random",
             Policy::StandStill => "stand-still",
+            Policy::Intercept => "intercept",
         }
     }
 }
@@ -181,11 +186,12 @@ impl Evaluation<'_> {
 impl Episodes for Evaluation<'_> {
     type Error = TrainError;
 
-    fn act(&mut self, _: &VecEnv, _: usize, state: usize, _: &Observation) -> usize {
+    fn act(&mut self, env: &VecEnv, i: usize, state: usize, _: &Observation) -> usize {
         match self.policy {
             Policy::Greedy => self.table.expect("greedy evaluation needs a Q-table").greedy(state),
             Policy::Random => rand::Rng::random_range(&mut self.policy_rng, 0..crate::learn::N_ACTIONS),
             Policy::StandStill => Action::STOP.index(),
+            Policy::Intercept => crate::intercept::intercept(env.field(), env.world(i)).index(),
         }
     }
 

@@ -180,12 +180,16 @@ fn a_trained_keeper_beats_random_and_standing_still() {
     let greedy = evaluate(&mut eval, Some(&trained.agent.table), Policy::Greedy, &starts).unwrap();
     let random = evaluate(&mut eval, None, Policy::Random, &starts).unwrap();
     let still = evaluate(&mut eval, None, Policy::StandStill, &starts).unwrap();
+    let intercept = evaluate(&mut eval, None, Policy::Intercept, &starts).unwrap();
     eprintln!(
-        "success on 1000 starts: trained {:.3}, random {:.3}, stand still {:.3}",
+        "success on 1000 starts: trained {:.3}, random {:.3}, stand still {:.3}, intercept (cheating) {:.3}",
         greedy.success_rate(),
         random.success_rate(),
-        still.success_rate()
+        still.success_rate(),
+        intercept.success_rate()
     );
+    // The cheating upper reference sits far above the learner.
+    assert!(intercept.success_ci95().0 > greedy.success_ci95().1, "intercept {intercept:?} vs trained {greedy:?}");
     // "Clear margin": the 95 % intervals do not overlap.
     let (lo, _) = greedy.success_ci95();
     assert!(lo > random.success_ci95().1, "trained {greedy:?} vs random {random:?}");

@@ -297,7 +297,8 @@ pub struct EvalArgs {
     /// Attention control; defaults to what the Q-table was trained with.
     #[arg(long, value_parser = named(&Attention::ALL, Attention::name))]
     pub attention: Option<Attention>,
-    /// Policy: greedy on the Q-table, random actions, or standing still.
+    /// Policy: greedy on the Q-table, random actions, standing still, or
+    /// `intercept`, a keeper that cheats (the simulator's true positions).
     #[arg(long, value_parser = named(&Policy::ALL, Policy::name), default_value_t = Policy::Greedy)]
     pub policy: Policy,
     /// Number of evaluation trials (the fixed evaluation starts).
