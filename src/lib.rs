@@ -8,8 +8,8 @@
 //! image → [`perception`] → features → [`servo`] / [`camera`] (the zoom loop)
 //! → [`state`] → [`learn`] → action → [`sim`] → [`env`] → [`episode`] (the
 //! one episode loop) → [`train`] → [`app`]. [`goal_fit`] finds the goal
-//! mouth from the goal's pixels and the camera model; [`io`], [`plot`] and
-//! [`calib`] write files.
+//! mouth from the goal's pixels and the camera model; [`intercept`] is a
+//! keeper on the true positions; [`io`], [`plot`] and [`calib`] write files.
 
 pub mod app;
 pub mod calib;
@@ -19,6 +19,7 @@ pub mod episode;
 pub mod geometry;
 pub mod goal_fit;
 pub mod gpu;
+pub mod intercept;
 pub mod io;
 pub mod labels;
 pub mod learn;
