@@ -472,7 +472,12 @@ impl Scene {
         if d.iter().any(|v| !v.is_finite()) || d[2] <= 0.0 {
             return Err(invalid("light.direction", format!("{d:?}"), "must be finite and point upwards (z > 0)"));
         }
-        Ok(())
+        // The stage sections; `[servo]` is checked where a servo is built,
+        // since with attention off its settings are not used.
+        self.sim.validate(self)?;
+        self.perception.validate()?;
+        self.state.validate()?;
+        self.learning.validate()
     }
 }
 
@@ -492,5 +497,24 @@ mod tests {
     fn default_file_equals_builtin_defaults() {
         let s = Scene::from_toml(DEFAULT_SCENE_TOML, "default.toml").unwrap();
         assert_eq!(s, Scene::default());
+    }
+
+    /// Issue 12: each stage section is checked once, when the scene is
+    /// loaded, with the one error naming the key; the servo's is not (with
+    /// attention off it is unused).
+    #[test]
+    fn stage_sections_are_checked_at_load() {
+        for (from, to, key) in [
+            ("min_area_px = 4 ", "min_area_px = 0 ", "perception.min_area_px"),
+            ("sectors = 8 ", "sectors = 0 ", "state.sectors"),
+            ("alpha = 0.25", "alpha = 2.0", "learning.alpha"),
+            ("dt_s = 0.03333333333333333", "dt_s = -1.0", "sim.dt_s"),
+        ] {
+            assert!(DEFAULT_SCENE_TOML.contains(from), "{from}");
+            let e = Scene::from_toml(&DEFAULT_SCENE_TOML.replace(from, to), "t.toml").unwrap_err();
+            assert!(matches!(&e, SceneError::Invalid { key: k, .. } if *k == key), "{key}: {e}");
+        }
+        let unstable = DEFAULT_SCENE_TOML.replace("gain_mm_per_px = 0.06", "gain_mm_per_px = 1.0");
+        assert!(Scene::from_toml(&unstable, "t.toml").is_ok());
     }
 }

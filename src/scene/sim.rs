@@ -2,6 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::{Scene, SceneError, invalid};
+
 /// Simulation timing and start distributions.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
@@ -24,5 +26,38 @@ pub struct SimConfig {
 impl Default for SimConfig {
     fn default() -> Self {
         Self { dt_s: 1.0 / 30.0, time_limit_s: 10.0, start_radius_mm: None }
+    }
+}
+
+impl SimConfig {
+    /// Rejects a time step, time limit or start radius that is not a finite
+    /// number > 0, a limit of more than 2³² steps, and a robot body that does
+    /// not fit in `scene`'s field.
+    pub fn validate(&self, scene: &Scene) -> Result<(), SceneError> {
+        let pos = |key: &'static str, v: f64| {
+            if v.is_finite() && v > 0.0 { Ok(v) } else { Err(invalid(key, v, "must be a finite number > 0")) }
+        };
+        let dt = pos("sim.dt_s", self.dt_s)?;
+        let limit = pos("sim.time_limit_s", self.time_limit_s)?;
+        if let Some(r) = self.start_radius_mm {
+            pos("sim.start_radius_mm", r)?;
+        }
+        let (width, length, r) = (scene.field.width_mm, scene.field.length_mm, scene.robot.radius_mm);
+        if 2.0 * r >= width.min(length) {
+            return Err(invalid(
+                "robot.radius_mm",
+                r,
+                format!("the body does not fit in the field ({width} × {length} mm)"),
+            ));
+        }
+        if (limit / dt - 1e-9).ceil() > u32::MAX as f64 {
+            return Err(invalid("sim.time_limit_s", limit, format!("more than 2³² steps of {dt} s")));
+        }
+        Ok(())
+    }
+
+    /// Steps of one trial before its time limit (at least 1).
+    pub fn max_steps(&self) -> u32 {
+        ((self.time_limit_s / self.dt_s - 1e-9).ceil() as u32).max(1)
     }
 }

@@ -31,7 +31,7 @@ use serde::{Deserialize, Serialize};
 use crate::geometry::{Pose, wrap_pi};
 use crate::learn::N_ACTIONS;
 pub use crate::scene::SimConfig;
-use crate::scene::{Scene, SceneError, invalid};
+use crate::scene::{Scene, SceneError};
 
 /// What can go wrong in the simulation.
 #[derive(Debug, thiserror::Error)]
@@ -266,45 +266,26 @@ pub struct Field {
 pub const MAX_START_TRIES: u32 = 10_000;
 
 impl Field {
-    /// Takes the field, goal, ball, robot and sim sections of `scene` and checks
-    /// what the simulation needs beyond [`Scene::validate`].
+    /// Takes the field, goal, ball, robot and sim sections of `scene`. Their
+    /// values are checked once, by [`Scene::validate`] (with the `[sim]`
+    /// section's [`SimConfig::validate`]); for a scene built by hand that
+    /// check runs here too, so a bad value is an error, never a panic.
     pub fn new(scene: &Scene) -> Result<Self, SimError> {
+        scene.validate()?;
         let sim = &scene.sim;
-        let pos = |key: &'static str, v: f64| {
-            if v.is_finite() && v > 0.0 { Ok(v) } else { Err(invalid(key, v, "must be a finite number > 0")) }
-        };
-        let dt = pos("sim.dt_s", sim.dt_s)?;
-        let limit = pos("sim.time_limit_s", sim.time_limit_s)?;
-        let half_width = pos("field.width_mm", scene.field.width_mm)? / 2.0;
-        let length = pos("field.length_mm", scene.field.length_mm)?;
-        let robot_radius = pos("robot.radius_mm", scene.robot.radius_mm)?;
-        let start_radius = match sim.start_radius_mm {
-            Some(r) => pos("sim.start_radius_mm", r)?,
-            None => half_width,
-        };
-        if 2.0 * robot_radius >= (2.0 * half_width).min(length) {
-            return Err(SimError::from(invalid(
-                "robot.radius_mm",
-                robot_radius,
-                format!("the body does not fit in the field ({} × {length} mm)", 2.0 * half_width),
-            )));
-        }
-        let steps = (limit / dt - 1e-9).ceil();
-        if steps > u32::MAX as f64 {
-            return Err(SimError::from(invalid("sim.time_limit_s", limit, format!("more than 2³² steps of {dt} s"))));
-        }
+        let half_width = scene.field.width_mm / 2.0;
         Ok(Self {
             half_width,
-            length,
-            mouth_half: pos("goal.width_mm", scene.goal.width_mm)? / 2.0,
-            ball_radius: pos("ball.radius_mm", scene.ball.radius_mm)?,
+            length: scene.field.length_mm,
+            mouth_half: scene.goal.width_mm / 2.0,
+            ball_radius: scene.ball.radius_mm,
             ball_speed: scene.ball.speed_mm_s,
-            robot_radius,
+            robot_radius: scene.robot.radius_mm,
             wheel_speed: scene.robot.wheel_speed_mm_s,
-            track: pos("robot.track_mm", scene.robot.track_mm)?,
-            dt,
-            max_steps: (steps as u32).max(1),
-            start_radius,
+            track: scene.robot.track_mm,
+            dt: sim.dt_s,
+            max_steps: sim.max_steps(),
+            start_radius: sim.start_radius_mm.unwrap_or(half_width),
         })
     }
 
