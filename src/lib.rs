@@ -6,8 +6,9 @@
 //! [`scene`] (every setting, one section per stage) → [`render`] (on
 //! [`gpu`]; [`moments`] is its moments pass in plain Rust) and [`labels`] /
 //! [`oracle`] (image features without rendering) → image → [`perception`]
-//! → features → [`servo`] / [`camera`] (the zoom loop) → [`state`] → [`learn`] → action → [`sim`] → [`env`] → [`episode`] (the
-//! one episode loop) → [`train`] → [`app`]. [`goal_fit`] finds the goal
+//! → features → [`servo`] / [`camera`] (the zoom loop) → [`state`] →
+//! [`learn`] → action → [`sim`] → [`env`] → [`episode`] (the one episode
+//! loop) → [`train`] → [`app`]. [`goal_fit`] finds the goal
 //! mouth from the goal's pixels and the camera model; [`intercept`] is a
 //! cheating keeper on the true positions (the learners' upper reference);
 //! [`io`], [`plot`] and [`calib`] write files.
