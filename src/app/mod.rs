@@ -11,6 +11,7 @@ pub mod perceive;
 pub mod render;
 pub mod replay;
 pub mod report;
+pub mod run;
 pub mod servo;
 pub mod train;
 

@@ -24,7 +24,7 @@ use rand::SeedableRng;
 use rand::rngs::StdRng;
 
 use crate::app::args::named;
-use crate::app::train::{RUN_JSON, RunInfo};
+use crate::app::run::{RUN_JSON, RunInfo};
 use crate::app::{AppError, load_scene, parse_size};
 use crate::env::{ObsMode, Observation, VecEnv};
 use crate::episode::{EpisodeRunner, Episodes, Next};

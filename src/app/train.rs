@@ -7,6 +7,8 @@ use std::time::Instant;
 use serde::{Deserialize, Serialize};
 
 use crate::app::args::named;
+use crate::app::run::read_curve_csv;
+use crate::app::run::{CURVE_CSV, CURVE_PNG, QTABLE_FILE, RUN_JSON, RunInfo, write_curve_csv};
 use crate::app::{AppError, load_scene, parse_size};
 use crate::env::{ObsMode, VecEnv};
 use crate::gpu::GpuContext;
@@ -103,68 +105,10 @@ pub struct TrainArgs {
     pub resume: bool,
 }
 
-/// What a run leaves in its folder besides the table and the curve.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct RunInfo {
-    pub attention: bool,
-    pub obs: ObsMode,
-    pub size: (u32, u32),
-    pub envs: usize,
-    pub options: TrainOptions,
-    pub trials_done: u64,
-    pub steps: u64,
-    pub wall_s: f64,
-    pub adapter: Option<String>,
-    pub final_success: Option<f64>,
-}
-
 /// The result of `train`.
 pub struct TrainOutcome {
     pub curve: Vec<CurvePoint>,
     pub info: RunInfo,
-}
-
-/// File names inside a run folder.
-pub const QTABLE_FILE: &str = "qtable.bin";
-pub const CURVE_CSV: &str = "learning_curve.csv";
-pub const CURVE_PNG: &str = "learning_curve.png";
-pub const RUN_JSON: &str = "run.json";
-
-/// Writes a learning curve as CSV (atomically).
-pub fn write_curve_csv(path: &Path, curve: &[CurvePoint]) -> Result<(), AppError> {
-    let mut s = String::from("trial,success_rate,goal_rate,out_rate,epsilon,steps\n");
-    for p in curve {
-        s += &format!(
-            "{},{:.4},{:.4},{:.4},{:.4},{}\n",
-            p.trial, p.success, p.goal_rate, p.out_rate, p.epsilon, p.steps
-        );
-    }
-    Ok(crate::io::write_atomic(path, s.as_bytes())?)
-}
-
-fn read_curve_csv(path: &Path) -> Result<Vec<CurvePoint>, AppError> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| AppError::BadArgument(format!("cannot resume: {}: {e}", path.display())))?;
-    text.lines()
-        .skip(1)
-        .filter(|l| !l.trim().is_empty())
-        .map(|l| {
-            let v: Vec<&str> = l.split(',').collect();
-            let bad = || AppError::BadArgument(format!("cannot resume: bad line `{l}` in {}", path.display()));
-            if v.len() != 6 {
-                return Err(bad());
-            }
-            let f = |k: usize| v[k].trim().parse::<f64>().map_err(|_| bad());
-            Ok(CurvePoint {
-                trial: v[0].trim().parse().map_err(|_| bad())?,
-                success: f(1)?,
-                goal_rate: f(2)?,
-                out_rate: f(3)?,
-                epsilon: f(4)?,
-                steps: v[5].trim().parse().map_err(|_| bad())?,
-            })
-        })
-        .collect()
 }
 
 struct Checkpointer<'a> {
