@@ -18,6 +18,54 @@ pub enum IoError {
     /// The file exists and overwriting was not asked for.
     #[error("output file {path} already exists (use --force to overwrite it)")]
     Exists { path: String },
+    /// Two outputs of one command, or an output and an input, name one file.
+    #[error("{first} and {second} are the same file {path}: give each output its own path")]
+    SamePath { first: String, second: String, path: String },
+    /// An output's folder does not exist.
+    #[error("cannot write {path}: its folder {folder} does not exist")]
+    NoFolder { path: String, folder: String },
+}
+
+/// Where `path` points, for comparing paths: its folder resolved (links and
+/// `..` followed) and its file name; `None` when the folder does not exist.
+fn resolved(path: &Path) -> Option<PathBuf> {
+    let name = path.file_name()?;
+    let parent = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let full = parent.canonicalize().ok()?.join(name);
+    // A link (or an existing file reached another way) resolves to its target.
+    Some(full.canonicalize().unwrap_or(full))
+}
+
+/// Checks a command's files before any work, so that a bad path costs
+/// nothing and no output is written beside a failure: every output's folder
+/// exists, and no two of `outputs` (`(flag, path)`) and `inputs` name the
+/// same file (an output over an input would destroy it; two outputs on one
+/// path would keep only the last).
+pub fn check_outputs(inputs: &[(&str, &Path)], outputs: &[(&str, &Path)]) -> Result<(), IoError> {
+    let mut seen: Vec<(&str, PathBuf)> = Vec::new();
+    for (flag, p) in inputs {
+        if let Some(r) = resolved(p) {
+            seen.push((flag, r));
+        }
+    }
+    for (flag, p) in outputs {
+        let Some(r) = resolved(p) else {
+            let folder = p.parent().map_or_else(|| ".".into(), |f| f.display().to_string());
+            return Err(IoError::NoFolder { path: p.display().to_string(), folder });
+        };
+        if let Some((other, _)) = seen.iter().find(|(_, q)| *q == r) {
+            return Err(IoError::SamePath {
+                first: other.to_string(),
+                second: flag.to_string(),
+                path: p.display().to_string(),
+            });
+        }
+        seen.push((flag, r));
+    }
+    Ok(())
 }
 
 /// A fresh temporary sibling of `path`: the process id and a per-process

@@ -135,7 +135,9 @@ fn main() -> ExitCode {
                 }
             }
             eprintln!("omnikeeper: error: {line}");
-            ExitCode::FAILURE
+            // Stopped by Ctrl-C (after its checkpoint): the shell's convention,
+            // 128 + SIGINT, so scripts can tell an interrupt from a failure.
+            if STOP.load(Ordering::Relaxed) { ExitCode::from(130) } else { ExitCode::FAILURE }
         }
     }
 }

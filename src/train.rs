@@ -130,7 +130,9 @@ pub fn wilson(k: u32, n: u32) -> (f64, f64) {
     let d = 1.0 + z * z / n;
     let c = (p + z * z / (2.0 * n)) / d;
     let h = z * (p * (1.0 - p) / n + z * z / (4.0 * n * n)).sqrt() / d;
-    (c - h, c + h)
+    // At k = 0 (or n) the bound is 0 (1) exactly; rounding can put it a hair
+    // outside, which prints as "-0.000".
+    ((c - h).clamp(0.0, 1.0), (c + h).clamp(0.0, 1.0))
 }
 
 /// Runs every start of `starts` (seeds) once with `policy` and counts the
@@ -362,6 +364,18 @@ impl Episodes for Training<'_> {
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn wilson_bounds_stay_inside_0_1() {
+        for n in [1u32, 7, 200, 1000, 100_000] {
+            for k in [0, n] {
+                let (lo, hi) = wilson(k, n);
+                assert!((0.0..=1.0).contains(&lo) && (0.0..=1.0).contains(&hi), "k {k} n {n}: {lo} {hi}");
+                assert!(!format!("{lo:.3}").starts_with('-'), "k {k} n {n}: {lo:.3}");
+            }
+        }
+    }
+
     use super::*;
 
     #[test]

@@ -143,3 +143,78 @@ fn a_bad_focal_length_reads_the_same_in_every_command() {
         assert!(msg.ends_with(want), "{args:?}: {msg}");
     }
 }
+
+/// Two outputs on one path, an output on the input, an output whose folder
+/// does not exist: refused before any work, and nothing is written.
+#[test]
+fn outputs_are_checked_before_any_work() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = |name: &str| dir.path().join(name).display().to_string();
+    let line = fails(&omnikeeper(&["render", "-o", &d("x.png"), "--labels", &d("x.png")]));
+    assert!(line.contains("--output and --labels are the same file"), "{line}");
+    assert!(!dir.path().join("x.png").exists());
+    // The same file reached through another spelling of its folder.
+    std::fs::create_dir(dir.path().join("sub")).unwrap();
+    let line = fails(&omnikeeper(&["render", "-o", &d("y.png"), "--gt-mask", &d("sub/../y.png")]));
+    assert!(line.contains("--output and --gt-mask are the same file"), "{line}");
+    let line = fails(&omnikeeper(&["render", "-o", &d("ok.png"), "--labels", "/nonexistent/l.json"]));
+    assert!(line.contains("/nonexistent/l.json") && line.contains("does not exist"), "{line}");
+    assert!(!dir.path().join("ok.png").exists(), "ok.png written beside a failure");
+    // perceive never writes its mask over the image it reads.
+    let img = dir.path().join("in.png");
+    image::RgbImage::from_pixel(8, 8, image::Rgb([10, 20, 200])).save(&img).unwrap();
+    let before = std::fs::read(&img).unwrap();
+    let line = fails(&omnikeeper(&["perceive", img.to_str().unwrap(), "--mask", img.to_str().unwrap()]));
+    assert!(line.contains("IMAGE and --mask are the same file"), "{line}");
+    assert_eq!(std::fs::read(&img).unwrap(), before);
+}
+
+/// Counts have documented bounds with a message naming the value.
+#[test]
+fn counts_outside_their_bounds_are_refused() {
+    let line = fails(&omnikeeper(&["eval", "--policy", "random", "--obs", "oracle", "--trials", "0"]));
+    assert!(line.contains("--trials 0 outside 1..=1000000"), "{line}");
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let line = fails(&omnikeeper(&[
+        "train",
+        "--attention",
+        "on",
+        "--obs",
+        "oracle",
+        "--envs",
+        "10000000",
+        "--trials",
+        "10",
+        "--out",
+        out.to_str().unwrap(),
+    ]));
+    assert!(line.contains("--envs 10000000 outside 1..=65536"), "{line}");
+}
+
+/// Ctrl-C stops a run after its checkpoint and exits 130 (128 + SIGINT), the
+/// shell's convention, not 1.
+#[test]
+fn an_interrupted_run_exits_130_with_its_checkpoint() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_omnikeeper"))
+        .args(["train", "--attention", "on", "--obs", "oracle", "--trials", "100000000", "--eval-every", "200"])
+        .args(["--eval-trials", "20", "--out", out.to_str().unwrap()])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait for the first checkpoint, then interrupt.
+    let start = std::time::Instant::now();
+    while !out.join("run.json").exists() {
+        assert!(start.elapsed().as_secs() < 120, "no checkpoint after 120 s");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    let status = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    assert!(status.success());
+    let done = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&done.stderr);
+    assert_eq!(done.status.code(), Some(130), "{stderr}");
+    assert!(stderr.contains("interrupted") && stderr.contains("--resume"), "{stderr}");
+    assert!(out.join("qtable.bin").exists());
+}

@@ -64,6 +64,9 @@ pub fn perceive(args: &PerceiveArgs) -> Result<Perception, AppError> {
                 .into(),
         ));
     }
+    if let Some(mask) = &args.mask {
+        crate::io::check_outputs(&[("IMAGE", &args.image)], &[("--mask", mask)])?;
+    }
     let scene = load_scene(args.scene.as_deref())?;
     // Settings first, so that a bad focal length fails before the image is read.
     let camera = match args.focal {

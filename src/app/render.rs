@@ -64,6 +64,12 @@ impl RenderArgs {
 
 /// Renders one frame to PNG, with optional labels and ground-truth mask.
 pub fn render(ctx: &GpuContext, args: &RenderArgs) -> Result<RenderOutcome, AppError> {
+    let mut outputs = vec![("--output", args.output.as_path())];
+    outputs.extend(args.labels.as_deref().map(|p| ("--labels", p)));
+    outputs.extend(args.gt_mask.as_deref().map(|p| ("--gt-mask", p)));
+    let mut inputs = vec![];
+    inputs.extend(args.scene.as_deref().map(|p| ("--scene", p)));
+    crate::io::check_outputs(&inputs, &outputs)?;
     let scene = args.scene()?;
     let spec = args.frame(&scene)?;
     let mut renderer = Renderer::new(ctx, &scene)?;

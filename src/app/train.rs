@@ -50,12 +50,21 @@ impl EnvArgs {
     }
 
     fn vec_env(&self, ctx: Option<&GpuContext>, scene: &Scene, attention: bool, n: usize) -> Result<VecEnv, AppError> {
-        if self.envs == 0 {
-            return Err(AppError::BadArgument("--envs must be at least 1".into()));
+        if !(1..=MAX_ENVS).contains(&self.envs) {
+            return Err(AppError::BadArgument(format!("--envs {} outside 1..={MAX_ENVS}", self.envs)));
         }
         Ok(VecEnv::new(ctx, scene, self.obs, attention, n)?)
     }
 }
+
+/// Most environments stepped together (`--envs`): each holds a world, a servo
+/// and its share of the GPU buffers, and past a few thousand a batch gains
+/// nothing on any adapter (README's bench) while memory grows.
+pub const MAX_ENVS: usize = 65_536;
+
+/// Most evaluation starts (`eval --trials`, `--eval-trials`): a million
+/// trials bound an interval to ±0.001, far finer than any figure needs.
+pub const MAX_EVAL_TRIALS: usize = 1_000_000;
 
 /// How long to train and how to evaluate, shared by `train` and `compare`.
 #[derive(Debug, Clone, Copy, clap::Args)]
@@ -74,6 +83,12 @@ pub struct ScheduleArgs {
 impl ScheduleArgs {
     /// The training options for `seed`; every count must be at least 1.
     pub fn options(&self, seed: u64) -> Result<TrainOptions, AppError> {
+        if self.eval_trials > MAX_EVAL_TRIALS {
+            return Err(AppError::BadArgument(format!(
+                "--eval-trials {} outside 1..={MAX_EVAL_TRIALS}",
+                self.eval_trials
+            )));
+        }
         if self.trials == 0 || self.eval_every == 0 || self.eval_trials == 0 {
             return Err(AppError::BadArgument(format!(
                 "--trials ({}), --eval-every ({}) and --eval-trials ({}) must be at least 1",
@@ -252,6 +267,9 @@ pub struct EvalArgs {
 
 /// Evaluates a policy on the fixed evaluation starts.
 pub fn eval_command(ctx: Option<&GpuContext>, args: &EvalArgs) -> Result<EvalResult, AppError> {
+    if !(1..=MAX_EVAL_TRIALS).contains(&args.trials) {
+        return Err(AppError::BadArgument(format!("--trials {} outside 1..={MAX_EVAL_TRIALS}", args.trials)));
+    }
     let scene = args.env.scene()?;
     let loaded = match (&args.qtable, args.policy) {
         (Some(p), _) => Some(load_q(p)?),
