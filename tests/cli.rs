@@ -198,7 +198,7 @@ fn counts_outside_their_bounds_are_refused() {
 fn an_interrupted_run_exits_130_with_its_checkpoint() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_omnikeeper"))
+    let child = Command::new(env!("CARGO_BIN_EXE_omnikeeper"))
         .args(["train", "--attention", "on", "--obs", "oracle", "--trials", "100000000", "--eval-every", "200"])
         .args(["--eval-trials", "20", "--out", out.to_str().unwrap()])
         .stderr(std::process::Stdio::piped())
