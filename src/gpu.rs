@@ -10,7 +10,8 @@ pub enum GpuError {
     /// No adapter: neither a GPU nor a software driver was found.
     #[error(
         "no GPU adapter found ({0}). Install a Vulkan driver: on Debian/Ubuntu `apt-get install -y mesa-vulkan-drivers` \
-         gives the software rasteriser llvmpipe; or select another backend with WGPU_BACKEND=gl"
+         gives the software rasteriser llvmpipe{hint}",
+        hint = gl_hint()
     )]
     NoAdapter(String),
     /// The adapter refused to create a device.
@@ -25,6 +26,16 @@ pub enum GpuError {
     /// The request exceeds what the device allows.
     #[error("{what} needs {needed} bytes but the GPU allows at most {limit}")]
     TooLarge { what: &'static str, needed: u64, limit: u64 },
+}
+
+/// The hint to try OpenGL, only where it was not tried: by default the
+/// search covers GL already, so the hint applies when `WGPU_BACKEND` limited
+/// it to other backends.
+fn gl_hint() -> &'static str {
+    match std::env::var("WGPU_BACKEND") {
+        Ok(b) if !b.to_ascii_lowercase().contains("gl") => "; or try OpenGL with WGPU_BACKEND=gl",
+        _ => "",
+    }
 }
 
 /// Name and backend of the adapter in use.

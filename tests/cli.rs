@@ -218,3 +218,35 @@ fn an_interrupted_run_exits_130_with_its_checkpoint() {
     assert!(stderr.contains("interrupted") && stderr.contains("--resume"), "{stderr}");
     assert!(out.join("qtable.bin").exists());
 }
+
+/// run.json records the backend the frames were rendered on (Q-tables differ
+/// between Vulkan and GL); the no-adapter hint names OpenGL only where the
+/// search left it out. GPU for the first part; skipped without one.
+#[test]
+fn runs_record_their_backend_and_the_gl_hint_is_given_only_where_gl_was_not_tried() {
+    let out = Command::new(env!("CARGO_BIN_EXE_omnikeeper")).arg("info").env("WGPU_BACKEND", "dx12").output().unwrap();
+    let line = fails(&out);
+    assert!(line.contains("no GPU adapter found") && line.contains("WGPU_BACKEND=gl"), "{line}");
+    let Some(ctx) = common::gpu() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let out = omnikeeper(&[
+        "train",
+        "--attention",
+        "on",
+        "--trials",
+        "4",
+        "--eval-every",
+        "4",
+        "--eval-trials",
+        "4",
+        "--envs",
+        "4",
+        "--out",
+        run.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let info: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("run.json")).unwrap()).unwrap();
+    assert_eq!(info["backend"].as_str(), Some(ctx.summary().backend.as_str()), "{info}");
+}

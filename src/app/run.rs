@@ -22,6 +22,11 @@ pub struct RunInfo {
     pub steps: u64,
     pub wall_s: f64,
     pub adapter: Option<String>,
+    /// The adapter's backend (Vulkan, Gl, …): the renderer's last-bit rounding,
+    /// and so the Q-table, differ between backends. `None` in oracle modes
+    /// (no rendering) and in run folders written before it was recorded.
+    #[serde(default)]
+    pub backend: Option<String>,
     pub final_success: Option<f64>,
 }
 

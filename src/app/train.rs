@@ -217,6 +217,7 @@ pub fn train_command(
         steps: state.steps,
         wall_s: 0.0,
         adapter: ctx.map(|c| c.summary().name),
+        backend: ctx.map(|c| c.summary().backend),
         final_success: None,
     };
     let mut monitor = Checkpointer { dir: &args.out, attention, started: Instant::now(), info, stop, bar };
