@@ -299,6 +299,23 @@ fn hit_rect(
     (t > 1e-9 && ranges.iter().all(|&(k, lo, hi)| p[k] >= lo && p[k] <= hi)).then_some(t)
 }
 
+/// Where `o + t d` meets each of the goal's four faces (back wall, left and
+/// right side walls, roof; thin rectangles), with each face's inward normal.
+fn goal_face_hits(
+    scene: &Scene,
+    o: nalgebra::Vector3<f64>,
+    d: nalgebra::Vector3<f64>,
+) -> [(Option<f64>, nalgebra::Vector3<f64>); 4] {
+    use nalgebra::Vector3;
+    let (gw, gd, gh) = (scene.goal.width_mm / 2.0, scene.goal.depth_mm, scene.goal.height_mm);
+    [
+        (hit_rect(o, d, 1, -gd, [(0, -gw, gw), (2, 0.0, gh)]), Vector3::y()),
+        (hit_rect(o, d, 0, -gw, [(1, -gd, 0.0), (2, 0.0, gh)]), Vector3::x()),
+        (hit_rect(o, d, 0, gw, [(1, -gd, 0.0), (2, 0.0, gh)]), -Vector3::x()),
+        (hit_rect(o, d, 2, gh, [(0, -gw, gw), (1, -gd, 0.0)]), -Vector3::z()),
+    ]
+}
+
 fn goal_truth(
     scene: &Scene,
     pose: &Pose,
@@ -307,15 +324,9 @@ fn goal_truth(
     d: nalgebra::Vector3<f64>,
 ) -> GoalTruth {
     use omni_keeper::geometry::{ray_cylinder, ray_sphere};
-    let (gw, gd, gh) = (scene.goal.width_mm / 2.0, scene.goal.depth_mm, scene.goal.height_mm);
+    let (gw, gh) = (scene.goal.width_mm / 2.0, scene.goal.height_mm);
     let inf = f64::INFINITY;
-    let faces = [
-        hit_rect(o, d, 1, -gd, [(0, -gw, gw), (2, 0.0, gh)]),
-        hit_rect(o, d, 0, -gw, [(1, -gd, 0.0), (2, 0.0, gh)]),
-        hit_rect(o, d, 0, gw, [(1, -gd, 0.0), (2, 0.0, gh)]),
-        hit_rect(o, d, 2, gh, [(0, -gw, gw), (1, -gd, 0.0)]),
-    ];
-    let t_box = faces.iter().flatten().fold(inf, |a, &t| a.min(t));
+    let t_box = goal_face_hits(scene, o, d).iter().filter_map(|(t, _)| *t).fold(inf, f64::min);
     let t_mouth = hit_rect(o, d, 1, 0.0, [(0, -gw, gw), (2, 0.0, gh)]).unwrap_or(inf);
     let t_floor = if d.z < 0.0 { -o.z / d.z } else { inf };
     let centre = nalgebra::Vector3::new(ball[0], ball[1], scene.ball.radius_mm);
@@ -478,13 +489,7 @@ fn goal_surface(
 ) -> Option<(GoalTruth, nalgebra::Vector3<f64>, nalgebra::Vector3<f64>)> {
     use nalgebra::Vector3;
     let truth = goal_truth(scene, pose, ball, o, d);
-    let (gw, gd, gh) = (scene.goal.width_mm / 2.0, scene.goal.depth_mm, scene.goal.height_mm);
-    let faces = [
-        (hit_rect(o, d, 1, -gd, [(0, -gw, gw), (2, 0.0, gh)]), Vector3::y()),
-        (hit_rect(o, d, 0, -gw, [(1, -gd, 0.0), (2, 0.0, gh)]), Vector3::x()),
-        (hit_rect(o, d, 0, gw, [(1, -gd, 0.0), (2, 0.0, gh)]), -Vector3::x()),
-        (hit_rect(o, d, 2, gh, [(0, -gw, gw), (1, -gd, 0.0)]), -Vector3::z()),
-    ];
+    let faces = goal_face_hits(scene, o, d);
     match truth {
         GoalTruth::Inside => {
             let (t, n) = faces.iter().filter_map(|(t, n)| t.map(|t| (t, *n))).min_by(|a, b| a.0.total_cmp(&b.0))?;
@@ -499,11 +504,7 @@ fn goal_surface(
 /// ball or the robot body: the ray towards the light `l` (unit) meets one.
 fn in_shadow(scene: &Scene, pose: &Pose, ball: [f64; 2], q: nalgebra::Vector3<f64>, l: nalgebra::Vector3<f64>) -> bool {
     use omni_keeper::geometry::{ray_cylinder, ray_sphere};
-    let (gw, gd, gh) = (scene.goal.width_mm / 2.0, scene.goal.depth_mm, scene.goal.height_mm);
-    let goal = hit_rect(q, l, 1, -gd, [(0, -gw, gw), (2, 0.0, gh)]).is_some()
-        || hit_rect(q, l, 0, -gw, [(1, -gd, 0.0), (2, 0.0, gh)]).is_some()
-        || hit_rect(q, l, 0, gw, [(1, -gd, 0.0), (2, 0.0, gh)]).is_some()
-        || hit_rect(q, l, 2, gh, [(0, -gw, gw), (1, -gd, 0.0)]).is_some();
+    let goal = goal_face_hits(scene, q, l).iter().any(|(t, _)| t.is_some());
     let centre = nalgebra::Vector3::new(ball[0], ball[1], scene.ball.radius_mm);
     let by_ball = ray_sphere(q, l, centre, scene.ball.radius_mm).is_some();
     let axis = nalgebra::Vector2::new(pose.x, pose.y);
