@@ -19,6 +19,7 @@ use std::f64::consts::PI;
 
 use nalgebra::Vector2;
 
+use crate::geometry::wrap_pi;
 use crate::sim::{Action, Field, Wheel, World};
 
 /// Share of the reach (body + ball radius) the keeper aims to get inside, so
@@ -29,16 +30,11 @@ const TURN_IN_PLACE: f64 = 0.35;
 /// Heading error (rad) above which it drives an arc rather than straight.
 const ARC: f64 = 0.08;
 
-fn wrap(a: f64) -> f64 {
-    let w = (a + PI).rem_euclid(2.0 * PI) - PI;
-    if w <= -PI { w + 2.0 * PI } else { w }
-}
-
 /// Heading error towards `d` (mm), driving forwards or backwards, whichever
 /// needs less turning: `(error rad, +1 forwards / −1 backwards)`.
 fn bearing(heading: f64, d: Vector2<f64>) -> (f64, f64) {
-    let e = wrap(d.y.atan2(d.x) - heading);
-    if e.abs() <= PI / 2.0 { (e, 1.0) } else { (wrap(e - PI), -1.0) }
+    let e = wrap_pi(d.y.atan2(d.x) - heading);
+    if e.abs() <= PI / 2.0 { (e, 1.0) } else { (wrap_pi(e - PI), -1.0) }
 }
 
 /// The point (mm) the keeper heads for: the earliest point of the ball's path
