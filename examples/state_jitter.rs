@@ -24,6 +24,7 @@
 
 use nalgebra::Vector3;
 use omni_keeper::env::{ObsMode, VecEnv};
+use omni_keeper::geometry::wrap_pi;
 use omni_keeper::gpu::GpuContext;
 use omni_keeper::labels::point_label;
 use omni_keeper::scene::Scene;
@@ -48,10 +49,6 @@ impl Acc {
         let m = self.s / self.n.max(1.0);
         (self.s2 / self.n.max(1.0) - m * m).max(0.0).sqrt()
     }
-}
-
-fn wrap(d: f64) -> f64 {
-    (d + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
 }
 
 fn main() -> anyhow::Result<()> {
@@ -81,6 +78,7 @@ fn main() -> anyhow::Result<()> {
         let c = scene.state.clone();
         for attention in [false, true] {
             let q = Quantizer::new(&c, attention)?;
+            let changes = Quantizer::new(&c, false)?;
             for policy in ["random", "still"] {
                 let mut env = VecEnv::new(Some(&ctx), &scene, ObsMode::Image, attention, b)?;
                 let mut rng = StdRng::seed_from_u64(17);
@@ -109,19 +107,21 @@ fn main() -> anyhow::Result<()> {
                             goal: meas.goal,
                         };
                         if let Some((pm, pt)) = prev[i] {
-                            if let (Some(a), Some(pa), Some(t), Some(pt)) = (meas.ball, pm.ball, truth.ball, pt.ball) {
-                                let (dr, dt) = (a.r_px - pa.r_px, wrap(a.theta_rad - pa.theta_rad));
-                                let (tr, tt) = (t.r_px - pt.r_px, wrap(t.theta_rad - pt.theta_rad));
+                            if let (Some(a), Some(pa), Some(t), Some(ptb)) = (meas.ball, pm.ball, truth.ball, pt.ball) {
+                                let (dr, dt) = (a.r_px - pa.r_px, wrap_pi(a.theta_rad - pa.theta_rad));
+                                let (tr, tt) = (t.r_px - ptb.r_px, wrap_pi(t.theta_rad - ptb.theta_rad));
                                 jr.add(dr - tr);
                                 sr.add(tr);
                                 jt.add((dt - tt).to_degrees());
                                 st.add(tt.to_degrees());
                                 n += 1;
-                                let class = |d: f64, band: f64| (d > band) as i32 - (d < -band) as i32;
-                                r_flick +=
-                                    (class(dr, c.ball_radial_band_px) != class(tr, c.ball_radial_band_px)) as usize;
-                                let tb = c.ball_turn_band_deg.to_radians();
-                                t_flick += (class(dt, tb) != class(tt, tb)) as usize;
+                                // The change substates as the quantizer reads them (the
+                                // one without attention has both), measured and analytic.
+                                let (sm, st_) =
+                                    (changes.classify(&meas, Some(&pm)), changes.classify(&truth, Some(&pt)));
+                                let (bm, bt) = (sm.ball.expect("seen"), st_.ball.expect("seen"));
+                                r_flick += (bm.distance.map(|d| d.1) != bt.distance.map(|d| d.1)) as usize;
+                                t_flick += (bm.turn != bt.turn) as usize;
                             }
                         }
                         let sm = q.quantize(&meas, prev[i].as_ref().map(|p| &p.0));
