@@ -20,6 +20,7 @@
 
 use nalgebra::Vector2;
 use rand::Rng;
+use serde::{Deserialize, Serialize};
 
 use crate::geometry::{Pose, image_polar};
 use crate::gpu::GpuContext;
@@ -27,7 +28,7 @@ use crate::oracle::{Oracle, OracleError, mask_features};
 use crate::perception::{Features, PerceptionError, Segmenter};
 use crate::render::{BlobMoments, FrameSpec, RenderError, Renderer};
 use crate::scene::Scene;
-use crate::servo::ZoomServo;
+use crate::servo::{ServoMode, ZoomServo};
 use crate::sim::{Action, Field, SimError, Step, World};
 use crate::state::{GoalPolar, ImageFeatures, Polar, StateError};
 
@@ -94,6 +95,9 @@ pub enum EnvError {
     /// A batch of zero environments.
     #[error("a VecEnv needs at least one environment")]
     Empty,
+    /// A saved state is for another number of environments or servos.
+    #[error("saved environment state has {} environments and {} servos, expected {} and {}", found.0, found.1, expected.0, expected.1)]
+    StateShape { expected: (usize, usize), found: (usize, usize) },
 }
 
 /// What the agent sees of one frame.
@@ -307,6 +311,34 @@ impl VecEnv {
         Ok(&self.obs)
     }
 
+    /// Everything that decides the environments' next frames: the worlds,
+    /// each servo's focal length and mode, and the frame counter (noise
+    /// seeds), for a checkpoint.
+    pub fn save_state(&self) -> EnvState {
+        EnvState {
+            worlds: self.worlds.clone(),
+            servos: self.servos.iter().map(|s| (s.focal(), s.mode())).collect(),
+            frames_rendered: self.frames_rendered,
+        }
+    }
+
+    /// Continues from `state` (written by [`VecEnv::save_state`] of a
+    /// `VecEnv` of the same length and attention setting).
+    pub fn restore(&mut self, state: &EnvState) -> Result<(), EnvError> {
+        if state.worlds.len() != self.len() || state.servos.len() != self.servos.len() {
+            return Err(EnvError::StateShape {
+                expected: (self.len(), self.servos.len()),
+                found: (state.worlds.len(), state.servos.len()),
+            });
+        }
+        self.worlds.clone_from(&state.worlds);
+        for (s, &(focal, mode)) in self.servos.iter_mut().zip(&state.servos) {
+            s.restore(focal, mode);
+        }
+        self.frames_rendered = state.frames_rendered;
+        Ok(())
+    }
+
     /// The observations of the last [`VecEnv::observe`].
     pub fn observations(&self) -> &[Observation] {
         &self.obs
@@ -316,6 +348,15 @@ impl VecEnv {
     pub fn step(&mut self, i: usize, action: Action) -> Result<Step, EnvError> {
         Ok(self.field.step(&mut self.worlds[i], action)?)
     }
+}
+
+/// A [`VecEnv`]'s state between frames ([`VecEnv::save_state`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EnvState {
+    worlds: Vec<World>,
+    /// Focal length (mm) and mode of each servo (attention on only).
+    servos: Vec<(f64, ServoMode)>,
+    frames_rendered: u64,
 }
 
 /// One environment with the Gymnasium-style API, for scripts and tests.

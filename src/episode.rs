@@ -8,8 +8,10 @@
 //! the previous frame's features for the change substates), the action, the
 //! step, and at the end of a trial the previous features forgotten.
 
+use serde::{Deserialize, Serialize};
+
 use crate::env::{EnvError, Observation, VecEnv};
-use crate::learn::N_ACTIONS;
+use crate::learn::{Frame, N_ACTIONS};
 use crate::sim::{Action, Step};
 use crate::state::{ImageFeatures, Quantizer, StateError};
 
@@ -29,16 +31,23 @@ pub trait Episodes {
     /// Errors of the hooks; environment errors convert into it.
     type Error: From<EnvError>;
 
-    /// The action index (< [`N_ACTIONS`]) for environment `i` in quantized
-    /// state `state`, having observed `obs`; `env` shows the world as it was
-    /// observed.
-    fn act(&mut self, env: &VecEnv, i: usize, state: usize, obs: &Observation) -> usize;
+    /// The action index (< [`N_ACTIONS`]) for environment `i` having seen
+    /// `frame` (its features, the previous frame's, its quantized state);
+    /// `env` shows the world as it was observed.
+    fn act(&mut self, env: &VecEnv, i: usize, frame: &Frame) -> usize;
 
     /// Environment `i` took `step`. After a terminal step the runner has
     /// forgotten its previous features; start the next trial
     /// ([`VecEnv::reset`]) and return [`Next::Continue`], or return
     /// [`Next::Retire`].
     fn stepped(&mut self, env: &mut VecEnv, i: usize, step: &Step) -> Result<Next, Self::Error>;
+}
+
+/// An [`EpisodeRunner`]'s state between rounds ([`EpisodeRunner::save_state`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunnerState {
+    prev: Vec<Option<ImageFeatures>>,
+    active: Vec<bool>,
 }
 
 /// The loop's state: the quantizer, each environment's previous features and
@@ -75,6 +84,22 @@ impl EpisodeRunner {
         self.active[i] = false;
     }
 
+    /// Each environment's previous features and whether it is active, for a
+    /// checkpoint between rounds.
+    pub fn save_state(&self) -> RunnerState {
+        RunnerState { prev: self.prev.clone(), active: self.active.clone() }
+    }
+
+    /// Continues from `state` (of a runner over as many environments).
+    pub fn restore(&mut self, state: &RunnerState) -> Result<(), StateError> {
+        if state.prev.len() != self.prev.len() || state.active.len() != self.active.len() {
+            return Err(StateError::SavedShape { expected: self.prev.len(), found: state.prev.len() });
+        }
+        self.prev.clone_from(&state.prev);
+        self.active.clone_from(&state.active);
+        Ok(())
+    }
+
     /// Whether any environment is still running a trial.
     pub fn any_active(&self) -> bool {
         self.active.iter().any(|&a| a)
@@ -90,9 +115,10 @@ impl EpisodeRunner {
                 continue;
             }
             let obs = self.obs[i];
-            let state = self.quantizer.quantize(&obs.features, self.prev[i].as_ref());
+            let prev = self.prev[i];
+            let state = self.quantizer.quantize(&obs.features, prev.as_ref());
             self.prev[i] = Some(obs.features);
-            let a = hooks.act(env, i, state, &obs);
+            let a = hooks.act(env, i, &Frame { state, features: obs.features, prev, focal_mm: obs.focal_mm });
             let action = Action::from_index(a).unwrap_or_else(|| panic!("action index {a} ≥ {N_ACTIONS}"));
             let step = env.step(i, action)?;
             if step.outcome.is_terminal() {

@@ -12,6 +12,7 @@
 use std::f64::consts::{PI, TAU};
 
 use nalgebra::{Vector2, Vector3};
+use serde::{Deserialize, Serialize};
 
 /// Angle `a` (rad) folded into (−π, π]; an angle already there is returned
 /// unchanged (bit for bit). The crate's one angle wrap.
@@ -34,7 +35,7 @@ pub fn image_polar(dx: f64, dy: f64) -> (f64, f64) {
 }
 
 /// Robot pose on the floor (SPEC §1).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Pose {
     /// Robot centre, world x (mm).
     pub x: f64,

@@ -22,7 +22,7 @@
 //! hidden by the robot body), the servo zooms out at its rate limit until the
 //! ball is found again, and reports [`ServoMode::Searching`].
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 pub use crate::scene::ServoConfig;
 use crate::scene::{Scene, SceneError};
@@ -69,7 +69,7 @@ impl std::fmt::Display for Attention {
 }
 
 /// What the servo is doing.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum ServoMode {
     /// Closing the loop on the measured ball radius.
     Tracking,
@@ -109,6 +109,12 @@ impl ZoomServo {
 
     pub fn config(&self) -> &ServoConfig {
         &self.config
+    }
+
+    /// Continues from a saved focal length (mm) and mode (a checkpoint).
+    pub fn restore(&mut self, focal: f64, mode: ServoMode) {
+        self.focal = focal.clamp(self.zoom.0, self.zoom.1);
+        self.mode = mode;
     }
 
     /// Restarts at focal length `f` (mm), clamped to the zoom range.

@@ -44,6 +44,8 @@
 
 use std::f64::consts::PI;
 
+use serde::{Deserialize, Serialize};
+
 use crate::geometry::wrap_pi;
 use crate::scene::SceneError;
 pub use crate::scene::StateConfig;
@@ -55,6 +57,9 @@ pub enum StateError {
     /// A quantizer threshold is impossible.
     #[error(transparent)]
     Scene(#[from] SceneError),
+    /// A saved episode-loop state is for another number of environments.
+    #[error("saved episode state has {found} environments, expected {expected}")]
+    SavedShape { expected: usize, found: usize },
 }
 
 /// The paper's state count without attention control (both seen, 8 sectors).
@@ -63,7 +68,7 @@ pub const PAPER_STATES: usize = 3456;
 pub const PAPER_STATES_ATTENTION: usize = 384;
 
 /// An image position in polar form about the image centre.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Polar {
     /// Distance from the image centre (px).
     pub r_px: f64,
@@ -72,7 +77,7 @@ pub struct Polar {
 }
 
 /// Where the goal is seen.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct GoalPolar {
     /// The goal's image radius measure (px): the smallest image radius of its
     /// blue pixels, from the segmenter and from both oracles
@@ -83,7 +88,7 @@ pub struct GoalPolar {
 }
 
 /// The image features the state is read from, one frame.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct ImageFeatures {
     /// The ball (red blob), `None` when not seen.
     pub ball: Option<Polar>,

@@ -4,17 +4,26 @@
 //!
 //! Determinism: for a given seed, scene, batch size and backend, a run is
 //! reproducible. The environments are processed in index order every frame,
-//! and all randomness comes from one `StdRng` seeded with the run's seed.
-//! Evaluation starts come from their own seed ([`EVAL_SEED`]), the same at
-//! every evaluation point and for both learners, so curves are comparable.
+//! and all randomness comes from one ChaCha12 stream (rand's `StdRng`) seeded
+//! with the run's seed. Evaluation starts come from their own seed
+//! ([`EVAL_SEED`]), the same at every evaluation point and for both learners,
+//! so curves are comparable.
+//!
+//! Checkpoints: after every round (one frame of all environments) in which an
+//! evaluation point fell, and when stopped, the loop hands its whole state to
+//! [`TrainMonitor::checkpoint`]: the learner with every slot's trial in
+//! flight, every environment, the episode loop, the rng's position and the
+//! curve ([`Progress`]). A run continued from a checkpoint takes exactly the
+//! steps the uninterrupted run takes, so it ends with the same bytes.
 
 use rand::SeedableRng;
 use rand::rngs::StdRng;
+use rand_chacha::ChaCha12Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::env::{EnvError, Observation, VecEnv};
-use crate::episode::{EpisodeRunner, Episodes, Next};
-use crate::learn::{Agent, LearnError, QTable};
+use crate::env::{EnvError, EnvState, VecEnv};
+use crate::episode::{EpisodeRunner, Episodes, Next, RunnerState};
+use crate::learn::{Frame, LearnError, Learner};
 use crate::sim::{Action, Outcome, Step};
 use crate::state::StateError;
 
@@ -43,7 +52,7 @@ pub enum TrainError {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Policy {
-    /// Greedy on the Q-table.
+    /// Greedy on the learner.
     Greedy,
     /// A uniformly random action every frame.
     Random,
@@ -139,14 +148,14 @@ pub fn wilson(k: u32, n: u32) -> (f64, f64) {
 /// outcomes. All environments of `env` work in parallel on the starts.
 pub fn evaluate(
     env: &mut VecEnv,
-    table: Option<&QTable>,
+    learner: Option<&dyn Learner>,
     policy: Policy,
     starts: &[u64],
 ) -> Result<EvalResult, TrainError> {
     let mut runner = EpisodeRunner::new(env)?;
     // A random policy draws from its own RNG, so every evaluation is the same.
     let mut eval = Evaluation {
-        table,
+        learner,
         policy,
         policy_rng: StdRng::seed_from_u64(EVAL_SEED ^ 0x5eed),
         starts,
@@ -166,7 +175,7 @@ pub fn evaluate(
 
 /// The hooks of [`evaluate`].
 struct Evaluation<'a> {
-    table: Option<&'a QTable>,
+    learner: Option<&'a dyn Learner>,
     policy: Policy,
     policy_rng: StdRng,
     starts: &'a [u64],
@@ -188,9 +197,9 @@ impl Evaluation<'_> {
 impl Episodes for Evaluation<'_> {
     type Error = TrainError;
 
-    fn act(&mut self, env: &VecEnv, i: usize, state: usize, _: &Observation) -> usize {
+    fn act(&mut self, env: &VecEnv, i: usize, frame: &Frame) -> usize {
         match self.policy {
-            Policy::Greedy => self.table.expect("greedy evaluation needs a Q-table").greedy(state),
+            Policy::Greedy => self.learner.expect("greedy evaluation needs a learner").greedy(frame),
             Policy::Random => rand::Rng::random_range(&mut self.policy_rng, 0..crate::learn::N_ACTIONS),
             Policy::StandStill => Action::STOP.index(),
             Policy::Intercept => crate::intercept::intercept(env.field(), env.world(i)).index(),
@@ -243,11 +252,14 @@ pub struct TrainOptions {
 pub trait TrainMonitor {
     /// After every completed trial.
     fn trial_done(&mut self, _trials: u64, _total: u64) {}
-    /// After every evaluation point, with the agent as it stands (checkpoint).
-    fn evaluated(&mut self, _point: &CurvePoint, _agent: &Agent, _curve: &[CurvePoint]) -> Result<(), TrainError> {
+    /// After every evaluation point.
+    fn evaluated(&mut self, _point: &CurvePoint) {}
+    /// Between two rounds after an evaluation point, when stopped, and at the
+    /// end: the whole state of the run, to save.
+    fn checkpoint(&mut self, _checkpoint: &Checkpoint<'_>) -> Result<(), TrainError> {
         Ok(())
     }
-    /// Polled every frame: true stops training (after a checkpoint).
+    /// Polled every round: true stops training (after a checkpoint).
     fn should_stop(&self) -> bool {
         false
     }
@@ -257,61 +269,106 @@ pub trait TrainMonitor {
 pub struct Silent;
 impl TrainMonitor for Silent {}
 
-/// The state a training run continues from.
-pub struct TrainState {
-    pub agent: Agent,
+/// Where a run stands between two rounds, all but the learner: enough,
+/// with the learner's own state, to continue it exactly.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Progress {
+    /// The curve so far.
     pub curve: Vec<CurvePoint>,
-    /// Trials already done (for a resumed run).
+    /// Training trials completed.
+    pub trials_done: u64,
+    /// Environment steps taken.
+    pub steps: u64,
+    /// Whether the run has done all its trials.
+    pub finished: bool,
+    rng: ChaCha12Rng,
+    env: EnvState,
+    eval_env: EnvState,
+    runner: RunnerState,
+}
+
+/// What [`TrainMonitor::checkpoint`] gets.
+pub struct Checkpoint<'a> {
+    pub learner: &'a dyn Learner,
+    pub progress: &'a Progress,
+}
+
+/// The result of [`train`].
+pub struct Trained {
+    pub learner: Box<dyn Learner>,
+    pub curve: Vec<CurvePoint>,
     pub trials_done: u64,
     pub steps: u64,
 }
 
-/// Trains `agent` on `env` for the trials still to do, evaluating greedily on
-/// `eval_env` every `eval_every` trials (and at trial 0 of a fresh run).
+/// Trains `learner` on `env` for `opts.trials` trials, evaluating greedily on
+/// `eval_env` every `eval_every` trials (and at trial 0), from the start or,
+/// with `resume`, from a checkpoint of the same run (`learner` then being the
+/// checkpoint's). Environments, rng and curve all continue from there.
 pub fn train(
     env: &mut VecEnv,
     eval_env: &mut VecEnv,
     opts: &TrainOptions,
-    mut state: TrainState,
+    mut learner: Box<dyn Learner>,
+    resume: Option<&Progress>,
     monitor: &mut dyn TrainMonitor,
-) -> Result<TrainState, TrainError> {
-    state.agent.set_slots(env.len());
-    // A resumed run continues on a stream derived from the seed and the trials done.
-    let rng = StdRng::seed_from_u64(opts.seed ^ state.trials_done.wrapping_mul(0x2545_f491_4f6c_dd1d));
+) -> Result<Trained, TrainError> {
+    learner.set_slots(env.len());
+    let mut runner = EpisodeRunner::new(env)?;
     let mut t = Training {
-        config: state.agent.config.clone(),
-        state,
-        rng,
+        learner,
+        curve: Vec::new(),
+        trials_done: 0,
+        steps: 0,
+        eval_due: false,
+        epsilon: env.scene().learning.clone(),
+        rng: ChaCha12Rng::seed_from_u64(opts.seed),
         opts,
         eval_env,
         starts: eval_starts(opts.eval_trials),
         monitor,
     };
-    if t.state.curve.is_empty() {
-        t.eval_point()?;
+    match resume {
+        Some(p) => {
+            env.restore(&p.env)?;
+            t.eval_env.restore(&p.eval_env)?;
+            runner.restore(&p.runner)?;
+            (t.curve, t.trials_done, t.steps) = (p.curve.clone(), p.trials_done, p.steps);
+            t.rng = p.rng.clone();
+        }
+        None => {
+            t.eval_point()?;
+            for i in 0..env.len() {
+                env.reset(i, &mut t.rng)?;
+            }
+        }
     }
-    for i in 0..env.len() {
-        env.reset(i, &mut t.rng)?;
-    }
-    let mut runner = EpisodeRunner::new(env)?;
-    while t.state.trials_done < opts.trials {
+    while t.trials_done < opts.trials {
         if t.monitor.should_stop() {
+            t.checkpoint(env, &runner)?;
             return Err(TrainError::Interrupted);
         }
         runner.round(env, &mut t)?;
+        if t.eval_due {
+            t.eval_due = false;
+            t.checkpoint(env, &runner)?;
+        }
     }
-    // Trials still running in other environments are not counted.
-    t.state.agent.abandon_trial();
-    Ok(t.state)
+    Ok(Trained { learner: t.learner, curve: t.curve, trials_done: t.trials_done, steps: t.steps })
 }
 
-/// The hooks of [`train`]: ε-greedy actions, one-step updates, evaluation
+/// The hooks of [`train`]: ε-greedy actions, learner updates, evaluation
 /// points.
 struct Training<'a> {
-    state: TrainState,
-    config: crate::learn::LearnConfig,
+    learner: Box<dyn Learner>,
+    curve: Vec<CurvePoint>,
+    trials_done: u64,
+    steps: u64,
+    /// An evaluation point fell in this round: checkpoint after it.
+    eval_due: bool,
+    epsilon: crate::learn::LearnConfig,
     /// Action draws and trial starts, in the order the loop makes them.
-    rng: StdRng,
+    rng: ChaCha12Rng,
     opts: &'a TrainOptions,
     eval_env: &'a mut VecEnv,
     starts: Vec<u64>,
@@ -321,44 +378,65 @@ struct Training<'a> {
 impl Training<'_> {
     /// Evaluates the greedy policy now and adds a curve point.
     fn eval_point(&mut self) -> Result<(), TrainError> {
-        let r = evaluate(self.eval_env, Some(&self.state.agent.table), Policy::Greedy, &self.starts)?;
-        let s = &mut self.state;
+        let r = evaluate(self.eval_env, Some(&*self.learner), Policy::Greedy, &self.starts)?;
         let p = CurvePoint {
-            trial: s.trials_done,
+            trial: self.trials_done,
             success: r.success_rate(),
             goal_rate: r.goal_rate(),
             out_rate: r.out_rate(),
-            epsilon: self.config.epsilon(s.trials_done, self.opts.trials),
-            steps: s.steps,
+            epsilon: self.epsilon.epsilon(self.trials_done, self.opts.trials),
+            steps: self.steps,
         };
-        s.curve.push(p);
-        self.monitor.evaluated(&p, &s.agent, &s.curve)
+        self.curve.push(p);
+        self.monitor.evaluated(&p);
+        Ok(())
+    }
+
+    /// Hands the whole state to the monitor (between rounds only).
+    fn checkpoint(&mut self, env: &VecEnv, runner: &EpisodeRunner) -> Result<(), TrainError> {
+        let progress = Progress {
+            curve: self.curve.clone(),
+            trials_done: self.trials_done,
+            steps: self.steps,
+            finished: self.trials_done >= self.opts.trials,
+            rng: self.rng.clone(),
+            env: env.save_state(),
+            eval_env: self.eval_env.save_state(),
+            runner: runner.save_state(),
+        };
+        self.monitor.checkpoint(&Checkpoint { learner: &*self.learner, progress: &progress })
     }
 }
 
 impl Episodes for Training<'_> {
     type Error = TrainError;
 
-    fn act(&mut self, _: &VecEnv, i: usize, state: usize, _: &Observation) -> usize {
-        let eps = self.config.epsilon(self.state.trials_done, self.opts.trials);
-        self.state.agent.act_in(i, state, eps, &mut self.rng)
+    fn act(&mut self, _: &VecEnv, i: usize, frame: &Frame) -> usize {
+        let eps = self.epsilon.epsilon(self.trials_done, self.opts.trials);
+        self.learner.act(i, frame, eps, &mut self.rng)
     }
 
     fn stepped(&mut self, env: &mut VecEnv, i: usize, step: &Step) -> Result<Next, TrainError> {
-        self.state.steps += 1;
+        self.steps += 1;
         let done = step.outcome.is_terminal();
-        self.state.agent.observe_in(i, step.reward, done);
+        self.learner.observe(i, step.reward, done);
         if !done {
             return Ok(Next::Continue);
         }
-        self.state.trials_done += 1;
-        let (done_trials, total) = (self.state.trials_done, self.opts.trials);
+        self.trials_done += 1;
+        let (done_trials, total) = (self.trials_done, self.opts.trials);
         self.monitor.trial_done(done_trials, total);
         env.reset(i, &mut self.rng)?;
         if done_trials % self.opts.eval_every == 0 || done_trials == total {
             self.eval_point()?;
+            self.eval_due = true;
         }
-        Ok(if done_trials >= total { Next::Stop } else { Next::Continue })
+        if done_trials >= total {
+            // Trials still running in other environments are not counted.
+            self.learner.abandon_trials();
+            return Ok(Next::Stop);
+        }
+        Ok(Next::Continue)
     }
 }
 

@@ -5,16 +5,18 @@
 mod common;
 
 use nalgebra::Vector2;
-use omni_keeper::env::{EnvError, ObsMode, Observation, VecEnv, features_from_moments, features_from_segmenter};
+use omni_keeper::env::{EnvError, ObsMode, VecEnv, features_from_moments, features_from_segmenter};
 use omni_keeper::episode::{EpisodeRunner, Episodes, Next};
-use omni_keeper::learn::Agent;
+use omni_keeper::learn::{Agent, Frame, Learner, LearnerState, restore_learner};
 use omni_keeper::oracle::mask_features;
 use omni_keeper::perception::{PerceptionConfig, Segmenter};
 use omni_keeper::render::Renderer;
 use omni_keeper::scene::Scene;
 use omni_keeper::sim::Step;
 use omni_keeper::state::{ImageFeatures, Quantizer};
-use omni_keeper::train::{Policy, Silent, TrainOptions, TrainState, eval_starts, evaluate, train};
+use omni_keeper::train::{
+    Checkpoint, Policy, Progress, Silent, TrainError, TrainMonitor, TrainOptions, Trained, eval_starts, evaluate, train,
+};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 
@@ -112,10 +114,10 @@ struct Agreement {
 impl Episodes for Agreement {
     type Error = EnvError;
 
-    fn act(&mut self, env: &VecEnv, i: usize, state: usize, obs: &Observation) -> usize {
+    fn act(&mut self, env: &VecEnv, i: usize, frame: &Frame) -> usize {
         let w = env.world(i);
-        let orc = mask_features(&self.scene, &w.robot, Vector2::new(w.ball.x, w.ball.y), obs.focal_mm).unwrap();
-        if state == self.q.quantize(&orc, self.prev_orc[i].as_ref()) {
+        let orc = mask_features(&self.scene, &w.robot, Vector2::new(w.ball.x, w.ball.y), frame.focal_mm).unwrap();
+        if frame.state == self.q.quantize(&orc, self.prev_orc[i].as_ref()) {
             self.same += 1;
         }
         self.total += 1;
@@ -143,14 +145,16 @@ fn image_and_oracle_states_agree() {
     }
 }
 
-fn short_run(seed: u64) -> TrainState {
+fn paper_agent(scene: &Scene, attention: bool) -> Box<dyn Learner> {
+    Box::new(Agent::new(scene.state.num_states(attention), scene.learning.clone()).unwrap())
+}
+
+fn short_run(seed: u64) -> Trained {
     let scene = small_scene();
     let mut env = VecEnv::new(None, &scene, ObsMode::Oracle, true, 8).unwrap();
     let mut eval = VecEnv::new(None, &scene, ObsMode::Oracle, true, 8).unwrap();
     let opts = TrainOptions { trials: 200, seed, eval_every: 100, eval_trials: 50 };
-    let agent = Agent::new(scene.state.num_states(true), scene.learning.clone()).unwrap();
-    let state = TrainState { agent, curve: vec![], trials_done: 0, steps: 0 };
-    train(&mut env, &mut eval, &opts, state, &mut Silent).unwrap()
+    train(&mut env, &mut eval, &opts, paper_agent(&scene, true), None, &mut Silent).unwrap()
 }
 
 #[test]
@@ -158,11 +162,75 @@ fn training_is_deterministic_for_a_seed() {
     let a = short_run(3);
     let b = short_run(3);
     assert_eq!(a.curve, b.curve);
-    assert_eq!(a.agent.table.values, b.agent.table.values);
+    assert_eq!(a.learner.save_state(), b.learner.save_state());
     assert_eq!(a.steps, b.steps);
     let c = short_run(4);
-    assert_ne!(a.agent.table.values, c.agent.table.values);
+    assert_ne!(a.learner.save_state().body, c.learner.save_state().body);
     assert_eq!(a.curve.len(), 3, "evaluations at 0, 100 and 200 trials");
+}
+
+/// Keeps every checkpoint a run hands out.
+#[derive(Default)]
+struct Keep(Vec<(Progress, LearnerState)>);
+
+impl TrainMonitor for Keep {
+    fn checkpoint(&mut self, c: &Checkpoint<'_>) -> Result<(), TrainError> {
+        self.0.push((c.progress.clone(), c.learner.save_state()));
+        Ok(())
+    }
+}
+
+#[test]
+fn a_run_resumed_from_any_checkpoint_ends_exactly_as_the_uninterrupted_one() {
+    // Attention on and off; evaluation points every 40 trials fall in the
+    // middle of rounds of 7 environments, with trials in flight everywhere.
+    for attention in [true, false] {
+        let scene = small_scene();
+        let opts = TrainOptions { trials: 200, seed: 9, eval_every: 40, eval_trials: 20 };
+        let envs = |n| VecEnv::new(None, &scene, ObsMode::Oracle, attention, n).unwrap();
+        let mut keep = Keep::default();
+        let whole = train(&mut envs(7), &mut envs(7), &opts, paper_agent(&scene, attention), None, &mut keep).unwrap();
+        assert_eq!(keep.0.len(), 5, "a checkpoint after each of the evaluations at 40 … 200");
+        for (k, (progress, learner)) in keep.0.iter().enumerate().take(4) {
+            assert!(!progress.finished && progress.trials_done >= 40 * (k as u64 + 1));
+            let learner = restore_learner(learner, &scene.learning).unwrap();
+            let resumed =
+                train(&mut envs(7), &mut envs(7), &opts, learner, Some(progress), &mut Silent).unwrap();
+            assert_eq!(resumed.curve, whole.curve, "attention {attention}, resumed at checkpoint {k}");
+            assert_eq!(resumed.steps, whole.steps, "attention {attention}, resumed at checkpoint {k}");
+            assert_eq!(resumed.learner.save_state(), whole.learner.save_state(), "resumed at checkpoint {k}");
+        }
+        assert!(keep.0[4].0.finished);
+    }
+}
+
+#[test]
+fn a_stopped_run_checkpoints_where_it_stopped() {
+    struct StopAt(u64, Keep, std::cell::Cell<u64>);
+    impl TrainMonitor for StopAt {
+        fn trial_done(&mut self, trials: u64, _: u64) {
+            self.2.set(trials);
+        }
+        fn checkpoint(&mut self, c: &Checkpoint<'_>) -> Result<(), TrainError> {
+            self.1.checkpoint(c)
+        }
+        fn should_stop(&self) -> bool {
+            self.2.get() >= self.0
+        }
+    }
+    let scene = small_scene();
+    let opts = TrainOptions { trials: 120, seed: 2, eval_every: 1000, eval_trials: 10 };
+    let envs = |n| VecEnv::new(None, &scene, ObsMode::Oracle, true, n).unwrap();
+    let whole = train(&mut envs(5), &mut envs(5), &opts, paper_agent(&scene, true), None, &mut Silent).unwrap();
+    let mut stop = StopAt(57, Keep::default(), Default::default());
+    let e = train(&mut envs(5), &mut envs(5), &opts, paper_agent(&scene, true), None, &mut stop);
+    assert!(matches!(e, Err(TrainError::Interrupted)));
+    let (progress, learner) = stop.1.0.pop().expect("a checkpoint at the stop");
+    assert!((57..62).contains(&progress.trials_done), "{}", progress.trials_done);
+    let learner = restore_learner(&learner, &scene.learning).unwrap();
+    let resumed = train(&mut envs(5), &mut envs(5), &opts, learner, Some(&progress), &mut Silent).unwrap();
+    assert_eq!(resumed.curve, whole.curve);
+    assert_eq!(resumed.learner.save_state(), whole.learner.save_state());
 }
 
 #[test]
@@ -172,12 +240,9 @@ fn a_trained_keeper_beats_random_and_standing_still() {
     let mut env = VecEnv::new(None, &scene, ObsMode::Oracle, true, 16).unwrap();
     let mut eval = VecEnv::new(None, &scene, ObsMode::Oracle, true, 16).unwrap();
     let opts = TrainOptions { trials: 3000, seed: 1, eval_every: 3000, eval_trials: 10 };
-    let agent = Agent::new(scene.state.num_states(true), scene.learning.clone()).unwrap();
-    let trained =
-        train(&mut env, &mut eval, &opts, TrainState { agent, curve: vec![], trials_done: 0, steps: 0 }, &mut Silent)
-            .unwrap();
+    let trained = train(&mut env, &mut eval, &opts, paper_agent(&scene, true), None, &mut Silent).unwrap();
     let starts = eval_starts(1000);
-    let greedy = evaluate(&mut eval, Some(&trained.agent.table), Policy::Greedy, &starts).unwrap();
+    let greedy = evaluate(&mut eval, Some(&*trained.learner), Policy::Greedy, &starts).unwrap();
     let random = evaluate(&mut eval, None, Policy::Random, &starts).unwrap();
     let still = evaluate(&mut eval, None, Policy::StandStill, &starts).unwrap();
     let intercept = evaluate(&mut eval, None, Policy::Intercept, &starts).unwrap();

@@ -136,6 +136,7 @@ fn oracle_replay_writes_frames_gif_and_csv_of_the_evaluated_trial() {
         attention: None,
         obs: Some(ObsMode::Oracle),
         obs_size: None,
+        force: false,
     };
     let r = replay(&ctx, &args).unwrap();
     let n = r.rows.len();
@@ -152,7 +153,8 @@ fn oracle_replay_writes_frames_gif_and_csv_of_the_evaluated_trial() {
     assert_eq!(r.rows[0].ball, [start.ball.x, start.ball.y]);
     // The greedy evaluation of the same start ends the same way (oracle mode is exact).
     let mut env = VecEnv::new(None, &obs_scene, ObsMode::Oracle, true, 1).unwrap();
-    let e = evaluate(&mut env, Some(&table), Policy::Greedy, &[11]).unwrap();
+    let agent = omni_keeper::learn::Agent::with_table(table.clone(), obs_scene.learning.clone());
+    let e = evaluate(&mut env, Some(&agent), Policy::Greedy, &[11]).unwrap();
     let counted = match r.outcome {
         Outcome::Blocked => e.blocked,
         Outcome::Goal => e.goals,
@@ -199,6 +201,10 @@ fn oracle_replay_writes_frames_gif_and_csv_of_the_evaluated_trial() {
     let short =
         (12..200).find(|&seed| greedy_trial(&obs_scene, &table, seed).0 < n).expect("some start makes a shorter trial");
     args.seed = short;
+    // Over an earlier replay only with --force.
+    let e = replay(&ctx, &args).unwrap_err().to_string();
+    assert!(e.contains("trajectory.csv") && e.contains("--force"), "{e}");
+    args.force = true;
     let r2 = replay(&ctx, &args).unwrap();
     assert!(r2.rows.len() < n, "seed {short}: {} frames, first replay {n}", r2.rows.len());
     assert_eq!(frames_in(&out), r2.rows.len());

@@ -8,11 +8,11 @@ use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 
 use crate::app::{AppError, load_scene};
-use crate::env::{ObsMode, Observation, VecEnv};
+use crate::env::{ObsMode, VecEnv};
 use crate::episode::{EpisodeRunner, Episodes, Next};
 use crate::geometry::Pose;
 use crate::gpu::{AdapterSummary, GpuContext};
-use crate::learn::Agent;
+use crate::learn::{Agent, Frame};
 use crate::perception::{PerceptionConfig, Segmenter};
 use crate::render::{FrameSpec, Renderer};
 use crate::scene::Scene;
@@ -156,12 +156,12 @@ struct Learning {
 impl Episodes for Learning {
     type Error = AppError;
 
-    fn act(&mut self, env: &VecEnv, i: usize, state: usize, _: &Observation) -> usize {
+    fn act(&mut self, env: &VecEnv, i: usize, frame: &Frame) -> usize {
         if let (0, Some(rendered)) = (i, self.rendered.as_mut()) {
             // The round's observation has just rendered these.
             rendered.push(env.last_frames().to_vec());
         }
-        self.agent.act_in(i, state, 0.1, &mut self.rng)
+        self.agent.act_in(i, frame.state, 0.1, &mut self.rng)
     }
 
     fn stepped(&mut self, env: &mut VecEnv, i: usize, step: &Step) -> Result<Next, AppError> {

@@ -62,6 +62,8 @@ pub enum AppError {
     Replay(#[from] replay::ReplayError),
     #[error(transparent)]
     GoalFit(#[from] crate::goal_fit::GoalFitError),
+    #[error(transparent)]
+    Run(#[from] run::RunError),
     /// A command-line value is out of range.
     #[error("{0}")]
     BadArgument(String),

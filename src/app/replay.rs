@@ -26,11 +26,11 @@ use rand::rngs::StdRng;
 use crate::app::args::named;
 use crate::app::run::{RUN_JSON, RunInfo};
 use crate::app::{AppError, load_scene, parse_size};
-use crate::env::{ObsMode, Observation, VecEnv};
+use crate::env::{ObsMode, VecEnv};
 use crate::episode::{EpisodeRunner, Episodes, Next};
 use crate::geometry::Pose;
 use crate::gpu::{AdapterSummary, GpuContext};
-use crate::learn::{N_ACTIONS, QMeta, QTable, load_q};
+use crate::learn::{Frame, N_ACTIONS, QMeta, QTable, load_q};
 use crate::plot::{MIN_TOPDOWN_HEIGHT, TopDown, compose, fonts_available};
 use crate::render::{FrameSpec, Renderer};
 use crate::scene::Scene;
@@ -96,6 +96,9 @@ pub struct ReplayArgs {
     /// (`run.json` beside the Q-table), else 160x120.
     #[arg(long, value_parser = parse_size)]
     pub obs_size: Option<(u32, u32)>,
+    /// Replace existing output files.
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// The validated settings of a replay (needs no GPU).
@@ -215,6 +218,8 @@ fn frame_index(name: &str) -> Option<usize> {
 /// into `args.out`.
 pub fn replay(ctx: &GpuContext, args: &ReplayArgs) -> Result<ReplayOutcome, AppError> {
     let setup = args.setup()?;
+    // An earlier replay in the folder is the user's: kept unless --force.
+    crate::io::check_overwrite(&args.out.join("trajectory.csv"), args.force)?;
     let folder_err = |source| ReplayError::Folder { path: args.out.display().to_string(), source };
     std::fs::create_dir_all(&args.out).map_err(folder_err)?;
     let field = Field::new(&setup.view_scene).map_err(crate::env::EnvError::from)?;
@@ -281,15 +286,16 @@ struct Trial<'a> {
 impl Episodes for Trial<'_> {
     type Error = AppError;
 
-    fn act(&mut self, env: &VecEnv, i: usize, state: usize, obs: &Observation) -> usize {
+    fn act(&mut self, env: &VecEnv, i: usize, frame: &Frame) -> usize {
         let world = env.world(i);
+        let state = frame.state;
         let action = self.table.greedy(state);
         self.pending = Some(ReplayRow {
             frame: self.rows.len() as u32,
             t_s: world.time_s(self.dt),
             robot: world.robot,
             ball: [world.ball.x, world.ball.y],
-            focal_mm: obs.focal_mm,
+            focal_mm: frame.focal_mm,
             state,
             action,
             outcome: Outcome::Running,

@@ -1,18 +1,40 @@
-//! The run-folder format of `train` and `compare`: what a run leaves in its
-//! folder (the Q-table, the learning curve as CSV and PNG, `run.json`) and
-//! how the curve is written and read back for `--resume`.
+//! The run-folder format of `train` and `compare`.
+//!
+//! `checkpoint.bin` *is* the run: one file, written atomically, holding the
+//! settings, the learner and the loop's whole state ([`crate::train::Progress`]).
+//! `--resume` reads nothing else. The other files are views of it for people
+//! and for `eval`/`replay`, rewritten after each checkpoint: the Q-table
+//! (`qtable.bin`, paper learner), the learning curve (`learning_curve.csv`,
+//! `.png` at the end) and `run.json`. A crash between two of these writes
+//! leaves a view one checkpoint behind, never a checkpoint that mixes two.
+//!
+//! # Checkpoint format (version 1)
+//!
+//! ```text
+//! omni-keeper checkpoint v1\n          magic line
+//! 0123456789abcdef\n                   FNV-1a 64 of everything after this line
+//! {"settings":…,"progress":…,…}\n     one-line JSON header (f64 round-trip exact)
+//! body_len bytes                        the learner's values (raw bits)
+//! ```
 
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
+use serde_json::Value;
 
 use crate::app::AppError;
 use crate::env::ObsMode;
-use crate::train::{CurvePoint, TrainOptions};
+use crate::learn::{Learner, LearnerState};
+use crate::scene::Scene;
+use crate::train::{Checkpoint, CurvePoint, Progress, TrainOptions};
 
 /// What a run leaves in its folder besides the table and the curve.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct RunInfo {
+    /// The learner's name ([`crate::learn::LEARNERS`]); `paper` in run
+    /// folders written before it was recorded.
+    #[serde(default = "paper")]
+    pub learner: String,
     pub attention: bool,
     pub obs: ObsMode,
     pub size: (u32, u32),
@@ -30,7 +52,12 @@ pub struct RunInfo {
     pub final_success: Option<f64>,
 }
 
+fn paper() -> String {
+    crate::learn::paper::NAME.into()
+}
+
 /// File names inside a run folder.
+pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
 pub const QTABLE_FILE: &str = "qtable.bin";
 pub const CURVE_CSV: &str = "learning_curve.csv";
 pub const CURVE_PNG: &str = "learning_curve.png";
@@ -72,4 +99,185 @@ pub fn read_curve_csv(path: &Path) -> Result<Vec<CurvePoint>, AppError> {
             })
         })
         .collect()
+}
+
+/// A run folder that cannot be used as asked.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum RunError {
+    /// The checkpoint is damaged or not a checkpoint.
+    #[error("{path} is damaged ({message}): the run cannot be resumed; start it over with --force")]
+    Damaged { path: String, message: String },
+    /// The checkpoint is of a run with other settings.
+    #[error(
+        "cannot resume {dir}: its run has {field} = {saved}, this one {now}; run with the same settings, or use --force to start over"
+    )]
+    Mismatch { dir: String, field: String, saved: String, now: String },
+    /// The folder holds a run and neither `--resume` nor `--force` was given.
+    #[error(
+        "{dir} holds a run ({done} of {total} trials): add --resume to continue it, or --force to replace it"
+    )]
+    Exists { dir: String, done: u64, total: u64 },
+    /// `--resume` on a folder without a checkpoint.
+    #[error("cannot resume {dir}: it holds no {CHECKPOINT_FILE}")]
+    NoCheckpoint { dir: String },
+}
+
+/// What a run must share with the checkpoint it resumes.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct RunSettings {
+    pub learner: String,
+    pub attention: bool,
+    pub obs: ObsMode,
+    pub size: (u32, u32),
+    pub envs: usize,
+    #[serde(flatten)]
+    pub options: TrainOptions,
+    /// The rendering adapter and backend: their last-bit rounding, and so
+    /// the run, differ between them (`None` in oracle modes).
+    pub adapter: Option<String>,
+    pub backend: Option<String>,
+    /// The scene at the training resolution.
+    pub scene: Scene,
+}
+
+/// A checkpoint read back.
+pub struct SavedRun {
+    pub settings: RunSettings,
+    pub progress: Progress,
+    pub learner: LearnerState,
+    /// Training wall time so far (s).
+    pub wall_s: f64,
+}
+
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Header {
+    settings: RunSettings,
+    progress: Progress,
+    learner: String,
+    learner_meta: Value,
+    body_len: u64,
+    wall_s: f64,
+}
+
+/// The magic first line of a checkpoint (without its newline).
+pub const CHECKPOINT_MAGIC: &str = "omni-keeper checkpoint v1";
+
+/// Writes `checkpoint` of the run `settings` into `dir` as one atomic file.
+pub fn write_checkpoint(dir: &Path, settings: &RunSettings, checkpoint: &Checkpoint<'_>, wall_s: f64) -> Result<(), AppError> {
+    let state = checkpoint.learner.save_state();
+    let header = Header {
+        settings: settings.clone(),
+        progress: checkpoint.progress.clone(),
+        learner: state.name,
+        learner_meta: state.meta,
+        body_len: state.body.len() as u64,
+        wall_s,
+    };
+    let mut rest = serde_json::to_vec(&header).expect("checkpoint header serialises");
+    rest.push(b'\n');
+    rest.extend_from_slice(&state.body);
+    let mut bytes = format!("{CHECKPOINT_MAGIC}\n{:016x}\n", crate::io::fnv1a64(&rest)).into_bytes();
+    bytes.extend_from_slice(&rest);
+    Ok(crate::io::write_atomic(&dir.join(CHECKPOINT_FILE), &bytes)?)
+}
+
+/// Reads `dir`'s checkpoint; `None` when there is none. Verifies magic and
+/// checksum, so a damaged file is refused, never half-used.
+pub fn read_checkpoint(dir: &Path) -> Result<Option<SavedRun>, AppError> {
+    let path = dir.join(CHECKPOINT_FILE);
+    let bytes = match std::fs::read(&path) {
+        Ok(b) => b,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(e) => return Err(damaged(&path, e.to_string())),
+    };
+    let mut lines = bytes.splitn(3, |&b| b == b'\n');
+    let (magic, sum, rest) = (lines.next().unwrap_or_default(), lines.next(), lines.next());
+    if magic != CHECKPOINT_MAGIC.as_bytes() {
+        return Err(damaged(&path, "not an omni-keeper checkpoint".into()));
+    }
+    let (Some(sum), Some(rest)) = (sum, rest) else { return Err(damaged(&path, "cut short".into())) };
+    let found = format!("{:016x}", crate::io::fnv1a64(rest));
+    if sum != found.as_bytes() {
+        return Err(damaged(&path, "checksum mismatch".into()));
+    }
+    let end = rest.iter().position(|&b| b == b'\n').ok_or_else(|| damaged(&path, "no header".into()))?;
+    let header: Header = serde_json::from_slice(&rest[..end]).map_err(|e| damaged(&path, e.to_string()))?;
+    let body = rest[end + 1..].to_vec();
+    if body.len() as u64 != header.body_len {
+        return Err(damaged(&path, format!("{} body bytes, header says {}", body.len(), header.body_len)));
+    }
+    Ok(Some(SavedRun {
+        settings: header.settings,
+        progress: header.progress,
+        learner: LearnerState { name: header.learner, meta: header.learner_meta, body },
+        wall_s: header.wall_s,
+    }))
+}
+
+fn damaged(path: &Path, message: String) -> AppError {
+    RunError::Damaged { path: path.display().to_string(), message }.into()
+}
+
+/// Refuses to resume `saved` with settings `now` unless every setting is
+/// the same, naming the first that differs and both values.
+pub fn check_same_run(dir: &Path, saved: &RunSettings, now: &RunSettings) -> Result<(), AppError> {
+    let to = |s: &RunSettings| serde_json::to_value(s).expect("settings serialise");
+    match first_difference(String::new(), &to(saved), &to(now)) {
+        None => Ok(()),
+        Some((field, saved, now)) => Err(RunError::Mismatch { dir: dir.display().to_string(), field, saved, now }.into()),
+    }
+}
+
+/// The first path (`a.b[2].c`) at which `a` and `b` differ, with both values.
+fn first_difference(path: String, a: &Value, b: &Value) -> Option<(String, String, String)> {
+    let join = |k: &str| if path.is_empty() { k.to_string() } else { format!("{path}.{k}") };
+    match (a, b) {
+        (Value::Object(x), Value::Object(y)) => {
+            let mut keys: Vec<&String> = x.keys().chain(y.keys()).collect();
+            keys.sort();
+            keys.dedup();
+            keys.into_iter().find_map(|k| {
+                let none = Value::Null;
+                first_difference(join(k), x.get(k).unwrap_or(&none), y.get(k).unwrap_or(&none))
+            })
+        }
+        (Value::Array(x), Value::Array(y)) if x.len() == y.len() => {
+            x.iter().zip(y).enumerate().find_map(|(i, (p, q))| first_difference(format!("{path}[{i}]"), p, q))
+        }
+        _ if a == b => None,
+        _ => Some((path, a.to_string(), b.to_string())),
+    }
+}
+
+/// `dir`'s run summary for people, from a checkpoint.
+pub fn run_info(settings: &RunSettings, progress: Option<&Progress>, wall_s: f64) -> RunInfo {
+    RunInfo {
+        learner: settings.learner.clone(),
+        attention: settings.attention,
+        obs: settings.obs,
+        size: settings.size,
+        envs: settings.envs,
+        options: settings.options.clone(),
+        trials_done: progress.map_or(0, |p| p.trials_done),
+        steps: progress.map_or(0, |p| p.steps),
+        wall_s,
+        adapter: settings.adapter.clone(),
+        backend: settings.backend.clone(),
+        final_success: progress.and_then(|p| p.curve.last()).map(|p| p.success),
+    }
+}
+
+/// Rewrites the views of a checkpoint: the paper learner's Q-table, the
+/// curve CSV and `run.json`.
+pub fn write_views(dir: &Path, info: &RunInfo, learner: &dyn Learner, curve: &[CurvePoint], config: &crate::learn::LearnConfig) -> Result<(), AppError> {
+    let state = learner.save_state();
+    if state.name == crate::learn::paper::NAME {
+        let agent = crate::learn::Agent::restore(&state, config.clone())?;
+        let meta = crate::learn::QMeta { attention: info.attention, trials: info.trials_done, config: config.clone() };
+        crate::learn::save_q(&dir.join(QTABLE_FILE), &agent.table, &meta)?;
+    }
+    write_curve_csv(&dir.join(CURVE_CSV), curve)?;
+    Ok(crate::io::save_json(&dir.join(RUN_JSON), info)?)
 }

@@ -7,16 +7,19 @@ use std::time::Instant;
 use serde::{Deserialize, Serialize};
 
 use crate::app::args::named;
-use crate::app::run::read_curve_csv;
-use crate::app::run::{CURVE_CSV, CURVE_PNG, QTABLE_FILE, RUN_JSON, RunInfo, write_curve_csv};
+use crate::app::run::{
+    CURVE_CSV, CURVE_PNG, QTABLE_FILE, RUN_JSON, RunError, RunInfo, RunSettings, check_same_run, read_checkpoint,
+    run_info, write_checkpoint, write_views,
+};
 use crate::app::{AppError, load_scene, parse_size};
 use crate::env::{ObsMode, VecEnv};
 use crate::gpu::GpuContext;
-use crate::learn::{Agent, QMeta, load_q, save_q};
+use crate::learn::{Agent, LEARNERS, Learner, load_q, new_learner, restore_learner};
 use crate::scene::Scene;
 pub use crate::servo::Attention;
 use crate::train::{
-    CurvePoint, EvalResult, Policy, TrainError, TrainMonitor, TrainOptions, TrainState, eval_starts, evaluate, train,
+    Checkpoint, CurvePoint, EvalResult, Policy, TrainError, TrainMonitor, TrainOptions, Trained, eval_starts, evaluate,
+    train,
 };
 
 /// Camera and environment options shared by `train`, `eval` and `compare`.
@@ -107,17 +110,23 @@ pub struct TrainArgs {
     /// Attention control (the zoom servo): on or off.
     #[arg(long, value_parser = named(&Attention::ALL, Attention::name))]
     pub attention: Attention,
+    /// The learner.
+    #[arg(long, default_value = crate::learn::paper::NAME, value_parser = clap::builder::PossibleValuesParser::new(LEARNERS))]
+    pub learner: String,
     #[command(flatten)]
     pub schedule: ScheduleArgs,
     /// Seed of the run.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Output folder (learning_curve.csv/.png, qtable.bin, run.json).
+    /// Output folder (checkpoint.bin, learning_curve.csv/.png, qtable.bin, run.json).
     #[arg(long)]
     pub out: PathBuf,
-    /// Continue the run checkpointed in --out.
-    #[arg(long)]
+    /// Continue the run checkpointed in --out (same settings only).
+    #[arg(long, conflicts_with = "force")]
     pub resume: bool,
+    /// Replace the run in --out.
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// The result of `train`.
@@ -128,7 +137,9 @@ pub struct TrainOutcome {
 
 struct Checkpointer<'a> {
     dir: &'a Path,
-    attention: bool,
+    settings: RunSettings,
+    /// Wall time of earlier sessions of this run (s).
+    wall_before: f64,
     started: Instant,
     info: RunInfo,
     stop: &'a AtomicBool,
@@ -140,19 +151,17 @@ impl TrainMonitor for Checkpointer<'_> {
         self.bar.set_position(trials);
     }
 
-    fn evaluated(&mut self, p: &CurvePoint, agent: &Agent, curve: &[CurvePoint]) -> Result<(), TrainError> {
+    fn evaluated(&mut self, p: &CurvePoint) {
         self.bar.set_message(format!("success {:.3}", p.success));
-        let meta = QMeta { attention: self.attention, trials: p.trial, config: agent.config.clone() };
-        save_q(&self.dir.join(QTABLE_FILE), &agent.table, &meta)?;
-        self.info.trials_done = p.trial;
-        self.info.steps = p.steps;
-        self.info.wall_s += self.started.elapsed().as_secs_f64();
-        self.started = Instant::now();
-        self.info.final_success = Some(p.success);
-        let io = |e: &dyn std::fmt::Display| TrainError::Checkpoint(e.to_string());
-        write_curve_csv(&self.dir.join(CURVE_CSV), curve).map_err(|e| io(&e))?;
-        crate::io::save_json(&self.dir.join(RUN_JSON), &self.info).map_err(|e| io(&e))?;
-        Ok(())
+    }
+
+    fn checkpoint(&mut self, c: &Checkpoint<'_>) -> Result<(), TrainError> {
+        let wall_s = self.wall_before + self.started.elapsed().as_secs_f64();
+        let io = |e: AppError| TrainError::Checkpoint(e.to_string());
+        // The checkpoint first: it alone is the run; the views follow it.
+        write_checkpoint(self.dir, &self.settings, c, wall_s).map_err(io)?;
+        self.info = run_info(&self.settings, Some(c.progress), wall_s);
+        write_views(self.dir, &self.info, c.learner, &c.progress.curve, &self.settings.scene.learning).map_err(io)
     }
 
     fn should_stop(&self) -> bool {
@@ -160,10 +169,11 @@ impl TrainMonitor for Checkpointer<'_> {
     }
 }
 
-/// Trains one learner and checkpoints into `args.out` at every evaluation
-/// point (Q-table, curve CSV, run info), so an interrupt loses at most the
-/// trials since the last one. `stop` is polled every frame (set it from a
-/// Ctrl-C handler).
+/// Trains one learner and checkpoints into `args.out` after every
+/// evaluation point and when stopped (the whole state, one atomic file), so
+/// an interrupt loses at most the trials since the last checkpoint and a
+/// resumed run ends with the bytes of the uninterrupted one. `stop` is
+/// polled every frame (set it from a Ctrl-C handler).
 pub fn train_command(
     ctx: Option<&GpuContext>,
     args: &TrainArgs,
@@ -173,58 +183,69 @@ pub fn train_command(
     let opts = args.schedule.options(args.seed)?;
     let scene = args.env.scene()?;
     let attention = args.attention.is_on();
-    std::fs::create_dir_all(&args.out)
-        .map_err(|e| AppError::BadArgument(format!("cannot create {}: {e}", args.out.display())))?;
-    let quantizer_states = scene.state.num_states(attention);
-    let state = if args.resume {
-        let (table, meta) = load_q(&args.out.join(QTABLE_FILE))?;
-        if meta.attention != attention {
-            return Err(AppError::BadArgument(format!(
-                "cannot resume {}: it was trained with attention {}",
-                args.out.display(),
-                if meta.attention { "on" } else { "off" }
-            )));
-        }
-        table.check_shape(quantizer_states, crate::learn::N_ACTIONS)?;
-        let curve = read_curve_csv(&args.out.join(CURVE_CSV))?;
-        let steps = curve.last().map_or(0, |p| p.steps);
-        TrainState { agent: Agent::with_table(table, scene.learning.clone()), curve, trials_done: meta.trials, steps }
-    } else {
-        TrainState {
-            agent: Agent::new(quantizer_states, scene.learning.clone())?,
-            curve: Vec::new(),
-            trials_done: 0,
-            steps: 0,
-        }
-    };
+    // Checked before anything is written.
     let mut env = args.env.vec_env(ctx, &scene, attention, args.env.envs)?;
     let mut eval_env = args.env.vec_env(ctx, &scene, attention, args.env.envs.min(opts.eval_trials))?;
+    let settings = RunSettings {
+        learner: args.learner.clone(),
+        attention,
+        obs: args.env.obs,
+        size: args.env.size,
+        envs: args.env.envs,
+        options: opts.clone(),
+        adapter: ctx.filter(|_| args.env.obs.renders()).map(|c| c.summary().name),
+        backend: ctx.filter(|_| args.env.obs.renders()).map(|c| c.summary().backend),
+        scene: scene.clone(),
+    };
+    let dir = args.out.display().to_string();
+    let saved = if args.force { None } else { read_checkpoint(&args.out)? };
+    let saved = match (saved, args.resume) {
+        (Some(s), true) => {
+            check_same_run(&args.out, &s.settings, &settings)?;
+            Some(s)
+        }
+        (Some(s), false) => {
+            return Err(RunError::Exists { dir, done: s.progress.trials_done, total: s.settings.options.trials }.into());
+        }
+        (None, true) => return Err(RunError::NoCheckpoint { dir }.into()),
+        (None, false) => {
+            if !args.force && [QTABLE_FILE, RUN_JSON, CURVE_CSV].iter().any(|f| args.out.join(f).exists()) {
+                return Err(RunError::Exists { dir, done: 0, total: opts.trials }.into());
+            }
+            None
+        }
+    };
+    std::fs::create_dir_all(&args.out)
+        .map_err(|e| AppError::BadArgument(format!("cannot create {}: {e}", args.out.display())))?;
+    let n_states = scene.state.num_states(attention);
+    let learner = match &saved {
+        Some(s) => restore_learner(&s.learner, &scene.learning)?,
+        None => new_learner(&args.learner, n_states, &scene.learning)?,
+    };
+    let wall_before = saved.as_ref().map_or(0.0, |s| s.wall_s);
+    let info = run_info(&settings, saved.as_ref().map(|s| &s.progress), wall_before);
+    let label = format!("attention {}", if attention { "on" } else { "off" });
     let bar = if progress { indicatif::ProgressBar::new(opts.trials) } else { indicatif::ProgressBar::hidden() };
     bar.set_style(
         indicatif::ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} trials {msg} ({elapsed} / ~{eta})")
             .expect("valid template")
             .progress_chars("=> "),
     );
-    bar.set_prefix(format!("attention {}", if attention { "on " } else { "off" }));
-    bar.set_position(state.trials_done);
-    let info = RunInfo {
-        attention,
-        obs: args.env.obs,
-        size: args.env.size,
-        envs: args.env.envs,
-        options: opts.clone(),
-        trials_done: state.trials_done,
-        steps: state.steps,
-        wall_s: 0.0,
-        adapter: ctx.map(|c| c.summary().name),
-        backend: ctx.map(|c| c.summary().backend),
-        final_success: None,
+    bar.set_prefix(format!("{label:<13}"));
+    bar.set_position(info.trials_done);
+    let mut monitor =
+        Checkpointer { dir: &args.out, settings, wall_before, started: Instant::now(), info, stop, bar };
+    let result = match saved.as_ref().map(|s| &s.progress) {
+        // A finished run only has its views redone (they may be a checkpoint behind).
+        Some(p) if p.finished => {
+            monitor.checkpoint(&Checkpoint { learner: &*learner, progress: p })?;
+            Ok(Trained { learner, curve: p.curve.clone(), trials_done: p.trials_done, steps: p.steps })
+        }
+        resume => train(&mut env, &mut eval_env, &opts, learner, resume, &mut monitor),
     };
-    let mut monitor = Checkpointer { dir: &args.out, attention, started: Instant::now(), info, stop, bar };
-    let result = train(&mut env, &mut eval_env, &opts, state, &mut monitor);
     monitor.bar.finish_and_clear();
-    let state = match result {
-        Ok(s) => s,
+    let trained = match result {
+        Ok(t) => t,
         Err(TrainError::Interrupted) => {
             return Err(AppError::BadArgument(format!(
                 "interrupted: the checkpoint of trial {} is in {}; continue with --resume",
@@ -234,8 +255,7 @@ pub fn train_command(
         }
         Err(e) => return Err(e.into()),
     };
-    let label = if attention { "attention on" } else { "attention off" };
-    let points = state.curve.iter().map(|p| (p.trial as f64, p.success)).collect();
+    let points = trained.curve.iter().map(|p| (p.trial as f64, p.success)).collect();
     crate::plot::line_chart(
         &args.out.join(CURVE_PNG),
         &format!("Greedy success rate on {} fixed starts ({label}, seed {})", opts.eval_trials, args.seed),
@@ -243,7 +263,7 @@ pub fn train_command(
         "success rate",
         &[crate::plot::Series::new(label, points)],
     )?;
-    Ok(TrainOutcome { curve: state.curve, info: monitor.info })
+    Ok(TrainOutcome { curve: trained.curve, info: monitor.info })
 }
 
 /// Options of `omnikeeper eval`.
@@ -251,9 +271,13 @@ pub fn train_command(
 pub struct EvalArgs {
     #[command(flatten)]
     pub env: EnvArgs,
-    /// Q-table to run greedily (needed for --policy greedy).
-    #[arg(long)]
+    /// Q-table to run greedily (`qtable.bin` of a paper-learner run).
+    #[arg(long, conflicts_with = "run")]
     pub qtable: Option<PathBuf>,
+    /// Run folder whose learner (any `--learner`) to run greedily, from its
+    /// `checkpoint.bin`.
+    #[arg(long)]
+    pub run: Option<PathBuf>,
     /// Attention control; defaults to what the Q-table was trained with.
     #[arg(long, value_parser = named(&Attention::ALL, Attention::name))]
     pub attention: Option<Attention>,
@@ -272,21 +296,34 @@ pub fn eval_command(ctx: Option<&GpuContext>, args: &EvalArgs) -> Result<EvalRes
         return Err(AppError::BadArgument(format!("--trials {} outside 1..={MAX_EVAL_TRIALS}", args.trials)));
     }
     let scene = args.env.scene()?;
-    let loaded = match (&args.qtable, args.policy) {
-        (Some(p), _) => Some(load_q(p)?),
-        (None, Policy::Greedy) => return Err(AppError::BadArgument("--policy greedy needs --qtable FILE".into())),
-        (None, _) => None,
+    // The learner and the attention setting it was trained with.
+    let loaded: Option<(Box<dyn Learner>, bool)> = match (&args.qtable, &args.run) {
+        (Some(p), _) => {
+            let (table, meta) = load_q(p)?;
+            table.check_shape(scene.state.num_states(meta.attention), crate::learn::N_ACTIONS)?;
+            Some((Box::new(Agent::with_table(table, meta.config)), meta.attention))
+        }
+        (None, Some(dir)) => {
+            let saved =
+                read_checkpoint(dir)?.ok_or_else(|| RunError::NoCheckpoint { dir: dir.display().to_string() })?;
+            Some((restore_learner(&saved.learner, &scene.learning)?, saved.settings.attention))
+        }
+        (None, None) if args.policy == Policy::Greedy => {
+            return Err(AppError::BadArgument("--policy greedy needs --qtable FILE or --run DIR".into()));
+        }
+        (None, None) => None,
     };
-    let attention = match (args.attention, &loaded) {
-        (Some(a), _) => a.is_on(),
-        (None, Some((_, meta))) => meta.attention,
-        (None, None) => false,
-    };
-    if let Some((table, _)) = &loaded {
-        table.check_shape(scene.state.num_states(attention), crate::learn::N_ACTIONS)?;
+    let trained_with = loaded.as_ref().map(|l| l.1);
+    let attention = args.attention.map(Attention::is_on).or(trained_with).unwrap_or(false);
+    if let Some(t) = trained_with.filter(|&t| t != attention) {
+        return Err(AppError::BadArgument(format!(
+            "--attention {}: the learner was trained with attention {}; its states would not fit",
+            if attention { "on" } else { "off" },
+            if t { "on" } else { "off" }
+        )));
     }
     let mut env = args.env.vec_env(ctx, &scene, attention, args.env.envs.min(args.trials.max(1)))?;
-    Ok(evaluate(&mut env, loaded.as_ref().map(|(t, _)| t), args.policy, &eval_starts(args.trials))?)
+    Ok(evaluate(&mut env, loaded.as_ref().map(|l| &*l.0), args.policy, &eval_starts(args.trials))?)
 }
 
 /// Options of `omnikeeper compare`.
@@ -300,9 +337,13 @@ pub struct CompareArgs {
     #[arg(long, default_value_t = 5)]
     pub seeds: u64,
     /// Output folder: one run folder per learner and seed, compare.csv,
-    /// compare.png, summary.json.
+    /// compare.png, summary.json. Runs already there are resumed or, when
+    /// finished, kept (same settings only).
     #[arg(long)]
     pub out: PathBuf,
+    /// Start every run over, replacing those in --out.
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// Mean curve of one learner over the seeds.
@@ -373,28 +414,18 @@ pub fn compare_command(
     for seed in 0..args.seeds {
         for (k, attention) in [Attention::Off, Attention::On].into_iter().enumerate() {
             let dir = args.out.join(format!("seed{seed}-attention-{}", if attention.is_on() { "on" } else { "off" }));
+            // A finished run is kept, an interrupted one resumed (same settings only).
             let targs = TrainArgs {
                 env: args.env.clone(),
                 attention,
+                learner: crate::learn::paper::NAME.into(),
                 schedule: args.schedule,
                 seed,
-                resume: dir.join(QTABLE_FILE).exists() && dir.join(RUN_JSON).exists(),
+                resume: !args.force && dir.join(crate::app::run::CHECKPOINT_FILE).exists(),
+                force: args.force,
                 out: dir,
             };
-            // A finished run is kept, an interrupted one resumed.
-            let done = targs.resume
-                && std::fs::read_to_string(targs.out.join(RUN_JSON))
-                    .ok()
-                    .and_then(|t| serde_json::from_str::<RunInfo>(&t).ok())
-                    .is_some_and(|i| i.trials_done >= args.schedule.trials);
-            let outcome = if done {
-                let info: RunInfo =
-                    serde_json::from_str(&std::fs::read_to_string(targs.out.join(RUN_JSON)).expect("read above"))
-                        .expect("parsed above");
-                TrainOutcome { curve: read_curve_csv(&targs.out.join(CURVE_CSV))?, info }
-            } else {
-                train_command(ctx, &targs, stop, progress)?
-            };
+            let outcome = train_command(ctx, &targs, stop, progress)?;
             runs[k].push(outcome);
         }
     }

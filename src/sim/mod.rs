@@ -204,7 +204,7 @@ pub fn drive(pose: &Pose, v_left: f64, v_right: f64, track: f64, dt: f64) -> Pos
 }
 
 /// The state of one trial.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct World {
     /// Robot pose (mm, rad).
     pub robot: Pose,

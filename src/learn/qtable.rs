@@ -1,8 +1,5 @@
-//! Tabular Q-learning (SPEC §9): a Q-table, ε-greedy selection, the one-step
-//! update, an [`Agent`] that holds actions until the state changes, and an
-//! atomic save/load of the table.
-//!
-//! Randomness only enters through the rng passed to each call.
+//! The Q-table (SPEC §9): ε-greedy selection, the one-step update, and an
+//! atomic save/load.
 //!
 //! # File format (version 1)
 //!
@@ -23,60 +20,7 @@ use std::path::Path;
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
-pub use crate::scene::{DecisionMode, LearnConfig};
-
-/// Number of actions: (left, right) wheel command ∈ {forward, stop,
-/// backward}² (SPEC §7); [`crate::sim::Action`] spells them out.
-pub const N_ACTIONS: usize = 9;
-
-/// What can go wrong in learning and with Q-table files.
-#[derive(Debug, thiserror::Error)]
-#[non_exhaustive]
-pub enum LearnError {
-    /// A learning parameter is out of range.
-    #[error(transparent)]
-    Scene(#[from] crate::scene::SceneError),
-    /// The Q-table file does not exist.
-    #[error("Q-table file {path} not found")]
-    Missing { path: String },
-    /// Reading the file failed.
-    #[error("Q-table file {path}: {source}")]
-    Io { path: String, source: std::io::Error },
-    /// Writing the file (or its temporary sibling) failed.
-    #[error(transparent)]
-    Write(#[from] crate::io::IoError),
-    /// The file does not start with the magic line.
-    #[error("{path} is not an omni-keeper Q-table (first line {found:?})")]
-    BadMagic { path: String, found: String },
-    /// The header line is missing or not valid.
-    #[error("Q-table file {path}: bad header: {message}")]
-    BadHeader { path: String, message: String },
-    /// The value block is not `n_states · n_actions · 8` bytes long.
-    #[error(
-        "Q-table file {path}: {found} value bytes, header says {expected} ({n_states} states × {n_actions} actions × 8)"
-    )]
-    WrongSize { path: String, expected: u64, found: u64, n_states: usize, n_actions: usize },
-    /// The values do not match the header's checksum, or one is not finite.
-    #[error("Q-table file {path} is corrupt: {message}")]
-    Corrupt { path: String, message: String },
-    /// A table does not fit the state space it is used with.
-    #[error(
-        "Q-table has {found_states} states × {found_actions} actions, expected {expected_states} × {expected_actions}"
-    )]
-    Shape { expected_states: usize, expected_actions: usize, found_states: usize, found_actions: usize },
-}
-
-impl LearnConfig {
-    /// ε for trial `trial` (0-based) of `total` trials: linear from
-    /// `epsilon_start` at trial 0 to `epsilon_end` at
-    /// `epsilon_decay_fraction · total`, constant after.
-    pub fn epsilon(&self, trial: u64, total: u64) -> f64 {
-        let progress = if total == 0 { 1.0 } else { trial as f64 / total as f64 };
-        let k =
-            if self.epsilon_decay_fraction <= 0.0 { 1.0 } else { (progress / self.epsilon_decay_fraction).min(1.0) };
-        self.epsilon_start + (self.epsilon_end - self.epsilon_start) * k
-    }
-}
+use super::{LearnConfig, LearnError};
 
 /// The action-value table, `values[s · n_actions + a]`.
 #[derive(Debug, Clone, PartialEq)]
@@ -190,14 +134,14 @@ struct Header {
     checksum: String,
 }
 
-/// FNV-1a, 64 bit.
-fn fnv1a64(bytes: &[u8]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for &b in bytes {
-        h ^= b as u64;
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+/// `bytes` as text for a message when they are printable ASCII, else a
+/// description (a binary file's first line is noise in a terminal).
+fn printable(bytes: &[u8]) -> String {
+    if bytes.iter().all(|&b| (0x20..0x7f).contains(&b)) {
+        format!("{:?}", String::from_utf8_lossy(bytes))
+    } else {
+        format!("{} bytes of binary data", bytes.len())
     }
-    h
 }
 
 /// Writes `table` and `meta` to `path` atomically (format in the module doc).
@@ -210,7 +154,7 @@ pub fn save_q(path: &Path, table: &QTable, meta: &QMeta) -> Result<(), LearnErro
         n_states: table.n_states,
         n_actions: table.n_actions,
         meta: meta.clone(),
-        checksum: format!("{:016x}", fnv1a64(&values)),
+        checksum: format!("{:016x}", crate::io::fnv1a64(&values)),
     };
     let json = serde_json::to_string(&header).expect("header serializes");
     let mut bytes = Vec::with_capacity(Q_MAGIC.len() + json.len() + 2 + values.len());
@@ -234,10 +178,7 @@ pub fn load_q(path: &Path) -> Result<(QTable, QMeta), LearnError> {
     let line_end = |from: usize| bytes[from..].iter().position(|&b| b == b'\n').map(|i| from + i);
     let magic_end = line_end(0).unwrap_or(bytes.len().min(64));
     if &bytes[..magic_end] != Q_MAGIC.as_bytes() || magic_end == bytes.len() {
-        return Err(LearnError::BadMagic {
-            path: p,
-            found: String::from_utf8_lossy(&bytes[..magic_end.min(64)]).into_owned(),
-        });
+        return Err(LearnError::BadMagic { path: p, found: printable(&bytes[..magic_end.min(64)]) });
     }
     let h_start = magic_end + 1;
     let h_end = line_end(h_start)
@@ -261,7 +202,7 @@ pub fn load_q(path: &Path) -> Result<(QTable, QMeta), LearnError> {
             n_actions: header.n_actions,
         });
     }
-    let sum = format!("{:016x}", fnv1a64(data));
+    let sum = format!("{:016x}", crate::io::fnv1a64(data));
     if sum != header.checksum {
         return Err(LearnError::Corrupt {
             path: p,
@@ -276,116 +217,10 @@ pub fn load_q(path: &Path) -> Result<(QTable, QMeta), LearnError> {
     Ok((table, header.meta))
 }
 
-/// The decision being held: its state, action and the reward summed since.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Pending {
-    state: usize,
-    action: usize,
-    reward: f64,
-}
-
-/// A learning agent: the table plus the decision logic of
-/// [`LearnConfig::decision`].
-///
-/// Per frame the caller calls [`Agent::act`] with the frame's state, applies
-/// the action, then [`Agent::observe`] with the step's reward. In `hold` mode
-/// `act` returns the held action while the state is unchanged; when it changes
-/// the held decision `(s, a, R)` is updated towards `R + γ max Q(s')` (R the
-/// undiscounted sum of rewards while held; γ applies once per decision) and a
-/// new action is chosen. In `per_frame` mode every `act` ends the previous
-/// decision. `observe(r, true)` ends the trial: the held decision is updated
-/// with no bootstrap. Every terminal outcome, timeouts included, is treated as
-/// terminal; that is exact for goal, block and out, and an approximation for a
-/// timeout, which the default time limit makes unreachable (see
-/// [`crate::sim::SimConfig::time_limit_s`]).
-///
-/// Several environments may share one agent (one table): each has its own
-/// held decision, its *slot* (`act_in`, `observe_in`); `act`/`observe` use
-/// slot 0.
-#[derive(Debug, Clone)]
-pub struct Agent {
-    /// The table being learned.
-    pub table: QTable,
-    /// α, γ and the decision mode in use (ε is passed per call).
-    pub config: LearnConfig,
-    pending: Vec<Option<Pending>>,
-    updates: u64,
-}
-
-impl Agent {
-    /// An agent with a fresh table of `n_states` × [`N_ACTIONS`] at `q_init`.
-    pub fn new(n_states: usize, config: LearnConfig) -> Result<Self, LearnError> {
-        config.validate()?;
-        let table = QTable::new(n_states, N_ACTIONS, config.q_init);
-        Ok(Self::with_table(table, config))
-    }
-
-    /// An agent continuing from an existing table.
-    pub fn with_table(table: QTable, config: LearnConfig) -> Self {
-        Self { table, config, pending: vec![None], updates: 0 }
-    }
-
-    /// Makes room for `n` environments' held decisions.
-    pub fn set_slots(&mut self, n: usize) {
-        self.pending.resize(n.max(1), None);
-    }
-
-    /// The action for this frame's state `s`, exploring with probability
-    /// `epsilon` (see the type doc for when it learns).
-    pub fn act<R: Rng + ?Sized>(&mut self, s: usize, epsilon: f64, rng: &mut R) -> usize {
-        self.act_in(0, s, epsilon, rng)
-    }
-
-    /// [`Agent::act`] for the environment of `slot`.
-    pub fn act_in<R: Rng + ?Sized>(&mut self, slot: usize, s: usize, epsilon: f64, rng: &mut R) -> usize {
-        if let Some(p) = self.pending[slot] {
-            if self.config.decision == DecisionMode::Hold && p.state == s {
-                return p.action;
-            }
-            self.learn(p, Some(s));
-        }
-        let action = self.table.select(s, epsilon, rng);
-        self.pending[slot] = Some(Pending { state: s, action, reward: 0.0 });
-        action
-    }
-
-    /// The reward of the step just taken; `done` if the trial ended with it.
-    pub fn observe(&mut self, reward: f64, done: bool) {
-        self.observe_in(0, reward, done)
-    }
-
-    /// [`Agent::observe`] for the environment of `slot`.
-    pub fn observe_in(&mut self, slot: usize, reward: f64, done: bool) {
-        if let Some(p) = self.pending[slot].as_mut() {
-            p.reward += reward;
-            if done {
-                let p = *p;
-                self.learn(p, None);
-                self.pending[slot] = None;
-            }
-        }
-    }
-
-    /// Drops a held decision without learning from it (an aborted trial).
-    pub fn abandon_trial(&mut self) {
-        self.pending.iter_mut().for_each(|p| *p = None);
-    }
-
-    /// Number of Q updates made so far.
-    pub fn updates(&self) -> u64 {
-        self.updates
-    }
-
-    fn learn(&mut self, p: Pending, next: Option<usize>) {
-        let (alpha, gamma) = (self.config.alpha, self.config.gamma);
-        self.table.update(p.state, p.action, p.reward, next, alpha, gamma);
-        self.updates += 1;
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::learn::N_ACTIONS;
     use rand::SeedableRng;
     use rand::rngs::StdRng;
 
@@ -527,66 +362,4 @@ mod tests {
         assert!(matches!(load_q(&bad), Err(LearnError::BadMagic { .. })));
     }
 
-    #[test]
-    fn hold_mode_updates_only_on_state_change() {
-        let mut rng = StdRng::seed_from_u64(1);
-        let mut agent = Agent::new(10, LearnConfig::default()).unwrap();
-        let a = agent.act(3, 0.3, &mut rng);
-        agent.observe(0.0, false);
-        for _ in 0..20 {
-            assert_eq!(agent.act(3, 0.3, &mut rng), a, "held");
-            agent.observe(0.0, false);
-        }
-        assert_eq!(agent.updates(), 0);
-        agent.act(4, 0.3, &mut rng);
-        assert_eq!(agent.updates(), 1);
-        agent.observe(0.0, false);
-        agent.act(4, 0.3, &mut rng);
-        assert_eq!(agent.updates(), 1);
-        // The trial ends with a block held from state 4: Q(4, b) = 0.25 · 1.
-        let b = agent.act(4, 0.3, &mut rng);
-        agent.observe(1.0, true);
-        assert_eq!(agent.updates(), 2);
-        assert!((agent.table.q(4, b) - 0.25).abs() < 1e-12);
-        // A new trial starts with no decision held.
-        agent.act(4, 0.3, &mut rng);
-        assert_eq!(agent.updates(), 2);
-    }
-
-    #[test]
-    fn per_frame_mode_updates_every_frame() {
-        let mut rng = StdRng::seed_from_u64(1);
-        let config = LearnConfig { decision: DecisionMode::PerFrame, ..LearnConfig::default() };
-        let mut agent = Agent::new(10, config).unwrap();
-        for _ in 0..5 {
-            agent.act(3, 0.3, &mut rng);
-            agent.observe(0.0, false);
-        }
-        assert_eq!(agent.updates(), 4);
-        agent.observe(-1.0, true);
-        assert_eq!(agent.updates(), 5);
-    }
-
-    #[test]
-    fn hold_sums_rewards_and_discounts_once_per_decision() {
-        // Held decision (s=0, a) ends in state 1 whose max Q is 0.4, after
-        // rewards 0.1 and 0.2 while held: target 0.3 + 0.99·0.4 = 0.696,
-        // Q ← 0 + 0.25 · 0.696 = 0.174.
-        let mut rng = StdRng::seed_from_u64(2);
-        let mut agent = Agent::new(2, LearnConfig::default()).unwrap();
-        agent.table.values[9..].fill(0.4);
-        let a = agent.act(0, 0.0, &mut rng);
-        agent.observe(0.1, false);
-        agent.act(0, 0.0, &mut rng);
-        agent.observe(0.2, false);
-        agent.act(1, 0.0, &mut rng);
-        assert!((agent.table.q(0, a) - 0.174).abs() < 1e-12);
-    }
-
-    #[test]
-    fn bad_config_is_named() {
-        let c = LearnConfig { alpha: 1.5, ..LearnConfig::default() };
-        let e = Agent::new(3, c).unwrap_err().to_string();
-        assert!(e.contains("learning.alpha") && e.contains("1.5"), "{e}");
-    }
 }
