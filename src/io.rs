@@ -1,5 +1,16 @@
 //! Atomic file output: nothing a user made is left half-written by a crash or
-//! an interrupt. Every file is written to a temporary sibling and renamed.
+//! an interrupt, and nothing is replaced that is not a file the user asked
+//! to write.
+//!
+//! - Every file is written to a temporary sibling and renamed over its path,
+//!   keeping the old file's permissions. A temporary file left by a killed
+//!   process is removed by the next write into its folder.
+//! - A symbolic link is written through: its target gets the new contents
+//!   and the link stays. A FIFO, a device, a folder or a read-only file is
+//!   refused, never replaced.
+//! - [`check_outputs`] is the one rule every command applies before any work:
+//!   outputs in existing folders, no two on one path, none over an input, and
+//!   none over an existing file without `--force`.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -24,6 +35,12 @@ pub enum IoError {
     /// An output's folder does not exist.
     #[error("cannot write {path}: its folder {folder} does not exist")]
     NoFolder { path: String, folder: String },
+    /// The output path is something other than a regular file.
+    #[error("cannot write {path}: it is {kind}, not a regular file; give a file path")]
+    NotAFile { path: String, kind: &'static str },
+    /// The output file is read-only.
+    #[error("cannot write {path}: the file is read-only (make it writable, or choose another path)")]
+    ReadOnly { path: String },
 }
 
 /// Where `path` points, for comparing paths: its folder resolved (links and
@@ -44,7 +61,7 @@ fn resolved(path: &Path) -> Option<PathBuf> {
 /// exists, and no two of `outputs` (`(flag, path)`) and `inputs` name the
 /// same file (an output over an input would destroy it; two outputs on one
 /// path would keep only the last).
-pub fn check_outputs(inputs: &[(&str, &Path)], outputs: &[(&str, &Path)]) -> Result<(), IoError> {
+pub fn check_outputs(inputs: &[(&str, &Path)], outputs: &[(&str, &Path)], force: bool) -> Result<(), IoError> {
     let mut seen: Vec<(&str, PathBuf)> = Vec::new();
     for (flag, p) in inputs {
         if let Some(r) = resolved(p) {
@@ -63,9 +80,100 @@ pub fn check_outputs(inputs: &[(&str, &Path)], outputs: &[(&str, &Path)]) -> Res
                 path: p.display().to_string(),
             });
         }
+        write_target(p)?;
+        check_overwrite(p, force)?;
         seen.push((flag, r));
     }
     Ok(())
+}
+
+/// The file a write to `path` replaces: `path`, or a symbolic link's
+/// target. Refuses what is not a regular file, and read-only files.
+fn write_target(path: &Path) -> Result<PathBuf, IoError> {
+    let shown = || path.display().to_string();
+    let meta = match std::fs::symlink_metadata(path) {
+        Err(_) => return Ok(path.to_path_buf()),
+        Ok(m) => m,
+    };
+    let target = if meta.file_type().is_symlink() {
+        let link = std::fs::read_link(path).map_err(write_err(path))?;
+        let target = match path.parent() {
+            Some(dir) if link.is_relative() => dir.join(link),
+            _ => link,
+        };
+        // A chain of links, or a link to something that is not a file.
+        return match std::fs::metadata(&target) {
+            Err(_) => Ok(target),
+            Ok(m) if m.is_file() && !m.permissions().readonly() => Ok(target.canonicalize().unwrap_or(target)),
+            Ok(m) if m.is_file() => Err(IoError::ReadOnly { path: shown() }),
+            Ok(m) => Err(IoError::NotAFile { path: shown(), kind: kind_of(&m.file_type()) }),
+        };
+    } else {
+        path.to_path_buf()
+    };
+    if !meta.is_file() {
+        return Err(IoError::NotAFile { path: shown(), kind: kind_of(&meta.file_type()) });
+    }
+    if meta.permissions().readonly() {
+        return Err(IoError::ReadOnly { path: shown() });
+    }
+    Ok(target)
+}
+
+fn kind_of(t: &std::fs::FileType) -> &'static str {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        if t.is_fifo() {
+            return "a FIFO";
+        }
+        if t.is_char_device() || t.is_block_device() {
+            return "a device";
+        }
+        if t.is_socket() {
+            return "a socket";
+        }
+    }
+    if t.is_dir() { "a folder" } else { "not a regular file" }
+}
+
+/// Removes the temporary files of writes into `dir` that a killed process
+/// left (their process id is not alive), once per folder and process.
+/// Liveness is read from `/proc`; where there is none, nothing is removed.
+fn remove_stale_temps(dir: &Path) {
+    use std::sync::Mutex;
+    static DONE: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+    if !Path::new("/proc/self").exists() {
+        return;
+    }
+    let key = dir.canonicalize().unwrap_or_else(|_| dir.to_path_buf());
+    {
+        let mut done = DONE.lock().unwrap_or_else(|e| e.into_inner());
+        if done.contains(&key) {
+            return;
+        }
+        done.push(key.clone());
+    }
+    let Ok(entries) = std::fs::read_dir(&key) else { return };
+    for e in entries.flatten() {
+        let name = e.file_name();
+        if let Some(pid) = temp_owner(&name.to_string_lossy())
+            && pid != std::process::id()
+            && !Path::new(&format!("/proc/{pid}")).exists()
+        {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
+}
+
+/// The process id in a temporary file name of [`tmp_path`]
+/// (`.NAME.PID-N.tmp`), if `name` is one.
+fn temp_owner(name: &str) -> Option<u32> {
+    let stem = name.strip_prefix('.')?.strip_suffix(".tmp")?;
+    let (rest, n) = stem.rsplit_once('-')?;
+    n.parse::<u64>().ok()?;
+    let (_, pid) = rest.rsplit_once('.')?;
+    pid.parse().ok()
 }
 
 /// A fresh temporary sibling of `path`: the process id and a per-process
@@ -88,13 +196,21 @@ fn write_err(path: &Path) -> impl FnOnce(std::io::Error) -> IoError + '_ {
 /// the whole new one. The temporary file is removed if any step fails. This
 /// is the crate's one atomic writer.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), IoError> {
-    let tmp = tmp_path(path)?;
+    let target = write_target(path)?;
+    let tmp = tmp_path(&target)?;
+    if let Some(dir) = tmp.parent() {
+        remove_stale_temps(if dir.as_os_str().is_empty() { Path::new(".") } else { dir });
+    }
     let result = (|| {
         let mut f = std::fs::OpenOptions::new().write(true).create_new(true).open(&tmp)?;
         f.write_all(bytes)?;
         f.sync_all()?;
+        // The replaced file's permissions carry over (a new file gets the umask's).
+        if let Ok(m) = std::fs::metadata(&target) {
+            f.set_permissions(m.permissions())?;
+        }
         drop(f);
-        std::fs::rename(&tmp, path)
+        std::fs::rename(&tmp, &target)
     })();
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
@@ -109,6 +225,17 @@ pub fn check_overwrite(path: &Path, force: bool) -> Result<(), IoError> {
         return Err(IoError::Exists { path: path.display().to_string() });
     }
     Ok(())
+}
+
+/// FNV-1a, 64 bit: the checksum of the crate's binary files (Q-tables,
+/// checkpoints), to catch damage, not tampering.
+pub fn fnv1a64(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in bytes {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
 }
 
 /// Encodes an image as PNG and writes it atomically.

@@ -245,7 +245,8 @@ fn cli_rejects_an_unstable_gain_naming_the_key() {
     assert_eq!(err.trim_end().lines().count(), 1, "{err}");
     assert!(err.contains("servo.gain_mm_per_px") && err.contains("unstable") && err.contains("K <"), "{err}");
     assert!(!out_dir.exists(), "nothing may be written");
-    // With attention off the gain is not used, and the same scene is accepted.
+    // The whole scene is checked on load: with attention off, where the gain
+    // is not used, the same scene is refused with the same message.
     let args = omni_keeper::app::ServoArgs {
         scene: Some(bad),
         robot: (0.0, 500.0, 90f64.to_radians()),
@@ -258,8 +259,10 @@ fn cli_rejects_an_unstable_gain_naming_the_key() {
         attention: omni_keeper::servo::Attention::Off,
         no_frames: true,
         out: out_dir,
+        force: false,
     };
-    assert!(args.setup().is_ok());
+    let e = args.setup().unwrap_err().to_string();
+    assert!(e.contains("servo.gain_mm_per_px") && e.contains("unstable"), "{e}");
 }
 
 #[test]

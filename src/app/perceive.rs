@@ -30,6 +30,9 @@ pub struct PerceiveArgs {
     /// pixels dark red/dark blue, the rest black.
     #[arg(long)]
     pub mask: Option<PathBuf>,
+    /// Replace existing output files.
+    #[arg(long)]
+    pub force: bool,
     /// Focal length (mm) the image was taken at: also fit the goal mouth
     /// with the scene's camera model and goal size, which gives the
     /// direction of the goal-mouth centre (the blob centroid's is not) and
@@ -65,7 +68,7 @@ pub fn perceive(args: &PerceiveArgs) -> Result<Perception, AppError> {
         ));
     }
     if let Some(mask) = &args.mask {
-        crate::io::check_outputs(&[("IMAGE", &args.image)], &[("--mask", mask)])?;
+        crate::io::check_outputs(&[("IMAGE", &args.image)], &[("--mask", mask)], args.force)?;
     }
     let scene = load_scene(args.scene.as_deref())?;
     // Settings first, so that a bad focal length fails before the image is read.

@@ -38,6 +38,9 @@ pub struct RenderArgs {
     /// Also write the per-pixel object-id mask (greyscale PNG, ids in README).
     #[arg(long)]
     pub gt_mask: Option<PathBuf>,
+    /// Replace existing output files.
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// What `render` produced.
@@ -69,7 +72,7 @@ pub fn render(ctx: &GpuContext, args: &RenderArgs) -> Result<RenderOutcome, AppE
     outputs.extend(args.gt_mask.as_deref().map(|p| ("--gt-mask", p)));
     let mut inputs = vec![];
     inputs.extend(args.scene.as_deref().map(|p| ("--scene", p)));
-    crate::io::check_outputs(&inputs, &outputs)?;
+    crate::io::check_outputs(&inputs, &outputs, args.force)?;
     let scene = args.scene()?;
     let spec = args.frame(&scene)?;
     let mut renderer = Renderer::new(ctx, &scene)?;

@@ -50,6 +50,9 @@ pub struct ServoArgs {
     /// Output folder (created if missing): frame_NNNN.png, servo.csv, servo.png.
     #[arg(long)]
     pub out: PathBuf,
+    /// Replace existing output files.
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// One frame of the servo loop (a row of `servo.csv`).
@@ -201,6 +204,8 @@ pub fn servo_plot(path: &Path, title: &str, rows: &[ServoRow]) -> Result<(), cra
 /// `servo.csv` and `servo.png` into `--out`, all atomically.
 pub fn servo(ctx: &GpuContext, args: &ServoArgs) -> Result<ServoOutcome, AppError> {
     let (scene, mut camera) = args.setup()?;
+    // An earlier servo run in the folder is the user's: kept unless --force.
+    crate::io::check_overwrite(&args.out.join("servo.csv"), args.force)?;
     let pose = args.pose();
     let path = ball_path(&scene, &pose, args.ball, args.ball_velocity, args.frames);
     std::fs::create_dir_all(&args.out)

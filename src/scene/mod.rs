@@ -472,12 +472,66 @@ impl Scene {
         if d.iter().any(|v| !v.is_finite()) || d[2] <= 0.0 {
             return Err(invalid("light.direction", format!("{d:?}"), "must be finite and point upwards (z > 0)"));
         }
-        // The stage sections; `[servo]` is checked where a servo is built,
-        // since with attention off its settings are not used.
+        self.check_physical_sense()?;
+        // Every section, also those a command does not use: a scene file is
+        // right or refused as a whole.
+        self.servo.validate(self)?;
         self.sim.validate(self)?;
         self.perception.validate()?;
         self.state.validate()?;
         self.learning.validate()
+    }
+}
+
+impl Scene {
+    /// The checks that need several sections: a camera that sees the field
+    /// and a ball and robot that fit on it. Each failure would otherwise
+    /// give black or one-colour frames, or starts that cannot be placed.
+    fn check_physical_sense(&self) -> Result<(), SceneError> {
+        let (m, c) = (self.mirror(), self.mirror.height_mm);
+        // SPEC §2: the pinhole sits at the lower focus, c below the mirror centre.
+        if c - m.c() <= 0.0 {
+            return Err(invalid(
+                "mirror.height_mm",
+                c,
+                format!(
+                    "puts the camera pinhole {:.1} mm under the floor (it sits c = {:.1} mm below the mirror centre); raise the mirror above {:.1} mm",
+                    m.c() - c,
+                    m.c(),
+                    m.c()
+                ),
+            ));
+        }
+        // A mirror so flat or so pointed that the whole horizon images into a
+        // couple of pixels at the start focal length renders one-colour frames.
+        let horizon = self.camera_at(self.camera.focal_mm)?.horizon_radius_px();
+        if !(horizon.is_finite() && horizon >= 2.0) {
+            return Err(invalid(
+                "mirror.a2_mm2",
+                self.mirror.a2_mm2,
+                format!(
+                    "with mirror.b2_mm2 = {} the horizon images at {horizon:.3} px from the centre at f = {} mm: the field would fill under 2 px; check the mirror constants",
+                    self.mirror.b2_mm2, self.camera.focal_mm
+                ),
+            ));
+        }
+        let f = &self.field;
+        let fits = |d: f64| d < f.width_mm.min(f.length_mm);
+        if !fits(2.0 * self.ball.radius_mm) {
+            return Err(invalid(
+                "ball.radius_mm",
+                self.ball.radius_mm,
+                format!("the ball does not fit on the field ({} × {} mm)", f.width_mm, f.length_mm),
+            ));
+        }
+        if !fits(2.0 * self.robot.radius_mm) {
+            return Err(invalid(
+                "robot.radius_mm",
+                self.robot.radius_mm,
+                format!("the robot does not fit on the field ({} × {} mm)", f.width_mm, f.length_mm),
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -499,9 +553,10 @@ mod tests {
         assert_eq!(s, Scene::default());
     }
 
-    /// Issue 12: each stage section is checked once, when the scene is
-    /// loaded, with the one error naming the key; the servo's is not (with
-    /// attention off it is unused).
+    /// Issues 12 and 13: each stage section is checked once, when the scene
+    /// is loaded, with the one error naming the key; the servo's too, though
+    /// with attention off it is unused (a scene file is right or refused as
+    /// a whole).
     #[test]
     fn stage_sections_are_checked_at_load() {
         for (from, to, key) in [
@@ -515,6 +570,7 @@ mod tests {
             assert!(matches!(&e, SceneError::Invalid { key: k, .. } if *k == key), "{key}: {e}");
         }
         let unstable = DEFAULT_SCENE_TOML.replace("gain_mm_per_px = 0.06", "gain_mm_per_px = 1.0");
-        assert!(Scene::from_toml(&unstable, "t.toml").is_ok());
+        let e = Scene::from_toml(&unstable, "t.toml").unwrap_err();
+        assert!(matches!(&e, SceneError::Invalid { key: "servo.gain_mm_per_px", .. }), "{e}");
     }
 }
