@@ -144,6 +144,50 @@ pub fn wilson(k: u32, n: u32) -> (f64, f64) {
     ((c - h).clamp(0.0, 1.0), (c + h).clamp(0.0, 1.0))
 }
 
+/// Mean of `d` with its 95 % Student-t interval (`(mean, lo, hi)`); the
+/// interval is unbounded for fewer than two values.
+pub fn mean_ci95(d: &[f64]) -> (f64, f64, f64) {
+    let n = d.len();
+    if n == 0 {
+        return (f64::NAN, f64::NEG_INFINITY, f64::INFINITY);
+    }
+    let mean = d.iter().sum::<f64>() / n as f64;
+    if n < 2 {
+        return (mean, f64::NEG_INFINITY, f64::INFINITY);
+    }
+    let var = d.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+    let h = t975(n - 1) * (var / n as f64).sqrt();
+    (mean, mean - h, mean + h)
+}
+
+/// The 97.5 % quantile of Student's t with `dof` degrees of freedom.
+fn t975(dof: usize) -> f64 {
+    const T: [f64; 30] = [
+        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160, 2.145, 2.131,
+        2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048, 2.045, 2.042,
+    ];
+    match dof {
+        0 => f64::INFINITY,
+        1..=30 => T[dof - 1],
+        // Beyond 30 the normal quantile with a 1/dof correction is within 0.002.
+        _ => 1.960 + 2.4 / dof as f64,
+    }
+}
+
+/// Area under a learning curve, normalised to a mean success rate: the
+/// trapezoid rule over the evaluation points, divided by the trials spanned.
+pub fn curve_auc(curve: &[CurvePoint]) -> f64 {
+    match curve {
+        [] => f64::NAN,
+        [p] => p.success,
+        _ => {
+            let area: f64 =
+                curve.windows(2).map(|w| (w[1].trial - w[0].trial) as f64 * (w[0].success + w[1].success) / 2.0).sum();
+            area / (curve[curve.len() - 1].trial - curve[0].trial) as f64
+        }
+    }
+}
+
 /// Runs every start of `starts` (seeds) once with `policy` and counts the
 /// outcomes. All environments of `env` work in parallel on the starts.
 pub fn evaluate(
@@ -455,6 +499,23 @@ mod tests {
     }
 
     use super::*;
+
+    #[test]
+    fn t_interval_matches_a_hand_example() {
+        // d = 1..5: mean 3, sd √2.5, t(4) = 2.776: ±2.776·√(2.5/5) = ±1.963.
+        let (m, lo, hi) = mean_ci95(&[1.0, 2.0, 3.0, 4.0, 5.0]);
+        assert!((m - 3.0).abs() < 1e-12 && (hi - m - 1.963).abs() < 1e-3 && (m - lo - 1.963).abs() < 1e-3);
+        assert!(mean_ci95(&[0.4]).1.is_infinite());
+        assert!((t975(200) - 1.972).abs() < 0.002);
+    }
+
+    #[test]
+    fn auc_is_the_mean_rate_under_the_curve() {
+        let p = |trial, success| CurvePoint { trial, success, goal_rate: 0.0, out_rate: 0.0, epsilon: 0.0, steps: 0 };
+        // 0.2 → 0.4 over 0..100, then 0.4 flat to 300: (30 + 80) / 300.
+        let auc = curve_auc(&[p(0, 0.2), p(100, 0.4), p(300, 0.4)]);
+        assert!((auc - 110.0 / 300.0).abs() < 1e-12, "{auc}");
+    }
 
     #[test]
     fn wilson_interval_brackets_the_rate() {

@@ -86,19 +86,29 @@ impl fmt::Display for Report {
             }
             Report::Compare { out, summary: s } => {
                 writeln!(f, "{} seeds × {} trials, obs {}, {}x{}", s.seeds, s.trials, s.obs, s.size.0, s.size.1)?;
-                writeln!(f, "| learner | final success (mean) | trials to {:.3} | steps | wall (s) |", s.threshold)?;
-                writeln!(f, "|---|---|---|---|---|")?;
+                writeln!(
+                    f,
+                    "| learner | final success (mean) | gain over untrained (95% CI) | AUC | trials to {:.3} | steps | wall (s) |",
+                    s.threshold
+                )?;
+                writeln!(f, "|---|---|---|---|---|---|---|")?;
                 for l in [&s.without, &s.with] {
                     writeln!(
                         f,
-                        "| attention {} | {:.3} | {} | {} | {:.0} |",
+                        "| attention {} | {:.3} | {:+.3} ({:+.3} to {:+.3}) | {:.3} | {} | {} | {:.0} |",
                         if l.attention { "on" } else { "off" },
                         l.final_mean,
+                        l.gain.0,
+                        l.gain.1,
+                        l.gain.2,
+                        l.auc_mean,
                         l.trials_to_threshold.map_or("not reached".to_string(), |t| t.to_string()),
                         l.steps,
                         l.wall_s
                     )?;
                 }
+                let d = s.auc_difference;
+                writeln!(f, "paired AUC difference, on − off: {:+.3} (95% CI {:+.3} to {:+.3})", d.0, d.1, d.2)?;
                 write!(f, "wrote {}", out.display())
             }
             Report::Eval(r) => {

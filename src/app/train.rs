@@ -18,7 +18,7 @@ use crate::learn::{Agent, LEARNERS, Learner, load_q, new_learner, restore_learne
 use crate::scene::Scene;
 pub use crate::servo::Attention;
 use crate::train::{
-    Checkpoint, CurvePoint, EvalResult, Policy, TrainError, TrainMonitor, TrainOptions, Trained, eval_starts, evaluate,
+    Checkpoint, CurvePoint, EvalResult, Policy, TrainError, curve_auc, TrainMonitor, TrainOptions, Trained, eval_starts, evaluate,
     train,
 };
 
@@ -353,6 +353,11 @@ pub struct LearnerSummary {
     /// (trial, mean, min, max) of the greedy success rate over the seeds.
     pub curve: Vec<(u64, f64, f64, f64)>,
     pub final_mean: f64,
+    /// Final minus untrained success, per seed: mean and 95 % t-interval
+    /// over the seeds (`(mean, lo, hi)`). Above 0: the learner learned.
+    pub gain: (f64, f64, f64),
+    /// Mean over the seeds of each curve's area ([`crate::train::curve_auc`]).
+    pub auc_mean: f64,
     /// First evaluation trial at which the mean curve reaches the threshold.
     pub trials_to_threshold: Option<u64>,
     pub steps: u64,
@@ -372,6 +377,9 @@ pub struct CompareSummary {
     pub threshold: f64,
     pub without: LearnerSummary,
     pub with: LearnerSummary,
+    /// Paired effect of attention: per seed, the AUC with attention minus
+    /// without; mean and 95 % t-interval over the seeds.
+    pub auc_difference: (f64, f64, f64),
     pub adapter: Option<String>,
 }
 
@@ -386,9 +394,15 @@ fn summarise(attention: bool, runs: &[TrainOutcome]) -> LearnerSummary {
             (runs[0].curve[k].trial, mean, min, max)
         })
         .collect();
+    let gains: Vec<f64> = runs
+        .iter()
+        .map(|r| r.curve.last().map_or(f64::NAN, |p| p.success) - r.curve.first().map_or(f64::NAN, |p| p.success))
+        .collect();
     LearnerSummary {
         attention,
         final_mean: curve.last().map_or(0.0, |c| c.1),
+        gain: crate::train::mean_ci95(&gains),
+        auc_mean: runs.iter().map(|r| curve_auc(&r.curve)).sum::<f64>() / runs.len().max(1) as f64,
         curve,
         trials_to_threshold: None,
         steps: runs.iter().map(|r| r.info.steps).sum(),
@@ -446,7 +460,9 @@ pub fn compare_command(
         }
     }
     crate::io::write_atomic(&args.out.join("compare.csv"), csv.as_bytes())?;
+    let paired: Vec<f64> = runs[1].iter().zip(&runs[0]).map(|(on, off)| curve_auc(&on.curve) - curve_auc(&off.curve)).collect();
     let summary = CompareSummary {
+        auc_difference: crate::train::mean_ci95(&paired),
         seeds: args.seeds,
         trials: args.schedule.trials,
         obs: args.env.obs,
