@@ -4,22 +4,9 @@
 mod common;
 
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Command;
 
-fn omnikeeper(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_omnikeeper")).args(args).output().expect("the binary runs")
-}
-
-/// The error line, after checking the run failed cleanly.
-fn fails(out: &Output) -> String {
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success(), "expected failure, got success: {stderr}");
-    assert!(!stderr.contains("panicked") && !stderr.contains("RUST_BACKTRACE"), "panic: {stderr}");
-    // The Vulkan loader may print its own warnings; ours is the line we emit.
-    let ours: Vec<&str> = stderr.lines().filter(|l| l.starts_with("omnikeeper: error:")).collect();
-    assert_eq!(ours.len(), 1, "want exactly one error line: {stderr}");
-    ours[0].to_string()
-}
+use common::{fails, omnikeeper};
 
 fn scene_with(dir: &Path, section: &str, line: &str) -> String {
     let text = omni_keeper::scene::DEFAULT_SCENE_TOML;

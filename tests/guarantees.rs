@@ -6,23 +6,13 @@
 //! messages name what the user wrote. No GPU needed: oracle mode, `calib`
 //! and `perceive`.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-fn omnikeeper(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_omnikeeper")).args(args).output().expect("the binary runs")
-}
-
-/// The one error line of a failed run (no panic).
-fn fails(out: &Output) -> String {
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success(), "expected failure, got success: {stderr}");
-    assert!(!stderr.contains("panicked"), "panic: {stderr}");
-    let ours: Vec<&str> = stderr.lines().filter(|l| l.starts_with("omnikeeper: error:")).collect();
-    assert_eq!(ours.len(), 1, "want exactly one error line: {stderr}");
-    ours[0].to_string()
-}
+use common::{fails, omnikeeper};
 
 fn ok(out: &Output) {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));

@@ -2,6 +2,8 @@
 //! the path of the built binary.
 #![allow(dead_code)]
 
+use std::process::{Command, Output};
+
 use omni_keeper::gpu::GpuContext;
 use omni_keeper::render::FrameSpec;
 use omni_keeper::scene::Scene;
@@ -57,4 +59,20 @@ pub fn random_frames(scene: &Scene, n: usize, seed: u64, max_focal_mm: f64) -> V
             }
         })
         .collect()
+}
+
+/// The real binary with `args`.
+pub fn omnikeeper(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_omnikeeper")).args(args).output().expect("the binary runs")
+}
+
+/// The error line, after checking the run failed cleanly.
+pub fn fails(out: &Output) -> String {
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "expected failure, got success: {stderr}");
+    assert!(!stderr.contains("panicked") && !stderr.contains("RUST_BACKTRACE"), "panic: {stderr}");
+    // The Vulkan loader may print its own warnings; ours is the line we emit.
+    let ours: Vec<&str> = stderr.lines().filter(|l| l.starts_with("omnikeeper: error:")).collect();
+    assert_eq!(ours.len(), 1, "want exactly one error line: {stderr}");
+    ours[0].to_string()
 }
