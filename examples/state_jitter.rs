@@ -10,7 +10,8 @@
 //! - the measured per-frame change of the ball's image radius `Δr` and
 //!   direction `Δθ`, and the same change of the **analytic projection of the
 //!   ball's centre** (eq. 1, no pixels): the motion without the sampling;
-//! - jitter: the spread (sd) of measured − analytic, in px and degrees, and
+//! - jitter: the spread (sd) of measured − analytic, in px (the direction
+//!   as the arc `Δθ·r` the centroid moves through), and
 //!   the spread of the analytic change itself (the signal);
 //! - flicker: the share of frames whose change substate read from the
 //!   measured features differs from the one read from the analytic motion
@@ -65,8 +66,8 @@ fn main() -> anyhow::Result<()> {
         "frames",
         "Δr jit px",
         "Δr sig px",
-        "Δθ jit °",
-        "Δθ sig °",
+        "Δθ arc jit px",
+        "Δθ arc sig px",
         "r flick",
         "θ flick",
         "chg meas",
@@ -112,8 +113,9 @@ fn main() -> anyhow::Result<()> {
                                 let (tr, tt) = (t.r_px - ptb.r_px, wrap_pi(t.theta_rad - ptb.theta_rad));
                                 jr.add(dr - tr);
                                 sr.add(tr);
-                                jt.add((dt - tt).to_degrees());
-                                st.add(tt.to_degrees());
+                                // Direction as the arc the centroid moved through (px).
+                                jt.add(dt * a.r_px - tt * t.r_px);
+                                st.add(tt * t.r_px);
                                 n += 1;
                                 // The change substates as the quantizer reads them (the
                                 // one without attention has both), measured and analytic.
@@ -164,9 +166,9 @@ fn main() -> anyhow::Result<()> {
         }
     }
     println!(
-        "bands: Δr {} px at 640 px (scaled with the width), Δθ {}°",
+        "bands: Δr {} px, arc |Δθ|·r {} px (at every size)",
         Scene::default().state.ball_radial_band_px,
-        Scene::default().state.ball_turn_band_deg
+        Scene::default().state.ball_turn_band_px
     );
     Ok(())
 }

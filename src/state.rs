@@ -225,8 +225,9 @@ impl Quantizer {
         let ball = cur.ball.map(|b| {
             let turn = match prev_ball {
                 Some(p) => {
-                    let d = wrap_pi(b.theta_rad - p.theta_rad);
-                    let band = c.ball_turn_band_deg.to_radians();
+                    // The arc the centroid moved through (px), at its radius now.
+                    let d = wrap_pi(b.theta_rad - p.theta_rad) * b.r_px;
+                    let band = c.ball_turn_band_px;
                     if d > band {
                         Turn::Ccw
                     } else if d < -band {
@@ -426,6 +427,21 @@ mod tests {
         assert_eq!(st.ball.unwrap().turn, Turn::Ccw);
         let st = q.classify(&prev, Some(&cur));
         assert_eq!(st.ball.unwrap().turn, Turn::Cw);
+    }
+
+    /// The direction band is an arc in pixels: the same 0.3° turn moves a
+    /// ball at r = 105 px by 0.55 px (beyond the 0.48 px band) and one at
+    /// r = 60 px by 0.31 px (within it).
+    #[test]
+    fn the_turn_band_is_an_arc_in_pixels() {
+        let q = q(false);
+        assert_eq!(StateConfig::default().ball_turn_band_px, 0.48);
+        let turn = |r: f64| {
+            let (prev, cur) = (feat(Some((r, 10.0)), None), feat(Some((r, 10.3)), None));
+            q.classify(&cur, Some(&prev)).ball.unwrap().turn
+        };
+        assert_eq!(turn(105.0), Turn::Ccw);
+        assert_eq!(turn(60.0), Turn::None);
     }
 
     fn all_states(q: &Quantizer, attention: bool) -> Vec<State> {

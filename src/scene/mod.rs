@@ -310,8 +310,9 @@ impl Scene {
     /// ratio, as binning does. The settings given in pixels scale with it, so
     /// the same image content maps to the same states and the zoom loop
     /// behaves the same: servo target radius (and its gain inversely,
-    /// [`ServoConfig::rescaled`]), state radius thresholds and
-    /// bands, smallest blob area.
+    /// [`ServoConfig::rescaled`]), state radius thresholds, smallest blob
+    /// area. The no-change bands stay: they are set by the centroid's
+    /// pixel jitter, which does not scale (see [`StateConfig`]).
     pub fn resized(&self, width: u32, height: u32) -> Result<Scene, SceneError> {
         let mut s = self.clone();
         let k = width.max(1) as f64 / self.camera.width_px as f64;
@@ -319,7 +320,6 @@ impl Scene {
         s.servo = self.servo.rescaled(k);
         s.state.ball_near_below_px *= k;
         s.state.ball_far_above_px *= k;
-        s.state.ball_radial_band_px *= k;
         s.state.goal_far_above_px *= k;
         s.perception.min_area_px = ((self.perception.min_area_px as f64 * k * k).round() as u32).max(1);
         s.camera.width_px = width;

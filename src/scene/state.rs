@@ -19,16 +19,21 @@ pub struct StateConfig {
     /// Ball is "far" when its image radius is above this (px), default 112:
     /// ground distance above ≈ 1.75 m at f = 10 mm (113.6 px at 2 m).
     pub ball_far_above_px: f64,
-    /// No-change band of the ball direction (deg, per frame), default 1.0:
-    /// ≈ 1.8 px of arc at r = 105 px, about twice the centroid jitter of a
-    /// small moving blob; a ball crossing at 600 mm/s registers as turning out
-    /// to ≈ 1.1 m (20 mm per frame), and any robot turn (≥ 3.2°/frame with one
-    /// wheel driven) registers.
-    pub ball_turn_band_deg: f64,
-    /// No-change band of the ball image radius (px, per frame), default 0.5:
-    /// above the centroid jitter; a ball rolling straight at the robot at
-    /// 600 mm/s (20 mm per frame) changes r by ≈ 0.7 px/frame at 1 m and
-    /// ≈ 1.7 px/frame at 0.5 m (f = 10 mm), so "nearer" registers inside ≈ 1.1 m.
+    /// No-change band of the ball's direction, as the arc its centroid moves
+    /// through per frame, `|Δθ|·r` (px), default 0.48. With
+    /// [`StateConfig::ball_radial_band_px`] it follows one criterion: three
+    /// standard deviations of the centroid's pixel-sampling jitter at the
+    /// default training size, 160×120, where it is largest (0.16 px on
+    /// either axis; 0.11–0.14 px at 320×240 and 640×480: README, measured
+    /// with `examples/state_jitter`), so a change registers only when the
+    /// ball really moved. Not scaled by [`super::Scene::resized`], since the
+    /// jitter hardly is.
+    pub ball_turn_band_px: f64,
+    /// No-change band of the ball image radius (px, per frame), default 0.48:
+    /// 3 sd of the centroid jitter (see `ball_turn_band_px`). A ball rolling
+    /// straight at the robot at 600 mm/s (20 mm per frame) changes r by
+    /// ≈ 0.7 px/frame at 1 m and ≈ 1.7 px/frame at 0.5 m at 640 px and
+    /// f = 10 mm, a quarter of that at 160 px. Not scaled by `resized`.
     pub ball_radial_band_px: f64,
     /// Goal is "far" when its distance measure, the smallest image radius of
     /// its blue pixels (see [`crate::oracle`]), is above this (px), default
@@ -43,8 +48,8 @@ impl Default for StateConfig {
             sectors: 8,
             ball_near_below_px: 100.0,
             ball_far_above_px: 112.0,
-            ball_turn_band_deg: 1.0,
-            ball_radial_band_px: 0.5,
+            ball_turn_band_px: 0.48,
+            ball_radial_band_px: 0.48,
             goal_far_above_px: 103.0,
         }
     }
@@ -59,7 +64,7 @@ impl StateConfig {
         for (key, v) in [
             ("state.ball_near_below_px", self.ball_near_below_px),
             ("state.ball_far_above_px", self.ball_far_above_px),
-            ("state.ball_turn_band_deg", self.ball_turn_band_deg),
+            ("state.ball_turn_band_px", self.ball_turn_band_px),
             ("state.ball_radial_band_px", self.ball_radial_band_px),
             ("state.goal_far_above_px", self.goal_far_above_px),
         ] {
