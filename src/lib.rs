@@ -34,4 +34,5 @@ pub mod scene;
 pub mod servo;
 pub mod sim;
 pub mod state;
+pub mod tiles;
 pub mod train;
