@@ -19,7 +19,10 @@
 
 use std::path::Path;
 
+mod heatmap;
 mod topdown;
+
+pub use heatmap::{EMPTY_CELL, HeatMap, heat_maps, rate_colour};
 
 pub use topdown::{
     BALL_PATH_COLOUR, CAPTION_HEIGHT, HEADING_COLOUR, MIN_TOPDOWN_HEIGHT, PANEL_GAP, ROBOT_PATH_COLOUR,

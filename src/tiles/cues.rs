@@ -10,14 +10,14 @@
 //! `R = (z − z_F) / tan α` from the robot axis, `z_F` the focus height. With
 //! attention control the servo holds `r` near its target and the distance is
 //! carried by `f`; the same formula reads it either way. No world state is
-//! used: only [`Observation`] (features and focal length) and camera
+//! used: only a frame's [`ImageFeatures`], its focal length and camera
 //! constants of the scene.
 
 use std::collections::VecDeque;
 
-use crate::env::Observation;
 use crate::geometry::{Mirror, wrap_pi};
 use crate::scene::Scene;
+use crate::state::ImageFeatures;
 
 /// Number of continuous inputs of the tile coder ([`Inputs`]).
 pub const N_INPUTS: usize = 6;
@@ -107,11 +107,12 @@ impl CueReader {
         ((z_mm - z_focus) / tan_a).clamp(0.0, self.max_mm)
     }
 
-    /// The frame's ball and goal positions.
-    pub fn read(&self, obs: &Observation) -> Cue {
-        let f = obs.focal_mm;
+    /// The ball and goal positions of a frame with `features`, taken at
+    /// focal length `focal_mm`.
+    pub fn read(&self, features: &ImageFeatures, focal_mm: f64) -> Cue {
+        let f = focal_mm;
         Cue {
-            ball: obs.features.ball.map(|b| Sighting {
+            ball: features.ball.map(|b| Sighting {
                 bearing_rad: b.theta_rad,
                 distance_mm: self.ground_distance(b.r_px, f, self.ball_z_mm),
             }),

@@ -327,7 +327,7 @@ impl TileKeeper {
     /// Records the frame's cue; the held action if it is still to be held.
     fn hold(&self, slot: &mut Slot, obs: &Observation) -> Option<usize> {
         let keep = self.config.rate_frames as usize + 1;
-        slot.history.push(self.cues.read(obs), keep);
+        slot.history.push(self.cues.read(&obs.features, obs.focal_mm), keep);
         let h = slot.held.as_mut()?;
         (h.frames < self.config.hold_frames).then(|| {
             h.frames += 1;
