@@ -6,18 +6,20 @@
 //! [attention=on|off] [eval=N] [envs=B] [every=N] [KEY=VALUE …] [drop=INPUT]`
 //!
 //! `KEY` is a [`TileConfig`] field (alpha, gamma, lambda, hold_frames,
-//! rate_frames, tilings, trace_cutoff, epsilon_start, epsilon_end);
+//! rate_frames, tilings, trace_cutoff) or epsilon_start / epsilon_end of the
+//! scene's `[learning]` schedule;
 //! `drop=INPUT` removes one input (a name of `cues::INPUT_NAMES`) from every
 //! group, for the ablation. Prints one line per evaluation point and seed.
 
 use std::time::Instant;
 
 use omni_keeper::app::load_scene;
-use omni_keeper::env::{EnvError, ObsMode, Observation, VecEnv};
+use omni_keeper::env::{EnvError, ObsMode, VecEnv};
 use omni_keeper::episode::{EpisodeRunner, Episodes, Next};
+use omni_keeper::learn::tiles::cues::INPUT_NAMES;
+use omni_keeper::learn::tiles::{TileConfig, TileKeeper};
+use omni_keeper::learn::{Frame, LearnConfig, Learner};
 use omni_keeper::sim::{Outcome, Step};
-use omni_keeper::tiles::cues::INPUT_NAMES;
-use omni_keeper::tiles::{Slot, TileConfig, TileKeeper};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
 
@@ -30,7 +32,7 @@ fn tune_starts(n: usize) -> Vec<u64> {
 
 struct Train<'a> {
     keeper: &'a mut TileKeeper,
-    slots: Vec<Slot>,
+    epsilon: &'a LearnConfig,
     rng: StdRng,
     done: u64,
     total: u64,
@@ -40,14 +42,14 @@ struct Train<'a> {
 
 impl Episodes for Train<'_> {
     type Error = EnvError;
-    fn act(&mut self, _: &VecEnv, i: usize, _: usize, obs: &Observation) -> usize {
-        let eps = self.keeper.config().epsilon(self.done, self.total);
-        self.keeper.act_learning(&mut self.slots[i], obs, eps, &mut self.rng)
+    fn act(&mut self, _: &VecEnv, i: usize, frame: &Frame) -> usize {
+        let eps = self.epsilon.epsilon(self.done, self.total);
+        self.keeper.act(i, frame, eps, &mut self.rng)
     }
     fn stepped(&mut self, env: &mut VecEnv, i: usize, step: &Step) -> Result<Next, EnvError> {
         self.steps += 1;
         let done = step.outcome.is_terminal();
-        self.keeper.observe_learning(&mut self.slots[i], step.reward, done);
+        self.keeper.observe(i, step.reward, done);
         if !done {
             return Ok(Next::Continue);
         }
@@ -59,7 +61,6 @@ impl Episodes for Train<'_> {
 
 struct Eval<'a> {
     keeper: &'a TileKeeper,
-    slots: Vec<Slot>,
     starts: &'a [u64],
     next: usize,
     counts: [u32; 4],
@@ -76,14 +77,14 @@ impl Eval<'_> {
 
 impl Episodes for Eval<'_> {
     type Error = EnvError;
-    fn act(&mut self, _: &VecEnv, i: usize, _: usize, obs: &Observation) -> usize {
-        self.keeper.act_greedy(&mut self.slots[i], obs)
+    fn act(&mut self, _: &VecEnv, i: usize, frame: &Frame) -> usize {
+        self.keeper.greedy_in(i, frame)
     }
     fn stepped(&mut self, env: &mut VecEnv, i: usize, step: &Step) -> Result<Next, EnvError> {
         if !step.outcome.is_terminal() {
             return Ok(Next::Continue);
         }
-        self.slots[i].clear();
+        self.keeper.greedy_done(i);
         let k = match step.outcome {
             Outcome::Blocked => 0,
             Outcome::Goal => 1,
@@ -97,7 +98,7 @@ impl Episodes for Eval<'_> {
 
 fn evaluate(env: &mut VecEnv, keeper: &TileKeeper, starts: &[u64]) -> anyhow::Result<[u32; 4]> {
     let mut runner = EpisodeRunner::new(env)?;
-    let mut e = Eval { keeper, slots: keeper.slots(env.len()), starts, next: 0, counts: [0; 4] };
+    let mut e = Eval { keeper, starts, next: 0, counts: [0; 4] };
     for i in 0..env.len() {
         if !e.start_next(env, i)? {
             runner.retire(i);
@@ -113,6 +114,7 @@ fn main() -> anyhow::Result<()> {
     let (mut trials, mut seeds, mut attention, mut n_eval, mut envs, mut every) =
         (20_000u64, vec![0u64], true, 500usize, 64usize, 0u64);
     let mut config = TileConfig::default();
+    let mut scene = load_scene(None)?.resized(160, 120)?;
     for arg in std::env::args().skip(1) {
         let (k, v) = arg.split_once('=').ok_or_else(|| anyhow::anyhow!("argument {arg:?} is not KEY=VALUE"))?;
         let f = || v.parse::<f64>().map_err(|e| anyhow::anyhow!("{k}={v}: {e}"));
@@ -130,8 +132,8 @@ fn main() -> anyhow::Result<()> {
             "rate_frames" => config.rate_frames = v.parse()?,
             "tilings" => config.tilings = v.parse()?,
             "trace_cutoff" => config.trace_cutoff = f()?,
-            "epsilon_start" => config.epsilon_start = f()?,
-            "epsilon_end" => config.epsilon_end = f()?,
+            "epsilon_start" => scene.learning.epsilon_start = f()?,
+            "epsilon_end" => scene.learning.epsilon_end = f()?,
             "drop" => {
                 let i = INPUT_NAMES.iter().position(|n| *n == v).ok_or_else(|| anyhow::anyhow!("no input {v}"))?;
                 for g in &mut config.groups {
@@ -148,7 +150,6 @@ fn main() -> anyhow::Result<()> {
     if every == 0 {
         every = trials;
     }
-    let scene = load_scene(None)?.resized(160, 120)?;
     let starts = tune_starts(n_eval);
     println!(
         "# {} attention={attention} trials={trials} eval={n_eval} (tuning starts)",
@@ -164,8 +165,9 @@ fn main() -> anyhow::Result<()> {
             env.reset(i, &mut rng)?;
         }
         let mut runner = EpisodeRunner::new(&env)?;
-        let slots = keeper.slots(env.len());
-        let mut t = Train { keeper: &mut keeper, slots, rng, done: 0, total: trials, stop_at: 0, steps: 0 };
+        keeper.set_slots(env.len());
+        let epsilon = &scene.learning;
+        let mut t = Train { keeper: &mut keeper, epsilon, rng, done: 0, total: trials, stop_at: 0, steps: 0 };
         let mut train_s = 0.0;
         while t.done < trials {
             t.stop_at = (t.done + every).min(trials);

@@ -34,5 +34,4 @@ pub mod scene;
 pub mod servo;
 pub mod sim;
 pub mod state;
-pub mod tiles;
 pub mod train;

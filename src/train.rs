@@ -107,6 +107,13 @@ impl EvalResult {
         }
     }
 
+    /// The counts of a list of outcomes (those still running not counted).
+    pub fn of(outcomes: &[Outcome]) -> Self {
+        let mut r = Self::default();
+        outcomes.iter().filter(|o| o.is_terminal()).for_each(|&o| r.add(o));
+        r
+    }
+
     fn rate(&self, k: u32) -> f64 {
         if self.trials == 0 { 0.0 } else { k as f64 / self.trials as f64 }
     }
@@ -196,6 +203,26 @@ pub fn evaluate(
     policy: Policy,
     starts: &[u64],
 ) -> Result<EvalResult, TrainError> {
+    Ok(EvalResult::of(&evaluate_each(env, learner, policy, starts)?))
+}
+
+/// [`evaluate`], returning each start's outcome (in the order of `starts`)
+/// instead of the counts: for pictures of where a keeper fails.
+pub fn evaluate_each(
+    env: &mut VecEnv,
+    learner: Option<&dyn Learner>,
+    policy: Policy,
+    starts: &[u64],
+) -> Result<Vec<Outcome>, TrainError> {
+    Ok(run_evaluation(env, learner, policy, starts)?.outcomes)
+}
+
+fn run_evaluation<'a>(
+    env: &mut VecEnv,
+    learner: Option<&'a dyn Learner>,
+    policy: Policy,
+    starts: &'a [u64],
+) -> Result<Evaluation<'a>, TrainError> {
     let mut runner = EpisodeRunner::new(env)?;
     // A random policy draws from its own RNG, so every evaluation is the same.
     let mut eval = Evaluation {
@@ -204,7 +231,8 @@ pub fn evaluate(
         policy_rng: StdRng::seed_from_u64(EVAL_SEED ^ 0x5eed),
         starts,
         next: 0,
-        result: EvalResult::default(),
+        running: vec![0; env.len()],
+        outcomes: vec![Outcome::Running; starts.len()],
     };
     for i in 0..env.len() {
         if !eval.start_next(env, i)? {
@@ -214,7 +242,7 @@ pub fn evaluate(
     while runner.any_active() {
         runner.round(env, &mut eval)?;
     }
-    Ok(eval.result)
+    Ok(eval)
 }
 
 /// The hooks of [`evaluate`].
@@ -225,7 +253,10 @@ struct Evaluation<'a> {
     starts: &'a [u64],
     /// Index of the next start to hand out.
     next: usize,
-    result: EvalResult,
+    /// The start each environment runs.
+    running: Vec<usize>,
+    /// Each start's outcome.
+    outcomes: Vec<Outcome>,
 }
 
 impl Evaluation<'_> {
@@ -233,6 +264,7 @@ impl Evaluation<'_> {
     fn start_next(&mut self, env: &mut VecEnv, i: usize) -> Result<bool, EnvError> {
         let Some(&seed) = self.starts.get(self.next) else { return Ok(false) };
         env.reset(i, &mut StdRng::seed_from_u64(seed))?;
+        self.running[i] = self.next;
         self.next += 1;
         Ok(true)
     }
@@ -243,7 +275,7 @@ impl Episodes for Evaluation<'_> {
 
     fn act(&mut self, env: &VecEnv, i: usize, frame: &Frame) -> usize {
         match self.policy {
-            Policy::Greedy => self.learner.expect("greedy evaluation needs a learner").greedy(frame),
+            Policy::Greedy => self.learner.expect("greedy evaluation needs a learner").greedy_in(i, frame),
             Policy::Random => rand::Rng::random_range(&mut self.policy_rng, 0..crate::learn::N_ACTIONS),
             Policy::StandStill => Action::STOP.index(),
             Policy::Intercept => crate::intercept::intercept(env.field(), env.world(i)).index(),
@@ -254,7 +286,10 @@ impl Episodes for Evaluation<'_> {
         if !step.outcome.is_terminal() {
             return Ok(Next::Continue);
         }
-        self.result.add(step.outcome);
+        if let Some(l) = self.learner {
+            l.greedy_done(i);
+        }
+        self.outcomes[self.running[i]] = step.outcome;
         Ok(if self.start_next(env, i)? { Next::Continue } else { Next::Retire })
     }
 }

@@ -193,7 +193,7 @@ fn a_run_resumed_from_any_checkpoint_ends_exactly_as_the_uninterrupted_one() {
         assert_eq!(keep.0.len(), 5, "a checkpoint after each of the evaluations at 40 … 200");
         for (k, (progress, learner)) in keep.0.iter().enumerate().take(4) {
             assert!(!progress.finished && progress.trials_done >= 40 * (k as u64 + 1));
-            let learner = restore_learner(learner, &scene.learning).unwrap();
+            let learner = restore_learner(learner, &scene).unwrap();
             let resumed =
                 train(&mut envs(7), &mut envs(7), &opts, learner, Some(progress), &mut Silent).unwrap();
             assert_eq!(resumed.curve, whole.curve, "attention {attention}, resumed at checkpoint {k}");
@@ -227,7 +227,7 @@ fn a_stopped_run_checkpoints_where_it_stopped() {
     assert!(matches!(e, Err(TrainError::Interrupted)));
     let (progress, learner) = stop.1.0.pop().expect("a checkpoint at the stop");
     assert!((57..62).contains(&progress.trials_done), "{}", progress.trials_done);
-    let learner = restore_learner(&learner, &scene.learning).unwrap();
+    let learner = restore_learner(&learner, &scene).unwrap();
     let resumed = train(&mut envs(5), &mut envs(5), &opts, learner, Some(&progress), &mut Silent).unwrap();
     assert_eq!(resumed.curve, whole.curve);
     assert_eq!(resumed.learner.save_state(), whole.learner.save_state());

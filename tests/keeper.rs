@@ -2,14 +2,17 @@
 //! reference table, its file format, and that it learns to block from
 //! camera cues alone.
 
-use omni_keeper::env::Observation;
-use omni_keeper::scene::Scene;
-use omni_keeper::state::{GoalPolar, ImageFeatures, Polar};
-use omni_keeper::tiles::cues::{
+use omni_keeper::env::{ObsMode, Observation, VecEnv};
+use omni_keeper::learn::tiles::cues::{
     ANGLE_RATE, BALL_BEARING, BALL_DISTANCE, BALL_GOAL_ANGLE, CueReader, DISTANCE_RATE, GOAL_DISTANCE, History,
 };
-use omni_keeper::tiles::file::{TileMeta, load, save};
-use omni_keeper::tiles::{TileConfig, TileKeeper};
+use omni_keeper::learn::tiles::{NAME, TileConfig, TileKeeper};
+use omni_keeper::learn::{Frame, Learner, new_learner, restore_learner};
+use omni_keeper::scene::Scene;
+use omni_keeper::state::{GoalPolar, ImageFeatures, Polar};
+use omni_keeper::train::{Policy, Silent, TrainOptions, evaluate, train};
+use rand::SeedableRng;
+use rand::rngs::StdRng;
 
 /// SPEC §3: ball centre (100 mm high) at ground distance R (mm) → image
 /// radius at f = 10 mm (px, 640×480), and the f (mm) that puts it at 120 px.
@@ -90,43 +93,105 @@ fn rates_come_from_the_oldest_kept_sighting() {
     assert!(x[ANGLE_RATE].is_none() && x[DISTANCE_RATE].is_none() && x[BALL_DISTANCE].is_some());
 }
 
-#[test]
-fn keeper_file_round_trips_and_refuses_damage() {
-    let scene = Scene::default().resized(160, 120).unwrap();
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("keeper.bin");
-    let mut keeper = TileKeeper::new(TileConfig::default(), &scene).unwrap();
-    // Some learning, so the weights are not all zero.
-    let mut rng = <rand::rngs::StdRng as rand::SeedableRng>::seed_from_u64(3);
-    let mut slot = keeper.slots(1).remove(0);
-    for k in 0..40 {
-        let o = obs(Some((28.0 - 0.1 * k as f64, 0.02 * k as f64)), Some((24.0, 3.0)), 10.0);
-        keeper.act_learning(&mut slot, &o, 0.5, &mut rng);
-        keeper.observe_learning(&mut slot, if k == 39 { 1.0 } else { 0.0 }, k == 39);
+fn frame(k: usize) -> Frame {
+    let o =
+        obs(Some((28.0 - 0.05 * (k % 50) as f64, 0.02 * (k % 37) as f64)), Some((24.0, 3.0 - 0.01 * k as f64)), 10.0);
+    Frame { state: 0, features: o.features, prev: None, focal_mm: o.focal_mm }
+}
+
+/// Drives `l` through `n` frames from frame `from` on two slots, a trial ending every 23 frames.
+fn drive(l: &mut dyn Learner, from: usize, n: usize, rng: &mut StdRng) {
+    for k in from..from + n {
+        for slot in 0..2 {
+            l.act(slot, &frame(k + slot), 0.3, rng);
+            let done = (k + 7 * slot) % 23 == 22;
+            l.observe(slot, if done { 1.0 - 2.0 * slot as f64 } else { 0.0 }, done);
+        }
     }
-    assert!(keeper.updates() > 5 && keeper.weights().iter().any(|&w| w != 0.0));
-    let meta = TileMeta { attention: true, trials: 1 };
-    save(&path, &keeper, &meta).unwrap();
-    let (back, m) = load(&path, &scene).unwrap();
-    assert_eq!(m, meta);
-    assert_eq!(back.config(), keeper.config());
-    assert_eq!(back.weights(), keeper.weights());
-    // One flipped weight byte: the checksum refuses it.
-    let mut bytes = std::fs::read(&path).unwrap();
-    let n = bytes.len();
-    bytes[n - 3] ^= 0x40;
-    std::fs::write(&path, &bytes).unwrap();
-    let e = load(&path, &scene).unwrap_err().to_string();
-    assert!(e.contains("checksum"), "{e}");
-    // Truncated: the size check names both counts.
-    std::fs::write(&path, &bytes[..n - 4]).unwrap();
-    let e = load(&path, &scene).unwrap_err().to_string();
+}
+
+#[test]
+fn a_restored_keeper_continues_exactly_and_damage_is_refused() {
+    let scene = Scene::default().resized(160, 120).unwrap();
+    let mut whole = new_learner(NAME, 1, &scene).unwrap();
+    whole.set_slots(2);
+    let mut rng = StdRng::seed_from_u64(3);
+    // Stop mid-trial (frame 100: both slots hold decisions and traces).
+    drive(&mut *whole, 0, 100, &mut rng);
+    let saved = whole.save_state();
+    assert!(whole.updates() > 20, "{} updates", whole.updates());
+    let mut resumed = restore_learner(&saved, &scene).unwrap();
+    assert_eq!(resumed.save_state(), saved, "restoring changes nothing");
+    let mut rng2 = rng.clone();
+    drive(&mut *whole, 100, 60, &mut rng);
+    drive(&mut *resumed, 100, 60, &mut rng2);
+    assert_eq!(resumed.save_state(), whole.save_state(), "the resumed keeper diverged");
+    // A cut body, a body of another coder's size, and a saved trial whose
+    // tiles do not fit the coder are refused by name.
+    let mut cut = saved.clone();
+    cut.body.truncate(cut.body.len() - 4);
+    let e = restore_learner(&cut, &scene).err().expect("cut body refused").to_string();
+    assert!(e.contains("weight bytes") && e.contains("tiles"), "{e}");
+    let mut other = saved.clone();
+    other.meta["config"]["tilings"] = 4.into();
+    let e = restore_learner(&other, &scene).err().expect("other coder refused").to_string();
     assert!(e.contains("weight bytes"), "{e}");
-    // Another version, or a Q-table: refused by the magic line.
-    let v2 = String::from_utf8_lossy(&bytes).replacen("tiles v1", "tiles v2", 1);
-    std::fs::write(&path, v2.as_bytes()).unwrap();
-    let e = load(&path, &scene).unwrap_err().to_string();
-    assert!(e.contains("not an omni-keeper tile keeper file of version 1"), "{e}");
+    let mut wild = saved.clone();
+    let slots = wild.meta["slots"].as_array_mut().unwrap();
+    let held = slots.iter_mut().find(|s| !s["held"].is_null()).expect("a held decision");
+    held["held"]["tiles"][0] = u32::MAX.into();
+    let e = restore_learner(&wild, &scene).err().expect("wild tile refused").to_string();
+    assert!(e.contains("does not fit"), "{e}");
+    let mut nan = saved.clone();
+    nan.body[..4].copy_from_slice(&f32::NAN.to_le_bytes());
+    assert!(restore_learner(&nan, &scene).err().expect("NaN refused").to_string().contains("weight 0 is NaN"));
+}
+
+#[test]
+fn evaluation_slots_run_the_trained_policy_apart_from_training() {
+    let scene = Scene::default().resized(160, 120).unwrap();
+    let mut l = new_learner(NAME, 1, &scene).unwrap();
+    l.set_slots(2);
+    drive(&mut *l, 0, 200, &mut StdRng::seed_from_u64(4));
+    let before = l.save_state();
+    // Evaluation holds each decision for hold_frames frames, per slot, and
+    // neither learns nor touches the training slots.
+    let hold = TileConfig::default().hold_frames as usize;
+    let actions: Vec<usize> = (0..3 * hold).map(|k| l.greedy_in(1, &frame(k))).collect();
+    for c in actions.chunks(hold) {
+        assert!(c.iter().all(|&a| a == c[0]), "{actions:?}");
+    }
+    l.greedy_done(1);
+    let again: Vec<usize> = (0..3 * hold).map(|k| l.greedy_in(1, &frame(k))).collect();
+    assert_eq!(actions, again, "a finished evaluation trial leaves no memory");
+    assert_eq!(l.save_state(), before);
+}
+
+/// Issue 16 in small: from camera cues alone (oracle features, which agree
+/// with image mode), a short training run blocks clearly more than standing
+/// still on the same starts. The full result (≥ 0.60 on 1000 starts in
+/// image mode) is README's; this pins that the learner learns at all.
+#[test]
+fn a_short_run_blocks_more_than_standing_still() {
+    let scene = Scene::default().resized(160, 120).unwrap();
+    let mut env = VecEnv::new(None, &scene, ObsMode::Oracle, true, 32).unwrap();
+    let mut eval_env = VecEnv::new(None, &scene, ObsMode::Oracle, true, 32).unwrap();
+    let opts = TrainOptions { trials: 3000, seed: 11, eval_every: 3000, eval_trials: 300 };
+    let learner = new_learner(NAME, 1, &scene).unwrap();
+    let trained = train(&mut env, &mut eval_env, &opts, learner, None, &mut Silent).unwrap();
+    let starts: Vec<u64> = (0..300).map(|k| 0x5eed_0016 + k).collect();
+    let learned = evaluate(&mut eval_env, Some(&*trained.learner), Policy::Greedy, &starts).unwrap();
+    let still = evaluate(&mut eval_env, None, Policy::StandStill, &starts).unwrap();
+    // 300 starts: a 95 % interval is about ±0.05 wide at these rates; the
+    // margin asks for the learned interval to sit above standing still's.
+    let (lo, _) = learned.success_ci95();
+    let (_, hi) = still.success_ci95();
+    assert!(
+        lo > hi,
+        "learned {:.3} (lower bound {lo:.3}) vs standing still {:.3} (upper {hi:.3})",
+        learned.success_rate(),
+        still.success_rate()
+    );
 }
 
 #[test]

@@ -128,7 +128,8 @@ fn oracle_replay_writes_frames_gif_and_csv_of_the_evaluated_trial() {
     let (qtable, table) = hand_made_table(dir.path(), &obs_scene, true);
     let out = dir.path().join("out");
     let mut args = ReplayArgs {
-        qtable,
+        qtable: Some(qtable),
+        run: None,
         seed: 11,
         out: out.clone(),
         scene: None,

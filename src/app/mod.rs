@@ -7,6 +7,7 @@ pub mod args;
 pub mod bench;
 pub mod calib;
 pub mod dataset;
+pub mod heatmap;
 pub mod perceive;
 pub mod render;
 pub mod replay;

@@ -24,13 +24,13 @@ use rand::SeedableRng;
 use rand::rngs::StdRng;
 
 use crate::app::args::named;
-use crate::app::run::{RUN_JSON, RunInfo};
+use crate::app::run::{RUN_JSON, RunError, RunInfo, read_checkpoint};
 use crate::app::{AppError, load_scene, parse_size};
 use crate::env::{ObsMode, VecEnv};
 use crate::episode::{EpisodeRunner, Episodes, Next};
 use crate::geometry::Pose;
 use crate::gpu::{AdapterSummary, GpuContext};
-use crate::learn::{Frame, N_ACTIONS, QMeta, QTable, load_q};
+use crate::learn::{Agent, Frame, Learner, N_ACTIONS, load_q, restore_learner};
 use crate::plot::{MIN_TOPDOWN_HEIGHT, TopDown, compose, fonts_available};
 use crate::render::{FrameSpec, Renderer};
 use crate::scene::Scene;
@@ -70,9 +70,13 @@ pub enum ReplayError {
 /// Options of `omnikeeper replay`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct ReplayArgs {
-    /// Q-table to run greedily (`qtable.bin` of a training run).
+    /// Q-table to run greedily (`qtable.bin` of a paper-learner run).
+    #[arg(long, required_unless_present = "run", conflicts_with = "run")]
+    pub qtable: Option<PathBuf>,
+    /// Run folder whose learner (any `--learner`) to run greedily, from its
+    /// `checkpoint.bin`; attention, observation mode and size default to the run's.
     #[arg(long)]
-    pub qtable: PathBuf,
+    pub run: Option<PathBuf>,
     /// Seed of the trial's start (`StdRng::seed_from_u64(seed)`, as in training).
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -102,38 +106,60 @@ pub struct ReplayArgs {
 }
 
 /// The validated settings of a replay (needs no GPU).
-#[derive(Debug, Clone)]
 pub struct ReplaySetup {
     /// Scene at the observation size, 1 sample per pixel (as training).
     pub obs_scene: Scene,
     /// Scene at the replay size, [`VIEW_SPP`] samples per axis.
     pub view_scene: Scene,
-    pub table: QTable,
-    pub meta: QMeta,
+    /// The policy, run greedily.
+    pub learner: Box<dyn Learner>,
     pub attention: bool,
     pub obs: ObsMode,
 }
 
 impl ReplayArgs {
-    /// Loads the scene and the Q-table and checks that they fit together.
+    /// Loads the scene and the policy (a Q-table or a run's learner) and
+    /// checks that they fit together.
     pub fn setup(&self) -> Result<ReplaySetup, AppError> {
-        let (table, meta) = load_q(&self.qtable)?;
-        let run = self
-            .qtable
+        let base = load_scene(self.scene.as_deref())?;
+        let scenes = |obs_size: (u32, u32)| -> Result<(Scene, Scene), AppError> {
+            let mut obs_scene = base.resized(obs_size.0, obs_size.1)?;
+            obs_scene.camera.supersampling = 1;
+            obs_scene.validate()?;
+            let mut view_scene = base.resized(self.size.0, self.size.1)?;
+            view_scene.camera.supersampling = VIEW_SPP;
+            view_scene.validate()?;
+            Ok((obs_scene, view_scene))
+        };
+        let Some(qtable) = &self.qtable else {
+            let dir =
+                self.run.as_ref().ok_or_else(|| AppError::BadArgument("replay needs --qtable or --run".into()))?;
+            let saved =
+                read_checkpoint(dir)?.ok_or_else(|| RunError::NoCheckpoint { dir: dir.display().to_string() })?;
+            let trained = saved.settings.attention;
+            let attention = self.attention.map_or(trained, Attention::is_on);
+            if attention != trained {
+                return Err(AppError::BadArgument(format!(
+                    "--attention {}: the run's learner was trained with attention {}",
+                    on_off(attention),
+                    on_off(trained)
+                )));
+            }
+            let obs = self.obs.unwrap_or(saved.settings.obs);
+            let (obs_scene, view_scene) = scenes(self.obs_size.unwrap_or(saved.settings.size))?;
+            let learner = restore_learner(&saved.learner, &obs_scene)?;
+            return Ok(ReplaySetup { obs_scene, view_scene, learner, attention, obs });
+        };
+        let (table, meta) = load_q(qtable)?;
+        let run = qtable
             .parent()
             .map(|d| d.join(RUN_JSON))
             .and_then(|p| std::fs::read_to_string(p).ok())
             .and_then(|t| serde_json::from_str::<RunInfo>(&t).ok());
         let attention = self.attention.map_or(meta.attention, Attention::is_on);
         let obs = self.obs.or(run.as_ref().map(|r| r.obs)).unwrap_or(ObsMode::Image);
-        let obs_size = self.obs_size.or(run.as_ref().map(|r| r.size)).unwrap_or(DEFAULT_OBS_SIZE);
-        let base = load_scene(self.scene.as_deref())?;
-        let mut obs_scene = base.resized(obs_size.0, obs_size.1)?;
-        obs_scene.camera.supersampling = 1;
-        obs_scene.validate()?;
-        let mut view_scene = base.resized(self.size.0, self.size.1)?;
-        view_scene.camera.supersampling = VIEW_SPP;
-        view_scene.validate()?;
+        let (obs_scene, view_scene) =
+            scenes(self.obs_size.or(run.as_ref().map(|r| r.size)).unwrap_or(DEFAULT_OBS_SIZE))?;
         let expected = obs_scene.state.num_states(attention);
         if table.n_states != expected || table.n_actions != N_ACTIONS {
             let other = obs_scene.state.num_states(!attention);
@@ -147,7 +173,7 @@ impl ReplayArgs {
                 String::new()
             };
             return Err(ReplayError::StateCount {
-                path: self.qtable.display().to_string(),
+                path: qtable.display().to_string(),
                 found: table.n_states,
                 actions: table.n_actions,
                 expected,
@@ -156,7 +182,8 @@ impl ReplayArgs {
             }
             .into());
         }
-        Ok(ReplaySetup { obs_scene, view_scene, table, meta, attention, obs })
+        let learner = Box::new(Agent::with_table(table, meta.config));
+        Ok(ReplaySetup { obs_scene, view_scene, learner, attention, obs })
     }
 }
 
@@ -227,7 +254,7 @@ pub fn replay(ctx: &GpuContext, args: &ReplayArgs) -> Result<ReplayOutcome, AppE
     env.reset(0, &mut StdRng::seed_from_u64(args.seed))?;
     let mut runner = EpisodeRunner::new(&env)?;
     let mut trial = Trial {
-        table: &setup.table,
+        learner: &*setup.learner,
         renderer: Renderer::new(ctx, &setup.view_scene)?,
         topdown: TopDown::new(&setup.view_scene, args.size.1.max(MIN_TOPDOWN_HEIGHT)),
         text: fonts_available(),
@@ -266,7 +293,7 @@ pub fn replay(ctx: &GpuContext, args: &ReplayArgs) -> Result<ReplayOutcome, AppE
 /// The hooks of [`replay`]: greedy actions, and after each step the row,
 /// the side-by-side frame and its file.
 struct Trial<'a> {
-    table: &'a QTable,
+    learner: &'a dyn Learner,
     renderer: Renderer,
     topdown: TopDown,
     text: bool,
@@ -289,7 +316,7 @@ impl Episodes for Trial<'_> {
     fn act(&mut self, env: &VecEnv, i: usize, frame: &Frame) -> usize {
         let world = env.world(i);
         let state = frame.state;
-        let action = self.table.greedy(state);
+        let action = self.learner.greedy_in(i, frame);
         self.pending = Some(ReplayRow {
             frame: self.rows.len() as u32,
             t_s: world.time_s(self.dt),

@@ -92,11 +92,11 @@ impl fmt::Display for Report {
                     s.threshold
                 )?;
                 writeln!(f, "|---|---|---|---|---|---|---|")?;
-                for l in [&s.without, &s.with] {
+                for l in &s.learners {
                     writeln!(
                         f,
-                        "| attention {} | {:.3} | {:+.3} ({:+.3} to {:+.3}) | {:.3} | {} | {} | {:.0} |",
-                        if l.attention { "on" } else { "off" },
+                        "| {} | {:.3} | {:+.3} ({:+.3} to {:+.3}) | {:.3} | {} | {} | {:.0} |",
+                        l.label(),
                         l.final_mean,
                         l.gain.0,
                         l.gain.1,
@@ -108,7 +108,13 @@ impl fmt::Display for Report {
                     )?;
                 }
                 let d = s.auc_difference;
-                writeln!(f, "paired AUC difference, on − off: {:+.3} (95% CI {:+.3} to {:+.3})", d.0, d.1, d.2)?;
+                if d.0.is_finite() {
+                    writeln!(
+                        f,
+                        "paired AUC difference, paper on − off: {:+.3} (95% CI {:+.3} to {:+.3})",
+                        d.0, d.1, d.2
+                    )?;
+                }
                 write!(f, "wrote {}", out.display())
             }
             Report::Eval(r) => {

@@ -18,8 +18,8 @@ use crate::learn::{Agent, LEARNERS, Learner, load_q, new_learner, restore_learne
 use crate::scene::Scene;
 pub use crate::servo::Attention;
 use crate::train::{
-    Checkpoint, CurvePoint, EvalResult, Policy, TrainError, curve_auc, TrainMonitor, TrainOptions, Trained, eval_starts, evaluate,
-    train,
+    Checkpoint, CurvePoint, EvalResult, Policy, TrainError, TrainMonitor, TrainOptions, Trained, curve_auc,
+    eval_starts, evaluate_each, train,
 };
 
 /// Camera and environment options shared by `train`, `eval` and `compare`.
@@ -219,8 +219,8 @@ pub fn train_command(
         .map_err(|e| AppError::BadArgument(format!("cannot create {}: {e}", args.out.display())))?;
     let n_states = scene.state.num_states(attention);
     let learner = match &saved {
-        Some(s) => restore_learner(&s.learner, &scene.learning)?,
-        None => new_learner(&args.learner, n_states, &scene.learning)?,
+        Some(s) => restore_learner(&s.learner, &scene)?,
+        None => new_learner(&args.learner, n_states, &scene)?,
     };
     let wall_before = saved.as_ref().map_or(0.0, |s| s.wall_s);
     let info = run_info(&settings, saved.as_ref().map(|s| &s.progress), wall_before);
@@ -233,8 +233,7 @@ pub fn train_command(
     );
     bar.set_prefix(format!("{label:<13}"));
     bar.set_position(info.trials_done);
-    let mut monitor =
-        Checkpointer { dir: &args.out, settings, wall_before, started: Instant::now(), info, stop, bar };
+    let mut monitor = Checkpointer { dir: &args.out, settings, wall_before, started: Instant::now(), info, stop, bar };
     let result = match saved.as_ref().map(|s| &s.progress) {
         // A finished run only has its views redone (they may be a checkpoint behind).
         Some(p) if p.finished => {
@@ -288,6 +287,13 @@ pub struct EvalArgs {
     /// Number of evaluation trials (the fixed evaluation starts).
     #[arg(long, default_value_t = 500)]
     pub trials: usize,
+    /// Also draw the success rate over the start positions (ball start angle
+    /// × robot distance from the ball's path) into this PNG.
+    #[arg(long)]
+    pub heatmap: Option<PathBuf>,
+    /// Replace an existing --heatmap file.
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// Evaluates a policy on the fixed evaluation starts.
@@ -306,7 +312,7 @@ pub fn eval_command(ctx: Option<&GpuContext>, args: &EvalArgs) -> Result<EvalRes
         (None, Some(dir)) => {
             let saved =
                 read_checkpoint(dir)?.ok_or_else(|| RunError::NoCheckpoint { dir: dir.display().to_string() })?;
-            Some((restore_learner(&saved.learner, &scene.learning)?, saved.settings.attention))
+            Some((restore_learner(&saved.learner, &scene)?, saved.settings.attention))
         }
         (None, None) if args.policy == Policy::Greedy => {
             return Err(AppError::BadArgument("--policy greedy needs --qtable FILE or --run DIR".into()));
@@ -322,8 +328,20 @@ pub fn eval_command(ctx: Option<&GpuContext>, args: &EvalArgs) -> Result<EvalRes
             if t { "on" } else { "off" }
         )));
     }
+    if let Some(p) = &args.heatmap {
+        crate::io::check_outputs(&[], &[("--heatmap", p)], args.force)?;
+    }
     let mut env = args.env.vec_env(ctx, &scene, attention, args.env.envs.min(args.trials.max(1)))?;
-    Ok(evaluate(&mut env, loaded.as_ref().map(|l| &*l.0), args.policy, &eval_starts(args.trials))?)
+    let starts = eval_starts(args.trials);
+    let outcomes = evaluate_each(&mut env, loaded.as_ref().map(|l| &*l.0), args.policy, &starts)?;
+    if let Some(p) = &args.heatmap {
+        let who = match &loaded {
+            Some((l, a)) => format!("{}, attention {}", l.name(), if *a { "on" } else { "off" }),
+            None => args.policy.to_string(),
+        };
+        crate::app::heatmap::write_heatmap(p, &who, env.field(), &starts, &outcomes)?;
+    }
+    Ok(EvalResult::of(&outcomes))
 }
 
 /// Options of `omnikeeper compare`.
@@ -336,6 +354,11 @@ pub struct CompareArgs {
     /// Number of seeds (0..K) per learner.
     #[arg(long, default_value_t = 5)]
     pub seeds: u64,
+    /// Learners to compare, comma-separated: `paper` runs without and with
+    /// attention control (the paper's Fig. 9), every other learner with it.
+    #[arg(long, value_delimiter = ',', default_value = crate::learn::paper::NAME,
+        value_parser = clap::builder::PossibleValuesParser::new(LEARNERS))]
+    pub learners: Vec<String>,
     /// Output folder: one run folder per learner and seed, compare.csv,
     /// compare.png, summary.json. Runs already there are resumed or, when
     /// finished, kept (same settings only).
@@ -349,6 +372,8 @@ pub struct CompareArgs {
 /// Mean curve of one learner over the seeds.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct LearnerSummary {
+    /// The learner's name (`--learner`).
+    pub learner: String,
     pub attention: bool,
     /// (trial, mean, min, max) of the greedy success rate over the seeds.
     pub curve: Vec<(u64, f64, f64, f64)>,
@@ -371,19 +396,40 @@ pub struct CompareSummary {
     pub trials: u64,
     pub obs: ObsMode,
     pub size: (u32, u32),
-    /// Success rate halfway between the untrained start (mean over both
-    /// learners at trial 0) and the higher of the two final means: half the
-    /// better learner's gain. A learner that never gets there has `None`.
+    /// Success rate halfway between the untrained start (mean over the
+    /// learners at trial 0) and the highest final mean: half the best
+    /// learner's gain. A learner that never gets there has `None`.
     pub threshold: f64,
-    pub without: LearnerSummary,
-    pub with: LearnerSummary,
-    /// Paired effect of attention: per seed, the AUC with attention minus
-    /// without; mean and 95 % t-interval over the seeds.
+    /// One per learner and attention setting, in `--learners` order (`paper`
+    /// without attention, then with it).
+    pub learners: Vec<LearnerSummary>,
+    /// Paired effect of attention on the paper learner: per seed, the AUC
+    /// with attention minus without; mean and 95 % t-interval over the seeds
+    /// (NaN without `paper` in `--learners`).
     pub auc_difference: (f64, f64, f64),
     pub adapter: Option<String>,
 }
 
-fn summarise(attention: bool, runs: &[TrainOutcome]) -> LearnerSummary {
+impl LearnerSummary {
+    /// `paper, attention on` and the like.
+    pub fn label(&self) -> String {
+        format!("{}, attention {}", self.learner, if self.attention { "on" } else { "off" })
+    }
+
+    /// The CSV's learner column: `attention-on` / `attention-off` for the
+    /// paper learner (as before other learners existed), `tiles-attention-on`
+    /// and the like for the others.
+    fn label_key(&self) -> String {
+        let on_off = if self.attention { "on" } else { "off" };
+        if self.learner == crate::learn::paper::NAME {
+            format!("attention-{on_off}")
+        } else {
+            format!("{}-attention-{on_off}", self.learner)
+        }
+    }
+}
+
+fn summarise(learner: &str, attention: bool, runs: &[TrainOutcome]) -> LearnerSummary {
     let n = runs.iter().map(|r| r.curve.len()).min().unwrap_or(0);
     let curve: Vec<(u64, f64, f64, f64)> = (0..n)
         .map(|k| {
@@ -399,6 +445,7 @@ fn summarise(attention: bool, runs: &[TrainOutcome]) -> LearnerSummary {
         .map(|r| r.curve.last().map_or(f64::NAN, |p| p.success) - r.curve.first().map_or(f64::NAN, |p| p.success))
         .collect();
     LearnerSummary {
+        learner: learner.to_string(),
         attention,
         final_mean: curve.last().map_or(0.0, |c| c.1),
         gain: crate::train::mean_ci95(&gains),
@@ -424,15 +471,32 @@ pub fn compare_command(
     args.schedule.options(0)?; // checked before anything is written
     std::fs::create_dir_all(&args.out)
         .map_err(|e| AppError::BadArgument(format!("cannot create {}: {e}", args.out.display())))?;
-    let mut runs: [Vec<TrainOutcome>; 2] = [Vec::new(), Vec::new()];
+    // (learner, attention) pairs in plotting order.
+    let mut pairs: Vec<(&str, Attention)> = Vec::new();
+    for name in &args.learners {
+        let modes: &[Attention] =
+            if name == crate::learn::paper::NAME { &[Attention::Off, Attention::On] } else { &[Attention::On] };
+        for &a in modes {
+            if !pairs.contains(&(name.as_str(), a)) {
+                pairs.push((name.as_str(), a));
+            }
+        }
+    }
+    let mut runs: Vec<Vec<TrainOutcome>> = pairs.iter().map(|_| Vec::new()).collect();
     for seed in 0..args.seeds {
-        for (k, attention) in [Attention::Off, Attention::On].into_iter().enumerate() {
-            let dir = args.out.join(format!("seed{seed}-attention-{}", if attention.is_on() { "on" } else { "off" }));
+        for (k, &(learner, attention)) in pairs.iter().enumerate() {
+            let on_off = if attention.is_on() { "on" } else { "off" };
+            // The paper learner keeps the folder names of earlier runs.
+            let dir = if learner == crate::learn::paper::NAME {
+                args.out.join(format!("seed{seed}-attention-{on_off}"))
+            } else {
+                args.out.join(format!("seed{seed}-{learner}-attention-{on_off}"))
+            };
             // A finished run is kept, an interrupted one resumed (same settings only).
             let targs = TrainArgs {
                 env: args.env.clone(),
                 attention,
-                learner: crate::learn::paper::NAME.into(),
+                learner: learner.into(),
                 schedule: args.schedule,
                 seed,
                 resume: !args.force && dir.join(crate::app::run::CHECKPOINT_FILE).exists(),
@@ -443,24 +507,33 @@ pub fn compare_command(
             runs[k].push(outcome);
         }
     }
-    let mut without = summarise(false, &runs[0]);
-    let mut with = summarise(true, &runs[1]);
-    let start = (without.curve.first().map_or(0.0, |c| c.1) + with.curve.first().map_or(0.0, |c| c.1)) / 2.0;
-    let threshold = start + 0.5 * (without.final_mean.max(with.final_mean) - start);
-    for s in [&mut without, &mut with] {
+    let mut learners: Vec<LearnerSummary> =
+        pairs.iter().zip(&runs).map(|(&(l, a), r)| summarise(l, a.is_on(), r)).collect();
+    let n = learners.len() as f64;
+    let start = learners.iter().map(|l| l.curve.first().map_or(0.0, |c| c.1)).sum::<f64>() / n;
+    let best = learners.iter().map(|l| l.final_mean).fold(f64::NEG_INFINITY, f64::max);
+    let threshold = start + 0.5 * (best - start);
+    for s in &mut learners {
         // The untrained start itself does not count as reaching it.
         s.trials_to_threshold = s.curve.iter().skip(1).find(|c| c.1 >= threshold).map(|c| c.0);
     }
     let mut csv = String::from("trial,learner,seed,success_rate\n");
-    for (k, name) in [(0, "attention-off"), (1, "attention-on")] {
-        for (seed, r) in runs[k].iter().enumerate() {
+    for (l, r) in learners.iter().zip(&runs) {
+        let name = l.label_key();
+        for (seed, r) in r.iter().enumerate() {
             for p in &r.curve {
                 csv += &format!("{},{name},{seed},{:.4}\n", p.trial, p.success);
             }
         }
     }
     crate::io::write_atomic(&args.out.join("compare.csv"), csv.as_bytes())?;
-    let paired: Vec<f64> = runs[1].iter().zip(&runs[0]).map(|(on, off)| curve_auc(&on.curve) - curve_auc(&off.curve)).collect();
+    let paper = |a| pairs.iter().position(|&p| p == (crate::learn::paper::NAME, a));
+    let paired: Vec<f64> = match (paper(Attention::On), paper(Attention::Off)) {
+        (Some(on), Some(off)) => {
+            runs[on].iter().zip(&runs[off]).map(|(on, off)| curve_auc(&on.curve) - curve_auc(&off.curve)).collect()
+        }
+        _ => Vec::new(),
+    };
     let summary = CompareSummary {
         auc_difference: crate::train::mean_ci95(&paired),
         seeds: args.seeds,
@@ -468,19 +541,15 @@ pub fn compare_command(
         obs: args.env.obs,
         size: args.env.size,
         threshold,
-        without,
-        with,
+        learners,
         adapter: ctx.map(|c| c.summary().name),
     };
     crate::io::save_json(&args.out.join("summary.json"), &summary)?;
-    let series: Vec<crate::plot::Series> = [&summary.without, &summary.with]
+    let series: Vec<crate::plot::Series> = summary
+        .learners
         .iter()
         .map(|l| {
-            let label = format!(
-                "attention {} (mean of {} seeds, band min–max)",
-                if l.attention { "on" } else { "off" },
-                args.seeds
-            );
+            let label = format!("{} (mean of {} seeds, band min–max)", l.label(), args.seeds);
             crate::plot::Series::new(label, l.curve.iter().map(|c| (c.0 as f64, c.1)).collect())
                 .with_band(l.curve.iter().map(|c| (c.0 as f64, c.2, c.3)).collect())
         })

@@ -2,16 +2,19 @@
 //! ([`Frame`]: the camera's features and the paper's quantized state, never
 //! the world), the [`Learner`] trait the training loop drives, and the
 //! learners by name. [`paper`] is the paper's tabular Q-learner, on the
-//! [`qtable`] it learns and saves.
+//! [`qtable`] it learns and saves; [`tiles`] learns SARSA(λ) on finer,
+//! tile-coded camera cues (issue 16).
 //!
 //! Randomness only enters through the rng passed to each call, so a learner
 //! is deterministic for a seed.
 
 pub mod paper;
 pub mod qtable;
+pub mod tiles;
 
 use rand::RngCore;
 
+use crate::scene::Scene;
 pub use crate::scene::{DecisionMode, LearnConfig};
 use crate::state::ImageFeatures;
 pub use paper::Agent;
@@ -107,6 +110,15 @@ pub trait Learner: Send {
     fn observe(&mut self, slot: usize, reward: f64, done: bool);
     /// The greedy action for `frame` (evaluation): deterministic, no learning.
     fn greedy(&self, frame: &Frame) -> usize;
+    /// The greedy action for evaluation slot `slot`'s `frame`: as
+    /// [`Learner::greedy`] for a learner that decides from this frame and the
+    /// previous one alone; one that looks further back or holds decisions
+    /// keeps that memory per evaluation slot, apart from the training slots.
+    fn greedy_in(&self, _slot: usize, frame: &Frame) -> usize {
+        self.greedy(frame)
+    }
+    /// Evaluation slot `slot`'s trial ended: forget its memory.
+    fn greedy_done(&self, _slot: usize) {}
     /// Forgets every slot's trial in flight without learning from it.
     fn abandon_trials(&mut self);
     /// Number of updates made so far.
@@ -129,21 +141,25 @@ pub struct LearnerState {
 }
 
 /// The learners by name, in the order `--learner`'s help lists them.
-pub const LEARNERS: [&str; 1] = [paper::NAME];
+pub const LEARNERS: [&str; 2] = [paper::NAME, tiles::NAME];
 
 /// A fresh learner `name` for a state space of `n_states` (the SPEC §8
-/// quantizer's) with the scene's learning settings.
-pub fn new_learner(name: &str, n_states: usize, config: &LearnConfig) -> Result<Box<dyn Learner>, LearnError> {
+/// quantizer's) with the scene's learning settings (and, for `tiles`, its
+/// camera and the default [`tiles::TileConfig`]).
+pub fn new_learner(name: &str, n_states: usize, scene: &Scene) -> Result<Box<dyn Learner>, LearnError> {
     match name {
-        paper::NAME => Ok(Box::new(Agent::new(n_states, config.clone())?)),
+        paper::NAME => Ok(Box::new(Agent::new(n_states, scene.learning.clone())?)),
+        tiles::NAME => Ok(Box::new(tiles::TileKeeper::new(tiles::TileConfig::default(), scene)?)),
         other => Err(LearnError::UnknownLearner { name: other.to_string() }),
     }
 }
 
-/// A learner continuing from `state` (written by [`Learner::save_state`]).
-pub fn restore_learner(state: &LearnerState, config: &LearnConfig) -> Result<Box<dyn Learner>, LearnError> {
+/// A learner continuing from `state` (written by [`Learner::save_state`])
+/// on `scene`.
+pub fn restore_learner(state: &LearnerState, scene: &Scene) -> Result<Box<dyn Learner>, LearnError> {
     match state.name.as_str() {
-        paper::NAME => Ok(Box::new(Agent::restore(state, config.clone())?)),
+        paper::NAME => Ok(Box::new(Agent::restore(state, scene.learning.clone())?)),
+        tiles::NAME => Ok(Box::new(tiles::TileKeeper::restore(state, scene)?)),
         other => Err(LearnError::UnknownLearner { name: other.to_string() }),
     }
 }

@@ -15,6 +15,8 @@
 
 use std::collections::VecDeque;
 
+use serde::{Deserialize, Serialize};
+
 use crate::geometry::{Mirror, wrap_pi};
 use crate::scene::Scene;
 use crate::state::ImageFeatures;
@@ -46,7 +48,7 @@ pub const INPUT_NAMES: [&str; N_INPUTS] =
 pub type Inputs = [Option<f64>; N_INPUTS];
 
 /// Polar position on the floor, robot frame.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Sighting {
     /// Bearing (rad), CCW from the robot's heading, in (−π, π].
     pub bearing_rad: f64,
@@ -55,7 +57,7 @@ pub struct Sighting {
 }
 
 /// One frame, as positions.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Cue {
     pub ball: Option<Sighting>,
     pub goal: Option<Sighting>,
@@ -116,8 +118,7 @@ impl CueReader {
                 bearing_rad: b.theta_rad,
                 distance_mm: self.ground_distance(b.r_px, f, self.ball_z_mm),
             }),
-            goal: obs
-                .features
+            goal: features
                 .goal
                 .map(|g| Sighting { bearing_rad: g.theta_rad, distance_mm: self.ground_distance(g.r_px, f, 0.0) }),
         }
@@ -125,7 +126,7 @@ impl CueReader {
 }
 
 /// The last few frames' cues of one trial, newest first.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct History {
     cues: VecDeque<Cue>,
 }

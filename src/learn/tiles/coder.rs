@@ -16,8 +16,8 @@ use std::f64::consts::PI;
 
 use serde::{Deserialize, Serialize};
 
-use crate::tiles::TileError;
-use crate::tiles::cues::{INPUT_NAMES, Inputs, N_INPUTS};
+use crate::learn::tiles::TileError;
+use crate::learn::tiles::cues::{INPUT_NAMES, Inputs, N_INPUTS};
 
 /// The range of one input.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -33,7 +33,7 @@ pub struct Range {
 /// One group: which inputs, with how many intervals each.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Group {
-    /// Input indices ([`crate::tiles::cues`] constants).
+    /// Input indices ([`crate::learn::tiles::cues`] constants).
     pub inputs: Vec<usize>,
     /// Intervals per input, same order.
     pub intervals: Vec<u32>,

@@ -16,20 +16,26 @@
 //! `δ = R + γ Q(x', a') − Q(x, a)` (`δ = R − Q(x, a)` at the end of a trial) moves
 //! every traced tile by `α/n · δ · e`, `n` the active tiles per input, `e` the
 //! trace, which decays by `γλ` per decision and is reset to 1 where a tile
-//! is active again. Nothing of the simulator's world state is read: only
-//! [`Observation`]s.
+//! is active again. Exploration is ε-greedy on the scene's `[learning]`
+//! schedule, as for the paper's learner. Nothing of the simulator's world
+//! state is read: only each [`Frame`]'s features and focal length.
+//!
+//! Evaluation runs the same policy as training: each evaluation slot
+//! ([`Learner::greedy_in`]) keeps its own recent frames and held decision.
+//! The whole state (weights, every slot's trial in flight) is saved in the
+//! run's checkpoint ([`Learner::save_state`]); a restored keeper continues
+//! exactly.
 
 pub mod coder;
 pub mod cues;
-pub mod file;
 
 use std::collections::VecDeque;
+use std::sync::Mutex;
 
-use rand::Rng;
+use rand::{Rng, RngCore};
 use serde::{Deserialize, Serialize};
 
-use crate::env::Observation;
-use crate::learn::{LearnConfig, N_ACTIONS};
+use super::{Frame, LearnError, Learner, LearnerState, N_ACTIONS};
 use crate::scene::Scene;
 use coder::{Group, MAX_ACTIVE, Range, TileCoder};
 use cues::{
@@ -37,16 +43,22 @@ use cues::{
     N_INPUTS,
 };
 
-/// What can go wrong with the tile keeper.
+/// The tile keeper's name (`--learner tiles`).
+pub const NAME: &str = "tiles";
+
+/// What can go wrong with the tile keeper's settings.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum TileError {
     /// A setting is out of range or the groups do not fit the inputs.
     #[error("tile keeper settings: {0}")]
     Config(String),
-    /// A keeper file could not be read or written, or does not fit.
-    #[error(transparent)]
-    File(#[from] file::FileError),
+}
+
+impl From<TileError> for LearnError {
+    fn from(e: TileError) -> Self {
+        LearnError::BadState { name: NAME.into(), message: e.to_string() }
+    }
 }
 
 /// Settings of the tile keeper; [`TileConfig::default`] is the one README
@@ -73,12 +85,6 @@ pub struct TileConfig {
     pub rate_frames: u32,
     /// Traces below this are dropped.
     pub trace_cutoff: f64,
-    /// ε at the first trial.
-    pub epsilon_start: f64,
-    /// ε after the decay.
-    pub epsilon_end: f64,
-    /// Fraction of the trials over which ε falls linearly.
-    pub epsilon_decay_fraction: f64,
 }
 
 impl Default for TileConfig {
@@ -100,15 +106,12 @@ impl Default for TileConfig {
                 g(&[BALL_BEARING, BALL_GOAL_ANGLE, GOAL_DISTANCE], &[12, 12, 5]),
                 g(&[BALL_BEARING, ANGLE_RATE, DISTANCE_RATE], &[12, 6, 4]),
             ],
-            alpha: 0.2,
-            gamma: 0.98,
+            alpha: 0.1,
+            gamma: 0.99,
             lambda: 0.8,
-            hold_frames: 3,
+            hold_frames: 4,
             rate_frames: 4,
             trace_cutoff: 0.02,
-            epsilon_start: 0.3,
-            epsilon_end: 0.02,
-            epsilon_decay_fraction: 0.6,
         }
     }
 }
@@ -134,45 +137,15 @@ impl TileConfig {
         if !(2..=60).contains(&self.rate_frames) {
             return bad("rate_frames", self.rate_frames as f64, "must be in 2..=60");
         }
-        // ε settings: the paper learner's rules.
-        self.epsilon_schedule().validate().map_err(|e| TileError::Config(e.to_string()))?;
         TileCoder::new(self.ranges, &self.groups, self.tilings)
-    }
-
-    /// The ε schedule as the paper learner's [`LearnConfig`] (its other
-    /// fields at their defaults), so both decay alike.
-    fn epsilon_schedule(&self) -> LearnConfig {
-        LearnConfig {
-            epsilon_start: self.epsilon_start,
-            epsilon_end: self.epsilon_end,
-            epsilon_decay_fraction: self.epsilon_decay_fraction,
-            ..LearnConfig::default()
-        }
-    }
-
-    /// ε for trial `trial` of `total` (as [`LearnConfig::epsilon`]).
-    pub fn epsilon(&self, trial: u64, total: u64) -> f64 {
-        self.epsilon_schedule().epsilon(trial, total)
-    }
-}
-
-/// The active tiles of one decision.
-#[derive(Debug, Clone, Copy)]
-struct Tiles {
-    ids: [u32; MAX_ACTIVE],
-    n: usize,
-}
-
-impl Tiles {
-    fn as_slice(&self) -> &[u32] {
-        &self.ids[..self.n]
     }
 }
 
 /// A decision being held.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 struct Held {
-    tiles: Tiles,
+    /// Active tiles of its input (empty in evaluation, which does not learn).
+    tiles: Vec<u32>,
     action: usize,
     /// Reward summed while held.
     reward: f64,
@@ -181,9 +154,9 @@ struct Held {
 }
 
 /// A past decision in the eligibility trace.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 struct Traced {
-    tiles: Tiles,
+    tiles: Vec<u32>,
     action: usize,
     trace: f64,
     /// Bit `k`: tile `k` still carries this trace (a later decision with
@@ -193,8 +166,8 @@ struct Traced {
 
 /// One environment's side of the keeper: its recent cues, its held
 /// decision and its trace.
-#[derive(Debug, Clone, Default)]
-pub struct Slot {
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+struct Slot {
     history: History,
     held: Option<Held>,
     trace: VecDeque<Traced>,
@@ -202,22 +175,38 @@ pub struct Slot {
 
 impl Slot {
     /// Forgets the trial (history, held decision, trace).
-    pub fn clear(&mut self) {
+    fn clear(&mut self) {
         self.history.clear();
         self.held = None;
         self.trace.clear();
     }
 }
 
-/// The keeper: settings, tile coder, cue reader and the weights
-/// `w[tile · 9 + action]`.
-#[derive(Debug, Clone)]
+/// The keeper: settings, tile coder, cue reader, the weights
+/// `w[tile · 9 + action]` and a slot per environment, for training and
+/// for evaluation.
+#[derive(Debug)]
 pub struct TileKeeper {
     config: TileConfig,
     coder: TileCoder,
     cues: CueReader,
     weights: Vec<f32>,
     updates: u64,
+    slots: Vec<Slot>,
+    /// Evaluation slots, grown on demand; behind a lock because evaluation
+    /// only borrows the learner ([`Learner::greedy_in`] takes `&self`).
+    eval_slots: Mutex<Vec<Slot>>,
+}
+
+/// The small part of a saved keeper ([`LearnerState::meta`]); the body is
+/// the weights as little-endian f32.
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Saved {
+    config: TileConfig,
+    n_weights: usize,
+    updates: u64,
+    slots: Vec<Slot>,
 }
 
 impl TileKeeper {
@@ -225,21 +214,47 @@ impl TileKeeper {
     pub fn new(config: TileConfig, scene: &Scene) -> Result<Self, TileError> {
         let coder = config.validate()?;
         let weights = vec![0.0; coder.tiles() * N_ACTIONS];
-        Ok(Self { config, coder, cues: CueReader::new(scene), weights, updates: 0 })
+        let cues = CueReader::new(scene);
+        Ok(Self {
+            config,
+            coder,
+            cues,
+            weights,
+            updates: 0,
+            slots: vec![Slot::default()],
+            eval_slots: Mutex::default(),
+        })
     }
 
-    /// A keeper from saved weights (checked against the coder's size).
-    pub fn with_weights(config: TileConfig, scene: &Scene, weights: Vec<f32>) -> Result<Self, TileError> {
-        let mut k = Self::new(config, scene)?;
-        if weights.len() != k.weights.len() {
-            return Err(TileError::Config(format!(
-                "{} weights for a coder of {} tiles × {N_ACTIONS} actions = {}",
-                weights.len(),
+    /// The keeper saved by [`Learner::save_state`], reading cues with
+    /// `scene`'s camera.
+    pub fn restore(state: &LearnerState, scene: &Scene) -> Result<Self, LearnError> {
+        let bad = |message: String| LearnError::BadState { name: NAME.into(), message };
+        let saved: Saved = serde_json::from_value(state.meta.clone()).map_err(|e| bad(e.to_string()))?;
+        let mut k = Self::new(saved.config, scene)?;
+        if saved.n_weights != k.weights.len() || state.body.len() != 4 * k.weights.len() {
+            return Err(bad(format!(
+                "{} weight bytes (header: {} weights) for a coder of {} tiles × {N_ACTIONS} actions = {} weights",
+                state.body.len(),
+                saved.n_weights,
                 k.coder.tiles(),
                 k.weights.len()
             )));
         }
-        k.weights = weights;
+        k.weights = state.body.chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().expect("4 bytes"))).collect();
+        if let Some(i) = k.weights.iter().position(|w| !w.is_finite()) {
+            return Err(bad(format!("weight {i} is {}", k.weights[i])));
+        }
+        let n = k.coder.active_count();
+        let tiles_ok = |t: &[u32]| t.len() == n && t.iter().all(|&i| (i as usize) < k.coder.tiles());
+        let slot_ok = |s: &Slot| {
+            s.held.as_ref().is_none_or(|h| tiles_ok(&h.tiles) && h.action < N_ACTIONS)
+                && s.trace.iter().all(|t| tiles_ok(&t.tiles) && t.action < N_ACTIONS)
+        };
+        if !saved.slots.iter().all(slot_ok) {
+            return Err(bad("a saved trial in flight does not fit the coder".into()));
+        }
+        (k.updates, k.slots) = (saved.updates, saved.slots);
         Ok(k)
     }
 
@@ -252,28 +267,17 @@ impl TileKeeper {
         &self.weights
     }
 
-    /// TD updates made so far.
-    pub fn updates(&self) -> u64 {
-        self.updates
-    }
-
-    /// A fresh slot per environment.
-    pub fn slots(&self, n: usize) -> Vec<Slot> {
-        vec![Slot::default(); n]
-    }
-
-    fn tiles(&self, slot: &Slot) -> Tiles {
+    /// The active tiles of the slot's newest frame.
+    fn tiles(&self, slot: &Slot) -> Vec<u32> {
         let mut v = Vec::with_capacity(MAX_ACTIVE);
         self.coder.active(&slot.history.inputs(self.cues.dt_s()), &mut v);
-        let mut ids = [0; MAX_ACTIVE];
-        ids[..v.len()].copy_from_slice(&v);
-        Tiles { ids, n: v.len() }
+        v
     }
 
     /// `Q(x, a)` for every action.
-    fn values(&self, tiles: &Tiles) -> [f64; N_ACTIONS] {
+    fn values(&self, tiles: &[u32]) -> [f64; N_ACTIONS] {
         let mut q = [0.0f32; N_ACTIONS];
-        for &t in tiles.as_slice() {
+        for &t in tiles {
             let w = &self.weights[t as usize * N_ACTIONS..][..N_ACTIONS];
             for (q, w) in q.iter_mut().zip(w) {
                 *q += w;
@@ -282,17 +286,21 @@ impl TileKeeper {
         q.map(f64::from)
     }
 
-    /// This frame's action for the environment of `slot` having observed
-    /// `obs`: the held one, or a new ε-greedy decision (ties broken at random
-    /// through `rng`), learning from the decision it ends.
-    pub fn act_learning<R: Rng + ?Sized>(
-        &mut self,
-        slot: &mut Slot,
-        obs: &Observation,
-        epsilon: f64,
-        rng: &mut R,
-    ) -> usize {
-        if let Some(a) = self.hold(slot, obs) {
+    /// Records the frame's cue; the held action if it is still to be held.
+    fn hold(&self, slot: &mut Slot, frame: &Frame) -> Option<usize> {
+        let keep = self.config.rate_frames as usize + 1;
+        slot.history.push(self.cues.read(&frame.features, frame.focal_mm), keep);
+        let h = slot.held.as_mut()?;
+        (h.frames < self.config.hold_frames).then(|| {
+            h.frames += 1;
+            h.action
+        })
+    }
+
+    /// The slot's action: the held one, or a new ε-greedy decision (ties
+    /// broken at random), learning from the decision it ends.
+    fn act_in<R: Rng + ?Sized>(&mut self, slot: &mut Slot, frame: &Frame, epsilon: f64, rng: &mut R) -> usize {
+        if let Some(a) = self.hold(slot, frame) {
             return a;
         }
         let tiles = self.tiles(slot);
@@ -311,57 +319,31 @@ impl TileKeeper {
         action
     }
 
-    /// This frame's greedy action (ties to the lowest index), without
-    /// learning: for evaluation and replays.
-    pub fn act_greedy(&self, slot: &mut Slot, obs: &Observation) -> usize {
-        if let Some(a) = self.hold(slot, obs) {
+    /// The slot's greedy action (ties to the lowest index), without learning.
+    fn greedy_slot(&self, slot: &mut Slot, frame: &Frame) -> usize {
+        if let Some(a) = self.hold(slot, frame) {
             return a;
         }
         let q = self.values(&self.tiles(slot));
         let m = q.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         let action = q.iter().position(|&v| v == m).unwrap_or(0);
-        slot.held = Some(Held { tiles: Tiles { ids: [0; MAX_ACTIVE], n: 0 }, action, reward: 0.0, frames: 1 });
+        slot.held = Some(Held { tiles: Vec::new(), action, reward: 0.0, frames: 1 });
         action
-    }
-
-    /// Records the frame's cue; the held action if it is still to be held.
-    fn hold(&self, slot: &mut Slot, obs: &Observation) -> Option<usize> {
-        let keep = self.config.rate_frames as usize + 1;
-        slot.history.push(self.cues.read(&obs.features, obs.focal_mm), keep);
-        let h = slot.held.as_mut()?;
-        (h.frames < self.config.hold_frames).then(|| {
-            h.frames += 1;
-            h.action
-        })
-    }
-
-    /// The reward of the step just taken in `slot`'s environment; `done` if
-    /// the trial ended (learn from the last decision, forget the trial).
-    pub fn observe_learning(&mut self, slot: &mut Slot, reward: f64, done: bool) {
-        if let Some(h) = slot.held.as_mut() {
-            h.reward += reward;
-        }
-        if done {
-            if let Some(h) = slot.held.take() {
-                self.learn(slot, h, None);
-            }
-            slot.clear();
-        }
     }
 
     /// The SARSA(λ) update for the held decision `h` ending with the value
     /// `next` of the new decision (`None`: the trial ended).
     fn learn(&mut self, slot: &mut Slot, h: Held, next: Option<f64>) {
         let c = &self.config;
-        let n = h.tiles.n;
+        let n = h.tiles.len();
         let q = self.values(&h.tiles)[h.action];
         let delta = h.reward + next.map_or(0.0, |v| c.gamma * v) - q;
         // Replacing traces: this decision's tiles take over from older
         // entries with the same tile (same position, so the same group and
         // tiling), whatever their action.
         for old in slot.trace.iter_mut() {
-            for k in 0..n {
-                if old.tiles.ids[k] == h.tiles.ids[k] {
+            for (k, (a, b)) in old.tiles.iter().zip(&h.tiles).enumerate() {
+                if a == b {
                     old.live &= !(1u64 << k);
                 }
             }
@@ -371,18 +353,96 @@ impl TileKeeper {
         let step = (c.alpha / n as f64 * delta) as f32;
         for t in &slot.trace {
             let s = step * t.trace as f32;
-            for k in 0..n {
+            for (k, &i) in t.tiles.iter().enumerate() {
                 if t.live >> k & 1 == 1 {
-                    self.weights[t.tiles.ids[k] as usize * N_ACTIONS + t.action] += s;
+                    self.weights[i as usize * N_ACTIONS + t.action] += s;
                 }
             }
         }
-        let decay = c.gamma * c.lambda;
-        let cutoff = c.trace_cutoff;
+        let (decay, cutoff) = (c.gamma * c.lambda, c.trace_cutoff);
         slot.trace.retain_mut(|t| {
             t.trace *= decay;
             t.trace >= cutoff && t.live != 0
         });
         self.updates += 1;
+    }
+}
+
+impl Learner for TileKeeper {
+    fn name(&self) -> &'static str {
+        NAME
+    }
+
+    fn set_slots(&mut self, n: usize) {
+        self.slots.resize(n.max(1), Slot::default());
+    }
+
+    fn act(&mut self, slot: usize, frame: &Frame, epsilon: f64, rng: &mut dyn RngCore) -> usize {
+        let mut s = std::mem::take(&mut self.slots[slot]);
+        let a = self.act_in(&mut s, frame, epsilon, rng);
+        self.slots[slot] = s;
+        a
+    }
+
+    fn observe(&mut self, slot: usize, reward: f64, done: bool) {
+        let mut s = std::mem::take(&mut self.slots[slot]);
+        if let Some(h) = s.held.as_mut() {
+            h.reward += reward;
+        }
+        if done {
+            if let Some(h) = s.held.take() {
+                self.learn(&mut s, h, None);
+            }
+            s.clear();
+        }
+        self.slots[slot] = s;
+    }
+
+    /// One frame alone: its cue and the previous frame's (rates over one
+    /// frame), a fresh decision every frame. [`Learner::greedy_in`] runs the
+    /// trained policy.
+    fn greedy(&self, frame: &Frame) -> usize {
+        let mut slot = Slot::default();
+        if let Some(prev) = &frame.prev {
+            slot.history.push(self.cues.read(prev, frame.focal_mm), 2);
+        }
+        self.greedy_slot(&mut slot, frame)
+    }
+
+    fn greedy_in(&self, slot: usize, frame: &Frame) -> usize {
+        let mut slots = self.eval_slots.lock().unwrap_or_else(|e| e.into_inner());
+        if slots.len() <= slot {
+            slots.resize(slot + 1, Slot::default());
+        }
+        self.greedy_slot(&mut slots[slot], frame)
+    }
+
+    fn greedy_done(&self, slot: usize) {
+        let mut slots = self.eval_slots.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(s) = slots.get_mut(slot) {
+            s.clear();
+        }
+    }
+
+    fn abandon_trials(&mut self) {
+        self.slots.iter_mut().for_each(Slot::clear);
+    }
+
+    fn updates(&self) -> u64 {
+        self.updates
+    }
+
+    fn save_state(&self) -> LearnerState {
+        let saved = Saved {
+            config: self.config.clone(),
+            n_weights: self.weights.len(),
+            updates: self.updates,
+            slots: self.slots.clone(),
+        };
+        LearnerState {
+            name: NAME.into(),
+            meta: serde_json::to_value(saved).expect("keeper state serialises"),
+            body: self.weights.iter().flat_map(|w| w.to_le_bytes()).collect(),
+        }
     }
 }
