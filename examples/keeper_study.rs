@@ -19,7 +19,8 @@ use omni_keeper::episode::{EpisodeRunner, Episodes, Next};
 use omni_keeper::learn::tiles::cues::INPUT_NAMES;
 use omni_keeper::learn::tiles::{TileConfig, TileKeeper};
 use omni_keeper::learn::{Frame, LearnConfig, Learner};
-use omni_keeper::sim::{Outcome, Step};
+use omni_keeper::sim::Step;
+use omni_keeper::train::{Policy, evaluate};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
 
@@ -57,57 +58,6 @@ impl Episodes for Train<'_> {
         env.reset(i, &mut self.rng)?;
         Ok(if self.done >= self.stop_at { Next::Stop } else { Next::Continue })
     }
-}
-
-struct Eval<'a> {
-    keeper: &'a TileKeeper,
-    starts: &'a [u64],
-    next: usize,
-    counts: [u32; 4],
-}
-
-impl Eval<'_> {
-    fn start_next(&mut self, env: &mut VecEnv, i: usize) -> Result<bool, EnvError> {
-        let Some(&s) = self.starts.get(self.next) else { return Ok(false) };
-        env.reset(i, &mut StdRng::seed_from_u64(s))?;
-        self.next += 1;
-        Ok(true)
-    }
-}
-
-impl Episodes for Eval<'_> {
-    type Error = EnvError;
-    fn act(&mut self, _: &VecEnv, i: usize, frame: &Frame) -> usize {
-        self.keeper.greedy_in(i, frame)
-    }
-    fn stepped(&mut self, env: &mut VecEnv, i: usize, step: &Step) -> Result<Next, EnvError> {
-        if !step.outcome.is_terminal() {
-            return Ok(Next::Continue);
-        }
-        self.keeper.greedy_done(i);
-        let k = match step.outcome {
-            Outcome::Blocked => 0,
-            Outcome::Goal => 1,
-            Outcome::Out => 2,
-            _ => 3,
-        };
-        self.counts[k] += 1;
-        Ok(if self.start_next(env, i)? { Next::Continue } else { Next::Retire })
-    }
-}
-
-fn evaluate(env: &mut VecEnv, keeper: &TileKeeper, starts: &[u64]) -> anyhow::Result<[u32; 4]> {
-    let mut runner = EpisodeRunner::new(env)?;
-    let mut e = Eval { keeper, starts, next: 0, counts: [0; 4] };
-    for i in 0..env.len() {
-        if !e.start_next(env, i)? {
-            runner.retire(i);
-        }
-    }
-    while runner.any_active() {
-        runner.round(env, &mut e)?;
-    }
-    Ok(e.counts)
 }
 
 fn main() -> anyhow::Result<()> {
@@ -176,14 +126,13 @@ fn main() -> anyhow::Result<()> {
                 runner.round(&mut env, &mut t)?;
             }
             train_s += t1.elapsed().as_secs_f64();
-            let c = evaluate(&mut eval_env, t.keeper, &starts)?;
-            let n = c.iter().sum::<u32>() as f64;
+            let r = evaluate(&mut eval_env, Some(&*t.keeper), Policy::Greedy, &starts)?;
             println!(
                 "seed {seed} trial {:>7} success {:.3} goal {:.3} out {:.3} steps {:>9} train {:>6.1}s total {:>6.1}s",
                 t.done,
-                c[0] as f64 / n,
-                c[1] as f64 / n,
-                c[2] as f64 / n,
+                r.success_rate(),
+                r.goal_rate(),
+                r.out_rate(),
                 t.steps,
                 train_s,
                 t0.elapsed().as_secs_f64()

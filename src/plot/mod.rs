@@ -1,4 +1,5 @@
-//! Pictures as PNG files: line charts (the servo plot, learning curves) and
+//! Pictures as PNG files: line charts (the servo plot, learning curves),
+//! heat maps ([`heat_maps`]: a rate over a grid of start parameters) and
 //! the replay's top-down view of the field ([`TopDown`]).
 //!
 //! A small, generic layer over `plotters`: a chart is one or more stacked
