@@ -1,6 +1,6 @@
 //! The `tiles` keeper (issue 16): its camera cues against SPEC §3's
-//! reference table, its file format, and that it learns to block from
-//! camera cues alone.
+//! reference table, its saved state (exact resume, damage refused), its
+//! evaluation slots, and that it learns to block from camera cues alone.
 
 use omni_keeper::env::{ObsMode, Observation, VecEnv};
 use omni_keeper::learn::tiles::cues::{
