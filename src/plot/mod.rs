@@ -258,7 +258,9 @@ fn draw(title: &str, x_label: &str, panels: &[Panel], size: (u32, u32), text: bo
         let last = panels.len() - 1;
         for (k, ((panel, area), yr)) in panels.iter().zip(&areas).zip(&yrs).enumerate() {
             let mut builder = ChartBuilder::on(area);
-            builder.margin(12);
+            // The last x tick's label is centred on the right edge of the
+            // plot area: room for half of "20000" keeps it whole.
+            builder.margin(12).margin_right(28);
             if text {
                 builder.x_label_area_size(if k == last { 42 } else { 28 }).y_label_area_size(64);
             } else {
