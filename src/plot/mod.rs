@@ -1,4 +1,5 @@
-//! Pictures as PNG files: line charts (the servo plot, learning curves) and
+//! Pictures as PNG files: line charts (the servo plot, learning curves),
+//! heat maps ([`heat_maps`]: a rate over a grid of start parameters) and
 //! the replay's top-down view of the field ([`TopDown`]).
 //!
 //! A small, generic layer over `plotters`: a chart is one or more stacked
@@ -19,7 +20,10 @@
 
 use std::path::Path;
 
+mod heatmap;
 mod topdown;
+
+pub use heatmap::{EMPTY_CELL, HeatMap, heat_maps, rate_colour};
 
 pub use topdown::{
     BALL_PATH_COLOUR, CAPTION_HEIGHT, HEADING_COLOUR, MIN_TOPDOWN_HEIGHT, PANEL_GAP, ROBOT_PATH_COLOUR,
@@ -254,7 +258,9 @@ fn draw(title: &str, x_label: &str, panels: &[Panel], size: (u32, u32), text: bo
         let last = panels.len() - 1;
         for (k, ((panel, area), yr)) in panels.iter().zip(&areas).zip(&yrs).enumerate() {
             let mut builder = ChartBuilder::on(area);
-            builder.margin(12);
+            // The last x tick's label is centred on the right edge of the
+            // plot area: room for half of "20000" keeps it whole.
+            builder.margin(12).margin_right(28);
             if text {
                 builder.x_label_area_size(if k == last { 42 } else { 28 }).y_label_area_size(64);
             } else {
