@@ -123,6 +123,18 @@ fn closed_form_states_match_the_mask_oracle() {
         eprintln!("attention {attention}: same quantized state on {share:.4} of {total} steps");
         // The criterion: ≥ 99.5 % of random-policy steps.
         assert!(share >= 0.995, "attention {attention}: {share:.4} < 0.995");
+        // And more: both decide the same inequality per pixel centre (the
+        // closed form in f32 with an f64 re-check inside its doubt bands), so
+        // every mask is the same set of pixels: counts equal, centroids and
+        // smallest radii equal but for f64 rounding.
+        for (k, name) in ["ball", "goal"].iter().enumerate() {
+            for (c, s) in stats[k].iter().enumerate() {
+                assert!(
+                    s.count_diff == 0 && s.max_centroid < 1e-9 && s.max_min_radius < 1e-9,
+                    "attention {attention}, {name} size class {c}: masks differ"
+                );
+            }
+        }
     }
 }
 

@@ -174,10 +174,18 @@ impl Episodes for Learning {
     }
 }
 
+/// The oracle figures' set-up: `base` at 160×120, one sample per pixel
+/// (the training set-up).
+pub fn oracle_scene(base: &Scene) -> Result<Scene, AppError> {
+    let mut small = base.resized(160, 120)?;
+    small.camera.supersampling = 1;
+    Ok(small)
+}
+
 /// `steps` oracle-mode steps of one environment (B = 1) on the light step
 /// path: features, quantizer, ε-greedy Q-update and simulation step, no
-/// allocation per step.
-fn oracle_run(scene: &Scene, mode: ObsMode, attention: bool, steps: u64, seed: u64) -> Result<u64, AppError> {
+/// allocation per step. Returns `steps`.
+pub fn oracle_run(scene: &Scene, mode: ObsMode, attention: bool, steps: u64, seed: u64) -> Result<u64, AppError> {
     let mut env = VecEnv::new(None, scene, mode, attention, 1)?;
     let mut runner = EpisodeRunner::new(&env)?;
     let mut hooks = Learning {
@@ -222,8 +230,7 @@ pub fn oracle_figures(
     repeats: usize,
     mut report: impl FnMut(String, f64, &'static str),
 ) -> Result<(), AppError> {
-    let mut small = base.resized(160, 120)?;
-    small.camera.supersampling = 1;
+    let small = oracle_scene(base)?;
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let steps = if quick { 20_000 } else { 200_000 };
     for attention in [false, true] {

@@ -81,7 +81,11 @@
 //! identical without attention, 93 % with it). The segmenter sees pixels,
 //! so the oracle counts pixels.
 
+mod lanes;
+
 use nalgebra::{Vector2, Vector3};
+
+use lanes::{Ball32, Frame32, LANES, Plane32, Px32, V, lane, less};
 
 use crate::geometry::Pose;
 use crate::labels::MaskMoments;
@@ -124,8 +128,9 @@ pub struct Oracle {
     tan_g_rim: f64,
     /// Height of the mirror focus above the floor (mm).
     focus_z: f64,
-    /// `tan α` of the robot body's top edge seen from the focus (< 0).
-    body_tan: f64,
+    /// `tan γ` of the ray to the robot body's top edge (eq. 1 of its
+    /// elevation from the focus).
+    tan_g_body: f64,
     /// Ball radius (mm).
     ball_r: f64,
     /// Goal half width, depth and height (mm).
@@ -161,10 +166,18 @@ struct View<'a> {
     /// left).
     mouth: [Vector3<f64>; 4],
     floor: [Vector3<f64>; 4],
+    /// The posts' bases `(∓w/2, 0, 0)` from the focus (mm).
+    posts: [Vector3<f64>; 2],
     /// Some when part of the ball lies behind the goal line outside the goal
     /// box, where a side wall may hide it: the robot pose and the ball centre
     /// (world mm) for the ray-traced decision.
     straddle: Option<(Pose, Vector3<f64>)>,
+    /// The same tests in `f32` with their doubt bands ([`lanes`]): the
+    /// camera, the ball, and the goal's planes (the mouth's bottom and top,
+    /// then the floor's other three).
+    frame32: Frame32,
+    ball32: Ball32,
+    goal32: [Plane32; 5],
 }
 
 /// Inward edge normals of the cone over the convex polygon `q` (directions
@@ -175,6 +188,12 @@ fn cone(q: [Vector3<f64>; 4]) -> [Vector3<f64>; 4] {
         let n = q[i].cross(&q[(i + 1) % 4]);
         if n.dot(&mean) < 0.0 { -n } else { n }
     })
+}
+
+/// Eq. 1 with the inverse's coefficients `k_a`, `k_b` (it is an
+/// involution): `tan γ` of a scene direction of elevation `tan α`.
+fn tan_gamma(ka: f64, kb: f64, tan_a: f64) -> f64 {
+    ka * tan_a - kb * (1.0 + tan_a * tan_a).sqrt()
 }
 
 /// `n · d` for the pixel direction `d = (y_s, −x_s, r tan α)` (module doc),
@@ -193,10 +212,12 @@ impl Oracle {
         let focus_z = mirror.height + c;
         let sensor = scene.sensor();
         let (cx, cy) = sensor.centre();
+        let body_tan = (scene.robot.height_mm - focus_z) / scene.robot.radius_mm;
+        let (ka, kb) = ((b2 + c * c) / den, 2.0 * b * c / den);
         Ok(Self {
             scene: scene.clone(),
-            ka: (b2 + c * c) / den,
-            kb: 2.0 * b * c / den,
+            ka,
+            kb,
             pitch: sensor.pitch,
             width: sensor.width,
             height: sensor.height,
@@ -204,7 +225,7 @@ impl Oracle {
             cy,
             tan_g_rim: mirror.tan_gamma_rim(),
             focus_z,
-            body_tan: (scene.robot.height_mm - focus_z) / scene.robot.radius_mm,
+            tan_g_body: tan_gamma(ka, kb, body_tan),
             ball_r: scene.ball.radius_mm,
             gw: scene.goal.width_mm / 2.0,
             gd: scene.goal.depth_mm,
@@ -240,16 +261,32 @@ impl Oracle {
         }
         let view = self.view(pose, ball, focal_mm);
         let ball_box = view.ball_box();
-        let ball_m = view.scan(ball_box, |xs, ys, rt, r2| view.in_ball(xs, ys, rt, r2));
-        let goal_m = view.scan(view.goal_box(pose), |xs, ys, rt, r2| view.in_goal(xs, ys, rt, r2));
+        let ball_m = view.scan(ball_box, |px| view.ball32.test(px), |xs, ys, rt, r2| view.in_ball(xs, ys, rt, r2));
+        let goal_box = view.goal_box(pose);
+        // Two instances of one scan: branch-free tests in the common case;
+        // where the ball may be behind a side wall every pixel is decided in
+        // f64, the ray-traced way where the cones overlap.
+        let goal_m = match view.straddle {
+            None => view.scan(
+                goal_box,
+                |px| view.goal32_test(px),
+                |xs, ys, rt, r2| view.open_goal(xs, ys, rt) & !view.in_ball(xs, ys, rt, r2),
+            ),
+            Some((pose, ball)) => {
+                let all = (V::ZERO, !V::ZERO);
+                view.scan(goal_box, |_| all, |xs, ys, rt, r2| view.in_goal(xs, ys, rt, r2, &pose, ball))
+            }
+        };
         Ok((ball_m, goal_m))
     }
 
     fn view(&self, pose: &Pose, ball: Vector2<f64>, f: f64) -> View<'_> {
-        // Mirror frame from the focus: the robot frame, lowered by the focus height.
+        // Mirror frame from the focus: the robot frame, lowered by the focus
+        // height ([`Pose::world_to_robot`] with its sine and cosine taken once).
+        let (s, co) = pose.heading.sin_cos();
         let at = |x: f64, y: f64, z: f64| {
-            let p = pose.world_to_robot(Vector3::new(x, y, z));
-            Vector3::new(p.x, p.y, p.z - self.focus_z)
+            let (dx, dy) = (x - pose.x, y - pose.y);
+            Vector3::new(co * dx + s * dy, -s * dx + co * dy, z - self.focus_z)
         };
         let c = at(ball.x, ball.y, self.ball_r);
         let (gw, gd, gh) = (self.gw, self.gd, self.gh);
@@ -257,24 +294,31 @@ impl Oracle {
         let mouth = cone([p0, p1, at(gw, 0.0, gh), at(-gw, 0.0, gh)]);
         let floor = cone([p0, p1, at(gw, -gd, 0.0), at(-gw, -gd, 0.0)]);
         let r_sensor = |tan_g: f64| f / tan_g;
-        let body = self.tan_gamma(self.body_tan);
+        let (rim2, body2) = (r_sensor(self.tan_g_rim).powi(2), r_sensor(self.tan_g_body).powi(2));
+        let k = c.norm_squared() - self.ball_r * self.ball_r;
+        let frame32 = Frame32::new(self.pitch, self.cx, f, self.ka, self.kb, rim2, body2);
+        let goal32 = [mouth[0], mouth[2], floor[1], floor[2], floor[3]].map(|n| frame32.plane(&n));
         View {
             o: self,
             f,
-            rim2: r_sensor(self.tan_g_rim).powi(2),
-            body2: r_sensor(body).powi(2),
+            rim2,
+            body2,
             c,
-            k: c.norm_squared() - self.ball_r * self.ball_r,
+            k,
             mouth,
             floor,
+            posts: [p0, p1],
             straddle: (ball.y.max(0.0).hypot((self.gw - ball.x.abs()).max(0.0)) < self.ball_r)
                 .then(|| (*pose, Vector3::new(ball.x, ball.y, self.ball_r))),
+            ball32: frame32.ball(&c, k),
+            goal32,
+            frame32,
         }
     }
 
     /// Eq. 1: `tan γ` of a scene direction of elevation `tan α`.
     fn tan_gamma(&self, tan_a: f64) -> f64 {
-        self.ka * tan_a - self.kb * (1.0 + tan_a * tan_a).sqrt()
+        tan_gamma(self.ka, self.kb, tan_a)
     }
 }
 
@@ -296,30 +340,44 @@ impl View<'_> {
         (cd > 0.0) & (cd * cd >= self.k * (r2 + rt * rt))
     }
 
-    /// Whether the pixel direction sees the goal's blue inside: in the
-    /// mouth's cone, not in the goal floor's, not in the ball's. The scan's
-    /// azimuth span is the mouth cone's two post planes (vertical planes
-    /// through the axis), so only its bottom and top planes are tested here;
-    /// the floor cone shares the bottom plane, so its other three decide.
-    /// Where a ball across the goal line may be behind a side wall, the
-    /// pixels in both cones are ray traced ([`crate::labels`]).
-    fn in_goal(&self, xs: f64, ys: f64, rt: f64, r2: f64) -> bool {
+    /// Whether the pixel direction is in the mouth's cone and not in the
+    /// goal floor's: the goal's blue inside unless something stands in front.
+    /// The scan's azimuth span is the mouth cone's two post planes (vertical
+    /// planes through the axis), so only its bottom and top planes are
+    /// tested here; the floor cone shares the bottom plane, so its other
+    /// three decide.
+    fn open_goal(&self, xs: f64, ys: f64, rt: f64) -> bool {
         let [bottom, _, top, _] = &self.mouth;
         let [_, f1, f2, f3] = &self.floor;
         let mouth = (side(bottom, xs, ys, rt) > 0.0) & (side(top, xs, ys, rt) > 0.0);
         let floor = (side(f1, xs, ys, rt) > 0.0) & (side(f2, xs, ys, rt) > 0.0) & (side(f3, xs, ys, rt) > 0.0);
-        let open = mouth & !floor;
+        mouth & !floor
+    }
+
+    /// [`View::open_goal`] and not [`View::in_ball`] in `f32`, four pixels
+    /// at once: the masks of the decision and of its doubt.
+    fn goal32_test(&self, px: &Px32) -> (V, V) {
+        let [(b, db), (t, dt), (f1, d1), (f2, d2), (f3, d3)] = self.goal32.map(|p| p.test(px));
+        let (ball, dball) = self.ball32.test(px);
+        (b & t & !(f1 & f2 & f3) & !ball, db | dt | d1 | d2 | d3 | dball)
+    }
+
+    /// Whether the pixel direction sees the goal's blue inside where a ball
+    /// across the goal line (centre `ball`, world mm) may be behind a side
+    /// wall: the pixels in both the goal's and the ball's cones are ray
+    /// traced ([`crate::labels`]), the others decided as
+    /// [`View::open_goal`] and not [`View::in_ball`].
+    fn in_goal(&self, xs: f64, ys: f64, rt: f64, r2: f64, pose: &Pose, ball: Vector3<f64>) -> bool {
+        let open = self.open_goal(xs, ys, rt);
         let hidden = self.in_ball(xs, ys, rt, r2);
-        match self.straddle {
-            Some((pose, ball)) if open && hidden => {
-                let d = Vector3::new(ys, -xs, rt).normalize();
-                let (s, c) = pose.heading.sin_cos();
-                let d = Vector3::new(c * d.x - s * d.y, s * d.x + c * d.y, d.z);
-                let cam = Vector3::new(pose.x, pose.y, self.o.focus_z);
-                crate::labels::goal_inside_first(&self.o.scene, &pose, cam, d, Some(ball))
-            }
-            _ => open & !hidden,
+        if !(open && hidden) {
+            return open & !hidden;
         }
+        let d = Vector3::new(ys, -xs, rt).normalize();
+        let (s, c) = pose.heading.sin_cos();
+        let d = Vector3::new(c * d.x - s * d.y, s * d.x + c * d.y, d.z);
+        let cam = Vector3::new(pose.x, pose.y, self.o.focus_z);
+        crate::labels::goal_inside_first(&self.o.scene, pose, cam, d, Some(ball))
     }
 
     /// The ball's polar box: azimuths `ψ_C ± asin(ρ / R_C)`, elevations
@@ -347,12 +405,12 @@ impl View<'_> {
     /// mouth's nearest point to the robot's axis).
     fn goal_box(&self, pose: &Pose) -> PolarBox {
         let o = self.o;
-        let post = |x: f64| {
-            let p = pose.world_to_robot(Vector3::new(x, 0.0, 0.0));
+        // The posts' bases are the mouth cone's first two corners.
+        let post = |p: Vector3<f64>| {
             let n = p.x.hypot(p.y);
             [p.x / n, p.y / n]
         };
-        let (a, b) = (post(-o.gw), post(o.gw));
+        let (a, b) = (post(self.posts[0]), post(self.posts[1]));
         let sweep = if a[0] * b[1] - a[1] * b[0] >= 0.0 { (a, b) } else { (b, a) };
         let near = if pose.x.abs() <= o.gw { pose.y } else { (pose.x.abs() - o.gw).hypot(pose.y) };
         PolarBox {
@@ -364,8 +422,15 @@ impl View<'_> {
 
     /// Moments of the pixel centres in `pb` whose direction `hit(x_s, y_s,
     /// r tan α, r²)` accepts (sensor mm), outside the body's disc and inside
-    /// the rim.
-    fn scan(&self, pb: PolarBox, hit: impl Fn(f64, f64, f64, f64) -> bool) -> MaskMoments {
+    /// the rim. `hit32` is the same test in `f32` with its doubt
+    /// ([`lanes`]); where it or the rim's or the body's `f32` test is in
+    /// doubt, the pixel is decided in `f64` as one at a time.
+    fn scan(
+        &self,
+        pb: PolarBox,
+        hit32: impl Fn(&Px32) -> (V, V),
+        hit: impl Fn(f64, f64, f64, f64) -> bool,
+    ) -> MaskMoments {
         let o = self.o;
         let (r0, r1) = (pb.r0.max(self.body2.sqrt() / o.pitch), pb.r1);
         if r0 >= r1 {
@@ -380,10 +445,19 @@ impl View<'_> {
         let hi = |x: f64, n: u32| ((col(x) + SLACK).floor() + 1.0).clamp(0.0, n as f64) as u32;
         let (i0, i1) = (lo(o.cx + du0, o.width), hi(o.cx + du1, o.width));
         let (j0, j1) = (lo(o.cy + dv0, o.height), hi(o.cy + dv1, o.height));
-        let (f2, p) = (self.f * self.f, o.pitch);
-        // Integer sums of pixel indices: exact, so in any order the same
-        // centroid as the mask oracle's sums of pixel centres.
-        let (mut n, mut si, mut sj, mut rmin2) = (0u64, 0u64, 0u64, f64::INFINITY);
+        let (f2, p, fr) = (self.f * self.f, o.pitch, &self.frame32);
+        // The f64 decision of pixel column `i` on the row of ordinate `ys`.
+        let exact = |i: u32, ys: f64| {
+            let du = i as f64 + 0.5 - o.cx;
+            let xs = du * p;
+            let r2 = xs * xs + ys * ys;
+            let rt = o.ka * self.f - o.kb * (r2 + f2).sqrt();
+            ((r2 <= self.rim2) & (r2 > self.body2) & hit(xs, ys, rt, r2), du)
+        };
+        // Integer sums of pixel indices (in f32 lanes, exact below 2²⁴): in
+        // any order the same centroid as the mask oracle's sums of pixel
+        // centres; the smallest |du| of a row squared is its smallest du².
+        let (mut n, mut si, mut sj, mut rmin2) = (0u64, 0.0f64, 0u64, f64::INFINITY);
         for j in j0..j1 {
             let v = j as f64 + 0.5;
             let dv = v - o.cy;
@@ -400,30 +474,55 @@ impl View<'_> {
                 [(o.cx - w1, o.cx + w1), (0.0, -1.0)]
             };
             let ys = -dv * p;
+            let ys32 = V::splat(ys as f32);
             let (sa, sb) = pb.row_span(dv);
-            let (mut rn, mut du2min) = (0u64, f64::INFINITY);
+            // Per lane: pixels in the mask, the sum of their columns, the
+            // smallest |du|; and the same of the pixels decided in f64.
+            let (mut cnt, mut sum, mut dumin) = (V::ZERO, V::ZERO, V::splat(f32::INFINITY));
+            let (mut xn, mut xsum, mut xdu) = (0u64, 0.0f64, f64::INFINITY);
+            const IOTA: V = V::new([0.0, 1.0, 2.0, 3.0]);
             for (a, b) in runs {
                 let (a, b) = (a.max(o.cx + sa), b.min(o.cx + sb));
-                for i in lo(a, o.width).max(i0)..hi(b, o.width).min(i1) {
-                    let du = i as f64 + 0.5 - o.cx;
-                    let xs = du * p;
-                    let r2 = xs * xs + ys * ys;
-                    let rt = o.ka * self.f - o.kb * (r2 + f2).sqrt();
-                    let ok = (r2 <= self.rim2) & (r2 > self.body2) & hit(xs, ys, rt, r2);
-                    rn += ok as u64;
-                    si += ok as u64 * i as u64;
-                    du2min = if ok { du2min.min(du * du) } else { du2min };
+                let (ia, ib) = (lo(a, o.width).max(i0), hi(b, o.width).min(i1));
+                let end = V::splat(ib as f32);
+                // Whole chunks of LANES pixels, the last one masked.
+                let mut start = ia;
+                while start < ib {
+                    let i = V::splat(start as f32) + IOTA;
+                    let du = i + V::splat(0.5) - fr.cx;
+                    let (px, inside, d0) = fr.pixels(du, ys32);
+                    let (h, d1) = hit32(&px);
+                    let valid = less(i, end);
+                    let doubt = valid & (d0 | d1);
+                    let ok = valid & inside & h & !doubt;
+                    cnt += ok & V::ONE;
+                    sum += ok & i;
+                    dumin = dumin.min(ok.blend(du.abs(), V::splat(f32::INFINITY)));
+                    if doubt.any() {
+                        for k in (0..LANES).filter(|&k| lane(doubt, k)) {
+                            let i = start + k as u32;
+                            if let (true, du) = exact(i, ys) {
+                                xn += 1;
+                                xsum += i as f64;
+                                xdu = xdu.min(du.abs());
+                            }
+                        }
+                    }
+                    start += LANES as u32;
                 }
             }
+            let rn = cnt.to_array().iter().sum::<f32>() as u64 + xn;
             n += rn;
+            si += sum.to_array().iter().map(|&x| x as f64).sum::<f64>() + xsum;
             sj += rn * j as u64;
-            rmin2 = rmin2.min(du2min + dv * dv);
+            let du = dumin.to_array().iter().fold(xdu, |m, &x| m.min(x as f64));
+            rmin2 = rmin2.min(du * du + dv * dv);
         }
         if n == 0 {
             return MaskMoments::default();
         }
-        let mean = |s: u64| s as f64 / n as f64 + 0.5;
-        MaskMoments { count: n as u32, centroid: (mean(si), mean(sj)), min_radius: rmin2.sqrt() }
+        let mean = |s: f64| s / n as f64 + 0.5;
+        MaskMoments { count: n as u32, centroid: (mean(si), mean(sj as f64)), min_radius: rmin2.sqrt() }
     }
 }
 
