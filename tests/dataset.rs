@@ -252,3 +252,53 @@ fn stop_flag_ends_between_batches_with_a_valid_index() {
     // The same command finishes the job.
     assert_eq!(run(&ctx, &args(&dir, 4, 1, 2)).rendered, vec![0, 1, 2, 3]);
 }
+
+#[test]
+fn damaged_frames_are_rendered_again_on_resume() {
+    // Issue 13, item 10: a frame whose four files exist is not necessarily
+    // intact. Each kind of damage, one frame each, is found and repaired to
+    // the very bytes of the first run; intact frames are not touched.
+    let Some(ctx) = common::gpu() else { return };
+    let (_keep, dir) = tmp();
+    let n = 5;
+    let a = args(&dir, n, 9, 5);
+    run(&ctx, &a);
+    let before = snapshot(&dir);
+    let f = |k: u32| FrameFiles::new(k);
+    let path = |name: &str| dir.join(name);
+    // 0: the image cut to half its length (a full disk, a copy stopped short).
+    let img = std::fs::read(path(&f(0).image)).unwrap();
+    std::fs::write(path(&f(0).image), &img[..img.len() / 2]).unwrap();
+    // 1: one byte of the mask flipped, the length unchanged.
+    let mut mask = std::fs::read(path(&f(1).mask)).unwrap();
+    let mid = mask.len() / 2;
+    mask[mid] ^= 0x40;
+    std::fs::write(path(&f(1).mask), &mask).unwrap();
+    // 3: the labels truncated (no longer JSON).
+    let json = std::fs::read(path(&f(3).labels)).unwrap();
+    std::fs::write(path(&f(3).labels), &json[..json.len() / 3]).unwrap();
+    // 4: the calibration emptied.
+    std::fs::write(path(&f(4).calib), b"").unwrap();
+    let again = run(&ctx, &args(&dir, n, 9, 2));
+    assert_eq!(again.damaged, vec![0, 1, 3, 4]);
+    assert_eq!(again.rendered, vec![0, 1, 3, 4]);
+    assert_eq!(again.skipped, 1);
+    let after = snapshot(&dir);
+    assert_eq!(after.keys().collect::<Vec<_>>(), before.keys().collect::<Vec<_>>());
+    for (name, (bytes, mtime)) in &before {
+        assert!(after[name].0 == *bytes, "{name} differs after the repair");
+        if name.starts_with("frame_000002") {
+            assert_eq!(after[name].1, *mtime, "{name} of the intact frame 2 was rewritten");
+        }
+    }
+    // Every frame now verifies: a third run renders nothing.
+    let third = run(&ctx, &a);
+    assert!(third.rendered.is_empty() && third.damaged.is_empty(), "{:?}", third.rendered);
+    // The labels record each file's length and CRC-32 as it stands.
+    let l = labels(&dir, 2);
+    let names: Vec<&str> = l.files.iter().map(|d| d.name.as_str()).collect();
+    assert_eq!(names, [f(2).image.as_str(), &f(2).mask, &f(2).calib]);
+    for d in &l.files {
+        assert_eq!(d.bytes, before[&d.name].0.len() as u64, "{}", d.name);
+    }
+}

@@ -20,8 +20,12 @@
 //!   OpenCV `cv::omnidir` YAML ([`crate::calib`]);
 //! - `frame_NNNNNN.json`: [`DatasetLabels`]: the analytic labels
 //!   ([`frame_labels`]) plus the frame's seeds, settings, file names and the
-//!   id table. Written last, atomically: its presence means the frame is
-//!   complete, and a rerun skips such frames;
+//!   id table, and the length and CRC-32 of the other three files
+//!   ([`FileDigest`]). Written last, atomically: its presence means the frame
+//!   is complete. A rerun keeps a complete frame only if its labels parse and
+//!   every file still has its recorded length and CRC-32; a damaged frame
+//!   (a file truncated, overwritten or garbled since) is rendered again, to
+//!   the same bytes;
 //! - `index.csv`: one row per complete frame ([`INDEX_HEADER`]), rewritten
 //!   atomically after every batch and at the end.
 //!
@@ -93,8 +97,9 @@ pub enum DatasetError {
     /// The output folder cannot be created.
     #[error("cannot create {path}: {source}")]
     CreateDir { path: String, source: std::io::Error },
-    /// A complete frame's labels file cannot be read or parsed.
-    #[error("cannot read {path}: {reason}; delete it to render the frame again")]
+    /// A complete frame's labels file cannot be read (one that reads but does
+    /// not parse is damaged: the frame is rendered again).
+    #[error("cannot read {path}: {reason}; make it readable or delete it to render the frame again")]
     Read { path: String, reason: String },
     /// A complete frame in the folder was made with other settings.
     #[error("{path} was made with {what}; write into another --out folder or delete the frame")]
@@ -129,8 +134,32 @@ pub struct DatasetLabels {
     pub calib: String,
     /// Name of each mask value: pixel value `v` is object `object_ids[v]`.
     pub object_ids: Vec<String>,
+    /// Length and CRC-32 of the image, mask and calibration files, as
+    /// written; a resumed run verifies them. Empty in files of older
+    /// versions, whose frames are then rendered again.
+    #[serde(default)]
+    pub files: Vec<FileDigest>,
     #[serde(flatten)]
     pub labels: FrameLabels,
+}
+
+/// What a labels file records of one of its frame's files.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct FileDigest {
+    /// File name in the folder.
+    pub name: String,
+    /// Length (bytes).
+    pub bytes: u64,
+    /// CRC-32 (IEEE) of the whole file.
+    pub crc32: u32,
+}
+
+impl FileDigest {
+    /// The digest of `dir/name` as it is on disk now.
+    fn of(dir: &Path, name: &str) -> std::io::Result<Self> {
+        let data = std::fs::read(dir.join(name))?;
+        Ok(Self { name: name.to_string(), bytes: data.len() as u64, crc32: crc32fast::hash(&data) })
+    }
 }
 
 /// File names of frame `k`.
@@ -153,10 +182,27 @@ impl FrameFiles {
         }
     }
 
-    /// Whether all four files exist in `dir`.
+    /// Whether all four files exist in `dir` (not whether they are intact:
+    /// see [`intact`]).
     pub fn complete(&self, dir: &Path) -> bool {
         [&self.image, &self.mask, &self.calib, &self.labels].iter().all(|f| dir.join(f).is_file())
     }
+
+    /// The image, mask and calibration names, in the order of
+    /// [`DatasetLabels::files`].
+    fn data(&self) -> [&str; 3] {
+        [&self.image, &self.mask, &self.calib]
+    }
+}
+
+/// Whether frame `k`'s image, mask and calibration in `dir` are the files
+/// its labels `l` recorded: same names, lengths and CRC-32s. A file that
+/// cannot be read counts as damaged.
+pub fn intact(dir: &Path, k: u32, l: &DatasetLabels) -> bool {
+    let names = FrameFiles::new(k);
+    let names = names.data();
+    l.files.len() == names.len()
+        && l.files.iter().zip(names).all(|(d, name)| d.name == name && FileDigest::of(dir, name).is_ok_and(|now| now == *d))
 }
 
 /// The random-number generator of frame `k` of a dataset with seed `seed`:
@@ -215,6 +261,10 @@ pub struct DatasetOutcome {
     pub rendered: Vec<u32>,
     /// Complete frames found and kept.
     pub skipped: u32,
+    /// Frames found complete but damaged (a file changed since it was
+    /// written, or labels that do not parse), rendered again; also in
+    /// `rendered`.
+    pub damaged: Vec<u32>,
     /// The index file.
     pub index: PathBuf,
 }
@@ -264,10 +314,13 @@ fn mismatch(l: &DatasetLabels, k: u32, seed: u64, scene: &Scene, spec: &FrameSpe
     }
 }
 
-fn read_labels(path: &Path) -> Result<DatasetLabels, DatasetError> {
+/// A kept frame's labels: `Ok(None)` when the file is damaged (not UTF-8 or
+/// not the labels' JSON), so that the frame is rendered again; an error when
+/// it cannot be read at all.
+fn read_labels(path: &Path) -> Result<Option<DatasetLabels>, DatasetError> {
     let err = |reason: String| DatasetError::Read { path: path.display().to_string(), reason };
-    let text = std::fs::read_to_string(path).map_err(|e| err(e.to_string()))?;
-    serde_json::from_str(&text).map_err(|e| err(e.to_string()))
+    let bytes = std::fs::read(path).map_err(|e| err(e.to_string()))?;
+    Ok(std::str::from_utf8(&bytes).ok().and_then(|text| serde_json::from_str(text).ok()))
 }
 
 fn write_index(dir: &Path, rows: &[Option<String>]) -> Result<PathBuf, AppError> {
@@ -304,6 +357,11 @@ fn write_frame(
     crate::io::save_png(&dir.join(&files.image), &frame.rgb)?;
     crate::io::save_png(&dir.join(&files.mask), &frame.ids)?;
     write_calibration(scene, spec.focal_mm, CalibFormat::OpenCv, &dir.join(&files.calib), true)?;
+    // Digests of the files as they stand on disk (read back from the cache).
+    let digests = files.data().into_iter().map(|name| {
+        FileDigest::of(dir, name).map_err(|source| crate::io::IoError::Write { path: dir.join(name).display().to_string(), source })
+    });
+    let digests = digests.collect::<Result<Vec<_>, _>>()?;
     let out = DatasetLabels {
         frame: k,
         seed,
@@ -314,6 +372,7 @@ fn write_frame(
         mask: files.mask,
         calib: files.calib,
         object_ids: object_id::NAMES.iter().map(|s| s.to_string()).collect(),
+        files: digests,
         labels,
     };
     crate::io::save_json(&json, &out)?;
@@ -373,7 +432,7 @@ pub fn dataset(
     let specs = specs.map_err(DatasetError::from)?;
 
     let mut rows: Vec<Option<String>> = vec![None; args.n as usize];
-    let mut todo = Vec::new();
+    let (mut todo, mut damaged) = (Vec::new(), Vec::new());
     for (k, spec) in (0..args.n).zip(&specs) {
         let files = FrameFiles::new(k);
         if !files.complete(dir) {
@@ -381,9 +440,19 @@ pub fn dataset(
             continue;
         }
         let path = dir.join(&files.labels);
-        let l = read_labels(&path)?;
+        let Some(l) = read_labels(&path)? else {
+            damaged.push(k);
+            todo.push(k);
+            continue;
+        };
+        // Another run's frame is the user's data: refused, never replaced.
         if let Some(what) = mismatch(&l, k, args.seed, &scene, spec) {
             return Err(DatasetError::Mismatch { path: path.display().to_string(), what }.into());
+        }
+        if !intact(dir, k, &l) {
+            damaged.push(k);
+            todo.push(k);
+            continue;
         }
         rows[k as usize] = Some(index_row(k, spec, &l));
     }
@@ -444,5 +513,5 @@ pub fn dataset(
         }
     }
     bar.finish_and_clear();
-    Ok(DatasetOutcome { adapter: ctx.summary(), frames: args.n, rendered, skipped, index })
+    Ok(DatasetOutcome { adapter: ctx.summary(), frames: args.n, rendered, skipped, damaged, index })
 }

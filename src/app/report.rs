@@ -152,11 +152,15 @@ impl fmt::Display for Report {
             Report::Calib(r) => write!(f, "{}", crate::app::calib::summary(r)),
             Report::Dataset { out, outcome } => write!(
                 f,
-                "{} frames in {} ({} rendered, {} already complete) on {}; wrote {}",
+                "{} frames in {} ({} rendered, {} already complete{}) on {}; wrote {}",
                 outcome.frames,
                 out.display(),
                 outcome.rendered.len(),
                 outcome.skipped,
+                match outcome.damaged.len() {
+                    0 => String::new(),
+                    n => format!(", {n} found damaged and rendered again"),
+                },
                 outcome.adapter.name,
                 outcome.index.display()
             ),
