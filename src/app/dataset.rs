@@ -202,7 +202,10 @@ pub fn intact(dir: &Path, k: u32, l: &DatasetLabels) -> bool {
     let names = FrameFiles::new(k);
     let names = names.data();
     l.files.len() == names.len()
-        && l.files.iter().zip(names).all(|(d, name)| d.name == name && FileDigest::of(dir, name).is_ok_and(|now| now == *d))
+        && l.files
+            .iter()
+            .zip(names)
+            .all(|(d, name)| d.name == name && FileDigest::of(dir, name).is_ok_and(|now| now == *d))
 }
 
 /// The random-number generator of frame `k` of a dataset with seed `seed`:
@@ -359,7 +362,8 @@ fn write_frame(
     write_calibration(scene, spec.focal_mm, CalibFormat::OpenCv, &dir.join(&files.calib), true)?;
     // Digests of the files as they stand on disk (read back from the cache).
     let digests = files.data().into_iter().map(|name| {
-        FileDigest::of(dir, name).map_err(|source| crate::io::IoError::Write { path: dir.join(name).display().to_string(), source })
+        FileDigest::of(dir, name)
+            .map_err(|source| crate::io::IoError::Write { path: dir.join(name).display().to_string(), source })
     });
     let digests = digests.collect::<Result<Vec<_>, _>>()?;
     let out = DatasetLabels {

@@ -1,4 +1,4 @@
-//! The per-pixel tests of [`super::View::scan`] in `f32`, eight pixels side
+//! The per-pixel tests of [`super::View::scan`] in `f32`, four pixels side
 //! by side, with a doubt band: a test whose `f32` value lies within its
 //! band of zero is decided again in `f64`, by exactly the arithmetic of the
 //! one-pixel-at-a-time path, so the pixel sets are those of the `f64`
