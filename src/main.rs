@@ -122,18 +122,7 @@ fn main() -> ExitCode {
             ExitCode::SUCCESS
         }
         Err(e) => {
-            // One line: the context chain, outermost first; a cause that an
-            // outer message already quotes is not repeated.
-            let mut line = String::new();
-            for cause in e.chain() {
-                let c = cause.to_string().split_whitespace().collect::<Vec<_>>().join(" ");
-                if !line.contains(&c) {
-                    if !line.is_empty() {
-                        line += ": ";
-                    }
-                    line += &c;
-                }
-            }
+            let line = app::error_line(e.as_ref());
             eprintln!("omnikeeper: error: {line}");
             // Stopped by Ctrl-C (after its checkpoint): the shell's convention,
             // 128 + SIGINT, so scripts can tell an interrupt from a failure.

@@ -19,7 +19,7 @@ pub use args::{CameraArgs, parse_ball, parse_robot, parse_size};
 pub use calib::{CalibArgs, calib};
 pub use dataset::{DatasetArgs, DatasetOutcome, dataset};
 pub use perceive::{PerceiveArgs, perceive};
-pub use render::{RenderArgs, RenderOutcome, info, render};
+pub use render::{RenderArgs, RenderOutcome, frame_spec, info, render};
 pub use replay::{ReplayArgs, ReplayError, ReplayOutcome, replay};
 pub use report::Report;
 pub use servo::{ServoArgs, ServoOutcome, ServoRow, servo};
@@ -69,10 +69,33 @@ pub enum AppError {
     BadArgument(String),
 }
 
+/// An error and its causes as one line, outermost first (what `omnikeeper`
+/// prints after `error:`, and the Python package's exception messages); a
+/// cause that an outer message already quotes is not repeated.
+pub fn error_line(e: &(dyn std::error::Error + 'static)) -> String {
+    let mut line = String::new();
+    let mut cause = Some(e);
+    while let Some(c) = cause {
+        let c_text = c.to_string().split_whitespace().collect::<Vec<_>>().join(" ");
+        if !line.contains(&c_text) {
+            if !line.is_empty() {
+                line += ": ";
+            }
+            line += &c_text;
+        }
+        cause = c.source();
+    }
+    line
+}
+
 /// The scene with the camera overrides applied (see [`CameraArgs`]; the
 /// start focal length in mm), validated.
 pub fn scene_with_camera(path: Option<&Path>, camera: &CameraArgs, focal: Option<f64>) -> Result<Scene, SceneError> {
-    let mut scene = load_scene(path)?;
+    with_camera(load_scene(path)?, camera, focal)
+}
+
+/// [`scene_with_camera`] on a scene already loaded.
+pub fn with_camera(mut scene: Scene, camera: &CameraArgs, focal: Option<f64>) -> Result<Scene, SceneError> {
     if let Some((w, h)) = camera.size {
         scene = scene.resized(w, h)?;
     }
