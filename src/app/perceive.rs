@@ -1,13 +1,14 @@
 //! `omnikeeper perceive`: the colour-blob segmenter on an image file.
 
 use std::fmt::Write as _;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
 use crate::app::{AppError, load_scene};
 use crate::goal_fit::{GoalFit, fit_segmented};
-use crate::perception::{Features, Segmenter};
+use crate::perception::{Features, ImageView, Segmenter};
+use crate::scene::Scene;
 
 /// Options of `omnikeeper perceive`.
 #[derive(Debug, Clone, clap::Args)]
@@ -61,31 +62,58 @@ pub fn parse_centre(s: &str) -> Result<(f64, f64), String> {
 /// Segments the image (and writes the mask when asked); with `--focal`
 /// fits the goal mouth.
 pub fn perceive(args: &PerceiveArgs) -> Result<Perception, AppError> {
-    if args.focal.is_some() && args.centre.is_some() {
-        return Err(AppError::BadArgument(
-            "--focal and --centre together: the camera model's principal point is the image middle; drop --centre"
-                .into(),
-        ));
-    }
+    check_centre_focal(args.centre, args.focal)?;
     if let Some(mask) = &args.mask {
         crate::io::check_outputs(&[("IMAGE", &args.image)], &[("--mask", mask)], args.force)?;
     }
     let scene = load_scene(args.scene.as_deref())?;
     // Settings first, so that a bad focal length fails before the image is read.
-    let camera = match args.focal {
+    if let Some(f) = args.focal {
+        scene.check_focal(f)?;
+    }
+    let img = crate::perception::load_image(&args.image)?;
+    perceive_image(&scene, (&img).into(), args.centre, args.focal, args.mask.as_deref())
+}
+
+/// What `perceive` computes, on an image already in memory (any size, RGB
+/// or RGBA): the segmenter with `scene`'s `[perception]` settings about
+/// `centre` (px; the image middle when `None`), the mask PNG written to
+/// `mask` when given, and with `focal` (mm) the goal-mouth fit.
+pub fn perceive_image(
+    scene: &Scene,
+    img: ImageView<'_>,
+    centre: Option<(f64, f64)>,
+    focal: Option<f64>,
+    mask: Option<&Path>,
+) -> Result<Perception, AppError> {
+    check_centre_focal(centre, focal)?;
+    let camera = match focal {
         Some(f) => Some(scene.check_focal(f).map(|()| f)?),
         None => None,
     };
     let mut seg = Segmenter::new(&scene.perception)?;
-    let features = seg.segment_file(&args.image, args.centre, args.mask.as_deref())?;
+    let features = seg.segment(img, centre)?;
+    if let Some(m) = mask {
+        seg.write_mask(m)?;
+    }
     let goal_fit = match camera {
         Some(f) => {
             let cam = scene.resized(features.width_px, features.height_px)?.camera_at(f)?;
-            fit_segmented(&scene, &cam, &seg, &features)?
+            fit_segmented(scene, &cam, &seg, &features)?
         }
         None => None,
     };
     Ok(Perception { features, goal_fit })
+}
+
+fn check_centre_focal(centre: Option<(f64, f64)>, focal: Option<f64>) -> Result<(), AppError> {
+    if focal.is_some() && centre.is_some() {
+        return Err(AppError::BadArgument(
+            "--focal and --centre together: the camera model's principal point is the image middle; drop --centre"
+                .into(),
+        ));
+    }
+    Ok(())
 }
 
 /// The features (and the goal fit) as a few lines of text (units in every line).
