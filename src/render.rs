@@ -461,6 +461,12 @@ impl Renderer {
         Ok(())
     }
 
+    /// The uniforms of the current scene (what [`crate::moments::frame_moments`]
+    /// needs to reproduce the GPU moments of a frame read back).
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+
     /// The scene being rendered.
     pub fn scene(&self) -> &Scene {
         &self.scene

@@ -58,11 +58,18 @@ impl RenderArgs {
 
     /// The frame to render, checked against the scene.
     pub fn frame(&self, scene: &Scene) -> Result<FrameSpec, AppError> {
-        let pose = Pose::new(self.robot.0, self.robot.1, self.robot.2);
-        scene.check_robot(&pose)?;
-        scene.check_ball(&pose, self.ball)?;
-        Ok(FrameSpec { pose, ball: self.ball, focal_mm: scene.camera.focal_mm, noise_seed: self.seed })
+        frame_spec(scene, self.robot, self.ball, self.seed)
     }
+}
+
+/// The frame `render` draws: robot pose `(x mm, y mm, heading rad)` and ball
+/// `[x, y]` (mm) checked against the scene, at the scene's start focal
+/// length, noise seed `seed`.
+pub fn frame_spec(scene: &Scene, robot: (f64, f64, f64), ball: [f64; 2], seed: u32) -> Result<FrameSpec, AppError> {
+    let pose = Pose::new(robot.0, robot.1, robot.2);
+    scene.check_robot(&pose)?;
+    scene.check_ball(&pose, ball)?;
+    Ok(FrameSpec { pose, ball, focal_mm: scene.camera.focal_mm, noise_seed: seed })
 }
 
 /// Renders one frame to PNG, with optional labels and ground-truth mask.
