@@ -26,7 +26,7 @@ use crate::geometry::{Pose, image_polar};
 use crate::gpu::GpuContext;
 use crate::oracle::{Oracle, OracleError, mask_features};
 use crate::perception::{Features, PerceptionError, Segmenter};
-use crate::render::{BlobMoments, FrameSpec, RenderError, Renderer};
+use crate::render::{BlobMoments, Frame, FrameSpec, RenderError, Renderer};
 use crate::scene::Scene;
 use crate::servo::{ServoMode, ZoomServo};
 use crate::sim::{Action, Field, SimError, Step, World};
@@ -149,6 +149,8 @@ pub struct VecEnv {
     oracle: Option<Oracle>,
     specs: Vec<FrameSpec>,
     obs: Vec<Observation>,
+    /// The frames the last [`VecEnv::observe_frames`] read back.
+    frames: Vec<Frame>,
     frames_rendered: u64,
 }
 
@@ -192,6 +194,7 @@ impl VecEnv {
             oracle,
             specs: Vec::with_capacity(n),
             obs: vec![Observation::default(); n],
+            frames: Vec::new(),
             frames_rendered: 0,
         })
     }
@@ -261,18 +264,7 @@ impl VecEnv {
     /// returns the observations; with attention on, each servo then sets the
     /// focal length of its environment's next frame.
     pub fn observe(&mut self) -> Result<&[Observation], EnvError> {
-        let n = self.len();
-        self.specs.clear();
-        for i in 0..n {
-            let w = &self.worlds[i];
-            self.specs.push(FrameSpec {
-                pose: w.robot,
-                ball: [w.ball.x, w.ball.y],
-                focal_mm: self.focal(i),
-                noise_seed: (self.frames_rendered.wrapping_mul(0x9e37_79b9).wrapping_add(i as u64)) as u32,
-            });
-        }
-        self.frames_rendered += 1;
+        self.next_specs();
         let centre = self.scene.sensor().centre();
         match self.mode {
             ObsMode::Oracle | ObsMode::OracleMask => {
@@ -296,19 +288,78 @@ impl VecEnv {
             ObsMode::ImageCpu => {
                 let r = self.renderer.as_mut().expect("image mode has a renderer");
                 let frames = r.render(&self.specs)?;
-                let seg = self.segmenter.as_mut().expect("image-cpu mode has a segmenter");
-                for ((o, s), f) in self.obs.iter_mut().zip(&self.specs).zip(&frames) {
-                    let feats = seg.segment((&f.rgb).into(), None)?;
-                    *o = Observation { features: features_from_segmenter(&feats), focal_mm: s.focal_mm };
+                self.segment(&frames)?;
+            }
+        }
+        self.feed_servos();
+        Ok(&self.obs)
+    }
+
+    /// [`VecEnv::observe`] that also reads every rendered frame back (image
+    /// modes only), in one dispatch: for callers that want the pixels (the
+    /// Python package's image observations). In `image` mode the features
+    /// come from [`crate::moments::frame_moments`] on the frames read back,
+    /// the plain-Rust twin of the GPU moments pass.
+    pub fn observe_frames(&mut self) -> Result<(&[Observation], &[Frame]), EnvError> {
+        if !self.mode.renders() {
+            return Err(EnvError::NeedsGpu(self.mode));
+        }
+        self.next_specs();
+        let r = self.renderer.as_mut().expect("image modes have a renderer");
+        self.frames = r.render(&self.specs)?;
+        match self.mode {
+            ObsMode::ImageCpu => {
+                let frames = std::mem::take(&mut self.frames);
+                self.segment(&frames)?;
+                self.frames = frames;
+            }
+            _ => {
+                let params = r.params();
+                let centre = self.scene.sensor().centre();
+                let min_area = self.scene.perception.min_area_px;
+                for ((o, s), f) in self.obs.iter_mut().zip(&self.specs).zip(&self.frames) {
+                    let m = crate::moments::frame_moments(&f.rgb, params);
+                    *o = Observation { features: features_from_moments(&m, centre, min_area), focal_mm: s.focal_mm };
                 }
             }
         }
+        self.feed_servos();
+        Ok((&self.obs, &self.frames))
+    }
+
+    /// The frame of every environment at its current world and focal length.
+    fn next_specs(&mut self) {
+        let n = self.len();
+        self.specs.clear();
+        for i in 0..n {
+            let w = &self.worlds[i];
+            self.specs.push(FrameSpec {
+                pose: w.robot,
+                ball: [w.ball.x, w.ball.y],
+                focal_mm: self.focal(i),
+                noise_seed: (self.frames_rendered.wrapping_mul(0x9e37_79b9).wrapping_add(i as u64)) as u32,
+            });
+        }
+        self.frames_rendered += 1;
+    }
+
+    /// Features of rendered frames by the CPU segmenter (`image-cpu`).
+    fn segment(&mut self, frames: &[Frame]) -> Result<(), EnvError> {
+        let seg = self.segmenter.as_mut().expect("image-cpu mode has a segmenter");
+        for ((o, s), f) in self.obs.iter_mut().zip(&self.specs).zip(frames) {
+            let feats = seg.segment((&f.rgb).into(), None)?;
+            *o = Observation { features: features_from_segmenter(&feats), focal_mm: s.focal_mm };
+        }
+        Ok(())
+    }
+
+    /// With attention on, each servo sets its environment's next focal length.
+    fn feed_servos(&mut self) {
         if self.attention {
             for (servo, o) in self.servos.iter_mut().zip(&self.obs) {
                 servo.update(o.features.ball.map(|b| b.r_px));
             }
         }
-        Ok(&self.obs)
     }
 
     /// Everything that decides the environments' next frames: the worlds,
