@@ -1,0 +1,78 @@
+//! `train` (one `omnikeeper train` run, for the Ray sweep) and `line_chart`
+//! (the crate's plot, for the sweep's Fig. 9).
+
+use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
+
+use omni_keeper::app::AppError;
+use omni_keeper::app::train::{Attention, EnvArgs, ScheduleArgs, TrainArgs, train_command};
+use omni_keeper::plot::{Series, line_chart as chart};
+use pyo3::prelude::*;
+
+use crate::{detached, gpu};
+
+/// `omnikeeper train` with these options (the CLI's names and defaults are
+/// in `omni_keeper/_api.py`); returns `{"curve": [...], "info": {...}}` as
+/// JSON: the learning curve points and the run info (`run.json`).
+#[pyfunction]
+#[pyo3(signature = (out, attention, obs, size, spp, envs, trials, eval_every, eval_trials, seed, scene, resume))]
+#[allow(clippy::too_many_arguments)]
+pub fn train(
+    py: Python<'_>,
+    out: PathBuf,
+    attention: bool,
+    obs: &str,
+    size: (u32, u32),
+    spp: u32,
+    envs: usize,
+    trials: u64,
+    eval_every: u64,
+    eval_trials: usize,
+    seed: u64,
+    scene: Option<PathBuf>,
+    resume: bool,
+) -> PyResult<String> {
+    let obs = omni_keeper::env::ObsMode::ALL.into_iter().find(|m| m.name() == obs).ok_or_else(|| {
+        pyo3::exceptions::PyValueError::new_err(format!("obs `{obs}`: expected image, image-cpu, oracle or oracle-mask"))
+    })?;
+    let ctx = if obs.renders() { Some(gpu(py)?) } else { None };
+    let args = TrainArgs {
+        env: EnvArgs { scene, obs, size, spp, envs },
+        attention: if attention { Attention::On } else { Attention::Off },
+        schedule: ScheduleArgs { trials, eval_every, eval_trials },
+        seed,
+        out,
+        resume,
+    };
+    detached(py, || {
+        let outcome = train_command(ctx, &args, &AtomicBool::new(false), false)?;
+        let v = serde_json::json!({ "curve": outcome.curve, "info": outcome.info });
+        Ok::<_, AppError>(v.to_string())
+    })
+}
+
+/// The crate's line chart (PNG at `path`): `series` is a list of
+/// `(label, [(x, y)], [(x, low, high)] or None)`.
+#[pyfunction]
+#[pyo3(signature = (path, title, x_label, y_label, series))]
+#[allow(clippy::type_complexity)]
+pub fn line_chart(
+    py: Python<'_>,
+    path: PathBuf,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: Vec<(String, Vec<(f64, f64)>, Option<Vec<(f64, f64, f64)>>)>,
+) -> PyResult<()> {
+    let series: Vec<Series> = series
+        .into_iter()
+        .map(|(label, points, band)| {
+            let s = Series::new(label, points);
+            match band {
+                Some(b) => s.with_band(b),
+                None => s,
+            }
+        })
+        .collect();
+    detached(py, || chart(&path, title, x_label, y_label, &series))
+}
