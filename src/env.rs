@@ -317,10 +317,22 @@ impl VecEnv {
                 let params = r.params();
                 let centre = self.scene.sensor().centre();
                 let min_area = self.scene.perception.min_area_px;
-                for ((o, s), f) in self.obs.iter_mut().zip(&self.specs).zip(&self.frames) {
-                    let m = crate::moments::frame_moments(&f.rgb, params);
-                    *o = Observation { features: features_from_moments(&m, centre, min_area), focal_mm: s.focal_mm };
-                }
+                // The frames are on the host and the GPU is idle: the moments
+                // on every core (a software adapter's cores are free now too).
+                let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
+                let chunk = self.frames.len().div_ceil(cores).max(1);
+                let (obs, specs, frames) = (&mut self.obs, &self.specs, &self.frames);
+                std::thread::scope(|sc| {
+                    for ((o, s), f) in obs.chunks_mut(chunk).zip(specs.chunks(chunk)).zip(frames.chunks(chunk)) {
+                        sc.spawn(move || {
+                            for ((o, s), f) in o.iter_mut().zip(s).zip(f) {
+                                let m = crate::moments::frame_moments(&f.rgb, params);
+                                let features = features_from_moments(&m, centre, min_area);
+                                *o = Observation { features, focal_mm: s.focal_mm };
+                            }
+                        });
+                    }
+                });
             }
         }
         self.feed_servos();

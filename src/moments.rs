@@ -35,17 +35,16 @@ pub fn row_sums(row: &[u8], cx: f32, red_rule: [u32; 4], blue_rule: [u32; 4]) ->
     let mut s = RowSums { blue_du2: BIG, ..RowSums::zeroed() };
     for (x, p) in row.chunks_exact(3).enumerate() {
         let q = [f32::from(p[0]), f32::from(p[1]), f32::from(p[2])];
-        let red = is_colour(q, red_rule);
-        let blue = !red && is_colour(q, blue_rule);
-        let fu = ((x as f32 + 0.5) * FIX) as u32;
-        let du = x as f32 + 0.5 - cx;
-        if red {
+        // The offsets only where a pixel counts (most do not): the same
+        // values, and `VecEnv::observe_frames` runs this on every frame.
+        let fu = || ((x as f32 + 0.5) * FIX) as u32;
+        if is_colour(q, red_rule) {
             s.red_n = s.red_n.wrapping_add(1);
-            s.red_su = s.red_su.wrapping_add(fu);
-        }
-        if blue {
+            s.red_su = s.red_su.wrapping_add(fu());
+        } else if is_colour(q, blue_rule) {
+            let du = x as f32 + 0.5 - cx;
             s.blue_n = s.blue_n.wrapping_add(1);
-            s.blue_su = s.blue_su.wrapping_add(fu);
+            s.blue_su = s.blue_su.wrapping_add(fu());
             s.blue_du2 = s.blue_du2.min(du * du);
         }
     }

@@ -260,3 +260,45 @@ fn a_trained_keeper_beats_random_and_standing_still() {
     assert!(lo > random.success_ci95().1, "trained {greedy:?} vs random {random:?}");
     assert!(lo > still.success_ci95().1, "trained {greedy:?} vs still {still:?}");
 }
+
+#[test]
+fn observe_frames_gives_observe_and_the_rendered_frames() {
+    let Some(ctx) = common::gpu() else { return };
+    let scene = small_scene();
+    let mut r = Renderer::new(&ctx, &scene).unwrap();
+    let n = 16;
+    for attention in [false, true] {
+        // Two environments on the same worlds: one observes with the GPU
+        // moments, the other reads the frames back (features by the moments'
+        // plain-Rust twin, equal bit for bit: tests/moments.rs).
+        let mut gpu = VecEnv::new(Some(&ctx), &scene, ObsMode::Image, attention, n).unwrap();
+        let mut read = VecEnv::new(Some(&ctx), &scene, ObsMode::Image, attention, n).unwrap();
+        let mut rng = StdRng::seed_from_u64(11);
+        for i in 0..n {
+            gpu.reset(i, &mut rng).unwrap();
+            read.set_world(i, gpu.world(i).clone());
+        }
+        let mut seen = 0;
+        for _ in 0..8 {
+            let a = gpu.observe().unwrap().to_vec();
+            let (b, frames) = read.observe_frames().unwrap();
+            assert_eq!(a, b, "attention {attention}");
+            assert_eq!(frames.len(), n);
+            let again = r.render(read.last_frames()).unwrap();
+            for (f, g) in frames.iter().zip(&again) {
+                assert_eq!(f.rgb, g.rgb);
+            }
+            seen += b.iter().filter(|o| o.features.ball.is_some()).count();
+            for i in 0..n {
+                let action = omni_keeper::sim::Action::from_index(i % 9).unwrap();
+                if !gpu.world(i).outcome.is_terminal() {
+                    gpu.step(i, action).unwrap();
+                    read.step(i, action).unwrap();
+                }
+            }
+        }
+        assert!(seen > n, "the ball is seen in {seen} of {} observations", 8 * n);
+    }
+    let mut oracle = VecEnv::new(None, &scene, ObsMode::Oracle, false, 1).unwrap();
+    assert!(matches!(oracle.observe_frames(), Err(EnvError::NeedsGpu(ObsMode::Oracle))));
+}

@@ -123,13 +123,20 @@ def _actions(action: Any, n: int) -> np.ndarray:
     return a
 
 
-def _make_core(scene, obs, features_from, attention, num_envs, size, spp) -> Any:
+def _setup(env, num_envs, attention, obs, size, scene, render_mode, features_from, spp) -> tuple:
+    """Makes ``env``'s Rust environments and arrays; returns the spaces of one environment."""
+    if render_mode not in (None, "rgb_array"):
+        raise ValueError(f"render_mode `{render_mode}`: only rgb_array (or None)")
     if obs not in ("image", "features", "state"):
         raise ValueError(f"obs `{obs}`: expected one of image, features, state")
     w, h = (int(v) for v in size)
     if int(num_envs) < 1:
         raise ValueError(f"num_envs {num_envs}: must be at least 1")
-    return _core.VecEnv(_scene_arg(scene), obs, str(features_from), bool(attention), int(num_envs), (w, h), int(spp))
+    env.render_mode = render_mode
+    env.obs_kind = obs
+    env._core = _core.VecEnv(_scene_arg(scene), obs, str(features_from), bool(attention), int(num_envs), (w, h), int(spp))
+    env._batch = _Batch(env._core, obs)
+    return _spaces(env._core, obs), gym.spaces.Discrete(_core.N_ACTIONS)
 
 
 class OmniKeeperEnv(gym.Env):
@@ -147,16 +154,10 @@ class OmniKeeperEnv(gym.Env):
         features_from: str = "image",
         spp: int = 1,
     ):
-        if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode `{render_mode}`: only rgb_array (or None)")
-        self.render_mode = render_mode
-        self.obs_kind = obs
-        self._core = _make_core(scene, obs, features_from, attention, 1, size, spp)
-        self.observation_space = _spaces(self._core, obs)
-        self.action_space = gym.spaces.Discrete(_core.N_ACTIONS)
-        self._batch = _Batch(self._core, obs)
+        self.observation_space, self.action_space = _setup(
+            self, 1, attention, obs, size, scene, render_mode, features_from, spp
+        )
         self._ended = True
-        self._rng_seed: int | None = None
 
     def _obs(self) -> Any:
         o = self._batch.obs[0]
@@ -215,17 +216,12 @@ class OmniKeeperVectorEnv(VectorEnv):
         features_from: str = "image",
         spp: int = 1,
     ):
-        if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode `{render_mode}`: only rgb_array (or None)")
-        self.render_mode = render_mode
-        self.obs_kind = obs
-        self._core = _make_core(scene, obs, features_from, attention, num_envs, size, spp)
+        self.single_observation_space, self.single_action_space = _setup(
+            self, num_envs, attention, obs, size, scene, render_mode, features_from, spp
+        )
         self.num_envs = self._core.num_envs
-        self.single_observation_space = _spaces(self._core, obs)
-        self.single_action_space = gym.spaces.Discrete(_core.N_ACTIONS)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
-        self._batch = _Batch(self._core, obs)
 
     def _info(self) -> dict:
         names = np.array(_OUTCOMES, dtype=object)[self._batch.outcome]

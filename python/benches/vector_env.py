@@ -2,7 +2,7 @@
 in one run (medians of paired, back-to-back repeats, so load changes cancel
 in the ratios).
 
-    python python/bench.py [--envs 256] [--frames 40] [--repeats 5]
+    python python/benches/vector_env.py [--envs 256] [--frames 40] [--repeats 5]
 
 Figures:
 - obs="features" and obs="state" (features from the GPU moments pass):
