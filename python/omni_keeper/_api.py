@@ -216,6 +216,7 @@ def train(
     out: str | os.PathLike,
     attention: bool,
     *,
+    learner: str = "paper",
     obs: str = "image",
     size: tuple[int, int] = (160, 120),
     spp: int = 1,
@@ -226,8 +227,12 @@ def train(
     seed: int = 0,
     scene: str | os.PathLike | None = None,
     resume: bool = False,
+    force: bool = False,
 ) -> dict:
     """One ``omnikeeper train`` run into folder ``out`` (the CLI's options and defaults).
+
+    As the CLI, it refuses a folder that already holds a run unless
+    ``resume`` (continue from its ``checkpoint.bin``) or ``force`` (start over).
 
     Returns ``{"curve": [{"trial", "success", "goal_rate", "out_rate",
     "epsilon", "steps"}, ...], "info": {...}}``: the greedy learning curve and
@@ -240,8 +245,8 @@ def train(
     if int(seed) < 0:
         raise ValueError(f"seed {seed}: must be at least 0")
     text = _core.train(
-        os.fspath(out), bool(attention), str(obs), (w, h), int(spp), int(envs), int(trials),
-        int(eval_every), int(eval_trials), int(seed), None if scene is None else os.fspath(scene), bool(resume),
+        os.fspath(out), bool(attention), str(learner), str(obs), (w, h), int(spp), int(envs), int(trials),
+        int(eval_every), int(eval_trials), int(seed), None if scene is None else os.fspath(scene), bool(resume), bool(force),
     )
     return json.loads(text)
 

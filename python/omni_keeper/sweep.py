@@ -28,7 +28,7 @@ CONFIG.toml::
     envs = { choice = [16, 64] }
     eval_every = { randint = [50, 200] }   # inclusive
 
-Settings are those of ``omnikeeper train``: ``attention``, ``obs``, ``size``
+Settings are those of ``omnikeeper train``: ``attention``, ``learner``, ``obs``, ``size``
 (``[W, H]``), ``spp``, ``envs``, ``trials``, ``eval_every``, ``eval_trials``,
 ``seed`` and ``scene`` (a scene TOML: sweep scene parameters by listing scene
 files). Grid and random keys may be combined: each drawn sample is crossed
@@ -68,6 +68,7 @@ except ModuleNotFoundError:  # Python < 3.11
 #: The settings of one run and their defaults (``omnikeeper train``'s).
 DEFAULTS: dict[str, Any] = {
     "attention": False,
+    "learner": "paper",
     "obs": "image",
     "size": (160, 120),
     "spp": 1,
@@ -109,7 +110,7 @@ def key_of(settings: dict[str, Any]) -> str:
     """A stable folder name for one set of settings."""
     text = json.dumps(_normal(settings), sort_keys=True)
     att = "on" if settings["attention"] else "off"
-    return f"att-{att}-seed{settings['seed']}-{hashlib.sha1(text.encode()).hexdigest()[:10]}"
+    return f"{settings.get('learner', 'paper')}-att-{att}-seed{settings['seed']}-{hashlib.sha1(text.encode()).hexdigest()[:10]}"
 
 
 def _draw(spec: Any, key: str, rng: random.Random) -> Any:
@@ -173,9 +174,12 @@ def run_trial(settings: dict[str, Any], run_dir: str, threshold: float) -> dict[
     from omni_keeper import train
 
     d = Path(run_dir)
-    resume = (d / "qtable.bin").exists() and (d / "run.json").exists()
+    # The run's whole-state checkpoint: resuming from it ends with the
+    # uninterrupted run's bytes.
+    resume = (d / "checkpoint.bin").exists()
     kwargs = {k: v for k, v in settings.items() if k != "attention"}
-    r = train(d, settings["attention"], resume=resume, **kwargs)
+    # No checkpoint: nothing to resume, whatever a crash left is started over.
+    r = train(d, settings["attention"], resume=resume, force=not resume, **kwargs)
     curve = r["curve"]
     result = {
         "settings": settings,

@@ -15,12 +15,13 @@ use crate::{detached, gpu};
 /// in `omni_keeper/_api.py`); returns `{"curve": [...], "info": {...}}` as
 /// JSON: the learning curve points and the run info (`run.json`).
 #[pyfunction]
-#[pyo3(signature = (out, attention, obs, size, spp, envs, trials, eval_every, eval_trials, seed, scene, resume))]
+#[pyo3(signature = (out, attention, learner, obs, size, spp, envs, trials, eval_every, eval_trials, seed, scene, resume, force))]
 #[allow(clippy::too_many_arguments)]
 pub fn train(
     py: Python<'_>,
     out: PathBuf,
     attention: bool,
+    learner: String,
     obs: &str,
     size: (u32, u32),
     spp: u32,
@@ -31,7 +32,14 @@ pub fn train(
     seed: u64,
     scene: Option<PathBuf>,
     resume: bool,
+    force: bool,
 ) -> PyResult<String> {
+    if !omni_keeper::learn::LEARNERS.contains(&learner.as_str()) {
+        return Err(pyo3::exceptions::PyValueError::new_err(format!(
+            "learner `{learner}`: expected one of {}",
+            omni_keeper::learn::LEARNERS.join(", ")
+        )));
+    }
     let obs = omni_keeper::env::ObsMode::ALL.into_iter().find(|m| m.name() == obs).ok_or_else(|| {
         pyo3::exceptions::PyValueError::new_err(format!("obs `{obs}`: expected image, image-cpu, oracle or oracle-mask"))
     })?;
@@ -39,10 +47,12 @@ pub fn train(
     let args = TrainArgs {
         env: EnvArgs { scene, obs, size, spp, envs },
         attention: if attention { Attention::On } else { Attention::Off },
+        learner,
         schedule: ScheduleArgs { trials, eval_every, eval_trials },
         seed,
         out,
         resume,
+        force,
     };
     detached(py, || {
         let outcome = train_command(ctx, &args, &AtomicBool::new(false), false)?;

@@ -379,7 +379,7 @@ struct RandomPlay {
 impl Episodes for RandomPlay {
     type Error = EnvError;
 
-    fn act(&mut self, _: &VecEnv, _: usize, _: usize, _: &Observation) -> usize {
+    fn act(&mut self, _: &VecEnv, _: usize, _: &omni_keeper::learn::Frame) -> usize {
         self.rng.random_range(0..omni_keeper::learn::N_ACTIONS)
     }
 
