@@ -282,11 +282,12 @@ fn observe_frames_gives_observe_and_the_rendered_frames() {
         for _ in 0..8 {
             let a = gpu.observe().unwrap().to_vec();
             let (b, frames) = read.observe_frames().unwrap();
+            let (b, rgb): (Vec<omni_keeper::env::Observation>, Vec<_>) = (b.to_vec(), frames.iter().map(|f| f.rgb.clone()).collect());
             assert_eq!(a, b, "attention {attention}");
-            assert_eq!(frames.len(), n);
+            assert_eq!(rgb.len(), n);
             let again = r.render(read.last_frames()).unwrap();
-            for (f, g) in frames.iter().zip(&again) {
-                assert_eq!(f.rgb, g.rgb);
+            for (f, g) in rgb.iter().zip(&again) {
+                assert_eq!(f, &g.rgb);
             }
             seen += b.iter().filter(|o| o.features.ball.is_some()).count();
             for i in 0..n {
