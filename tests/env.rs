@@ -194,8 +194,7 @@ fn a_run_resumed_from_any_checkpoint_ends_exactly_as_the_uninterrupted_one() {
         for (k, (progress, learner)) in keep.0.iter().enumerate().take(4) {
             assert!(!progress.finished && progress.trials_done >= 40 * (k as u64 + 1));
             let learner = restore_learner(learner, &scene).unwrap();
-            let resumed =
-                train(&mut envs(7), &mut envs(7), &opts, learner, Some(progress), &mut Silent).unwrap();
+            let resumed = train(&mut envs(7), &mut envs(7), &opts, learner, Some(progress), &mut Silent).unwrap();
             assert_eq!(resumed.curve, whole.curve, "attention {attention}, resumed at checkpoint {k}");
             assert_eq!(resumed.steps, whole.steps, "attention {attention}, resumed at checkpoint {k}");
             assert_eq!(resumed.learner.save_state(), whole.learner.save_state(), "resumed at checkpoint {k}");
@@ -282,7 +281,8 @@ fn observe_frames_gives_observe_and_the_rendered_frames() {
         for _ in 0..8 {
             let a = gpu.observe().unwrap().to_vec();
             let (b, frames) = read.observe_frames().unwrap();
-            let (b, rgb): (Vec<omni_keeper::env::Observation>, Vec<_>) = (b.to_vec(), frames.iter().map(|f| f.rgb.clone()).collect());
+            let (b, rgb): (Vec<omni_keeper::env::Observation>, Vec<_>) =
+                (b.to_vec(), frames.iter().map(|f| f.rgb.clone()).collect());
             assert_eq!(a, b, "attention {attention}");
             assert_eq!(rgb.len(), n);
             let again = r.render(read.last_frames()).unwrap();

@@ -117,7 +117,10 @@ fn resume_refuses_other_settings_naming_the_field_and_both_values() {
     assert!(msg.contains("seed = 3") && msg.contains("this one 4"), "{msg}");
     let msg = fails(&train(&run, &["--trials", "30", "--eval-every", "15", "--seed", "3", "--resume"]));
     assert!(msg.contains("eval_every = 10") && msg.contains("this one 15"), "{msg}");
-    let msg = fails(&train(&run, &["--trials", "30", "--eval-every", "10", "--seed", "3", "--resume", "--obs", "oracle-mask"]));
+    let msg = fails(&train(
+        &run,
+        &["--trials", "30", "--eval-every", "10", "--seed", "3", "--resume", "--obs", "oracle-mask"],
+    ));
     assert!(msg.contains("obs") && msg.contains("oracle-mask"), "{msg}");
     let scene = dir.path().join("alpha.toml");
     let text = omni_keeper::scene::DEFAULT_SCENE_TOML.replace("alpha = 0.25", "alpha = 0.5");

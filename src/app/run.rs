@@ -114,9 +114,7 @@ pub enum RunError {
     )]
     Mismatch { dir: String, field: String, saved: String, now: String },
     /// The folder holds a run and neither `--resume` nor `--force` was given.
-    #[error(
-        "{dir} holds a run ({done} of {total} trials): add --resume to continue it, or --force to replace it"
-    )]
+    #[error("{dir} holds a run ({done} of {total} trials): add --resume to continue it, or --force to replace it")]
     Exists { dir: String, done: u64, total: u64 },
     /// `--resume` on a folder without a checkpoint.
     #[error("cannot resume {dir}: it holds no {CHECKPOINT_FILE}")]
@@ -165,7 +163,12 @@ struct Header {
 pub const CHECKPOINT_MAGIC: &str = "omni-keeper checkpoint v1";
 
 /// Writes `checkpoint` of the run `settings` into `dir` as one atomic file.
-pub fn write_checkpoint(dir: &Path, settings: &RunSettings, checkpoint: &Checkpoint<'_>, wall_s: f64) -> Result<(), AppError> {
+pub fn write_checkpoint(
+    dir: &Path,
+    settings: &RunSettings,
+    checkpoint: &Checkpoint<'_>,
+    wall_s: f64,
+) -> Result<(), AppError> {
     let state = checkpoint.learner.save_state();
     let header = Header {
         settings: settings.clone(),
@@ -226,7 +229,9 @@ pub fn check_same_run(dir: &Path, saved: &RunSettings, now: &RunSettings) -> Res
     let to = |s: &RunSettings| serde_json::to_value(s).expect("settings serialise");
     match first_difference(String::new(), &to(saved), &to(now)) {
         None => Ok(()),
-        Some((field, saved, now)) => Err(RunError::Mismatch { dir: dir.display().to_string(), field, saved, now }.into()),
+        Some((field, saved, now)) => {
+            Err(RunError::Mismatch { dir: dir.display().to_string(), field, saved, now }.into())
+        }
     }
 }
 
@@ -271,7 +276,13 @@ pub fn run_info(settings: &RunSettings, progress: Option<&Progress>, wall_s: f64
 
 /// Rewrites the views of a checkpoint: the paper learner's Q-table, the
 /// curve CSV and `run.json`.
-pub fn write_views(dir: &Path, info: &RunInfo, learner: &dyn Learner, curve: &[CurvePoint], config: &crate::learn::LearnConfig) -> Result<(), AppError> {
+pub fn write_views(
+    dir: &Path,
+    info: &RunInfo,
+    learner: &dyn Learner,
+    curve: &[CurvePoint],
+    config: &crate::learn::LearnConfig,
+) -> Result<(), AppError> {
     let state = learner.save_state();
     if state.name == crate::learn::paper::NAME {
         let agent = crate::learn::Agent::restore(&state, config.clone())?;

@@ -361,5 +361,4 @@ mod tests {
         std::fs::write(&bad, b"").unwrap();
         assert!(matches!(load_q(&bad), Err(LearnError::BadMagic { .. })));
     }
-
 }
