@@ -143,7 +143,10 @@ impl PyScene {
 
     fn __repr__(&self) -> String {
         let c = &self.inner.camera;
-        format!("Scene({}x{} px, {}x{} spp, f = {} mm)", c.width_px, c.height_px, c.supersampling, c.supersampling, c.focal_mm)
+        format!(
+            "Scene({}x{} px, {}x{} spp, f = {} mm)",
+            c.width_px, c.height_px, c.supersampling, c.supersampling, c.focal_mm
+        )
     }
 }
 

@@ -52,7 +52,12 @@ impl PyRenderer {
     }
 
     /// Renders `specs` in one dispatch, with the labels (JSON) when asked.
-    fn draw(&mut self, scene: &Scene, specs: &[FrameSpec], labels: bool) -> Result<(Vec<Frame>, Vec<String>), AppError> {
+    fn draw(
+        &mut self,
+        scene: &Scene,
+        specs: &[FrameSpec],
+        labels: bool,
+    ) -> Result<(Vec<Frame>, Vec<String>), AppError> {
         let frames = self.renderer.render(specs)?;
         let mut json = Vec::new();
         if labels {
@@ -123,7 +128,8 @@ impl PyRenderer {
         ids: bool,
         labels: bool,
     ) -> PyResult<(Bound<'py, PyAny>, Option<Bound<'py, PyAny>>, Option<Vec<String>>)> {
-        let (robots, balls, focal, seeds) = (robots.as_array(), balls.as_array(), focal_mm.as_array(), seeds.as_array());
+        let (robots, balls, focal, seeds) =
+            (robots.as_array(), balls.as_array(), focal_mm.as_array(), seeds.as_array());
         let (robots, balls, focal, seeds) = (robots.view(), balls.view(), focal.view(), seeds.view());
         let (frames, json) = detached(py, || {
             let scene = self.call_scene(None, noise)?;
@@ -170,7 +176,10 @@ pub fn perceive(
     let data = image.as_slice().map_err(|e| pyo3::exceptions::PyValueError::new_err(e.to_string()))?;
     detached(py, || {
         let (h, w, c) = (shape[0], shape[1], shape[2]);
-        let too_big = |n: usize| u32::try_from(n).map_err(|_| AppError::BadArgument(format!("image is {w}×{h} px; at most 4294967295 px a side")));
+        let too_big = |n: usize| {
+            u32::try_from(n)
+                .map_err(|_| AppError::BadArgument(format!("image is {w}×{h} px; at most 4294967295 px a side")))
+        };
         let view = ImageView::new(data, too_big(w)?, too_big(h)?, c).map_err(AppError::from)?;
         let p = omni_keeper::app::perceive::perceive_image(&scene, view, centre, focal_mm, None)?;
         Ok::<_, AppError>(serde_json::to_string(&p).expect("features serialise"))

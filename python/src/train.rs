@@ -41,7 +41,9 @@ pub fn train(
         )));
     }
     let obs = omni_keeper::env::ObsMode::ALL.into_iter().find(|m| m.name() == obs).ok_or_else(|| {
-        pyo3::exceptions::PyValueError::new_err(format!("obs `{obs}`: expected image, image-cpu, oracle or oracle-mask"))
+        pyo3::exceptions::PyValueError::new_err(format!(
+            "obs `{obs}`: expected image, image-cpu, oracle or oracle-mask"
+        ))
     })?;
     let ctx = if obs.renders() { Some(gpu(py)?) } else { None };
     let args = TrainArgs {

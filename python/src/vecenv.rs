@@ -462,7 +462,12 @@ pub fn rust_readback_rate(
         let specs = (0..num_envs)
             .map(|k| {
                 let w = field.reset(&mut rng)?;
-                Ok(FrameSpec { pose: w.robot, ball: [w.ball.x, w.ball.y], focal_mm: scene.camera.focal_mm, noise_seed: k as u32 })
+                Ok(FrameSpec {
+                    pose: w.robot,
+                    ball: [w.ball.x, w.ball.y],
+                    focal_mm: scene.camera.focal_mm,
+                    noise_seed: k as u32,
+                })
             })
             .collect::<Result<Vec<_>, omni_keeper::sim::SimError>>()
             .map_err(EnvError::from)?;
