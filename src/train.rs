@@ -400,7 +400,7 @@ pub fn train(
         trials_done: 0,
         steps: 0,
         eval_due: false,
-        epsilon: env.scene().learning.clone(),
+        schedule: env.scene().learning.clone(),
         rng: ChaCha12Rng::seed_from_u64(opts.seed),
         opts,
         eval_env,
@@ -445,7 +445,8 @@ struct Training<'a> {
     steps: u64,
     /// An evaluation point fell in this round: checkpoint after it.
     eval_due: bool,
-    epsilon: crate::learn::LearnConfig,
+    /// The scene's learning settings, for the ε schedule.
+    schedule: crate::learn::LearnConfig,
     /// Action draws and trial starts, in the order the loop makes them.
     rng: ChaCha12Rng,
     opts: &'a TrainOptions,
@@ -463,7 +464,7 @@ impl Training<'_> {
             success: r.success_rate(),
             goal_rate: r.goal_rate(),
             out_rate: r.out_rate(),
-            epsilon: self.epsilon.epsilon(self.trials_done, self.opts.trials),
+            epsilon: self.schedule.epsilon(self.trials_done, self.opts.trials),
             steps: self.steps,
         };
         self.curve.push(p);
@@ -491,7 +492,7 @@ impl Episodes for Training<'_> {
     type Error = TrainError;
 
     fn act(&mut self, _: &VecEnv, i: usize, frame: &Frame) -> usize {
-        let eps = self.epsilon.epsilon(self.trials_done, self.opts.trials);
+        let eps = self.schedule.epsilon(self.trials_done, self.opts.trials);
         self.learner.act(i, frame, eps, &mut self.rng)
     }
 

@@ -24,9 +24,9 @@ use serde_json::Value;
 
 use crate::app::AppError;
 use crate::env::ObsMode;
-use crate::learn::{Learner, LearnerState};
+use crate::learn::LearnerState;
 use crate::scene::Scene;
-use crate::train::{Checkpoint, CurvePoint, Progress, TrainOptions};
+use crate::train::{CurvePoint, Progress, TrainOptions};
 
 /// What a run leaves in its folder besides the table and the curve.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -162,19 +162,20 @@ struct Header {
 /// The magic first line of a checkpoint (without its newline).
 pub const CHECKPOINT_MAGIC: &str = "omni-keeper checkpoint v1";
 
-/// Writes `checkpoint` of the run `settings` into `dir` as one atomic file.
+/// Writes the run `settings` at `progress`, with the learner's `state`
+/// ([`crate::learn::Learner::save_state`]), into `dir` as one atomic file.
 pub fn write_checkpoint(
     dir: &Path,
     settings: &RunSettings,
-    checkpoint: &Checkpoint<'_>,
+    progress: &Progress,
+    state: &LearnerState,
     wall_s: f64,
 ) -> Result<(), AppError> {
-    let state = checkpoint.learner.save_state();
     let header = Header {
         settings: settings.clone(),
-        progress: checkpoint.progress.clone(),
-        learner: state.name,
-        learner_meta: state.meta,
+        progress: progress.clone(),
+        learner: state.name.clone(),
+        learner_meta: state.meta.clone(),
         body_len: state.body.len() as u64,
         wall_s,
     };
@@ -274,18 +275,17 @@ pub fn run_info(settings: &RunSettings, progress: Option<&Progress>, wall_s: f64
     }
 }
 
-/// Rewrites the views of a checkpoint: the paper learner's Q-table, the
-/// curve CSV and `run.json`.
+/// Rewrites the views of a checkpoint from the learner's `state`: the paper
+/// learner's Q-table, the curve CSV and `run.json`.
 pub fn write_views(
     dir: &Path,
     info: &RunInfo,
-    learner: &dyn Learner,
+    state: &LearnerState,
     curve: &[CurvePoint],
     config: &crate::learn::LearnConfig,
 ) -> Result<(), AppError> {
-    let state = learner.save_state();
     if state.name == crate::learn::paper::NAME {
-        let agent = crate::learn::Agent::restore(&state, config.clone())?;
+        let agent = crate::learn::Agent::restore(state, config.clone())?;
         let meta = crate::learn::QMeta { attention: info.attention, trials: info.trials_done, config: config.clone() };
         crate::learn::save_q(&dir.join(QTABLE_FILE), &agent.table, &meta)?;
     }

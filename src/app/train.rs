@@ -158,10 +158,12 @@ impl TrainMonitor for Checkpointer<'_> {
     fn checkpoint(&mut self, c: &Checkpoint<'_>) -> Result<(), TrainError> {
         let wall_s = self.wall_before + self.started.elapsed().as_secs_f64();
         let io = |e: AppError| TrainError::Checkpoint(e.to_string());
-        // The checkpoint first: it alone is the run; the views follow it.
-        write_checkpoint(self.dir, &self.settings, c, wall_s).map_err(io)?;
+        // The learner is serialised once; the checkpoint first: it alone is
+        // the run; the views follow it.
+        let state = c.learner.save_state();
+        write_checkpoint(self.dir, &self.settings, c.progress, &state, wall_s).map_err(io)?;
         self.info = run_info(&self.settings, Some(c.progress), wall_s);
-        write_views(self.dir, &self.info, c.learner, &c.progress.curve, &self.settings.scene.learning).map_err(io)
+        write_views(self.dir, &self.info, &state, &c.progress.curve, &self.settings.scene.learning).map_err(io)
     }
 
     fn should_stop(&self) -> bool {
