@@ -70,12 +70,6 @@ impl Plane32 {
     fn side(&self, px: &Px32) -> V {
         self.n[0] * px.ys - self.n[1] * px.xs + self.n[2] * px.rt
     }
-
-    /// Masks of `n · d > 0` and of the band.
-    pub(super) fn test(&self, px: &Px32) -> (V, V) {
-        let v = self.side(px);
-        (v.cmp_gt(V::ZERO), v.abs().cmp_le(self.band))
-    }
 }
 
 /// Four pixels' directions in `f32`: `x_s`, `y_s` (sensor mm), `r tan α`,

@@ -9,8 +9,11 @@
 //!   and the robot body ([`crate::labels`]'s analytic masks); about 100 µs a
 //!   frame at 160×120.
 //! - [`Oracle`], the fast path of `--obs oracle`: the same pixel centres, but
-//!   each tested against the objects' **image regions in closed form**, with
-//!   no ray tracing, over the pixels of a tight polar box only.
+//!   tested against the objects' **image regions in closed form**, with no
+//!   ray tracing: the ball's pixel by pixel over a tight polar box, the
+//!   goal's **row by row** ([`rows`]: on a row every boundary of the goal's
+//!   region is a conic or a line, so each row's pixels are a few runs whose
+//!   ends are roots of quadratics, and their moments follow from the ends).
 //!
 //! # The image regions in closed form
 //!
@@ -68,17 +71,19 @@
 //! behind the line outside the goal box, the pixels in both the mouth's and
 //! the ball's cones are ray traced as the mask oracle does.
 //!
-//! The scan runs these tests on four pixels at once in `f32` ([`lanes`]):
+//! The ball's scan runs these tests on four pixels at once in `f32` ([`lanes`]):
 //! wherever an `f32` value lies within its doubt band of zero (a bound on
 //! its rounding error, derived there), the pixel is decided again by the
 //! `f64` arithmetic above, so the pixel sets are those of the `f64` tests.
+//! The goal's rows do the same at the ends of their runs: a pixel centre
+//! within 1e-7 px of a computed root is decided by the `f64` test.
 //! Measured by `tests/oracle.rs` on 20,000 random-policy frames: every ball
 //! and goal mask identical, quantized states identical on every step.
 //!
 //! Why not a continuous outline (Green's theorem on a few boundary points)?
 //! At the training resolution (160×120, one sample per pixel) the quantizer's
-//! bands are finer than a pixel: the radial no-change band is 0.125 px a
-//! frame. The pixel-sampled centroid differs from the continuous one by
+//! no-change bands are below a pixel: 0.48 px a frame, and 0.125 px when
+//! this was measured. The pixel-sampled centroid differs from the continuous one by
 //! about a tenth of a pixel for a small ball, so the change substates of a
 //! continuous oracle disagree with the pixel masks (and with the rendered
 //! image, which samples the same pixel centres) on about half of the steps
@@ -87,10 +92,11 @@
 //! so the oracle counts pixels.
 
 mod lanes;
+mod rows;
 
 use nalgebra::{Vector2, Vector3};
 
-use lanes::{Ball32, Frame32, LANES, Plane32, Px32, V, lane, less};
+use lanes::{Ball32, Frame32, LANES, Px32, V, lane, less};
 
 use crate::geometry::Pose;
 use crate::labels::MaskMoments;
@@ -152,6 +158,23 @@ struct PolarBox {
     r0: f64,
     r1: f64,
     sweep: Option<([f64; 2], [f64; 2])>,
+    /// The sweep's sides on a row ([`PolarBox::row_span`]).
+    lines: [Line; 2],
+}
+
+/// A side of a sweep on the rows: `du = slope · dv` (px), bounding `du`
+/// from above or below.
+#[derive(Debug, Clone, Copy)]
+struct Line {
+    slope: f64,
+    side: Side,
+}
+
+#[derive(Debug, Clone, Copy)]
+enum Side {
+    Upper,
+    Lower,
+    None,
 }
 
 /// The per-frame constants: camera, the cones of the ball, mouth and goal
@@ -177,12 +200,10 @@ struct View<'a> {
     /// box, where a side wall may hide it: the robot pose and the ball centre
     /// (world mm) for the ray-traced decision.
     straddle: Option<(Pose, Vector3<f64>)>,
-    /// The same tests in `f32` with their doubt bands ([`lanes`]): the
-    /// camera, the ball, and the goal's planes (the mouth's bottom and top,
-    /// then the floor's other three).
+    /// The ball's test in `f32` with its doubt bands ([`lanes`]) and the
+    /// camera's.
     frame32: Frame32,
     ball32: Ball32,
-    goal32: [Plane32; 5],
 }
 
 /// Inward edge normals of the cone over the convex polygon `q` (directions
@@ -272,11 +293,7 @@ impl Oracle {
         // where the ball may be behind a side wall every pixel is decided in
         // f64, the ray-traced way where the cones overlap.
         let goal_m = match view.straddle {
-            None => view.scan(
-                goal_box,
-                |px| view.goal32_test(px),
-                |xs, ys, rt, r2| view.open_goal(xs, ys, rt) & !view.in_ball(xs, ys, rt, r2),
-            ),
+            None => view.goal_rows(&goal_box, &ball_box),
             Some((pose, ball)) => {
                 let all = (V::ZERO, !V::ZERO);
                 view.scan(goal_box, |_| all, |xs, ys, rt, r2| view.in_goal(xs, ys, rt, r2, &pose, ball))
@@ -302,7 +319,6 @@ impl Oracle {
         let (rim2, body2) = (r_sensor(self.tan_g_rim).powi(2), r_sensor(self.tan_g_body).powi(2));
         let k = c.norm_squared() - self.ball_r * self.ball_r;
         let frame32 = Frame32::new(self.pitch, self.cx, f, self.ka, self.kb, rim2, body2);
-        let goal32 = [mouth[0], mouth[2], floor[1], floor[2], floor[3]].map(|n| frame32.plane(&n));
         View {
             o: self,
             f,
@@ -316,7 +332,6 @@ impl Oracle {
             straddle: (ball.y.max(0.0).hypot((self.gw - ball.x.abs()).max(0.0)) < self.ball_r)
                 .then(|| (*pose, Vector3::new(ball.x, ball.y, self.ball_r))),
             ball32: frame32.ball(&c, k),
-            goal32,
             frame32,
         }
     }
@@ -359,14 +374,6 @@ impl View<'_> {
         mouth & !floor
     }
 
-    /// [`View::open_goal`] and not [`View::in_ball`] in `f32`, four pixels
-    /// at once: the masks of the decision and of its doubt.
-    fn goal32_test(&self, px: &Px32) -> (V, V) {
-        let [(b, db), (t, dt), (f1, d1), (f2, d2), (f3, d3)] = self.goal32.map(|p| p.test(px));
-        let (ball, dball) = self.ball32.test(px);
-        (b & t & !(f1 & f2 & f3) & !ball, db | dt | d1 | d2 | d3 | dball)
-    }
-
     /// Whether the pixel direction sees the goal's blue inside where a ball
     /// across the goal line (centre `ball`, world mm) may be behind a side
     /// wall: the pixels in both the goal's and the ball's cones are ray
@@ -402,7 +409,7 @@ impl View<'_> {
             let (u, v) = (c.x / rh, c.y / rh);
             ([u * cs + v * s, v * cs - u * s], [u * cs - v * s, v * cs + u * s])
         });
-        PolarBox { r0, r1, sweep }
+        PolarBox::new(r0, r1, sweep)
     }
 
     /// The goal mouth's polar box: between its posts' azimuths, from the
@@ -418,11 +425,7 @@ impl View<'_> {
         let (a, b) = (post(self.posts[0]), post(self.posts[1]));
         let sweep = if a[0] * b[1] - a[1] * b[0] >= 0.0 { (a, b) } else { (b, a) };
         let near = if pose.x.abs() <= o.gw { pose.y } else { (pose.x.abs() - o.gw).hypot(pose.y) };
-        PolarBox {
-            r0: self.radius_px(-o.focus_z / near),
-            r1: self.radius_px((o.gh - o.focus_z) / near),
-            sweep: Some(sweep),
-        }
+        PolarBox::new(self.radius_px(-o.focus_z / near), self.radius_px((o.gh - o.focus_z) / near), Some(sweep))
     }
 
     /// Moments of the pixel centres in `pb` whose direction `hit(x_s, y_s,
@@ -542,24 +545,33 @@ impl PolarBox {
     fn row_span(&self, dv: f64) -> (f64, f64) {
         const SLACK: f64 = 1e-9;
         let (mut a, mut b) = (f64::NEG_INFINITY, f64::INFINITY);
-        let Some((s, e)) = self.sweep else {
-            return (a, b);
-        };
-        // `k du ≤ m` (`le`) or `k du ≥ m`.
-        let mut side = |k: f64, m: f64, le: bool| {
-            if k.abs() < 1e-12 {
-                return;
+        for l in &self.lines {
+            let x = l.slope * dv;
+            match l.side {
+                Side::Upper => b = b.min(x + SLACK),
+                Side::Lower => a = a.max(x - SLACK),
+                Side::None => {}
             }
-            let x = m / k;
-            if le == (k > 0.0) {
-                b = b.min(x + SLACK);
-            } else {
-                a = a.max(x - SLACK);
-            }
-        };
-        side(s[0], s[1] * dv, true);
-        side(e[0], e[1] * dv, false);
+        }
         (a, b)
+    }
+
+    /// The box of radii `r0..r1` (px) and azimuths `sweep`, with the
+    /// sweep's sides as lines `du = slope · dv`: `s₀ du ≤ s₁ dv` and `e₀ du ≥
+    /// e₁ dv`, each an upper or a lower bound on `du` by the sign of its
+    /// `du` coefficient (none where that is 0: the side is the row itself).
+    fn new(r0: f64, r1: f64, sweep: Option<([f64; 2], [f64; 2])>) -> Self {
+        let line = |k: f64, m: f64, le: bool| {
+            if k.abs() < 1e-12 {
+                return Line { slope: 0.0, side: Side::None };
+            }
+            Line { slope: m / k, side: if le == (k > 0.0) { Side::Upper } else { Side::Lower } }
+        };
+        let lines = match sweep {
+            Some((s, e)) => [line(s[0], s[1], true), line(e[0], e[1], false)],
+            None => [Line { slope: 0.0, side: Side::None }; 2],
+        };
+        Self { r0, r1, sweep, lines }
     }
 
     /// Image-offset bounds `(du_min, du_max, dv_min, dv_max)` (px) of the

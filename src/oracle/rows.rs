@@ -1,0 +1,596 @@
+//! The goal's pixel moments row by row, without visiting its pixels.
+//!
+//! On one pixel row (sensor ordinate `y_s`, mm) every test of the goal's
+//! region is a sign test of a function of the sensor abscissa `x` alone, and
+//! each cuts the row into at most three pieces whose ends follow in closed
+//! form:
+//!
+//! - a **plane** `n · d > 0` (the mouth's bottom and top, the goal floor's
+//!   three other edges) reads, with `d = (y_s, −x, r tan α)` and
+//!   `r tan α = k_a f − k_b s`, `s = √(x² + y_s² + f²)`,
+//!
+//!   ```text
+//!   p(x) = a₀ + a₁ x − m s,   a₀ = n_x y_s + n_z k_a f,  a₁ = −n_y,  m = n_z k_b.
+//!   ```
+//!
+//!   `s` is convex in `x`, so `p` is concave for `m > 0` (positive on one
+//!   interval) and convex for `m < 0` (negative on one interval). Its roots
+//!   solve `a₀ + a₁ x = m s`; squared, `(a₁² − m²) x² + 2 a₀ a₁ x + a₀² −
+//!   m² (y_s² + f²) = 0`, whose roots with `(a₀ + a₁ x) m > 0` are `p`'s
+//!   (the others solve `a₀ + a₁ x = −m s`). Which side is positive follows
+//!   from the curvature, or for one root from `p`'s slope at `±∞`,
+//!   `a₁ ∓ m`;
+//! - the **posts** are vertical planes through the axis: straight lines in
+//!   the image ([`super::PolarBox::row_span`]);
+//! - the **rim** and the **body's disc** are circles: `|x| ≤ √(r²_rim − y_s²)`
+//!   and `|x| > √(r²_body − y_s²)`.
+//!
+//! So the row's part of the goal region is a union of a few intervals
+//! ([`Spans`]), and the pixel centres `i + ½` in an interval are a run of
+//! consecutive columns: their count, the sum of their indices and the
+//! smallest `|du|` follow from its two ends. Only where the ball's polar box
+//! crosses the row are the pixels tested one by one (the ball hides the
+//! goal, and its outline is not a conic on a row).
+//!
+//! # Exactness
+//!
+//! The pixel sets are those of the per-pixel `f64` tests
+//! ([`super::View::open_goal`] and the circles), which decide the same
+//! inequalities: a run's end can differ only where a pixel centre lies
+//! within the rounding error of a root. The roots are computed with the
+//! cancellation-free quadratic formula; wherever a pixel centre lies within
+//! [`DOUBT_PX`] of a run's end (or of a nearly double root, where the roots
+//! themselves are ill-conditioned) that pixel is decided by the per-pixel
+//! `f64` test instead. `tests/oracle.rs` checks the masks against the
+//! ray-traced oracle.
+
+use super::{PolarBox, View};
+use crate::labels::MaskMoments;
+use nalgebra::Vector3;
+
+/// A pixel centre closer than this (px) to a computed end of a run is
+/// decided by the per-pixel test: far above the roots' rounding error
+/// (about 1e-12 px).
+const DOUBT_PX: f64 = 1e-7;
+
+/// Most intervals a row's set can hold: the rim's run, split by the body's
+/// disc, by a convex plane and by the goal floor's cone.
+const MAX_SPANS: usize = 6;
+
+/// A set of column offsets `du` (px) on one row: disjoint open intervals in
+/// increasing order, each end with its doubt (a pixel centre within the
+/// doubt of an end is decided by the per-pixel test).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Spans {
+    n: usize,
+    iv: [Span; MAX_SPANS],
+    /// A cut found no room: the set is a superset, so the row is decided
+    /// pixel by pixel.
+    overflow: bool,
+}
+
+/// One interval `(a, b)` (px) and the doubts of its ends (px).
+#[derive(Debug, Clone, Copy, Default)]
+struct Span {
+    a: f64,
+    b: f64,
+    da: f64,
+    db: f64,
+}
+
+/// Where a sign test holds on a row: inside `(a, b)`, outside it, everywhere
+/// or nowhere; `doubt` is the doubt of both ends (px).
+#[derive(Debug, Clone, Copy)]
+enum Half {
+    Inside(f64, f64, f64),
+    Outside(f64, f64, f64),
+    All,
+    Nothing,
+}
+
+impl Spans {
+    fn new(a: f64, b: f64, da: f64, db: f64) -> Self {
+        let mut s = Self { n: 0, iv: [Span::default(); MAX_SPANS], overflow: false };
+        if a < b {
+            s.iv[0] = Span { a, b, da, db };
+            s.n = 1;
+        }
+        s
+    }
+
+    fn spans(&self) -> &[Span] {
+        &self.iv[..self.n]
+    }
+
+    /// Intersect with `(a, b)`.
+    fn keep(&mut self, a: f64, b: f64, d: f64) {
+        let mut n = 0;
+        for k in 0..self.n {
+            let mut s = self.iv[k];
+            if a > s.a {
+                (s.a, s.da) = (a, d);
+            }
+            if b < s.b {
+                (s.b, s.db) = (b, d);
+            }
+            if s.a < s.b {
+                self.iv[n] = s;
+                n += 1;
+            }
+        }
+        self.n = n;
+    }
+
+    /// Remove `[a, b]`.
+    fn cut(&mut self, a: f64, b: f64, d: f64) {
+        if !(a < b) {
+            return;
+        }
+        let mut k = 0;
+        while k < self.n {
+            let s = self.iv[k];
+            if b <= s.a || a >= s.b {
+                k += 1;
+                continue;
+            }
+            let (left, right) = (Span { b: a, db: d, ..s }, Span { a: b, da: d, ..s });
+            match (left.a < left.b, right.a < right.b) {
+                (true, true) if self.n < MAX_SPANS => {
+                    self.iv.copy_within(k + 1..self.n, k + 2);
+                    self.iv[k] = left;
+                    self.iv[k + 1] = right;
+                    self.n += 1;
+                    k += 2;
+                }
+                // No room: keep the span whole and say so.
+                (true, true) => {
+                    self.overflow = true;
+                    k += 1;
+                }
+                (true, false) => {
+                    self.iv[k] = left;
+                    k += 1;
+                }
+                (false, true) => {
+                    self.iv[k] = right;
+                    k += 1;
+                }
+                (false, false) => {
+                    self.iv.copy_within(k + 1..self.n, k);
+                    self.n -= 1;
+                }
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn apply(&mut self, h: Half) {
+        match h {
+            Half::Inside(a, b, d) => self.keep(a, b, d),
+            Half::Outside(a, b, d) => self.cut(a, b, d),
+            Half::All => {}
+            Half::Nothing => self.n = 0,
+        }
+    }
+}
+
+/// A plane's test `n · d > 0` prepared for rows: the constants of `p(x)`
+/// and of its squared root equation (module doc) that do not depend on
+/// the row.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct RowPlane {
+    /// `n_x` and `n_z k_a f` (mm): `a₀ = n_x y_s + n_z k_a f`.
+    nx: f64,
+    c0: f64,
+    /// `a₁ = −n_y`, `m = n_z k_b`, `m²`, and `a₁² − m²` with its inverse.
+    a1: f64,
+    m: f64,
+    m2: f64,
+    qa: f64,
+    inv_qa: f64,
+    /// `a₁² − m²` is small against its terms: the roots take the
+    /// cancellation-free formula (a division per row) instead of the
+    /// inverse.
+    stable: bool,
+    /// `p > 0` at `x → +∞` (with one root: right of it).
+    right_pos: bool,
+    /// `1 / pitch` (px/mm).
+    inv_pitch: f64,
+}
+
+impl RowPlane {
+    pub(super) fn new(n: &Vector3<f64>, f: f64, ka: f64, kb: f64, pitch: f64) -> Self {
+        let (a1, m) = (-n.y, n.z * kb);
+        let qa = a1 * a1 - m * m;
+        let right = a1 - m; // p's slope at +∞ (s ≈ x)
+        Self {
+            nx: n.x,
+            c0: n.z * ka * f,
+            a1,
+            m,
+            m2: m * m,
+            qa,
+            inv_qa: 1.0 / qa,
+            stable: qa.abs() < 1e-6 * (a1 * a1 + m * m),
+            // With one root the two ends have opposite signs.
+            right_pos: if right != 0.0 { right > 0.0 } else { a1 + m > 0.0 },
+            inv_pitch: 1.0 / pitch,
+        }
+    }
+
+    /// Where the test holds on the row of sensor ordinate `ys` (mm), `q =
+    /// y_s² + f²` (mm²), in column offsets `du = x / pitch` (px).
+    #[inline(always)]
+    fn half(&self, ys: f64, q: f64) -> Half {
+        let a0 = self.nx * ys + self.c0;
+        if self.m == 0.0 {
+            // A plane through the axis: a line.
+            return match (self.a1 == 0.0, a0 > 0.0) {
+                (true, true) => Half::All,
+                (true, false) => Half::Nothing,
+                (false, _) => {
+                    let x = -a0 / self.a1 * self.inv_pitch;
+                    if self.a1 > 0.0 {
+                        Half::Inside(x, f64::INFINITY, DOUBT_PX)
+                    } else {
+                        Half::Inside(f64::NEG_INFINITY, x, DOUBT_PX)
+                    }
+                }
+            };
+        }
+        let (qb, qc) = (a0 * self.a1, a0 * a0 - self.m2 * q);
+        let disc = qb * qb - self.qa * qc;
+        if disc < 0.0 {
+            return self.constant(a0, q);
+        }
+        let w = -(qb + disc.sqrt().copysign(qb));
+        let (x0, x1) =
+            if self.stable { (w / self.qa, qc / w) } else { (w * self.inv_qa, -(w + 2.0 * qb) * self.inv_qa) };
+        // Roots of a₀ + a₁ x = +m s only.
+        let ok = |x: f64| x.is_finite() && (a0 + self.a1 * x) * self.m > 0.0;
+        // Nearly double roots are ill-conditioned (an error of about √ε of
+        // the terms): widen their doubt.
+        let doubt = if disc < 1e-8 * (qb * qb).max((self.qa * qc).abs()) { 1e-2 } else { DOUBT_PX };
+        let roots = (ok(x0), ok(x1));
+        let (x0, x1) = (x0 * self.inv_pitch, x1 * self.inv_pitch);
+        match roots {
+            (false, false) => self.constant(a0, q),
+            (true, true) => {
+                let (lo, hi) = (x0.min(x1), x0.max(x1));
+                // Concave p (m > 0) is positive between its roots.
+                if self.m > 0.0 { Half::Inside(lo, hi, doubt) } else { Half::Outside(lo, hi, doubt) }
+            }
+            (a, _) => {
+                let x = if a { x0 } else { x1 };
+                if self.right_pos {
+                    Half::Inside(x, f64::INFINITY, doubt)
+                } else {
+                    Half::Inside(f64::NEG_INFINITY, x, doubt)
+                }
+            }
+        }
+    }
+
+    /// No root: one sign on the whole row.
+    fn constant(&self, a0: f64, q: f64) -> Half {
+        let right = self.a1 - self.m;
+        let positive = if right != 0.0 { right > 0.0 } else { a0 - self.m * q.sqrt() > 0.0 };
+        if positive { Half::All } else { Half::Nothing }
+    }
+}
+
+/// The column-offset range `(du0, du1)` (px) of the polar box `pb` on the
+/// row at offset `dv` (px), widened by a pixel; `None` off it. A superset of
+/// the box's columns: its inner circle is not cut out.
+fn ball_columns(pb: &PolarBox, dv: f64) -> Option<(f64, f64)> {
+    let w1 = pb.r1 * pb.r1 - dv * dv;
+    if w1 < 0.0 {
+        return None;
+    }
+    let (sa, sb) = pb.row_span(dv);
+    let w1 = w1.sqrt();
+    let (a, b) = (sa.max(-w1) - 1.0, sb.min(w1) + 1.0);
+    (a < b).then_some((a, b))
+}
+
+/// `⌊x⌋` as an integer (saturating), without the libm call `f64::floor`
+/// costs on the baseline x86-64 target.
+fn floor_i(x: f64) -> i64 {
+    let t = x as i64;
+    t - ((x < t as f64) as i64)
+}
+
+impl View<'_> {
+    /// Moments of the goal's pixel mask (the pixels of the polar box `pb`
+    /// in the mouth's cone, not in the goal floor's, outside the body's disc,
+    /// inside the rim, not hidden by the ball), row by row (module doc).
+    /// `ball_box` is the ball's polar box: on its rows, its columns are
+    /// tested pixel by pixel.
+    pub(super) fn goal_rows(&self, pb: &PolarBox, ball_box: &PolarBox) -> MaskMoments {
+        let o = self.o;
+        let p = o.pitch;
+        let (rim_px2, body_px2) = (self.rim2 / (p * p), self.body2 / (p * p));
+        let (r0, r1) = (pb.r0.max(body_px2.sqrt()), pb.r1);
+        if r0 >= r1 {
+            return MaskMoments::default();
+        }
+        let Some((j0, j1)) = self.row_range(pb, r0, r1) else {
+            return MaskMoments::default();
+        };
+        let ball_r0 = ball_box.r0.max(body_px2.sqrt());
+        let ball_rows = self.row_range(ball_box, ball_r0, ball_box.r1).filter(|_| ball_r0 < ball_box.r1);
+        let plane = |n: &Vector3<f64>| RowPlane::new(n, self.f, o.ka, o.kb, p);
+        let (bottom, top) = (plane(&self.mouth[0]), plane(&self.mouth[2]));
+        let floor_planes = [1, 2, 3].map(|k| plane(&self.floor[k]));
+        let f2 = self.f * self.f;
+        let (w, cx) = (o.width as i64, o.cx);
+        let mut acc = Acc::default();
+        for j in j0..j1 {
+            let dv = j as f64 + 0.5 - o.cy;
+            let ys = -dv * p;
+            let rim = rim_px2 - dv * dv;
+            if rim <= 0.0 {
+                continue;
+            }
+            let rim = rim.sqrt();
+            let (sa, sb) = pb.row_span(dv);
+            // The frame: column centres lie in (−cx, w − cx); the posts are
+            // exact lines (row_span's slack is their doubt).
+            let (a, b) = (sa.max(-rim).max(-cx), sb.min(rim).min(w as f64 - cx));
+            let on_rim = |x: f64| if x.abs() == rim { DOUBT_PX } else { 0.0 };
+            let mut s = Spans::new(a, b, on_rim(a), on_rim(b));
+            let body = body_px2 - dv * dv;
+            if body > 0.0 {
+                let b = body.sqrt();
+                s.cut(-b, b, DOUBT_PX);
+            }
+            if s.n == 0 {
+                continue;
+            }
+            let q = ys * ys + f2;
+            s.apply(bottom.half(ys, q));
+            s.apply(top.half(ys, q));
+            if s.n == 0 {
+                continue;
+            }
+            // The goal floor's cone: inside its three other planes (it shares
+            // the bottom one).
+            let lo = s.spans()[0].a;
+            let hi = s.spans()[s.n - 1].b;
+            let mut floor = Spans::new(lo - 1.0, hi + 1.0, 0.0, 0.0);
+            for fp in &floor_planes {
+                floor.apply(fp.half(ys, q));
+                if floor.n == 0 {
+                    break;
+                }
+            }
+            for fl in floor.spans() {
+                s.cut(fl.a, fl.b, DOUBT_PX.max(fl.da).max(fl.db));
+            }
+            // The ball's candidate columns on this row (none off its rows).
+            let ball_cols = match ball_rows {
+                Some((b0, b1)) if (b0..b1).contains(&j) => ball_columns(ball_box, dv),
+                _ => None,
+            };
+            let exact = |i: i64| self.goal_pixel(i, ys, pb, dv);
+            if s.overflow || floor.overflow {
+                // More pieces than a row's set holds: every pixel of the
+                // row's hull by the per-pixel test.
+                let (i0, i1) = (floor_i(lo + cx - 0.5), floor_i(hi + cx - 0.5) + 1);
+                for i in i0.max(0)..=i1.min(w - 1) {
+                    if exact(i) {
+                        acc.columns(i, i, cx, j, dv);
+                    }
+                }
+                continue;
+            }
+            for sp in s.spans() {
+                acc.run(sp, cx, w, j, dv, ball_cols, &exact, |i| {
+                    let xs = (i as f64 + 0.5 - cx) * p;
+                    let r2 = xs * xs + ys * ys;
+                    let rt = o.ka * self.f - o.kb * (r2 + self.f * self.f).sqrt();
+                    self.in_ball(xs, ys, rt, r2)
+                });
+            }
+        }
+        acc.moments()
+    }
+
+    /// Rows `j0..j1` (clamped to the image) that the polar box at radii
+    /// `r0..r1` (px) can reach; `None` when empty.
+    fn row_range(&self, pb: &PolarBox, r0: f64, r1: f64) -> Option<(u32, u32)> {
+        let o = self.o;
+        let (_, _, dv0, dv1) = pb.bounds(r0, r1);
+        // Row centres j + ½ within [cy + dv0, cy + dv1], a hair of slack
+        // for rounding, as the scan's.
+        const SLACK: f64 = 1e-6;
+        let (y0, y1) = (o.cy + dv0 - 0.5, o.cy + dv1 - 0.5);
+        let j0 = (-floor_i(SLACK - y0)).clamp(0, o.height as i64) as u32;
+        let j1 = (floor_i(y1 + SLACK) + 1).clamp(0, o.height as i64) as u32;
+        (j0 < j1).then_some((j0, j1))
+    }
+
+    /// The per-pixel `f64` decision of the goal's pixel at column `i` on the
+    /// row of offset `dv` (px), ordinate `ys` (mm): the scan's test.
+    fn goal_pixel(&self, i: i64, ys: f64, pb: &PolarBox, dv: f64) -> bool {
+        let o = self.o;
+        if i < 0 || i >= o.width as i64 {
+            return false;
+        }
+        let du = i as f64 + 0.5 - o.cx;
+        let (sa, sb) = pb.row_span(dv);
+        let xs = du * o.pitch;
+        let r2 = xs * xs + ys * ys;
+        let rt = o.ka * self.f - o.kb * (r2 + self.f * self.f).sqrt();
+        (du >= sa)
+            & (du <= sb)
+            & (r2 <= self.rim2)
+            & (r2 > self.body2)
+            & self.open_goal(xs, ys, rt)
+            & !self.in_ball(xs, ys, rt, r2)
+    }
+}
+
+/// Running pixel moments: count, sums of column and row indices, smallest
+/// squared radius (px²).
+#[derive(Debug, Default)]
+struct Acc {
+    n: u64,
+    si: f64,
+    sj: u64,
+    rmin2: Option<f64>,
+}
+
+impl Acc {
+    fn add(&mut self, i0: i64, i1: i64, j: u32, du_min: f64, dv: f64) {
+        let n = (i1 - i0 + 1) as u64;
+        self.n += n;
+        self.si += (i0 + i1) as f64 * n as f64 / 2.0;
+        self.sj += n * j as u64;
+        let r2 = du_min * du_min + dv * dv;
+        self.rmin2 = Some(self.rmin2.map_or(r2, |m| m.min(r2)));
+    }
+
+    /// Adds the columns `i0..=i1` of row `j` (offset `dv`) analytically.
+    fn columns(&mut self, i0: i64, i1: i64, cx: f64, j: u32, dv: f64) {
+        if i0 > i1 {
+            return;
+        }
+        let du = |i: i64| i as f64 + 0.5 - cx;
+        let (d0, d1) = (du(i0), du(i1));
+        let du_min = if d0 >= 0.0 {
+            d0
+        } else if d1 <= 0.0 {
+            -d1
+        } else {
+            let c = floor_i(cx - 0.5);
+            du(c).abs().min(du(c + 1).abs())
+        };
+        self.add(i0, i1, j, du_min, dv);
+    }
+
+    /// Adds the pixel centres of the span `sp` (column offsets, px) on row
+    /// `j` of the image `w` columns wide: ends in doubt decided by `exact`,
+    /// columns within `ball` (offsets, px) decided one by one, keeping those
+    /// not `hidden` by the ball.
+    #[allow(clippy::too_many_arguments)]
+    fn run(
+        &mut self,
+        sp: &Span,
+        cx: f64,
+        w: i64,
+        j: u32,
+        dv: f64,
+        ball: Option<(f64, f64)>,
+        exact: &impl Fn(i64) -> bool,
+        hidden: impl Fn(i64) -> bool,
+    ) {
+        // Columns i with sp.a < i + ½ − cx < sp.b.
+        let (xa, xb) = (sp.a + cx - 0.5, sp.b + cx - 0.5);
+        let mut i0 = floor_i(xa) + 1;
+        let mut i1 = floor_i(xb);
+        if xb == i1 as f64 {
+            i1 -= 1;
+        }
+        let near = |x: f64, d: f64| d > 0.0 && (x - floor_i(x + 0.5) as f64).abs() < d;
+        if near(xa, sp.da) {
+            let k = floor_i(xa + 0.5);
+            i0 = if exact(k) { k } else { k + 1 };
+        }
+        if near(xb, sp.db) {
+            let k = floor_i(xb + 0.5);
+            i1 = if exact(k) { k } else { k - 1 };
+        }
+        let (i0, i1) = (i0.max(0), i1.min(w - 1));
+        let Some((ba, bb)) = ball else {
+            self.columns(i0, i1, cx, j, dv);
+            return;
+        };
+        let (c0, c1) = (floor_i(ba + cx - 0.5).max(i0), (floor_i(bb + cx - 0.5) + 1).min(i1));
+        if c0 > c1 {
+            self.columns(i0, i1, cx, j, dv);
+            return;
+        }
+        self.columns(i0, c0 - 1, cx, j, dv);
+        for i in c0..=c1 {
+            if !hidden(i) {
+                self.columns(i, i, cx, j, dv);
+            }
+        }
+        self.columns(c1 + 1, i1, cx, j, dv);
+    }
+
+    fn moments(&self) -> MaskMoments {
+        if self.n == 0 {
+            return MaskMoments::default();
+        }
+        let mean = |s: f64| s / self.n as f64 + 0.5;
+        MaskMoments {
+            count: self.n as u32,
+            centroid: (mean(self.si), mean(self.sj as f64)),
+            min_radius: self.rmin2.unwrap_or(0.0).sqrt(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng, rngs::StdRng};
+
+    /// `Half` against the sign of `n · d` evaluated directly on a fine grid
+    /// of the row, for random planes and rows (both curvatures, one and two
+    /// roots, none).
+    #[test]
+    fn row_plane_halves_match_the_sign_of_the_plane_test() {
+        let (ka, kb, f, pitch) = (-10.74, -10.69, 10.0, 0.04);
+        let mut rng = StdRng::seed_from_u64(3);
+        let mut kinds = [0usize; 4];
+        for _ in 0..2000 {
+            let n = Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+            let ys = rng.random_range(-3.0..3.0);
+            let h = RowPlane::new(&n, f, ka, kb, pitch).half(ys, ys * ys + f * f);
+            kinds[match h {
+                Half::Inside(..) => 0,
+                Half::Outside(..) => 1,
+                Half::All => 2,
+                Half::Nothing => 3,
+            }] += 1;
+            for k in -2000..=2000 {
+                let du = k as f64 * 0.0371;
+                let xs = du * pitch;
+                let rt = ka * f - kb * (xs * xs + ys * ys + f * f).sqrt();
+                let v = n.x * ys - n.y * xs + n.z * rt;
+                let (inside, edge) = match h {
+                    Half::Inside(a, b, _) => (du > a && du < b, (du - a).abs().min((du - b).abs())),
+                    Half::Outside(a, b, _) => (du < a || du > b, (du - a).abs().min((du - b).abs())),
+                    Half::All => (true, f64::INFINITY),
+                    Half::Nothing => (false, f64::INFINITY),
+                };
+                if edge > 1e-6 {
+                    assert_eq!(inside, v > 0.0, "n {n:?} ys {ys} du {du}: {h:?}, n·d = {v:e}");
+                }
+            }
+        }
+        assert!(kinds.iter().all(|&k| k > 20), "every kind of row met: {kinds:?}");
+    }
+
+    #[test]
+    fn spans_keep_and_cut_like_sets() {
+        let mut s = Spans::new(0.0, 10.0, 0.0, 0.0);
+        s.cut(2.0, 3.0, 0.0);
+        s.cut(5.0, 6.0, 0.0);
+        s.keep(1.0, 9.0, 0.0);
+        let ends: Vec<_> = s.spans().iter().map(|s| (s.a, s.b)).collect();
+        assert_eq!(ends, [(1.0, 2.0), (3.0, 5.0), (6.0, 9.0)]);
+        s.cut(-1.0, 4.0, 0.0);
+        assert_eq!(s.spans().iter().map(|s| (s.a, s.b)).collect::<Vec<_>>(), [(4.0, 5.0), (6.0, 9.0)]);
+        assert!(!s.overflow);
+        // More pieces than it holds: it keeps a superset and says so.
+        let mut s = Spans::new(0.0, 100.0, 0.0, 0.0);
+        for k in 0..MAX_SPANS {
+            s.cut(10.0 * k as f64 + 1.0, 10.0 * k as f64 + 2.0, 0.0);
+        }
+        assert!(s.overflow && s.n == MAX_SPANS);
+    }
+}
