@@ -97,6 +97,7 @@ mod rows;
 use nalgebra::{Vector2, Vector3};
 
 use lanes::{Ball32, Frame32, LANES, Px32, V, lane, less};
+use rows::floor_i;
 
 use crate::geometry::Pose;
 use crate::labels::MaskMoments;
@@ -293,7 +294,7 @@ impl Oracle {
         // where the ball may be behind a side wall every pixel is decided in
         // f64, the ray-traced way where the cones overlap.
         let goal_m = match view.straddle {
-            None => view.goal_rows(&goal_box, &ball_box),
+            None => view.goal_rows(&goal_box, &view.floor_box(pose, &goal_box), &ball_box),
             Some((pose, ball)) => {
                 let all = (V::ZERO, !V::ZERO);
                 view.scan(goal_box, |_| all, |xs, ys, rt, r2| view.in_goal(xs, ys, rt, r2, &pose, ball))
@@ -428,6 +429,15 @@ impl View<'_> {
         PolarBox::new(self.radius_px(-o.focus_z / near), self.radius_px((o.gh - o.focus_z) / near), Some(sweep))
     }
 
+    /// The part of the goal's polar box `goal` where the goal floor can
+    /// show: out to the image radius of its farthest corner (a floor point
+    /// farther away lies nearer the horizon, so farther out).
+    fn floor_box(&self, pose: &Pose, goal: &PolarBox) -> PolarBox {
+        let o = self.o;
+        let far = (pose.x.abs() + o.gw).hypot(pose.y + o.gd);
+        PolarBox::new(goal.r0, self.radius_px(-o.focus_z / far), goal.sweep)
+    }
+
     /// Moments of the pixel centres in `pb` whose direction `hit(x_s, y_s,
     /// r tan α, r²)` accepts (sensor mm), outside the body's disc and inside
     /// the rim. `hit32` is the same test in `f32` with its doubt
@@ -449,8 +459,8 @@ impl View<'_> {
         // for rounding (the tests below are exact).
         const SLACK: f64 = 1e-6;
         let col = |x: f64| x - 0.5;
-        let lo = |x: f64, n: u32| (col(x) - SLACK).ceil().clamp(0.0, n as f64) as u32;
-        let hi = |x: f64, n: u32| ((col(x) + SLACK).floor() + 1.0).clamp(0.0, n as f64) as u32;
+        let lo = |x: f64, n: u32| (-floor_i(SLACK - col(x))).clamp(0, n as i64) as u32;
+        let hi = |x: f64, n: u32| (floor_i(col(x) + SLACK) + 1).clamp(0, n as i64) as u32;
         let (i0, i1) = (lo(o.cx + du0, o.width), hi(o.cx + du1, o.width));
         let (j0, j1) = (lo(o.cy + dv0, o.height), hi(o.cy + dv1, o.height));
         let (f2, p, fr) = (self.f * self.f, o.pitch, &self.frame32);

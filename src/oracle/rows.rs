@@ -295,7 +295,7 @@ fn ball_columns(pb: &PolarBox, dv: f64) -> Option<(f64, f64)> {
 
 /// `⌊x⌋` as an integer (saturating), without the libm call `f64::floor`
 /// costs on the baseline x86-64 target.
-fn floor_i(x: f64) -> i64 {
+pub(super) fn floor_i(x: f64) -> i64 {
     let t = x as i64;
     t - ((x < t as f64) as i64)
 }
@@ -304,9 +304,9 @@ impl View<'_> {
     /// Moments of the goal's pixel mask (the pixels of the polar box `pb`
     /// in the mouth's cone, not in the goal floor's, outside the body's disc,
     /// inside the rim, not hidden by the ball), row by row (module doc).
-    /// `ball_box` is the ball's polar box: on its rows, its columns are
-    /// tested pixel by pixel.
-    pub(super) fn goal_rows(&self, pb: &PolarBox, ball_box: &PolarBox) -> MaskMoments {
+    /// `floor_box` holds the goal floor's part of `pb`; `ball_box` is the
+    /// ball's polar box: on its rows, its columns are tested pixel by pixel.
+    pub(super) fn goal_rows(&self, pb: &PolarBox, floor_box: &PolarBox, ball_box: &PolarBox) -> MaskMoments {
         let o = self.o;
         let p = o.pitch;
         let (rim_px2, body_px2) = (self.rim2 / (p * p), self.body2 / (p * p));
@@ -317,6 +317,8 @@ impl View<'_> {
         let Some((j0, j1)) = self.row_range(pb, r0, r1) else {
             return MaskMoments::default();
         };
+        // Rows the goal floor cannot reach skip its three planes.
+        let floor_rows = self.row_range(floor_box, r0, floor_box.r1.max(r0)).unwrap_or((0, 0));
         let ball_r0 = ball_box.r0.max(body_px2.sqrt());
         let ball_rows = self.row_range(ball_box, ball_r0, ball_box.r1).filter(|_| ball_r0 < ball_box.r1);
         let plane = |n: &Vector3<f64>| RowPlane::new(n, self.f, o.ka, o.kb, p);
@@ -358,7 +360,10 @@ impl View<'_> {
             let lo = s.spans()[0].a;
             let hi = s.spans()[s.n - 1].b;
             let mut floor = Spans::new(lo - 1.0, hi + 1.0, 0.0, 0.0);
-            for fp in &floor_planes {
+            if !(floor_rows.0..floor_rows.1).contains(&j) {
+                floor.n = 0;
+            }
+            for fp in floor_planes.iter().take(floor.n * 3) {
                 floor.apply(fp.half(ys, q));
                 if floor.n == 0 {
                     break;
