@@ -9,7 +9,9 @@
 //   `ID_*`) of the pixel-centre ray in the alpha byte;
 // - `render_features` writes no frame, only per-row colour-blob sums, and
 //   `reduce_features` adds the rows of each environment into its `Feature`
-//   (batched perception).
+//   (batched perception);
+// - `render_image_features` writes the frame and its row sums (then
+//   `reduce_features`): frames and features from one dispatch.
 //
 // Layout of the work: one invocation per image row of one environment
 // (global x = row, global y = environment). An invocation traces only the
@@ -487,21 +489,6 @@ fn holder_x(k: u32, span: vec2<u32>) -> u32 {
     return select(k, k + (span.y - span.x), k >= span.x);
 }
 
-// Frames: one invocation per row and environment.
-@compute @workgroup_size(64, 1, 1)
-fn render_image(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let j = row_job(gid);
-    let base = (j.env_i * P.height + j.y) * P.width;
-    for (var k = 0u; k < j.n_holder; k++) {
-        let x = holder_x(k, j.span);
-        let q = quantize(vec3<f32>(0.0), j.seed, x, j.y);
-        out_px[base + x] = u32(q.r) | (u32(q.g) << 8u) | (u32(q.b) << 16u) | (ID_HOLDER << 24u);
-    }
-    for (var x = j.span.x; x < j.span.y; x++) {
-        let q = pixel(x, j.y, j.v, j.seed, true);
-        out_px[base + x] = u32(q.r) | (u32(q.g) << 8u) | (u32(q.b) << 16u) | (u32(q.w) << 24u);
-    }
-}
 
 // Ball-red / goal-blue rules on 8-bit colour (integers held in f32, so the
 // arithmetic is exact), as `Rule::hit` in perception.rs: the dominant channel's
@@ -555,9 +542,51 @@ fn render_features(@builtin(global_invocation_id) gid: vec3<u32>) {
             add_pixel(&acc, quantize(vec3<f32>(0.0), j.seed, x, j.y), x);
         }
     }
+    store_row(j, acc);
+}
+
+fn store_row(j: RowJob, acc: RowAcc) {
     if j.y < P.height {
         rows[j.env_i * P.height + j.y] = RowSums(acc.rn, acc.rsu, acc.bn, acc.bsu, acc.bdu2, 0u, 0u, 0u);
     }
+}
+
+// Writes the frame pixels of one row; with `sums` (a literal at each call,
+// so the compiler drops what is off) also adds them to the row's colour-blob
+// sums, as `render_features` would, from the very colours written.
+fn image_row(j: RowJob, sums: bool) -> RowAcc {
+    var acc = RowAcc(0u, 0u, 0u, 0u, BIG);
+    let base = (j.env_i * P.height + j.y) * P.width;
+    for (var k = 0u; k < j.n_holder; k++) {
+        let x = holder_x(k, j.span);
+        let q = quantize(vec3<f32>(0.0), j.seed, x, j.y);
+        out_px[base + x] = u32(q.r) | (u32(q.g) << 8u) | (u32(q.b) << 16u) | (ID_HOLDER << 24u);
+        if sums && NOISE {
+            add_pixel(&acc, q, x);
+        }
+    }
+    for (var x = j.span.x; x < j.span.y; x++) {
+        let q = pixel(x, j.y, j.v, j.seed, true);
+        out_px[base + x] = u32(q.r) | (u32(q.g) << 8u) | (u32(q.b) << 16u) | (u32(q.w) << 24u);
+        if sums {
+            add_pixel(&acc, q.rgb, x);
+        }
+    }
+    return acc;
+}
+
+// Frames: one invocation per row and environment.
+@compute @workgroup_size(64, 1, 1)
+fn render_image(@builtin(global_invocation_id) gid: vec3<u32>) {
+    image_row(row_job(gid), false);
+}
+
+// Frames and, in the same invocation, pass 1 of the batched perception on
+// them (`reduce_features` follows): frames and features from one dispatch.
+@compute @workgroup_size(64, 1, 1)
+fn render_image_features(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let j = row_job(gid);
+    store_row(j, image_row(j, true));
 }
 
 // Batched perception, pass 2: one invocation per environment adds its rows.

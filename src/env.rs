@@ -127,6 +127,19 @@ pub fn features_from_moments(m: &BlobMoments, centre: (f64, f64), min_area_px: u
     }
 }
 
+/// The observations of frames `specs` from their GPU moments.
+fn observe_moments(
+    obs: &mut [Observation],
+    specs: &[FrameSpec],
+    moments: &[BlobMoments],
+    centre: (f64, f64),
+    min_area_px: u32,
+) {
+    for ((o, s), m) in obs.iter_mut().zip(specs).zip(moments) {
+        *o = Observation { features: features_from_moments(m, centre, min_area_px), focal_mm: s.focal_mm };
+    }
+}
+
 /// Image features from the CPU segmenter's output (same measures).
 pub fn features_from_segmenter(f: &Features) -> ImageFeatures {
     ImageFeatures {
@@ -149,8 +162,6 @@ pub struct VecEnv {
     oracle: Option<Oracle>,
     specs: Vec<FrameSpec>,
     obs: Vec<Observation>,
-    /// The frames the last [`VecEnv::observe_frames`] read back.
-    frames: Vec<Frame>,
     frames_rendered: u64,
 }
 
@@ -194,7 +205,6 @@ impl VecEnv {
             oracle,
             specs: Vec::with_capacity(n),
             obs: vec![Observation::default(); n],
-            frames: Vec::new(),
             frames_rendered: 0,
         })
     }
@@ -280,10 +290,7 @@ impl VecEnv {
             ObsMode::Image => {
                 let r = self.renderer.as_mut().expect("image mode has a renderer");
                 let moments = r.render_moments(&self.specs)?;
-                let min_area = self.scene.perception.min_area_px;
-                for ((o, s), m) in self.obs.iter_mut().zip(&self.specs).zip(moments) {
-                    *o = Observation { features: features_from_moments(m, centre, min_area), focal_mm: s.focal_mm };
-                }
+                observe_moments(&mut self.obs, &self.specs, moments, centre, self.scene.perception.min_area_px);
             }
             ObsMode::ImageCpu => {
                 let r = self.renderer.as_mut().expect("image mode has a renderer");
@@ -295,48 +302,36 @@ impl VecEnv {
         Ok(&self.obs)
     }
 
-    /// [`VecEnv::observe`] that also reads every rendered frame back (image
-    /// modes only), in one dispatch: for callers that want the pixels (the
-    /// Python package's image observations). In `image` mode the features
-    /// come from [`crate::moments::frame_moments`] on the frames read back,
-    /// the plain-Rust twin of the GPU moments pass.
-    pub fn observe_frames(&mut self) -> Result<(&[Observation], &[Frame]), EnvError> {
+    /// [`VecEnv::observe`] that also writes every rendered frame's colours
+    /// into `rgb` (`len()·H·W·3` bytes, environment after environment,
+    /// row-major), from one dispatch: for callers that want the pixels (the
+    /// Python package's image observations). Image modes only. In `image`
+    /// mode the shader counts the colour moments of each frame while it
+    /// writes it ([`Renderer::render_rgb_with_moments`]), so the observations
+    /// equal [`VecEnv::observe`]'s and no pixel is classified on the host.
+    pub fn observe_rgb(&mut self, rgb: &mut [u8]) -> Result<&[Observation], EnvError> {
         if !self.mode.renders() {
             return Err(EnvError::NeedsGpu(self.mode));
         }
         self.next_specs();
         let r = self.renderer.as_mut().expect("image modes have a renderer");
-        self.frames = r.render(&self.specs)?;
-        match self.mode {
-            ObsMode::ImageCpu => {
-                let frames = std::mem::take(&mut self.frames);
-                self.segment(&frames)?;
-                self.frames = frames;
+        if self.mode == ObsMode::ImageCpu {
+            let frames = r.render(&self.specs)?;
+            self.segment(&frames)?;
+            let px = frames[0].rgb.as_raw().len();
+            if rgb.len() != px * frames.len() {
+                return Err(RenderError::OutputSize { expected: px * frames.len(), found: rgb.len() }.into());
             }
-            _ => {
-                let params = r.params();
-                let centre = self.scene.sensor().centre();
-                let min_area = self.scene.perception.min_area_px;
-                // The frames are on the host and the GPU is idle: the moments
-                // on every core (a software adapter's cores are free now too).
-                let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
-                let chunk = self.frames.len().div_ceil(cores).max(1);
-                let (obs, specs, frames) = (&mut self.obs, &self.specs, &self.frames);
-                std::thread::scope(|sc| {
-                    for ((o, s), f) in obs.chunks_mut(chunk).zip(specs.chunks(chunk)).zip(frames.chunks(chunk)) {
-                        sc.spawn(move || {
-                            for ((o, s), f) in o.iter_mut().zip(s).zip(f) {
-                                let m = crate::moments::frame_moments(&f.rgb, params);
-                                let features = features_from_moments(&m, centre, min_area);
-                                *o = Observation { features, focal_mm: s.focal_mm };
-                            }
-                        });
-                    }
-                });
+            for (out, f) in rgb.chunks_exact_mut(px).zip(&frames) {
+                out.copy_from_slice(f.rgb.as_raw());
             }
+        } else {
+            let moments = r.render_rgb_with_moments(&self.specs, rgb)?;
+            let centre = self.scene.sensor().centre();
+            observe_moments(&mut self.obs, &self.specs, moments, centre, self.scene.perception.min_area_px);
         }
         self.feed_servos();
-        Ok((&self.obs, &self.frames))
+        Ok(&self.obs)
     }
 
     /// The frame of every environment at its current world and focal length.

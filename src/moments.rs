@@ -36,7 +36,7 @@ pub fn row_sums(row: &[u8], cx: f32, red_rule: [u32; 4], blue_rule: [u32; 4]) ->
     for (x, p) in row.chunks_exact(3).enumerate() {
         let q = [f32::from(p[0]), f32::from(p[1]), f32::from(p[2])];
         // The offsets only where a pixel counts (most do not): the same
-        // values, and `VecEnv::observe_frames` runs this on every frame.
+        // values, cheaper.
         let fu = || ((x as f32 + 0.5) * FIX) as u32;
         if is_colour(q, red_rule) {
             s.red_n = s.red_n.wrapping_add(1);

@@ -6,7 +6,8 @@
 //! (created once, grown only when a larger batch arrives) and reads back either
 //! whole frames ([`Renderer::render`]) or just a few numbers per environment
 //! ([`Renderer::render_moments`]): the batched perception that keeps the
-//! pixels on the GPU.
+//! pixels on the GPU; or both from one dispatch
+//! ([`Renderer::render_rgb_with_moments`]).
 
 use bytemuck::{Pod, Zeroable};
 use image::{GrayImage, RgbImage};
@@ -31,6 +32,9 @@ pub enum RenderError {
     /// An empty batch.
     #[error("a render batch needs at least one frame")]
     EmptyBatch,
+    /// An output buffer of the wrong size.
+    #[error("the colour buffer has {found} bytes, the batch needs {expected} (frames × height × width × 3)")]
+    OutputSize { expected: usize, found: usize },
 }
 
 /// Per-pixel object ids of the ground-truth mask (the alpha byte of the GPU
@@ -237,11 +241,12 @@ impl PipelineKey {
     }
 }
 
-/// The three entry points, compiled for one [`PipelineKey`].
+/// The entry points, compiled for one [`PipelineKey`].
 struct Pipelines {
     key: PipelineKey,
     image: wgpu::ComputePipeline,
     features: wgpu::ComputePipeline,
+    image_features: wgpu::ComputePipeline,
     reduce: wgpu::ComputePipeline,
 }
 
@@ -252,6 +257,18 @@ enum Output {
     Image,
     /// `render_features`: only per-environment moments.
     Moments,
+    /// `render_image_features`: frames and the moments of those frames.
+    Both,
+}
+
+impl Output {
+    fn frames(self) -> bool {
+        self != Output::Moments
+    }
+
+    fn moments(self) -> bool {
+        self != Output::Image
+    }
 }
 
 fn albedo(c: Rgb) -> [f32; 4] {
@@ -454,6 +471,7 @@ impl Renderer {
                 key,
                 image: pipeline("render_image"),
                 features: pipeline("render_features"),
+                image_features: pipeline("render_image_features"),
                 reduce: pipeline("reduce_features"),
             }
         })?;
@@ -542,7 +560,7 @@ impl Renderer {
         for f in frames {
             self.scene.check_focal(f.focal_mm)?;
         }
-        self.ensure_buffers(frames.len(), if output == Output::Image { frames.len() } else { 0 })?;
+        self.ensure_buffers(frames.len(), if output.frames() { frames.len() } else { 0 })?;
         let r = self.scene.ball.radius_mm as f32;
         self.env_scratch.clear();
         self.env_scratch.extend(frames.iter().map(|f| {
@@ -569,29 +587,24 @@ impl Renderer {
             pass.set_bind_group(0, &b.bind_group, &[]);
             // One invocation per row and environment.
             let rows = params.height.div_ceil(WORKGROUP);
-            match output {
-                Output::Image => {
-                    pass.set_pipeline(&p.image);
-                    pass.dispatch_workgroups(rows, n, 1);
-                }
-                Output::Moments => {
-                    pass.set_pipeline(&p.features);
-                    pass.dispatch_workgroups(rows, n, 1);
-                    // Every field of every environment's `Feature` is written here.
-                    pass.set_pipeline(&p.reduce);
-                    pass.dispatch_workgroups(n.div_ceil(WORKGROUP), 1, 1);
-                }
+            pass.set_pipeline(match output {
+                Output::Image => &p.image,
+                Output::Moments => &p.features,
+                Output::Both => &p.image_features,
+            });
+            pass.dispatch_workgroups(rows, n, 1);
+            if output.moments() {
+                // Every field of every environment's `Feature` is written here.
+                pass.set_pipeline(&p.reduce);
+                pass.dispatch_workgroups(n.div_ceil(WORKGROUP), 1, 1);
             }
         }
-        match output {
-            Output::Image => enc.copy_buffer_to_buffer(&b.out_buf, 0, &b.out_staging, 0, self.pixels() * 4 * n as u64),
-            Output::Moments => enc.copy_buffer_to_buffer(
-                &b.feat_buf,
-                0,
-                &b.feat_staging,
-                0,
-                (size_of::<FeatureGpu>() * n as usize) as u64,
-            ),
+        if output.frames() {
+            enc.copy_buffer_to_buffer(&b.out_buf, 0, &b.out_staging, 0, self.pixels() * 4 * n as u64);
+        }
+        if output.moments() {
+            let len = (size_of::<FeatureGpu>() * n as usize) as u64;
+            enc.copy_buffer_to_buffer(&b.feat_buf, 0, &b.feat_staging, 0, len);
         }
         self.queue.submit([enc.finish()]);
         Ok(())
@@ -626,6 +639,32 @@ impl Renderer {
         .map_err(Into::into)
     }
 
+    /// Renders a batch, writes every frame's colours into `rgb` (frame after
+    /// frame, row-major, 3 bytes per px: `B·H·W·3` bytes, where the caller
+    /// wants them, no copy in between) and returns the frames' colour-blob
+    /// moments, both from one dispatch: the shader counts the moments of each
+    /// pixel as it writes it, so they are those of the frame read back
+    /// ([`crate::moments::frame_moments`]) and the colours are the bytes of
+    /// [`Renderer::render`]'s frames.
+    pub fn render_rgb_with_moments(
+        &mut self,
+        frames: &[FrameSpec],
+        rgb: &mut [u8],
+    ) -> Result<&[BlobMoments], RenderError> {
+        let len = self.pixels() as usize * 3 * frames.len();
+        if rgb.len() != len {
+            return Err(RenderError::OutputSize { expected: len, found: rgb.len() });
+        }
+        self.dispatch(frames, Output::Both)?;
+        let b = self.buffers.as_ref().expect("buffers exist after dispatch");
+        crate::gpu::read_buffer(&self.device, &b.out_staging, len as u64 / 3 * 4, |bytes| {
+            for (p, c) in bytes.chunks_exact(4).zip(rgb.chunks_exact_mut(3)) {
+                c.copy_from_slice(&p[..3]);
+            }
+        })?;
+        self.read_moments(frames.len())
+    }
+
     /// Renders one frame.
     pub fn render_one(&mut self, frame: &FrameSpec) -> Result<Frame, RenderError> {
         Ok(self.render(std::slice::from_ref(frame))?.pop().expect("one frame in, one out"))
@@ -635,7 +674,11 @@ impl Renderer {
     /// colour-blob moments come back (a few numbers each).
     pub fn render_moments(&mut self, frames: &[FrameSpec]) -> Result<&[BlobMoments], RenderError> {
         self.dispatch(frames, Output::Moments)?;
-        let n = frames.len();
+        self.read_moments(frames.len())
+    }
+
+    /// The first `n` moments of the staging buffer (after a dispatch that wrote them).
+    fn read_moments(&mut self, n: usize) -> Result<&[BlobMoments], RenderError> {
         let b = self.buffers.as_ref().expect("buffers exist after dispatch");
         let moments = &mut self.moments;
         moments.clear();

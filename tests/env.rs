@@ -261,15 +261,16 @@ fn a_trained_keeper_beats_random_and_standing_still() {
 }
 
 #[test]
-fn observe_frames_gives_observe_and_the_rendered_frames() {
+fn observe_rgb_gives_observe_and_the_rendered_frames() {
     let Some(ctx) = common::gpu() else { return };
     let scene = small_scene();
     let mut r = Renderer::new(&ctx, &scene).unwrap();
     let n = 16;
+    let px = (scene.camera.width_px * scene.camera.height_px * 3) as usize;
     for attention in [false, true] {
         // Two environments on the same worlds: one observes with the GPU
-        // moments, the other reads the frames back (features by the moments'
-        // plain-Rust twin, equal bit for bit: tests/moments.rs).
+        // moments pass alone, the other reads the frames back with the
+        // moments the shader counted on them.
         let mut gpu = VecEnv::new(Some(&ctx), &scene, ObsMode::Image, attention, n).unwrap();
         let mut read = VecEnv::new(Some(&ctx), &scene, ObsMode::Image, attention, n).unwrap();
         let mut rng = StdRng::seed_from_u64(11);
@@ -280,14 +281,12 @@ fn observe_frames_gives_observe_and_the_rendered_frames() {
         let mut seen = 0;
         for _ in 0..8 {
             let a = gpu.observe().unwrap().to_vec();
-            let (b, frames) = read.observe_frames().unwrap();
-            let (b, rgb): (Vec<omni_keeper::env::Observation>, Vec<_>) =
-                (b.to_vec(), frames.iter().map(|f| f.rgb.clone()).collect());
+            let mut rgb = vec![0u8; n * px];
+            let b = read.observe_rgb(&mut rgb).unwrap().to_vec();
             assert_eq!(a, b, "attention {attention}");
-            assert_eq!(rgb.len(), n);
             let again = r.render(read.last_frames()).unwrap();
-            for (f, g) in rgb.iter().zip(&again) {
-                assert_eq!(f, &g.rgb);
+            for (f, g) in rgb.chunks_exact(px).zip(&again) {
+                assert!(f == g.rgb.as_raw().as_slice(), "the colours are the frames' bytes");
             }
             seen += b.iter().filter(|o| o.features.ball.is_some()).count();
             for i in 0..n {
@@ -300,6 +299,24 @@ fn observe_frames_gives_observe_and_the_rendered_frames() {
         }
         assert!(seen > n, "the ball is seen in {seen} of {} observations", 8 * n);
     }
+    // image-cpu: the same bytes, the segmenter's features (attention off,
+    // so the frames do not depend on the features).
+    let mut cpu = VecEnv::new(Some(&ctx), &scene, ObsMode::ImageCpu, false, 2).unwrap();
+    let mut rng = StdRng::seed_from_u64(12);
+    for i in 0..2 {
+        cpu.reset(i, &mut rng).unwrap();
+    }
+    let mut rgb = vec![0u8; 2 * px];
+    let b = cpu.observe_rgb(&mut rgb).unwrap().to_vec();
+    let again = r.render(cpu.last_frames()).unwrap();
+    assert_eq!(b, cpu.observe().unwrap(), "image-cpu observations");
+    assert!(rgb.chunks_exact(px).zip(&again).all(|(f, g)| f == g.rgb.as_raw().as_slice()), "image-cpu colours");
+    // A buffer of the wrong size is refused, naming both sizes (both modes).
+    for mode in [ObsMode::Image, ObsMode::ImageCpu] {
+        let mut env = VecEnv::new(Some(&ctx), &scene, mode, false, 2).unwrap();
+        let e = env.observe_rgb(&mut vec![0u8; px]).unwrap_err().to_string();
+        assert!(e.contains(&px.to_string()) && e.contains(&(2 * px).to_string()), "{mode}: {e}");
+    }
     let mut oracle = VecEnv::new(None, &scene, ObsMode::Oracle, false, 1).unwrap();
-    assert!(matches!(oracle.observe_frames(), Err(EnvError::NeedsGpu(ObsMode::Oracle))));
+    assert!(matches!(oracle.observe_rgb(&mut []), Err(EnvError::NeedsGpu(ObsMode::Oracle))));
 }

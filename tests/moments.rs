@@ -1,6 +1,7 @@
 //! The GPU moments pass against its plain-Rust twin (`omni_keeper::moments`):
 //! on random rendered frames the counts, fixed-point sums and smallest blue
-//! radius are equal exactly, not within a tolerance.
+//! radius are equal exactly, not within a tolerance; both with the
+//! moments-only pass and with the pass that also writes the frames.
 
 mod common;
 
@@ -29,10 +30,20 @@ fn gpu_moments_equal_the_rust_twin_on_random_frames() {
         let frames = common::random_frames(&scene, 64, seed, scene.camera.zoom_max_mm);
         let images = r.render(&frames).unwrap();
         let gpu = r.render_moments(&frames).unwrap().to_vec();
+        // Frames and moments from one dispatch: the same frames, the same moments.
+        let px = (size.0 * size.1 * 3) as usize;
+        let mut rgb = vec![0u8; frames.len() * px];
+        let both = r.render_rgb_with_moments(&frames, &mut rgb).unwrap().to_vec();
         let (mut red, mut blue) = (0, 0);
         for (k, (img, g)) in images.iter().zip(&gpu).enumerate() {
             let cpu = frame_moments(&img.rgb, &params);
             assert!(same(&cpu, g), "{size:?} σ = {noise}, frame {k}: GPU {g:?}, twin {cpu:?}");
+            assert!(
+                same(&cpu, &both[k]),
+                "{size:?} σ = {noise}, frame {k}: with the frame {:?}, twin {cpu:?}",
+                both[k]
+            );
+            assert!(img.rgb.as_raw()[..] == rgb[k * px..(k + 1) * px], "{size:?} σ = {noise}, frame {k}: colours");
             red += usize::from(g.red_count > 0);
             blue += usize::from(g.blue_count > 0);
         }

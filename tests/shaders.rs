@@ -42,7 +42,7 @@ fn struct_sizes_match_rust() {
 #[test]
 fn workgroup_sizes_match_rust() {
     let (m, _) = module();
-    assert!(m.entry_points.len() >= 3, "render_image, render_features, reduce_features");
+    assert!(m.entry_points.len() >= 4, "render_image, render_features, render_image_features, reduce_features");
     for e in &m.entry_points {
         assert_eq!(e.workgroup_size, [WORKGROUP, 1, 1], "entry point {}", e.name);
     }

@@ -93,22 +93,14 @@ pub struct PyVecEnv {
 impl PyVecEnv {
     /// Observes every environment (one dispatch) and writes the observations.
     fn observe_into(&mut self, out: &mut Out<'_>) -> Result<(), EnvError> {
-        let n = self.env.len();
-        let mut frames = None;
-        let obs: Vec<Observation> = if let ObsOut::Image(_) = out.obs {
-            let (o, f) = self.env.observe_frames()?;
-            frames = Some(f);
-            o.to_vec()
-        } else {
-            self.env.observe()?.to_vec()
+        let obs: &[Observation] = match &mut out.obs {
+            // The frames go straight from the GPU read-back into the array.
+            ObsOut::Image(buf) => self.env.observe_rgb(buf)?,
+            _ => self.env.observe()?,
         };
-        for i in 0..n {
-            let o = &obs[i];
+        for (i, o) in obs.iter().enumerate() {
             match &mut out.obs {
-                ObsOut::Image(buf) => {
-                    let rgb = frames.expect("image observations read frames")[i].rgb.as_raw();
-                    buf[i * rgb.len()..(i + 1) * rgb.len()].copy_from_slice(rgb);
-                }
+                ObsOut::Image(_) => {}
                 ObsOut::Features(buf) => write_features(o, &mut buf[i * N_FEATURES..(i + 1) * N_FEATURES]),
                 ObsOut::State(buf) => buf[i] = self.quantizer.quantize(&o.features, self.prev[i].as_ref()) as i64,
             }
