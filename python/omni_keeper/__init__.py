@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import gymnasium as _gym
 
-from ._api import N_ACTIONS, Renderer, Scene, adapter, line_chart, load_image, perceive, train
+from ._api import N_ACTIONS, Renderer, Scene, adapter, eval_starts, line_chart, load_image, perceive, train, wilson
 from .env import OmniKeeperEnv, OmniKeeperVectorEnv, action_name
 
 __all__ = [
@@ -31,10 +31,12 @@ __all__ = [
     "Scene",
     "action_name",
     "adapter",
+    "eval_starts",
     "line_chart",
     "load_image",
     "perceive",
     "train",
+    "wilson",
 ]
 
 if "OmniKeeper-v0" not in _gym.registry:

@@ -256,3 +256,20 @@ def line_chart(path: str | os.PathLike, title: str, x_label: str, y_label: str, 
     ``(label, [(x, y), ...], [(x, low, high), ...] or None)`` (a band drawn
     behind the line)."""
     _core.line_chart(os.fspath(path), title, x_label, y_label, series)
+
+
+def eval_starts(n: int) -> list[int]:
+    """The seeds of the first ``n`` fixed evaluation starts of ``train`` and
+    ``omnikeeper eval``: an environment reset with seed ``eval_starts(n)[k]``
+    starts exactly as the crate's evaluation start ``k``, so a learner trained
+    in Python can be evaluated on the tabular learners' starts."""
+    if int(n) < 0:
+        raise ValueError(f"n {n}: must be at least 0")
+    return _core.eval_starts(int(n))
+
+
+def wilson(k: int, n: int) -> tuple[float, float]:
+    """95 % Wilson interval ``(low, high)`` of ``k`` successes in ``n`` trials (as ``omnikeeper eval``)."""
+    if not 0 <= int(k) <= int(n):
+        raise ValueError(f"{k} successes in {n} trials: need 0 <= k <= n")
+    return _core.wilson(int(k), int(n))

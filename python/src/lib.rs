@@ -177,6 +177,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(render::load_image, m)?)?;
     m.add_function(wrap_pyfunction!(train::train, m)?)?;
     m.add_function(wrap_pyfunction!(train::line_chart, m)?)?;
+    m.add_function(wrap_pyfunction!(train::eval_starts, m)?)?;
+    m.add_function(wrap_pyfunction!(train::wilson, m)?)?;
     m.add_function(wrap_pyfunction!(vecenv::rust_env_rate, m)?)?;
     m.add_function(wrap_pyfunction!(vecenv::action_name, m)?)?;
     m.add_function(wrap_pyfunction!(vecenv::rust_readback_rate, m)?)?;

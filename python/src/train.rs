@@ -1,5 +1,6 @@
-//! `train` (one `omnikeeper train` run, for the Ray sweep) and `line_chart`
-//! (the crate's plot, for the sweep's Fig. 9).
+//! `train` (one `omnikeeper train` run, for the Ray sweep), `line_chart`
+//! (the crate's plot, for the sweep's Fig. 9), and the evaluation's fixed
+//! starts and interval (for learners trained in Python).
 
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
@@ -87,4 +88,18 @@ pub fn line_chart(
         })
         .collect();
     detached(py, || chart(&path, title, x_label, y_label, &series))
+}
+
+/// The seeds of the first `n` fixed evaluation starts of `train` and `eval`
+/// (`omni_keeper::train::eval_starts`): environment reset with seed
+/// `eval_starts(n)[k]` starts exactly as the crate's evaluation start `k`.
+#[pyfunction]
+pub fn eval_starts(n: usize) -> Vec<u64> {
+    omni_keeper::train::eval_starts(n)
+}
+
+/// 95 % Wilson interval `(low, high)` of `k` successes in `n` trials, as `eval` reports it.
+#[pyfunction]
+pub fn wilson(k: u32, n: u32) -> (f64, f64) {
+    omni_keeper::train::wilson(k, n)
 }

@@ -220,3 +220,31 @@ def test_bad_input(gpu):
     with pytest.raises(ValueError, match="expected 2 action"):
         venv.step([1, 2, 3])
     assert ok.action_name(0) == "L fwd, R fwd" and ok.action_name(4) == "L stop, R stop"
+
+
+def test_eval_starts_are_the_clis(cli):
+    # Standing still, the outcome depends only on the start: the vector env
+    # reset from eval_starts(n) must concede exactly the goals that
+    # `omnikeeper eval --policy stand-still --trials n` reports.
+    n = 400
+    starts = ok.eval_starts(n)
+    assert starts[:10] == ok.eval_starts(10) and len(set(starts)) == n
+    venv = gym.make_vec("OmniKeeper-v0", num_envs=n, vectorization_mode="vector_entry_point", obs="state",
+                        features_from="oracle", attention=False, render_mode=None)
+    venv.reset(seed=starts)
+    stop = [i for i in range(ok.N_ACTIONS) if ok.action_name(i) == "L stop, R stop"]
+    ended = [None] * n
+    while any(e is None for e in ended):
+        _, _, term, trunc, info = venv.step(np.full(n, stop[0]))
+        for k in np.flatnonzero(term | trunc):
+            ended[k] = ended[k] or str(info["outcome"][k])
+    out = cli.ok("eval", "--policy", "stand-still", "--obs", "oracle", "--attention", "off", "--trials", n)
+    success = float(out.split("success ")[1].split()[0])
+    goal = float(out.split("goal conceded ")[1].split(",")[0])
+    assert (ended.count("blocked") / n, ended.count("goal") / n) == pytest.approx((success, goal), abs=1e-3), out
+    assert ended.count("blocked") > 10  # some starts are blocked by standing still, or equality says little
+    with pytest.raises(ValueError, match="-1"):
+        ok.eval_starts(-1)
+    assert ok.wilson(178, 1000) == pytest.approx((0.156, 0.203), abs=5e-4)  # README's table, from `eval`
+    with pytest.raises(ValueError, match="5 successes in 3"):
+        ok.wilson(5, 3)

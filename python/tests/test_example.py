@@ -3,7 +3,9 @@ CI does not install them)."""
 
 from __future__ import annotations
 
-import importlib.util
+import csv
+import json
+import subprocess
 import sys
 from pathlib import Path
 
@@ -14,13 +16,20 @@ pytest.importorskip("stable_baselines3")
 
 
 def test_ppo_example_runs(gpu, tmp_path):
+    # Its own interpreter: the example must import torch before any
+    # environment loads the Vulkan driver (see the example), and this
+    # process already has one.
     path = Path(__file__).resolve().parents[1] / "examples" / "sb3_ppo_pixels.py"
-    spec = importlib.util.spec_from_file_location("sb3_ppo_pixels", path)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules["sb3_ppo_pixels"] = mod
-    spec.loader.exec_module(mod)
-    curve = mod.main(["--steps", "512", "--eval-every", "512", "--eval-trials", "2", "--envs", "2",
-                      "--out", str(tmp_path)])
-    assert [s for s, _ in curve] == [0, 512]
-    assert all(0.0 <= r <= 1.0 for _, r in curve)
-    assert (tmp_path / "learning_curve.csv").exists()
+    subprocess.run([sys.executable, str(path), "--steps", "512", "--eval-every", "256", "--eval-trials", "2",
+                    "--envs", "2", "--final-trials", "3", "--out", str(tmp_path)], check=True, timeout=600)
+    with (tmp_path / "learning_curve.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert [int(r["steps"]) for r in rows] == [0, 256, 512]
+    assert [int(r["frames"]) for r in rows] == [0, 1024, 2048]  # 4 frames per agent step
+    assert all(0.0 <= float(r["success_rate"]) <= 1.0 for r in rows)
+    assert int(rows[-1]["trials"]) > 0
+    assert (tmp_path / "ppo_omnikeeper.zip").exists()
+    assert (tmp_path / "learning_curve.png").stat().st_size > 0
+    final = json.loads((tmp_path / "final_eval.json").read_text())
+    assert final["trials"] == 3 and sum(final["outcomes"].values()) == 3
+    assert final["success_rate"] == final["blocked"] / 3
