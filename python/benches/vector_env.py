@@ -63,9 +63,11 @@ def main() -> None:
             pairs.append((py(), rust))
         py_m = statistics.median(x for x, _ in pairs)
         rust_m = statistics.median(y for _, y in pairs)
-        ratio = statistics.median(x / y for x, y in pairs)
+        ratios = sorted(x / y for x, y in pairs)
         what = "render + read back (frames/s)" if obs == "image" else "episode loop (steps/s)"
-        print(f"obs={obs:<8}  Python {py_m:>10.0f} steps/s   Rust {what} {rust_m:>10.0f}   ratio {ratio:.2f}")
+        # The spread of the paired ratios says how much the load moved them.
+        print(f"obs={obs:<8}  Python {py_m:>10.0f} steps/s   Rust {what} {rust_m:>10.0f}   "
+              f"ratio {statistics.median(ratios):.2f} (pairs {ratios[0]:.2f}-{ratios[-1]:.2f})")
 
 
 if __name__ == "__main__":
