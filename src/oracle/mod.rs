@@ -353,6 +353,17 @@ impl View<'_> {
         if tg.is_nan() || tg <= o.tan_g_rim { rim } else { (self.f / tg / o.pitch).min(rim) }
     }
 
+    /// The `f64` direction of the pixel centre at column offset `du` (px) on
+    /// the row of sensor ordinate `ys` (mm): `x_s` (mm), `r²` (mm²) and `r
+    /// tan α` (mm) of the module doc, the one form every per-pixel `f64`
+    /// decision uses.
+    fn pixel(&self, du: f64, ys: f64) -> (f64, f64, f64) {
+        let o = self.o;
+        let xs = du * o.pitch;
+        let r2 = xs * xs + ys * ys;
+        (xs, r2, o.ka * self.f - o.kb * (r2 + self.f * self.f).sqrt())
+    }
+
     /// Whether the pixel direction `(y_s, −x_s, r tan α)` (`r2` = `r²`, mm²)
     /// meets the ball. Non-short-circuit `&` throughout the per-pixel tests:
     /// no branch to mispredict at region edges.
@@ -455,23 +466,17 @@ impl View<'_> {
             return MaskMoments::default();
         }
         let (du0, du1, dv0, dv1) = pb.bounds(r0, r1);
-        // Pixel centres i + 0.5 within [cx + du0, cx + du1]; a hair of slack
-        // for rounding (the tests below are exact).
-        const SLACK: f64 = 1e-6;
-        let col = |x: f64| x - 0.5;
-        let lo = |x: f64, n: u32| (-floor_i(SLACK - col(x))).clamp(0, n as i64) as u32;
-        let hi = |x: f64, n: u32| (floor_i(col(x) + SLACK) + 1).clamp(0, n as i64) as u32;
-        let (i0, i1) = (lo(o.cx + du0, o.width), hi(o.cx + du1, o.width));
-        let (j0, j1) = (lo(o.cy + dv0, o.height), hi(o.cy + dv1, o.height));
-        let (f2, p, fr) = (self.f * self.f, o.pitch, &self.frame32);
+        let (i0, i1) = centres_within(o.cx + du0, o.cx + du1, o.width);
+        let (j0, j1) = centres_within(o.cy + dv0, o.cy + dv1, o.height);
+        let (p, fr) = (o.pitch, &self.frame32);
         // The f64 decision of pixel column `i` on the row of ordinate `ys`.
         let exact = |i: u32, ys: f64| {
             let du = i as f64 + 0.5 - o.cx;
-            let xs = du * p;
-            let r2 = xs * xs + ys * ys;
-            let rt = o.ka * self.f - o.kb * (r2 + f2).sqrt();
+            let (xs, r2, rt) = self.pixel(du, ys);
             ((r2 <= self.rim2) & (r2 > self.body2) & hit(xs, ys, rt, r2), du)
         };
+        let lo = |x: f64, n: u32| centres_within(x, f64::INFINITY, n).0;
+        let hi = |x: f64, n: u32| centres_within(f64::NEG_INFINITY, x, n).1;
         // Integer sums of pixel indices (in f32 lanes, exact below 2²⁴): in
         // any order the same centroid as the mask oracle's sums of pixel
         // centres; the smallest |du| of a row squared is its smallest du².
@@ -542,6 +547,16 @@ impl View<'_> {
         let mean = |s: f64| s / n as f64 + 0.5;
         MaskMoments { count: n as u32, centroid: (mean(si), mean(sj as f64)), min_radius: rmin2.sqrt() }
     }
+}
+
+/// The indices `k0..k1` (clamped to `0..n`) of the pixel centres `k + ½`
+/// within `[a, b]` (px), with a hair of slack for rounding: the ranges the
+/// scans visit (their tests are exact).
+fn centres_within(a: f64, b: f64, n: u32) -> (u32, u32) {
+    const SLACK: f64 = 1e-6;
+    let k0 = -floor_i(SLACK - (a - 0.5));
+    let k1 = floor_i(b - 0.5 + SLACK) + 1;
+    (k0.clamp(0, n as i64) as u32, k1.clamp(0, n as i64) as u32)
 }
 
 impl PolarBox {

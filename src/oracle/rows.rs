@@ -44,7 +44,7 @@
 //! `f64` test instead. `tests/oracle.rs` checks the masks against the
 //! ray-traced oracle.
 
-use super::{PolarBox, View};
+use super::{PolarBox, View, centres_within};
 use crate::labels::MaskMoments;
 use nalgebra::Vector3;
 
@@ -359,18 +359,18 @@ impl View<'_> {
             // the bottom one).
             let lo = s.spans()[0].a;
             let hi = s.spans()[s.n - 1].b;
-            let mut floor = Spans::new(lo - 1.0, hi + 1.0, 0.0, 0.0);
-            if !(floor_rows.0..floor_rows.1).contains(&j) {
-                floor.n = 0;
-            }
-            for fp in floor_planes.iter().take(floor.n * 3) {
-                floor.apply(fp.half(ys, q));
-                if floor.n == 0 {
-                    break;
+            if (floor_rows.0..floor_rows.1).contains(&j) {
+                let mut floor = Spans::new(lo - 1.0, hi + 1.0, 0.0, 0.0);
+                for fp in &floor_planes {
+                    floor.apply(fp.half(ys, q));
+                    if floor.n == 0 {
+                        break;
+                    }
                 }
-            }
-            for fl in floor.spans() {
-                s.cut(fl.a, fl.b, DOUBT_PX.max(fl.da).max(fl.db));
+                for fl in floor.spans() {
+                    s.cut(fl.a, fl.b, DOUBT_PX.max(fl.da).max(fl.db));
+                }
+                s.overflow |= floor.overflow;
             }
             // The ball's candidate columns on this row (none off its rows).
             let ball_cols = match ball_rows {
@@ -378,7 +378,7 @@ impl View<'_> {
                 _ => None,
             };
             let exact = |i: i64| self.goal_pixel(i, ys, pb, dv);
-            if s.overflow || floor.overflow {
+            if s.overflow {
                 // More pieces than a row's set holds: every pixel of the
                 // row's hull by the per-pixel test.
                 let (i0, i1) = (floor_i(lo + cx - 0.5), floor_i(hi + cx - 0.5) + 1);
@@ -391,9 +391,7 @@ impl View<'_> {
             }
             for sp in s.spans() {
                 acc.run(sp, cx, w, j, dv, ball_cols, &exact, |i| {
-                    let xs = (i as f64 + 0.5 - cx) * p;
-                    let r2 = xs * xs + ys * ys;
-                    let rt = o.ka * self.f - o.kb * (r2 + self.f * self.f).sqrt();
+                    let (xs, r2, rt) = self.pixel(i as f64 + 0.5 - cx, ys);
                     self.in_ball(xs, ys, rt, r2)
                 });
             }
@@ -406,12 +404,7 @@ impl View<'_> {
     fn row_range(&self, pb: &PolarBox, r0: f64, r1: f64) -> Option<(u32, u32)> {
         let o = self.o;
         let (_, _, dv0, dv1) = pb.bounds(r0, r1);
-        // Row centres j + ½ within [cy + dv0, cy + dv1], a hair of slack
-        // for rounding, as the scan's.
-        const SLACK: f64 = 1e-6;
-        let (y0, y1) = (o.cy + dv0 - 0.5, o.cy + dv1 - 0.5);
-        let j0 = (-floor_i(SLACK - y0)).clamp(0, o.height as i64) as u32;
-        let j1 = (floor_i(y1 + SLACK) + 1).clamp(0, o.height as i64) as u32;
+        let (j0, j1) = centres_within(o.cy + dv0, o.cy + dv1, o.height);
         (j0 < j1).then_some((j0, j1))
     }
 
@@ -424,9 +417,7 @@ impl View<'_> {
         }
         let du = i as f64 + 0.5 - o.cx;
         let (sa, sb) = pb.row_span(dv);
-        let xs = du * o.pitch;
-        let r2 = xs * xs + ys * ys;
-        let rt = o.ka * self.f - o.kb * (r2 + self.f * self.f).sqrt();
+        let (xs, r2, rt) = self.pixel(du, ys);
         (du >= sa)
             & (du <= sb)
             & (r2 <= self.rim2)
