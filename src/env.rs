@@ -316,12 +316,14 @@ impl VecEnv {
         self.next_specs();
         let r = self.renderer.as_mut().expect("image modes have a renderer");
         if self.mode == ObsMode::ImageCpu {
+            // Refused before anything is rendered or observed.
+            let expected = r.rgb_len(self.specs.len());
+            if rgb.len() != expected {
+                return Err(RenderError::OutputSize { expected, found: rgb.len() }.into());
+            }
             let frames = r.render(&self.specs)?;
             self.segment(&frames)?;
-            let px = frames[0].rgb.as_raw().len();
-            if rgb.len() != px * frames.len() {
-                return Err(RenderError::OutputSize { expected: px * frames.len(), found: rgb.len() }.into());
-            }
+            let px = expected / frames.len();
             for (out, f) in rgb.chunks_exact_mut(px).zip(&frames) {
                 out.copy_from_slice(f.rgb.as_raw());
             }

@@ -507,6 +507,11 @@ impl Renderer {
         self.params.width as u64 * self.params.height as u64
     }
 
+    /// Bytes of `frames` frames' colours, `B·H·W·3` (px, 3 bytes each).
+    pub fn rgb_len(&self, frames: usize) -> usize {
+        self.pixels() as usize * 3 * frames
+    }
+
     /// Buffers for `envs` environments, `frames` of them with frames (image
     /// batches; moments batches need none). Grown, never shrunk.
     fn ensure_buffers(&mut self, envs: usize, frames: usize) -> Result<(), RenderError> {
@@ -651,7 +656,7 @@ impl Renderer {
         frames: &[FrameSpec],
         rgb: &mut [u8],
     ) -> Result<&[BlobMoments], RenderError> {
-        let len = self.pixels() as usize * 3 * frames.len();
+        let len = self.rgb_len(frames.len());
         if rgb.len() != len {
             return Err(RenderError::OutputSize { expected: len, found: rgb.len() });
         }
