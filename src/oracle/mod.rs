@@ -475,8 +475,7 @@ impl View<'_> {
             let (xs, r2, rt) = self.pixel(du, ys);
             ((r2 <= self.rim2) & (r2 > self.body2) & hit(xs, ys, rt, r2), du)
         };
-        let lo = |x: f64, n: u32| centres_within(x, f64::INFINITY, n).0;
-        let hi = |x: f64, n: u32| centres_within(f64::NEG_INFINITY, x, n).1;
+        let (lo, hi) = (first_centre, end_centre);
         // Integer sums of pixel indices (in f32 lanes, exact below 2²⁴): in
         // any order the same centroid as the mask oracle's sums of pixel
         // centres; the smallest |du| of a row squared is its smallest du².
@@ -553,10 +552,20 @@ impl View<'_> {
 /// within `[a, b]` (px), with a hair of slack for rounding: the ranges the
 /// scans visit (their tests are exact).
 fn centres_within(a: f64, b: f64, n: u32) -> (u32, u32) {
-    const SLACK: f64 = 1e-6;
-    let k0 = -floor_i(SLACK - (a - 0.5));
-    let k1 = floor_i(b - 0.5 + SLACK) + 1;
-    (k0.clamp(0, n as i64) as u32, k1.clamp(0, n as i64) as u32)
+    (first_centre(a, n), end_centre(b, n))
+}
+
+/// Rounding slack of [`centres_within`] (px).
+const CENTRE_SLACK: f64 = 1e-6;
+
+/// The first index `k` (clamped to `0..=n`) with `k + ½ ≥ a` (px).
+fn first_centre(a: f64, n: u32) -> u32 {
+    floor_i(CENTRE_SLACK - (a - 0.5)).saturating_neg().clamp(0, n as i64) as u32
+}
+
+/// One past the last index `k` (clamped to `0..=n`) with `k + ½ ≤ b` (px).
+fn end_centre(b: f64, n: u32) -> u32 {
+    floor_i(b - 0.5 + CENTRE_SLACK).saturating_add(1).clamp(0, n as i64) as u32
 }
 
 impl PolarBox {

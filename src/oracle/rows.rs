@@ -297,7 +297,7 @@ fn ball_columns(pb: &PolarBox, dv: f64) -> Option<(f64, f64)> {
 /// costs on the baseline x86-64 target.
 pub(super) fn floor_i(x: f64) -> i64 {
     let t = x as i64;
-    t - ((x < t as f64) as i64)
+    t.saturating_sub((x < t as f64) as i64)
 }
 
 impl View<'_> {
@@ -569,6 +569,18 @@ mod tests {
             }
         }
         assert!(kinds.iter().all(|&k| k > 20), "every kind of row met: {kinds:?}");
+    }
+
+    /// The integer rounding the scans rely on, at the ends too: infinite
+    /// bounds (a box without a sweep) clamp instead of overflowing.
+    #[test]
+    fn floor_i_rounds_down_and_saturates() {
+        assert_eq!([floor_i(2.5), floor_i(-2.5), floor_i(3.0), floor_i(-0.0)], [2, -3, 3, 0]);
+        assert_eq!((floor_i(f64::INFINITY), floor_i(f64::NEG_INFINITY)), (i64::MAX, i64::MIN));
+        // Pixel centres 2.5, 3.5 and 4.5 lie in [2.5, 4.5].
+        assert_eq!(centres_within(2.5, 4.5, 7), (2, 5));
+        assert_eq!(centres_within(f64::NEG_INFINITY, f64::INFINITY, 7), (0, 7));
+        assert_eq!(centres_within(f64::INFINITY, f64::NEG_INFINITY, 7), (7, 0));
     }
 
     #[test]
