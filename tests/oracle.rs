@@ -260,3 +260,34 @@ fn ball_across_the_goal_line_beside_a_post_hides_behind_the_side_wall() {
     let (b, g) = same_moments(pose, [-833.1567105972845, 30.060631720237637], 10.348726100293547);
     assert!(b.count > 0 && g.count > 0);
 }
+
+#[test]
+fn balls_by_a_post_on_the_goal_line_match_the_mask_oracle() {
+    // The case the cones cannot settle alone (part of the ball behind the
+    // goal line outside the goal box, where a side wall may hide it), on
+    // random frames: robots anywhere in front of the goal, balls within a
+    // radius of the line beside a post.
+    let scene = small_scene();
+    let oracle = Oracle::new(&scene).unwrap();
+    let (gw, rho) = (scene.goal.width_mm / 2.0, scene.ball.radius_mm);
+    let mut rng = StdRng::seed_from_u64(9);
+    let mut frames = 0;
+    while frames < 600 {
+        let side = if rng.random::<bool>() { 1.0 } else { -1.0 };
+        let ball = Vector2::new(side * (gw + rng.random_range(-rho..2.0 * rho)), rng.random_range(0.0..rho));
+        let r = scene.robot.radius_mm;
+        let pose =
+            Pose::new(rng.random_range(-2000.0..2000.0), rng.random_range(r..2500.0), rng.random_range(-3.2..3.2));
+        if (pose.x - ball.x).hypot(pose.y - ball.y) < r + rho {
+            continue;
+        }
+        let focal = rng.random_range(8.0..20.0);
+        let (cb, cg) = oracle.moments(&pose, ball, focal).unwrap();
+        let (mb, mg) = mask_moments(&scene, &pose, ball, focal);
+        for (what, c, m) in [("ball", cb, mb), ("goal", cg, mg)] {
+            let (dn, dc, dr) = moment_error(&c, &m);
+            assert!(dn == 0 && dc < 1e-9 && dr < 1e-9, "{what}, {pose:?}, ball {ball:?}, f {focal}: {c:?} vs {m:?}");
+        }
+        frames += 1;
+    }
+}

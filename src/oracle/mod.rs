@@ -290,16 +290,7 @@ impl Oracle {
         let ball_box = view.ball_box();
         let ball_m = view.scan(ball_box, |px| view.ball32.test(px), |xs, ys, rt, r2| view.in_ball(xs, ys, rt, r2));
         let goal_box = view.goal_box(pose);
-        // Two instances of one scan: branch-free tests in the common case;
-        // where the ball may be behind a side wall every pixel is decided in
-        // f64, the ray-traced way where the cones overlap.
-        let goal_m = match view.straddle {
-            None => view.goal_rows(&goal_box, &view.floor_box(pose, &goal_box), &ball_box),
-            Some((pose, ball)) => {
-                let all = (V::ZERO, !V::ZERO);
-                view.scan(goal_box, |_| all, |xs, ys, rt, r2| view.in_goal(xs, ys, rt, r2, &pose, ball))
-            }
-        };
+        let goal_m = view.goal_rows(&goal_box, &view.floor_box(pose, &goal_box), &ball_box);
         Ok((ball_m, goal_m))
     }
 
@@ -386,22 +377,22 @@ impl View<'_> {
         mouth & !floor
     }
 
-    /// Whether the pixel direction sees the goal's blue inside where a ball
-    /// across the goal line (centre `ball`, world mm) may be behind a side
-    /// wall: the pixels in both the goal's and the ball's cones are ray
-    /// traced ([`crate::labels`]), the others decided as
-    /// [`View::open_goal`] and not [`View::in_ball`].
-    fn in_goal(&self, xs: f64, ys: f64, rt: f64, r2: f64, pose: &Pose, ball: Vector3<f64>) -> bool {
-        let open = self.open_goal(xs, ys, rt);
-        let hidden = self.in_ball(xs, ys, rt, r2);
-        if !(open && hidden) {
-            return open & !hidden;
+    /// Whether the ball hides the goal's inside from the pixel direction:
+    /// it meets the ball, and where part of the ball lies behind the goal
+    /// line beside a post (`straddle`, where a side wall may hide it) the
+    /// ray traced ([`crate::labels`]) does not meet the goal's inside first.
+    fn ball_hides(&self, xs: f64, ys: f64, rt: f64, r2: f64) -> bool {
+        if !self.in_ball(xs, ys, rt, r2) {
+            return false;
         }
+        let Some((pose, ball)) = &self.straddle else {
+            return true;
+        };
         let d = Vector3::new(ys, -xs, rt).normalize();
         let (s, c) = pose.heading.sin_cos();
         let d = Vector3::new(c * d.x - s * d.y, s * d.x + c * d.y, d.z);
         let cam = Vector3::new(pose.x, pose.y, self.o.focus_z);
-        crate::labels::goal_inside_first(&self.o.scene, pose, cam, d, Some(ball))
+        !crate::labels::goal_inside_first(&self.o.scene, pose, cam, d, Some(*ball))
     }
 
     /// The ball's polar box: azimuths `ψ_C ± asin(ρ / R_C)`, elevations

@@ -30,7 +30,8 @@
 //! consecutive columns: their count, the sum of their indices and the
 //! smallest `|du|` follow from its two ends. Only where the ball's polar box
 //! crosses the row are the pixels tested one by one (the ball hides the
-//! goal, and its outline is not a conic on a row).
+//! goal, and its outline is not a conic on a row; where part of the ball
+//! may be behind a side wall, [`super::View::ball_hides`] ray traces them).
 //!
 //! # Exactness
 //!
@@ -392,7 +393,7 @@ impl View<'_> {
             for sp in s.spans() {
                 acc.run(sp, cx, w, j, dv, ball_cols, &exact, |i| {
                     let (xs, r2, rt) = self.pixel(i as f64 + 0.5 - cx, ys);
-                    self.in_ball(xs, ys, rt, r2)
+                    self.ball_hides(xs, ys, rt, r2)
                 });
             }
         }
@@ -418,12 +419,8 @@ impl View<'_> {
         let du = i as f64 + 0.5 - o.cx;
         let (sa, sb) = pb.row_span(dv);
         let (xs, r2, rt) = self.pixel(du, ys);
-        (du >= sa)
-            & (du <= sb)
-            & (r2 <= self.rim2)
-            & (r2 > self.body2)
-            & self.open_goal(xs, ys, rt)
-            & !self.in_ball(xs, ys, rt, r2)
+        (du >= sa) & (du <= sb) & (r2 <= self.rim2) & (r2 > self.body2) & self.open_goal(xs, ys, rt)
+            && !self.ball_hides(xs, ys, rt, r2)
     }
 }
 
