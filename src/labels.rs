@@ -342,9 +342,25 @@ pub fn mask_stats(mask: &[bool], width: u32, height: u32) -> MaskStats {
         su += (k as u32 % width) as f64 + 0.5;
         sv += (k as u32 / width) as f64 + 0.5;
     }
-    let (u, v) = if n > 0 { (su / n as f64, sv / n as f64) } else { (0.0, 0.0) };
-    let (r, theta) = if n > 0 { image_polar(u - width as f64 / 2.0, v - height as f64 / 2.0) } else { (0.0, 0.0) };
-    MaskStats { area_px: n, centroid_u: u, centroid_v: v, centroid_r_px: r, centroid_theta_deg: theta.to_degrees() }
+    let centroid = if n > 0 { (su / n as f64, sv / n as f64) } else { (0.0, 0.0) };
+    MaskStats::from_moments(&MaskMoments { count: n, centroid, min_radius: 0.0 }, width, height)
+}
+
+impl MaskStats {
+    /// The summary of a mask with moments `m` in an image `width`×`height`
+    /// px.
+    pub fn from_moments(m: &MaskMoments, width: u32, height: u32) -> Self {
+        let (u, v) = if m.count > 0 { m.centroid } else { (0.0, 0.0) };
+        let (r, theta) =
+            if m.count > 0 { image_polar(u - width as f64 / 2.0, v - height as f64 / 2.0) } else { (0.0, 0.0) };
+        MaskStats {
+            area_px: m.count,
+            centroid_u: u,
+            centroid_v: v,
+            centroid_r_px: r,
+            centroid_theta_deg: theta.to_degrees(),
+        }
+    }
 }
 
 /// All labels of the frame a robot at `pose` sees of a ball at `ball` (mm).
@@ -353,6 +369,21 @@ pub fn frame_labels(
     pose: &Pose,
     ball: [f64; 2],
     focal: f64,
+) -> Result<FrameLabels, crate::scene::SceneError> {
+    let cam = scene.camera_at(focal)?;
+    let masks = (ball_moments(scene, &cam, pose, ball), goal_moments(scene, &cam, pose, ball));
+    frame_labels_with(scene, pose, ball, focal, &masks)
+}
+
+/// [`frame_labels`] with the ball's and the goal's mask moments given
+/// (`masks`, for example from the closed-form [`crate::oracle::Oracle`],
+/// which counts the same pixels): the projections are computed here.
+pub fn frame_labels_with(
+    scene: &Scene,
+    pose: &Pose,
+    ball: [f64; 2],
+    focal: f64,
+    masks: &(MaskMoments, MaskMoments),
 ) -> Result<FrameLabels, crate::scene::SceneError> {
     let cam = scene.camera_at(focal)?;
     let ball_p = Vector3::new(ball[0], ball[1], scene.ball.radius_mm);
@@ -366,17 +397,17 @@ pub fn frame_labels(
         hidden_by_robot: false,
         visible: false,
     };
-    let mask = ball_mask(scene, &cam, pose, ball);
+    let (w, h) = (cam.sensor.width, cam.sensor.height);
     Ok(FrameLabels {
-        width_px: cam.sensor.width,
-        height_px: cam.sensor.height,
+        width_px: w,
+        height_px: h,
         focal_mm: focal,
         robot: PoseLabel { x_mm: pose.x, y_mm: pose.y, heading_deg: pose.heading.to_degrees() },
         ball_world_mm: ball,
         ball_distance_mm: pose.ground_distance(Vector2::new(ball[0], ball[1])),
         ball: point_label(scene, &cam, pose, ball_p).unwrap_or(off),
-        ball_mask: mask_stats(&mask, cam.sensor.width, cam.sensor.height),
+        ball_mask: MaskStats::from_moments(&masks.0, w, h),
         goal: point_label(scene, &cam, pose, goal_p).unwrap_or(off),
-        goal_mask: mask_stats(&goal_mask(scene, &cam, pose, Some(ball)), cam.sensor.width, cam.sensor.height),
+        goal_mask: MaskStats::from_moments(&masks.1, w, h),
     })
 }

@@ -185,7 +185,7 @@ fn counts_outside_their_bounds_are_refused() {
 fn an_interrupted_run_exits_130_with_its_checkpoint() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
-    let child = Command::new(env!("CARGO_BIN_EXE_omnikeeper"))
+    let mut child = Command::new(env!("CARGO_BIN_EXE_omnikeeper"))
         .args(["train", "--attention", "on", "--obs", "oracle", "--trials", "100000000", "--eval-every", "200"])
         .args(["--eval-trials", "20", "--out", out.to_str().unwrap()])
         .stderr(std::process::Stdio::piped())
@@ -194,6 +194,12 @@ fn an_interrupted_run_exits_130_with_its_checkpoint() {
     // Wait for the first checkpoint, then interrupt.
     let start = std::time::Instant::now();
     while !out.join("run.json").exists() {
+        // A run that died says why at once, instead of a two-minute wait.
+        if let Some(status) = child.try_wait().unwrap() {
+            let mut stderr = String::new();
+            std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut stderr).unwrap();
+            panic!("train exited ({status}) before its first checkpoint: {stderr}");
+        }
         assert!(start.elapsed().as_secs() < 120, "no checkpoint after 120 s");
         std::thread::sleep(std::time::Duration::from_millis(50));
     }

@@ -225,6 +225,37 @@ fn mask_ball_pixels_match_the_analytic_mask_at_one_spp() {
 }
 
 #[test]
+fn mask_summaries_are_those_of_the_ray_traced_labels() {
+    // The dataset takes the masks' moments from the closed-form oracle; they
+    // must be the ray-traced labels' own (area exact, centroids to rounding).
+    let Some(ctx) = common::gpu() else { return };
+    let (_keep, dir) = tmp();
+    let n = 8;
+    let a = args(&dir, n, 5, 4);
+    run(&ctx, &a);
+    let scene = omni_keeper::app::scene_with_camera(None, &a.camera, None).unwrap();
+    let field = omni_keeper::sim::Field::new(&scene).unwrap();
+    let mut seen = 0;
+    for k in 0..n {
+        let got = labels(&dir, k).labels;
+        let spec = omni_keeper::app::dataset::frame_spec(&field, &scene, a.seed, k).unwrap();
+        let want = omni_keeper::labels::frame_labels(&scene, &spec.pose, spec.ball, spec.focal_mm).unwrap();
+        for (what, g, w) in [("ball", got.ball_mask, want.ball_mask), ("goal", got.goal_mask, want.goal_mask)] {
+            assert_eq!(g.area_px, w.area_px, "frame {k} {what}");
+            let d = (g.centroid_u - w.centroid_u).abs() + (g.centroid_v - w.centroid_v).abs();
+            assert!(
+                d < 1e-9 && (g.centroid_theta_deg - w.centroid_theta_deg).abs() < 1e-7,
+                "frame {k} {what}: {g:?} vs {w:?}"
+            );
+            seen += (w.area_px > 0) as usize;
+        }
+        assert_eq!(got.ball, want.ball, "frame {k}");
+        assert_eq!(got.goal, want.goal, "frame {k}");
+    }
+    assert!(seen >= n as usize, "only {seen} non-empty masks");
+}
+
+#[test]
 fn bad_settings_are_rejected_before_rendering() {
     // No GPU needed: setup runs first.
     let (_keep, dir) = tmp();

@@ -46,7 +46,8 @@ use serde::{Deserialize, Serialize};
 use crate::app::{AppError, CameraArgs, scene_with_camera};
 use crate::calib::{CalibFormat, write_calibration};
 use crate::gpu::{AdapterSummary, GpuContext};
-use crate::labels::{FrameLabels, frame_labels};
+use crate::labels::{FrameLabels, frame_labels, frame_labels_with};
+use crate::oracle::Oracle;
 use crate::render::{Frame, FrameSpec, Renderer, object_id};
 use crate::scene::Scene;
 use crate::sim::{Field, SimError};
@@ -342,6 +343,7 @@ fn write_index(dir: &Path, rows: &[Option<String>]) -> Result<PathBuf, AppError>
 fn write_frame(
     dir: &Path,
     scene: &Scene,
+    oracle: Option<&Oracle>,
     seed: u64,
     k: u32,
     spec: &FrameSpec,
@@ -356,7 +358,14 @@ fn write_frame(
         }
         _ => {}
     }
-    let labels = frame_labels(scene, &spec.pose, spec.ball, spec.focal_mm)?;
+    // The masks' moments from the closed-form oracle (the same pixels as the
+    // ray-traced masks, about 70× faster at 640×480); ray traced where it
+    // does not apply.
+    let ball = nalgebra::Vector2::new(spec.ball[0], spec.ball[1]);
+    let labels = match oracle.and_then(|o| o.moments(&spec.pose, ball, spec.focal_mm).ok()) {
+        Some(masks) => frame_labels_with(scene, &spec.pose, spec.ball, spec.focal_mm, &masks)?,
+        None => frame_labels(scene, &spec.pose, spec.ball, spec.focal_mm)?,
+    };
     crate::io::save_png(&dir.join(&files.image), &frame.rgb)?;
     crate::io::save_png(&dir.join(&files.mask), &frame.ids)?;
     write_calibration(scene, spec.focal_mm, CalibFormat::OpenCv, &dir.join(&files.calib), true)?;
@@ -385,9 +394,11 @@ fn write_frame(
 
 /// Writes the files of frames `ks` (specs and frames alike ordered) on
 /// `workers` threads, and returns each frame's index row, in order.
+#[allow(clippy::too_many_arguments)]
 fn write_batch(
     dir: &Path,
     scene: &Scene,
+    oracle: Option<&Oracle>,
     seed: u64,
     ks: &[u32],
     specs: &[FrameSpec],
@@ -403,7 +414,7 @@ fn write_batch(
             .map(|((ks, specs), frames)| {
                 sc.spawn(move || {
                     let rows = ks.iter().zip(specs).zip(frames).map(|((&k, spec), frame)| {
-                        let l = write_frame(dir, scene, seed, k, spec, frame)?;
+                        let l = write_frame(dir, scene, oracle, seed, k, spec, frame)?;
                         Ok((k, index_row(k, spec, &l)))
                     });
                     rows.collect::<Result<Vec<_>, AppError>>()
@@ -474,12 +485,16 @@ pub fn dataset(
     if !todo.is_empty() {
         let mut renderer = Renderer::new(ctx, &scene)?;
         let workers = std::thread::available_parallelism().map_or(1, |n| n.get());
-        let (scene, seed) = (&scene, args.seed);
+        let oracle = Oracle::new(&scene).ok();
+        let (scene, seed, oracle) = (&scene, args.seed, oracle.as_ref());
         let mut stopped = false;
-        // Batch n + 1 renders while batch n's files are encoded and written on
-        // worker threads; the index follows each batch once its files stand.
+        // Batches render while the files of the two before are encoded and
+        // written on worker threads (with one in flight the renderer waited
+        // for a slow writer, and the cores idled); the index follows each
+        // batch, in order, once its files stand.
+        const IN_FLIGHT: usize = 2;
         std::thread::scope(|sc| -> Result<(), AppError> {
-            let mut writing = None;
+            let mut writing = std::collections::VecDeque::new();
             let mut chunks = todo.chunks(args.batch as usize);
             loop {
                 let next = match chunks.next() {
@@ -494,8 +509,10 @@ pub fn dataset(
                     }
                     None => None,
                 };
-                if let Some(h) = writing.take() {
-                    let h: std::thread::ScopedJoinHandle<'_, Result<Vec<(u32, String)>, AppError>> = h;
+                let keep = if next.is_some() { IN_FLIGHT - 1 } else { 0 };
+                while writing.len() > keep {
+                    let h: std::thread::ScopedJoinHandle<'_, Result<Vec<(u32, String)>, AppError>> =
+                        writing.pop_front().expect("a writer in flight");
                     for (k, row) in h.join().expect("dataset writer thread panicked")? {
                         rows[k as usize] = Some(row);
                         rendered.push(k);
@@ -506,7 +523,9 @@ pub fn dataset(
                 let Some((chunk, batch, frames)) = next else {
                     return Ok(());
                 };
-                writing = Some(sc.spawn(move || write_batch(dir, scene, seed, chunk, &batch, &frames, workers)));
+                writing.push_back(
+                    sc.spawn(move || write_batch(dir, scene, oracle, seed, chunk, &batch, &frames, workers)),
+                );
             }
         })?;
         if stopped {
