@@ -1,4 +1,4 @@
-//! The per-pixel tests of [`super::View::scan`] in `f32`, four pixels side
+//! The per-pixel tests of [`super::View::ball_scan`] in `f32`, four pixels side
 //! by side, with a doubt band: a test whose `f32` value lies within its
 //! band of zero is decided again in `f64`, by exactly the arithmetic of the
 //! one-pixel-at-a-time path, so the pixel sets are those of the `f64`
@@ -39,9 +39,8 @@
 //! circles. The band is [`TOL`] `= 2⁻¹⁷` (128 `u`) times the bound: above
 //! every error, so a value outside it has the sign of the exact value (and
 //! of the `f64` value, whose error is 2²⁹ times smaller again). In pixels the
-//! band is thin: about a thousandth of a pixel for the goal's edges and a
-//! few hundredths for the smallest balls (whose discriminant is small
-//! against its terms), so few pixels are tested twice.
+//! band is thin: a few hundredths of a pixel for the smallest balls (whose
+//! discriminant is small against its terms), so few pixels are tested twice.
 
 use nalgebra::Vector3;
 use wide::{CmpGe, CmpGt, CmpLe, CmpLt, f32x4};
@@ -150,7 +149,7 @@ impl Frame32 {
         (n.x.abs() + n.y.abs()) * self.r + n.z.abs() * self.t
     }
 
-    pub(super) fn plane(&self, n: &Vector3<f64>) -> Plane32 {
+    fn plane(&self, n: &Vector3<f64>) -> Plane32 {
         let v = |x: f64| V::splat(x as f32);
         Plane32 { n: [v(n.x), v(n.y), v(n.z)], band: v(TOL * self.bound(n)) }
     }

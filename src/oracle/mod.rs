@@ -96,7 +96,7 @@ mod rows;
 
 use nalgebra::{Vector2, Vector3};
 
-use lanes::{Ball32, Frame32, LANES, Px32, V, lane, less};
+use lanes::{Ball32, Frame32, LANES, V, lane, less};
 use rows::floor_i;
 
 use crate::geometry::Pose;
@@ -288,7 +288,7 @@ impl Oracle {
         }
         let view = self.view(pose, ball, focal_mm);
         let ball_box = view.ball_box();
-        let ball_m = view.scan(ball_box, |px| view.ball32.test(px), |xs, ys, rt, r2| view.in_ball(xs, ys, rt, r2));
+        let ball_m = view.ball_scan(ball_box);
         let goal_box = view.goal_box(pose);
         let goal_m = view.goal_rows(&goal_box, &view.floor_box(pose, &goal_box), &ball_box);
         Ok((ball_m, goal_m))
@@ -365,7 +365,7 @@ impl View<'_> {
 
     /// Whether the pixel direction is in the mouth's cone and not in the
     /// goal floor's: the goal's blue inside unless something stands in front.
-    /// The scan's azimuth span is the mouth cone's two post planes (vertical
+    /// The goal rows' azimuth span is the mouth cone's two post planes (vertical
     /// planes through the axis), so only its bottom and top planes are
     /// tested here; the floor cone shares the bottom plane, so its other
     /// three decide.
@@ -440,17 +440,12 @@ impl View<'_> {
         PolarBox::new(goal.r0, self.radius_px(-o.focus_z / far), goal.sweep)
     }
 
-    /// Moments of the pixel centres in `pb` whose direction `hit(x_s, y_s,
-    /// r tan α, r²)` accepts (sensor mm), outside the body's disc and inside
-    /// the rim. `hit32` is the same test in `f32` with its doubt
-    /// ([`lanes`]); where it or the rim's or the body's `f32` test is in
-    /// doubt, the pixel is decided in `f64` as one at a time.
-    fn scan(
-        &self,
-        pb: PolarBox,
-        hit32: impl Fn(&Px32) -> (V, V),
-        hit: impl Fn(f64, f64, f64, f64) -> bool,
-    ) -> MaskMoments {
+    /// Moments of the ball's pixel mask: the pixel centres of its polar box
+    /// `pb` that meet the ball ([`View::in_ball`]), outside the body's disc
+    /// and inside the rim. The tests run in `f32` with their doubt
+    /// ([`lanes`]); where one is in doubt, the pixel is decided in `f64` as
+    /// one at a time.
+    fn ball_scan(&self, pb: PolarBox) -> MaskMoments {
         let o = self.o;
         let (r0, r1) = (pb.r0.max(self.body2.sqrt() / o.pitch), pb.r1);
         if r0 >= r1 {
@@ -464,7 +459,7 @@ impl View<'_> {
         let exact = |i: u32, ys: f64| {
             let du = i as f64 + 0.5 - o.cx;
             let (xs, r2, rt) = self.pixel(du, ys);
-            ((r2 <= self.rim2) & (r2 > self.body2) & hit(xs, ys, rt, r2), du)
+            ((r2 <= self.rim2) & (r2 > self.body2) & self.in_ball(xs, ys, rt, r2), du)
         };
         let (lo, hi) = (first_centre, end_centre);
         // Integer sums of pixel indices (in f32 lanes, exact below 2²⁴): in
@@ -504,7 +499,7 @@ impl View<'_> {
                     let i = V::splat(start as f32) + IOTA;
                     let du = i + V::splat(0.5) - fr.cx;
                     let (px, inside, d0) = fr.pixels(du, ys32);
-                    let (h, d1) = hit32(&px);
+                    let (h, d1) = self.ball32.test(&px);
                     let valid = less(i, end);
                     let doubt = valid & (d0 | d1);
                     let ok = valid & inside & h & !doubt;

@@ -410,7 +410,7 @@ impl View<'_> {
     }
 
     /// The per-pixel `f64` decision of the goal's pixel at column `i` on the
-    /// row of offset `dv` (px), ordinate `ys` (mm): the scan's test.
+    /// row of offset `dv` (px), ordinate `ys` (mm), where a run's end is in doubt.
     fn goal_pixel(&self, i: i64, ys: f64, pb: &PolarBox, dv: f64) -> bool {
         let o = self.o;
         if i < 0 || i >= o.width as i64 {
