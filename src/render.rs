@@ -241,13 +241,35 @@ impl PipelineKey {
     }
 }
 
-/// The entry points, compiled for one [`PipelineKey`].
+/// The shader's compute entry points.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Entry {
+    Image,
+    Features,
+    ImageFeatures,
+    Reduce,
+}
+
+impl Entry {
+    const ALL: [Entry; 4] = [Entry::Image, Entry::Features, Entry::ImageFeatures, Entry::Reduce];
+
+    fn name(self) -> &'static str {
+        match self {
+            Entry::Image => "render_image",
+            Entry::Features => "render_features",
+            Entry::ImageFeatures => "render_image_features",
+            Entry::Reduce => "reduce_features",
+        }
+    }
+}
+
+/// The entry points for one [`PipelineKey`], each compiled the first time a
+/// dispatch needs it: a command uses one or two of the four, and on a CPU
+/// driver each costs tens of milliseconds to build (a 100-frame `dataset`
+/// spent a tenth of its time on the three it never ran).
 struct Pipelines {
     key: PipelineKey,
-    image: wgpu::ComputePipeline,
-    features: wgpu::ComputePipeline,
-    image_features: wgpu::ComputePipeline,
-    reduce: wgpu::ComputePipeline,
+    compiled: [Option<wgpu::ComputePipeline>; Entry::ALL.len()],
 }
 
 /// Which entry point a dispatch runs.
@@ -268,6 +290,15 @@ impl Output {
 
     fn moments(self) -> bool {
         self != Output::Image
+    }
+
+    /// The entry point that traces the rays.
+    fn entry(self) -> Entry {
+        match self {
+            Output::Image => Entry::Image,
+            Output::Moments => Entry::Features,
+            Output::Both => Entry::ImageFeatures,
+        }
     }
 }
 
@@ -366,7 +397,8 @@ pub struct Renderer {
 }
 
 impl Renderer {
-    /// Compiles the pipelines and creates the uniforms for `scene`.
+    /// Creates the shader module and the uniforms for `scene` (each pipeline
+    /// is compiled by the first dispatch that needs it).
     pub fn new(ctx: &GpuContext, scene: &Scene) -> Result<Self, RenderError> {
         scene.validate()?;
         let device = ctx.device.clone();
@@ -434,49 +466,56 @@ impl Renderer {
             env_scratch: Vec::new(),
             moments: Vec::new(),
         };
-        r.ensure_pipelines()?;
+        r.ensure_pipelines();
         Ok(r)
     }
 
     /// Makes the pipelines for the current scene's specialisation the first
-    /// entry, compiling them the first time it is asked for.
-    fn ensure_pipelines(&mut self) -> Result<(), RenderError> {
+    /// entry (none compiled yet the first time it is asked for).
+    fn ensure_pipelines(&mut self) {
         let key = PipelineKey::of(&self.params);
-        if let Some(k) = self.pipelines.iter().position(|p| p.key == key) {
-            self.pipelines.swap(0, k);
+        match self.pipelines.iter().position(|p| p.key == key) {
+            Some(k) => self.pipelines.swap(0, k),
+            None => self.pipelines.insert(0, Pipelines { key, compiled: Default::default() }),
+        }
+    }
+
+    /// The current specialisation's pipeline of `entry`, compiled now if no
+    /// dispatch has needed it before.
+    fn ensure_entry(&mut self, entry: Entry) -> Result<(), RenderError> {
+        let slot = Entry::ALL.iter().position(|&e| e == entry).expect("every entry is listed");
+        let p = &self.pipelines[0];
+        if p.compiled[slot].is_some() {
             return Ok(());
         }
+        let key = p.key;
         let (device, module, pl) = (&self.device, &self.module, &self.pipeline_layout);
-        let pipelines = crate::gpu::scoped(device, "creating the render pipelines", || {
+        let pipeline = crate::gpu::scoped(device, "creating the render pipelines", || {
             let constants = [
                 ("N_SUB", key.n_sub as f64),
                 ("NOISE", if key.noise { 1.0 } else { 0.0 }),
                 ("SHADOWS", if key.shadows { 1.0 } else { 0.0 }),
             ];
-            let pipeline = |entry| {
-                device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                    label: Some(entry),
-                    layout: Some(pl),
-                    module,
-                    entry_point: Some(entry),
-                    compilation_options: wgpu::PipelineCompilationOptions {
-                        constants: &constants,
-                        // No workgroup memory in this shader.
-                        zero_initialize_workgroup_memory: false,
-                    },
-                    cache: None,
-                })
-            };
-            Pipelines {
-                key,
-                image: pipeline("render_image"),
-                features: pipeline("render_features"),
-                image_features: pipeline("render_image_features"),
-                reduce: pipeline("reduce_features"),
-            }
+            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some(entry.name()),
+                layout: Some(pl),
+                module,
+                entry_point: Some(entry.name()),
+                compilation_options: wgpu::PipelineCompilationOptions {
+                    constants: &constants,
+                    // No workgroup memory in this shader.
+                    zero_initialize_workgroup_memory: false,
+                },
+                cache: None,
+            })
         })?;
-        self.pipelines.insert(0, pipelines);
+        self.pipelines[0].compiled[slot] = Some(pipeline);
         Ok(())
+    }
+
+    fn pipeline(&self, entry: Entry) -> &wgpu::ComputePipeline {
+        let slot = Entry::ALL.iter().position(|&e| e == entry).expect("every entry is listed");
+        self.pipelines[0].compiled[slot].as_ref().expect("ensure_entry compiled it")
     }
 
     /// The uniforms of the current scene (what [`crate::moments::frame_moments`]
@@ -500,7 +539,8 @@ impl Renderer {
         }
         self.params = Params::from_scene(scene);
         self.scene = scene.clone();
-        self.ensure_pipelines()
+        self.ensure_pipelines();
+        Ok(())
     }
 
     fn pixels(&self) -> u64 {
@@ -566,6 +606,11 @@ impl Renderer {
             self.scene.check_focal(f.focal_mm)?;
         }
         self.ensure_buffers(frames.len(), if output.frames() { frames.len() } else { 0 })?;
+        let trace = output.entry();
+        self.ensure_entry(trace)?;
+        if output.moments() {
+            self.ensure_entry(Entry::Reduce)?;
+        }
         let r = self.scene.ball.radius_mm as f32;
         self.env_scratch.clear();
         self.env_scratch.extend(frames.iter().map(|f| {
@@ -579,8 +624,7 @@ impl Renderer {
         let mut params = self.params;
         params.n_envs = frames.len() as u32;
         let b = self.buffers.as_ref().expect("buffers were just ensured");
-        let p = &self.pipelines[0];
-        debug_assert!(p.key == PipelineKey::of(&params), "pipelines follow the scene");
+        debug_assert!(self.pipelines[0].key == PipelineKey::of(&params), "pipelines follow the scene");
         self.queue.write_buffer(&self.params_buf, 0, bytemuck::bytes_of(&params));
         self.queue.write_buffer(&b.env_buf, 0, bytemuck::cast_slice(&self.env_scratch));
         let n = frames.len() as u32;
@@ -592,15 +636,11 @@ impl Renderer {
             pass.set_bind_group(0, &b.bind_group, &[]);
             // One invocation per row and environment.
             let rows = params.height.div_ceil(WORKGROUP);
-            pass.set_pipeline(match output {
-                Output::Image => &p.image,
-                Output::Moments => &p.features,
-                Output::Both => &p.image_features,
-            });
+            pass.set_pipeline(self.pipeline(trace));
             pass.dispatch_workgroups(rows, n, 1);
             if output.moments() {
                 // Every field of every environment's `Feature` is written here.
-                pass.set_pipeline(&p.reduce);
+                pass.set_pipeline(self.pipeline(Entry::Reduce));
                 pass.dispatch_workgroups(n.div_ceil(WORKGROUP), 1, 1);
             }
         }
