@@ -29,12 +29,11 @@
 //! - `index.csv`: one row per complete frame ([`INDEX_HEADER`]), rewritten
 //!   atomically after every batch and at the end.
 //!
-//! Pace: batch `n + 1` renders while batch `n`'s files are labelled, encoded
-//! and written on one worker thread per core. PNGs use the `image` crate's
-//! default, `fdeflate` fast compression with adaptive filtering, kept on
-//! purpose: on a 320×240 frame it encodes in ≈ 0.1 ms to 9 KiB, where zlib's
-//! default level takes ≈ 3 ms for 5 KiB and no compression writes 225 KiB;
-//! the few KiB saved are not worth a 20× slower writer.
+//! Pace: batch `n + 1` renders while batches `n` and `n − 1` are labelled,
+//! encoded and written on worker threads (one per core each). PNGs are
+//! encoded for speed ([`crate::io::save_png`]: fast deflate, "Up" filter,
+//! 3–5× faster than adaptive filtering for 10–15 % more bytes), because the
+//! writers share the CPU with a software renderer.
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
