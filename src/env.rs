@@ -161,6 +161,8 @@ pub struct VecEnv {
     segmenter: Option<Segmenter>,
     oracle: Option<Oracle>,
     specs: Vec<FrameSpec>,
+    /// `image-cpu` mode's frames, rendered into again each step.
+    frames: Vec<Frame>,
     obs: Vec<Observation>,
     frames_rendered: u64,
 }
@@ -204,6 +206,7 @@ impl VecEnv {
             segmenter,
             oracle,
             specs: Vec::with_capacity(n),
+            frames: Vec::new(),
             obs: vec![Observation::default(); n],
             frames_rendered: 0,
         })
@@ -294,8 +297,11 @@ impl VecEnv {
             }
             ObsMode::ImageCpu => {
                 let r = self.renderer.as_mut().expect("image mode has a renderer");
-                let frames = r.render(&self.specs)?;
-                self.segment(&frames)?;
+                let mut frames = std::mem::take(&mut self.frames);
+                r.render_into(&self.specs, &mut frames)?;
+                let seen = self.segment(&frames);
+                self.frames = frames;
+                seen?;
             }
         }
         self.feed_servos();
@@ -321,12 +327,17 @@ impl VecEnv {
             if rgb.len() != expected {
                 return Err(RenderError::OutputSize { expected, found: rgb.len() }.into());
             }
-            let frames = r.render(&self.specs)?;
-            self.segment(&frames)?;
-            let px = expected / frames.len();
-            for (out, f) in rgb.chunks_exact_mut(px).zip(&frames) {
-                out.copy_from_slice(f.rgb.as_raw());
+            let mut frames = std::mem::take(&mut self.frames);
+            r.render_into(&self.specs, &mut frames)?;
+            let seen = self.segment(&frames);
+            if seen.is_ok() {
+                let px = expected / frames.len();
+                for (out, f) in rgb.chunks_exact_mut(px).zip(&frames) {
+                    out.copy_from_slice(f.rgb.as_raw());
+                }
             }
+            self.frames = frames;
+            seen?;
         } else {
             let moments = r.render_rgb_with_moments(&self.specs, rgb)?;
             let centre = self.scene.sensor().centre();

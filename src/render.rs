@@ -272,6 +272,30 @@ struct Pipelines {
     compiled: [Option<wgpu::ComputePipeline>; Entry::ALL.len()],
 }
 
+/// Splits RGBA8 + id pixels (`src`, 4 bytes each) into RGB (3 bytes each) and
+/// ids (1 byte each). Four pixels at a time as two 64-bit words: the
+/// byte-by-byte loop does not vectorise and took twice as long.
+fn split_rgba_id(src: &[u8], rgb: &mut [u8], ids: &mut [u8]) {
+    let mut s = src.chunks_exact(16);
+    let mut r = rgb.chunks_exact_mut(12);
+    let mut d = ids.chunks_exact_mut(4);
+    for ((s, r), d) in (&mut s).zip(&mut r).zip(&mut d) {
+        let word = |k: usize| u64::from_le_bytes(s[k..k + 8].try_into().expect("8 bytes"));
+        let (a, b) = (word(0), word(8));
+        // Each word is two pixels, R G B id R G B id: drop the ids.
+        let ra = (a & 0xFF_FFFF) | ((a >> 8) & 0xFFFF_FF00_0000);
+        let rb = (b & 0xFF_FFFF) | ((b >> 8) & 0xFFFF_FF00_0000);
+        r[..8].copy_from_slice(&(ra | (rb << 48)).to_le_bytes());
+        r[8..].copy_from_slice(&((rb >> 16) as u32).to_le_bytes());
+        d.copy_from_slice(&[(a >> 24) as u8, (a >> 56) as u8, (b >> 24) as u8, (b >> 56) as u8]);
+    }
+    let rest = s.remainder().chunks_exact(4).zip(r.into_remainder().chunks_exact_mut(3)).zip(d.into_remainder());
+    for ((p, c), id) in rest {
+        c.copy_from_slice(&p[..3]);
+        *id = p[3];
+    }
+}
+
 /// Which entry point a dispatch runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Output {
@@ -657,31 +681,47 @@ impl Renderer {
 
     /// Renders a batch and reads every frame back.
     pub fn render(&mut self, frames: &[FrameSpec]) -> Result<Vec<Frame>, RenderError> {
+        let mut out = Vec::new();
+        self.render_into(frames, &mut out)?;
+        Ok(out)
+    }
+
+    /// Renders a batch into `out`, one frame per spec, reusing the images
+    /// already in `out` (of any size) before allocating new ones: a caller
+    /// that renders batch after batch hands back the frames it is done with
+    /// and the host never touches fresh memory (on a CPU driver the page
+    /// faults of ten fresh megabytes a batch cost as much as copying them).
+    pub fn render_into(&mut self, frames: &[FrameSpec], out: &mut Vec<Frame>) -> Result<(), RenderError> {
         self.dispatch(frames, Output::Image)?;
         let (w, h) = (self.params.width, self.params.height);
         let len = self.pixels() * 4 * frames.len() as u64;
         let b = self.buffers.as_ref().expect("buffers exist after dispatch");
-        let px = (w * h) as usize;
+        out.truncate(frames.len());
+        out.resize_with(frames.len(), || Frame { rgb: RgbImage::new(0, 0), ids: GrayImage::new(0, 0) });
+        for f in out.iter_mut() {
+            if f.rgb.dimensions() != (w, h) || f.ids.dimensions() != (w, h) {
+                *f = Frame { rgb: RgbImage::new(w, h), ids: GrayImage::new(w, h) };
+            }
+        }
         // Split RGBA8 + id straight out of the mapped staging buffer (no
-        // intermediate copy): this is most of the host time of a frame.
+        // intermediate copy), on one thread per core: on a CPU driver the
+        // GPU's threads are idle meanwhile, so this copy is on the critical
+        // path of every batch.
+        let px = self.pixels() as usize;
         crate::gpu::read_buffer(&self.device, &b.out_staging, len, |bytes| {
-            bytes
-                .chunks_exact(px * 4)
-                .map(|chunk| {
-                    let mut rgb = vec![0u8; px * 3];
-                    let mut ids = vec![0u8; px];
-                    for ((p, c), id) in chunk.chunks_exact(4).zip(rgb.chunks_exact_mut(3)).zip(ids.iter_mut()) {
-                        c.copy_from_slice(&p[..3]);
-                        *id = p[3];
-                    }
-                    Frame {
-                        rgb: RgbImage::from_raw(w, h, rgb).expect("sizes match"),
-                        ids: GrayImage::from_raw(w, h, ids).expect("sizes match"),
-                    }
-                })
-                .collect()
-        })
-        .map_err(Into::into)
+            let threads = std::thread::available_parallelism().map_or(1, |t| t.get()).min(out.len());
+            let per = out.len().div_ceil(threads.max(1));
+            std::thread::scope(|sc| {
+                for (src, dst) in bytes.chunks(per * px * 4).zip(out.chunks_mut(per)) {
+                    sc.spawn(move || {
+                        for (s, f) in src.chunks_exact(px * 4).zip(dst) {
+                            split_rgba_id(s, &mut f.rgb, &mut f.ids);
+                        }
+                    });
+                }
+            })
+        })?;
+        Ok(())
     }
 
     /// Renders a batch, writes every frame's colours into `rgb` (frame after
@@ -736,5 +776,25 @@ impl Renderer {
             )
         })?;
         Ok(&self.moments)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::split_rgba_id;
+
+    /// The word-at-a-time split against the plain byte loop, for pixel
+    /// counts that leave every remainder (0–3 pixels) after the groups of four.
+    #[test]
+    fn split_matches_the_byte_loop() {
+        for n in [0usize, 1, 2, 3, 4, 5, 7, 8, 13, 640 * 3 + 3] {
+            let src: Vec<u8> = (0..n * 4).map(|i| (i * 37 % 251) as u8).collect();
+            let (mut rgb, mut ids) = (vec![0xAA; n * 3], vec![0xAA; n]);
+            split_rgba_id(&src, &mut rgb, &mut ids);
+            let want_rgb: Vec<u8> = src.chunks_exact(4).flat_map(|p| p[..3].to_vec()).collect();
+            let want_ids: Vec<u8> = src.chunks_exact(4).map(|p| p[3]).collect();
+            assert_eq!(rgb, want_rgb, "{n} pixels");
+            assert_eq!(ids, want_ids, "{n} pixels");
+        }
     }
 }

@@ -255,6 +255,18 @@ fn batch_equals_single_frames() {
         assert_eq!(one.rgb, b.rgb);
         assert_eq!(one.ids, b.ids);
     }
+    // Rendering into frames handed back (more of them than the batch, some
+    // of another size, all holding another batch's pixels) writes the same
+    // frames, and only as many.
+    let mut reused = r.render(&specs[1..]).unwrap();
+    reused.extend(r.render(&specs[..3]).unwrap());
+    reused[0] = Frame { rgb: image::RgbImage::new(7, 3), ids: image::GrayImage::new(7, 3) };
+    r.render_into(&specs, &mut reused).unwrap();
+    assert_eq!(reused.len(), specs.len());
+    for (a, b) in reused.iter().zip(&batch) {
+        assert_eq!(a.rgb, b.rgb);
+        assert_eq!(a.ids, b.ids);
+    }
 }
 
 /// The world-frame direction (unit) of pixel `(i, j)`'s centre ray from the

@@ -428,6 +428,10 @@ fn write_batch(
     })
 }
 
+/// What a batch's writer gives back: each frame's index row, and the frames
+/// (to be rendered into again).
+type Written = Result<(Vec<(u32, String)>, Vec<Frame>), AppError>;
+
 /// Builds (or completes) the dataset `args` asks for in `args.out`. Complete
 /// frames already there are checked against this run's settings and kept;
 /// the rest are rendered `args.batch` at a time. `stop` is polled between
@@ -494,6 +498,8 @@ pub fn dataset(
         const IN_FLIGHT: usize = 2;
         std::thread::scope(|sc| -> Result<(), AppError> {
             let mut writing = std::collections::VecDeque::new();
+            // Frames back from the writers, rendered into again.
+            let mut spare: Vec<Vec<Frame>> = Vec::new();
             let mut chunks = todo.chunks(args.batch as usize);
             loop {
                 let next = match chunks.next() {
@@ -503,16 +509,19 @@ pub fn dataset(
                     }
                     Some(chunk) => {
                         let batch: Vec<FrameSpec> = chunk.iter().map(|&k| specs[k as usize]).collect();
-                        let frames = renderer.render(&batch)?;
+                        let mut frames = spare.pop().unwrap_or_default();
+                        renderer.render_into(&batch, &mut frames)?;
                         Some((chunk, batch, frames))
                     }
                     None => None,
                 };
                 let keep = if next.is_some() { IN_FLIGHT - 1 } else { 0 };
                 while writing.len() > keep {
-                    let h: std::thread::ScopedJoinHandle<'_, Result<Vec<(u32, String)>, AppError>> =
+                    let h: std::thread::ScopedJoinHandle<'_, Written> =
                         writing.pop_front().expect("a writer in flight");
-                    for (k, row) in h.join().expect("dataset writer thread panicked")? {
+                    let (done, frames) = h.join().expect("dataset writer thread panicked")?;
+                    spare.push(frames);
+                    for (k, row) in done {
                         rows[k as usize] = Some(row);
                         rendered.push(k);
                         bar.inc(1);
@@ -522,9 +531,10 @@ pub fn dataset(
                 let Some((chunk, batch, frames)) = next else {
                     return Ok(());
                 };
-                writing.push_back(
-                    sc.spawn(move || write_batch(dir, scene, oracle, seed, chunk, &batch, &frames, workers)),
-                );
+                writing.push_back(sc.spawn(move || {
+                    let done = write_batch(dir, scene, oracle, seed, chunk, &batch, &frames, workers)?;
+                    Ok((done, frames))
+                }));
             }
         })?;
         if stopped {
