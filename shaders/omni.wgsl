@@ -146,6 +146,8 @@ struct Derived {
     light_vertical: bool,
     inv_light_z: f32,
     inv_light: vec3<f32>,  // 1 / light_dir per axis (BIG where that axis is 0)
+    goal_lo: vec3<f32>,    // the goal's box (mm, world): x, y, z lower corner
+    goal_hi: vec3<f32>,    // and upper corner
 }
 var<private> K: Derived;
 
@@ -167,6 +169,8 @@ fn derive() {
         la < 1e-12,
         1.0 / l.z,
         select(1.0 / l, vec3<f32>(BIG), abs(l) < vec3<f32>(1e-12)),
+        vec3<f32>(-P.goal_hw, -P.goal_d, 0.0),
+        vec3<f32>(P.goal_hw, 0.0, P.goal_h),
     );
 }
 @group(0) @binding(1) var<storage, read> envs: array<Env>;
@@ -201,17 +205,16 @@ struct View {
 }
 
 fn floor_albedo(x: f32, y: f32) -> vec4<f32> {
-    // xyz: albedo, w: 1 on a field line.
-    let hw = P.field_hw;
-    let lw = P.line_w;
+    // xyz: albedo, w: 1 on a field line. Signed distances (mm, ≤ 0 inside):
+    // e_field to the field's boundary, e_ga to the goal area's.
     let ax = abs(x);
-    let in_field = ax <= hw && y >= 0.0 && y <= P.field_len;
-    let in_ga = ax <= P.ga_hw && y <= P.ga_depth;
+    let e_field = max(ax - P.field_hw, max(-y, y - P.field_len));
+    let e_ga = max(ax - P.ga_hw, y - P.ga_depth);
+    let lw = P.line_w;
     // Boundary, goal line, the goal area's two side lines and its front line.
-    let on_line = in_field && (ax >= hw - lw || y <= lw || y >= P.field_len - lw
-        || (in_ga && (ax >= P.ga_hw - lw || y >= P.ga_depth - lw)));
+    let on_line = e_field <= 0.0 && (e_field >= -lw || (e_ga <= 0.0 && e_ga >= -lw));
     // The carpet continues under the goal.
-    let carpet = in_field || (ax <= P.goal_hw && y < 0.0 && y >= -P.goal_d);
+    let carpet = e_field <= 0.0 || (ax <= P.goal_hw && y < 0.0 && y >= -P.goal_d);
     let a = select(P.floor.xyz, P.carpet.xyz, carpet);
     return vec4<f32>(select(a, P.line.xyz, on_line), select(0.0, 1.0, on_line));
 }
@@ -244,9 +247,32 @@ fn goal_faces(o: vec3<f32>, d: vec3<f32>, inv: vec3<f32>) -> vec4<f32> {
 }
 
 // Whether the shadow ray q + s l (s > 0, l towards the light) meets one of
-// the goal's four faces.
+// the goal's four faces. The goal is the box [−w/2, w/2] × [−depth, 0] ×
+// [0, height] with its front (y = 0) and bottom (z = 0) open. A line meets a
+// box's boundary at most twice: where it enters (the latest of the three
+// slabs' near crossings) and where it leaves (the earliest far one); the ray
+// meets a face iff one of those, ahead of q, is on a closed face. (Cheaper
+// than `goal_faces`' four rectangles; the primary ray keeps those, since it
+// needs the face and its side, and there the box measured no cheaper.)
 fn goal_shadow(q: vec3<f32>) -> bool {
-    return any(goal_faces(q, P.light_dir.xyz, K.inv_light) < vec4<f32>(BIG));
+    let l = P.light_dir.xyz;
+    let s1 = (K.goal_lo - q) * K.inv_light;
+    let s2 = (K.goal_hi - q) * K.inv_light;
+    let near = min(s1, s2);
+    let far = max(s1, s2);
+    let s_in = max(max(near.x, near.y), near.z);
+    let s_out = min(min(far.x, far.y), far.z);
+    // The axis of each crossing.
+    let in_x = near.x >= max(near.y, near.z);
+    let in_y = !in_x && near.y >= near.z;
+    let out_x = far.x <= min(far.y, far.z);
+    let out_y = !out_x && far.y <= far.z;
+    // Entering by the front means moving to −y, by the bottom moving up;
+    // leaving by them the other way.
+    let in_open = select((l.z > 0.0), (l.y < 0.0), in_y) && !in_x;
+    let out_open = select((l.z < 0.0), (l.y > 0.0), out_y) && !out_x;
+    let crosses = s_in <= s_out && s_out > 0.0;
+    return crosses && ((s_in > 0.0 && !in_open) || !out_open);
 }
 
 // Nearest hit along o + t d (d unit) and its shaded colour. Rays start on the
@@ -347,9 +373,8 @@ fn trace_sample(sx: f32, sy: f32, v: View) -> Sample {
     let ys = (P.cy - sy) * P.pitch;   // image up (mm)
     // Camera ray from F_c in the mirror frame: image-up is the heading (+X),
     // image-left is +Y (SPEC §3 orientation). Not normalised: the reflected
-    // ray has the same length, 1 / |d| is computed off the critical path.
+    // ray has the same length, normalised with the reflection's own scale.
     let d = vec3<f32>(ys, -xs, v.f);
-    let inv_len = inverseSqrt(dot(d, d));
     // Hyperboloid (X²+Y²)/a² − Z²/b² + 1 = 0 along (0, 0, −c) + t d. A ray
     // steeper than the asymptotes (qa < 0) meets the lower sheet, then the
     // upper one: the upper is the larger root (qb > 0, qc < 0).
@@ -360,7 +385,10 @@ fn trace_sample(sx: f32, sy: f32, v: View) -> Sample {
     let pm = vec3<f32>(t * d.x, t * d.y, t * d.z - P.c);
     // Reflect about the surface normal (the gradient, not normalised).
     let n = vec3<f32>(pm.x * K.ia2, pm.y * K.ia2, -pm.z * K.ib2);
-    let rn = (d - (2.0 * dot(d, n) / dot(n, n)) * n) * inv_len;
+    // d − 2 (d·n)/(n·n) n, normalised: one division for both scales (the
+    // divisions and square roots are the shader's slowest instructions).
+    let nn = dot(n, n);
+    let rn = (d * nn - (2.0 * dot(d, n)) * n) * (1.0 / (sqrt(dot(d, d)) * nn));
     // Mirror frame to world: rotate by the heading, lift by the mirror height.
     let ch = v.rot.x;
     let sh = v.rot.y;
