@@ -306,6 +306,30 @@ pub fn bench(ctx: &GpuContext, args: &BenchArgs) -> Result<BenchReport, AppError
     });
     let _ = std::fs::remove_dir_all(&dir);
     report(format!("dataset 640x480 2x2, {n} frames, whole command (frames/s)"), ds_fps?, "fps");
+    // The renderer alone on that command's very frames (its seed, its
+    // batches of 8, read back into frames handed back): the pace it is held to.
+    {
+        let a = crate::app::DatasetArgs {
+            scene: args.scene.clone(),
+            n,
+            seed: 1,
+            out: dir.clone(),
+            camera: crate::app::args::CameraArgs::default(),
+            batch: 8,
+        };
+        let (scene, field) = a.setup()?;
+        let specs = (0..n).map(|k| crate::app::dataset::frame_spec(&field, &scene, a.seed, k));
+        let specs = specs.collect::<Result<Vec<_>, _>>().map_err(crate::app::dataset::DatasetError::from)?;
+        let mut rd = Renderer::new(ctx, &scene)?;
+        let mut frames = Vec::new();
+        let fps = rate(reps, || {
+            for batch in specs.chunks(a.batch as usize) {
+                rd.render_into(batch, &mut frames)?;
+            }
+            Ok(n as u64)
+        })?;
+        report("  its frames rendered alone, B = 8, read back (frames/s)".into(), fps, "fps");
+    }
     let mut small = base.resized(160, 120)?;
     small.camera.supersampling = 1;
     r.set_scene(&small)?;

@@ -29,11 +29,11 @@
 //! - `index.csv`: one row per complete frame ([`INDEX_HEADER`]), rewritten
 //!   atomically after every batch and at the end.
 //!
-//! Pace: batch `n + 1` renders while batches `n` and `n − 1` are labelled,
-//! encoded and written on worker threads (one per core each). PNGs are
-//! encoded for speed ([`crate::io::save_png`]: fast deflate, "Up" filter,
-//! 3–5× faster than adaptive filtering for 10–15 % more bytes), because the
-//! writers share the CPU with a software renderer.
+//! Pace: batch `n + 1` renders while batches `n`, `n − 1`, … (up to four)
+//! are labelled, encoded and written on worker threads (one per core each).
+//! PNGs are encoded for speed ([`crate::io::save_png`]: fast deflate, "Up"
+//! filter, 3–5× faster than adaptive filtering for 10–15 % more bytes),
+//! because the writers share the CPU with a software renderer.
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -491,11 +491,13 @@ pub fn dataset(
         let oracle = Oracle::new(&scene).ok();
         let (scene, seed, oracle) = (&scene, args.seed, oracle.as_ref());
         let mut stopped = false;
-        // Batches render while the files of the two before are encoded and
-        // written on worker threads (with one in flight the renderer waited
-        // for a slow writer, and the cores idled); the index follows each
-        // batch, in order, once its files stand.
-        const IN_FLIGHT: usize = 2;
+        // Batches render while the files of the ones before are encoded and
+        // written on worker threads; the index follows each batch, in order,
+        // once its files stand. Up to four batches' writers in flight: a
+        // writer's fsyncs now and then stall for a journal commit (60 ms
+        // seen), and with two in flight the renderer then waited for it;
+        // with four the waits between batches are the index writes alone.
+        const IN_FLIGHT: usize = 4;
         std::thread::scope(|sc| -> Result<(), AppError> {
             let mut writing = std::collections::VecDeque::new();
             // Frames back from the writers, rendered into again.
