@@ -291,39 +291,31 @@ pub fn bench(ctx: &GpuContext, args: &BenchArgs) -> Result<BenchReport, AppError
     // The whole `dataset` command beside it: render, labels, PNGs, files.
     let dir = std::env::temp_dir().join(format!("omnikeeper-bench-dataset-{}", std::process::id()));
     let n = if args.quick { 24 } else { 100 };
+    let ds = crate::app::DatasetArgs {
+        scene: args.scene.clone(),
+        n,
+        seed: 1,
+        out: dir.clone(),
+        camera: crate::app::args::CameraArgs::default(),
+        batch: 8,
+    };
     let ds_fps = rate(reps, || {
         let _ = std::fs::remove_dir_all(&dir); // every run writes every frame
-        let a = crate::app::DatasetArgs {
-            scene: args.scene.clone(),
-            n,
-            seed: 1,
-            out: dir.clone(),
-            camera: crate::app::args::CameraArgs::default(),
-            batch: 8,
-        };
-        crate::app::dataset(ctx, &a, &std::sync::atomic::AtomicBool::new(false), false)?;
+        crate::app::dataset(ctx, &ds, &std::sync::atomic::AtomicBool::new(false), false)?;
         Ok(n as u64)
     });
     let _ = std::fs::remove_dir_all(&dir);
     report(format!("dataset 640x480 2x2, {n} frames, whole command (frames/s)"), ds_fps?, "fps");
     // The renderer alone on that command's very frames (its seed, its
-    // batches of 8, read back into frames handed back): the pace it is held to.
+    // batches, read back into frames handed back): the pace it is held to.
     {
-        let a = crate::app::DatasetArgs {
-            scene: args.scene.clone(),
-            n,
-            seed: 1,
-            out: dir.clone(),
-            camera: crate::app::args::CameraArgs::default(),
-            batch: 8,
-        };
-        let (scene, field) = a.setup()?;
-        let specs = (0..n).map(|k| crate::app::dataset::frame_spec(&field, &scene, a.seed, k));
+        let (scene, field) = ds.setup()?;
+        let specs = (0..n).map(|k| crate::app::dataset::frame_spec(&field, &scene, ds.seed, k));
         let specs = specs.collect::<Result<Vec<_>, _>>().map_err(crate::app::dataset::DatasetError::from)?;
         let mut rd = Renderer::new(ctx, &scene)?;
         let mut frames = Vec::new();
         let fps = rate(reps, || {
-            for batch in specs.chunks(a.batch as usize) {
+            for batch in specs.chunks(ds.batch as usize) {
                 rd.render_into(batch, &mut frames)?;
             }
             Ok(n as u64)
