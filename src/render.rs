@@ -241,7 +241,8 @@ impl PipelineKey {
     }
 }
 
-/// The shader's compute entry points.
+/// The shader's compute entry points (the discriminant is the slot in
+/// [`Pipelines::compiled`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Entry {
     Image,
@@ -251,7 +252,7 @@ enum Entry {
 }
 
 impl Entry {
-    const ALL: [Entry; 4] = [Entry::Image, Entry::Features, Entry::ImageFeatures, Entry::Reduce];
+    const COUNT: usize = 4;
 
     fn name(self) -> &'static str {
         match self {
@@ -263,13 +264,16 @@ impl Entry {
     }
 }
 
+// Every entry has a slot.
+const _: () = assert!(Entry::Reduce as usize + 1 == Entry::COUNT);
+
 /// The entry points for one [`PipelineKey`], each compiled the first time a
 /// dispatch needs it: a command uses one or two of the four, and on a CPU
 /// driver each costs tens of milliseconds to build (a 100-frame `dataset`
 /// spent a tenth of its time on the three it never ran).
 struct Pipelines {
     key: PipelineKey,
-    compiled: [Option<wgpu::ComputePipeline>; Entry::ALL.len()],
+    compiled: [Option<wgpu::ComputePipeline>; Entry::COUNT],
 }
 
 /// Splits RGBA8 + id pixels (`src`, 4 bytes each) into RGB (3 bytes each) and
@@ -507,7 +511,7 @@ impl Renderer {
     /// The current specialisation's pipeline of `entry`, compiled now if no
     /// dispatch has needed it before.
     fn ensure_entry(&mut self, entry: Entry) -> Result<(), RenderError> {
-        let slot = Entry::ALL.iter().position(|&e| e == entry).expect("every entry is listed");
+        let slot = entry as usize;
         let p = &self.pipelines[0];
         if p.compiled[slot].is_some() {
             return Ok(());
@@ -538,8 +542,7 @@ impl Renderer {
     }
 
     fn pipeline(&self, entry: Entry) -> &wgpu::ComputePipeline {
-        let slot = Entry::ALL.iter().position(|&e| e == entry).expect("every entry is listed");
-        self.pipelines[0].compiled[slot].as_ref().expect("ensure_entry compiled it")
+        self.pipelines[0].compiled[entry as usize].as_ref().expect("ensure_entry compiled it")
     }
 
     /// The uniforms of the current scene (what [`crate::moments::frame_moments`]
@@ -687,7 +690,8 @@ impl Renderer {
     }
 
     /// Renders a batch into `out`, one frame per spec, reusing the images
-    /// already in `out` (of any size) before allocating new ones: a caller
+    /// already in `out` (those of this renderer's size; others are replaced)
+    /// before allocating new ones: a caller
     /// that renders batch after batch hands back the frames it is done with
     /// and the host never touches fresh memory (on a CPU driver the page
     /// faults of ten fresh megabytes a batch cost as much as copying them).
