@@ -9,15 +9,21 @@
 //! pixels on the GPU; or both from one dispatch
 //! ([`Renderer::render_rgb_with_moments`]).
 
-use bytemuck::{Pod, Zeroable};
 use image::{GrayImage, RgbImage};
 
 use crate::geometry::Pose;
 use crate::gpu::{GpuContext, GpuError};
-use crate::scene::{Rgb, Scene, SceneError};
+use crate::scene::{Scene, SceneError};
+
+mod layout;
+mod readback;
+
+use layout::ROW_SUMS_SIZE;
+pub use layout::{EnvGpu, FeatureGpu, Params, RowSums, WORKGROUP};
+use readback::split_rgba_id;
 
 /// WGSL source of the renderer.
-pub const SHADER_SOURCE: &str = include_str!("../shaders/omni.wgsl");
+pub const SHADER_SOURCE: &str = include_str!("../../shaders/omni.wgsl");
 
 /// What can go wrong while rendering.
 #[derive(Debug, thiserror::Error)]
@@ -97,136 +103,6 @@ pub struct BlobMoments {
     pub blue_min_radius: f64,
 }
 
-/// Uniforms; keep in sync with `struct Params` in `shaders/omni.wgsl`
-/// (`tests/shaders.rs` checks the size against naga's layout).
-#[repr(C)]
-#[derive(Debug, Clone, Copy, Pod, Zeroable)]
-pub struct Params {
-    pub a2: f32,
-    pub b2: f32,
-    pub c: f32,
-    pub mirror_h: f32,
-    pub rim_r2: f32,
-    pub tan_g_rim: f32,
-    pub pitch: f32,
-    pub n_sub: u32,
-    pub width: u32,
-    pub height: u32,
-    pub cx: f32,
-    pub cy: f32,
-    pub noise_sigma: f32,
-    /// Unused; keeps the WGSL layout.
-    pub _reserved: u32,
-    pub n_envs: u32,
-    pub _pad0: u32,
-    pub field_hw: f32,
-    pub field_len: f32,
-    pub line_w: f32,
-    pub ga_hw: f32,
-    pub ga_depth: f32,
-    pub goal_hw: f32,
-    pub goal_h: f32,
-    pub goal_d: f32,
-    pub ball_r: f32,
-    pub robot_r: f32,
-    pub robot_h: f32,
-    pub ambient: f32,
-    pub diffuse: f32,
-    pub shadows: u32,
-    pub _pad1: u32,
-    pub _pad2: u32,
-    pub light_dir: [f32; 4],
-    pub carpet: [f32; 4],
-    pub line: [f32; 4],
-    pub floor: [f32; 4],
-    pub sky: [f32; 4],
-    pub goal_in: [f32; 4],
-    pub goal_out: [f32; 4],
-    pub ball: [f32; 4],
-    pub robot: [f32; 4],
-    pub red_rule: [u32; 4],
-    pub blue_rule: [u32; 4],
-}
-
-/// Per-environment input; keep in sync with `struct Env` in the shader.
-#[repr(C)]
-#[derive(Debug, Clone, Copy, Pod, Zeroable)]
-pub struct EnvGpu {
-    pub robot: [f32; 4],
-    pub ball: [f32; 4],
-    pub seed: [u32; 4],
-}
-
-/// Per-environment output of the batched perception; keep in sync with
-/// `struct Feature` in the shader.
-#[repr(C)]
-#[derive(Debug, Clone, Copy, Pod, Zeroable)]
-pub struct FeatureGpu {
-    pub red_n: u32,
-    pub red_su: u32,
-    pub red_su_hi: u32,
-    pub red_sv: u32,
-    pub red_sv_hi: u32,
-    pub blue_n: u32,
-    pub blue_su: u32,
-    pub blue_su_hi: u32,
-    pub blue_sv: u32,
-    pub blue_sv_hi: u32,
-    pub blue_rmin: u32,
-    pub _pad: u32,
-}
-
-impl FeatureGpu {
-    /// The moments in px: counts, centroids and the smallest blue radius.
-    pub fn moments(&self) -> BlobMoments {
-        // Fixed point of the shader: FIX units per px.
-        const FIX: f64 = 16.0;
-        let wide = |lo: u32, hi: u32| ((hi as u64) << 32 | lo as u64) as f64 / FIX;
-        let mean = |n: u32, s: f64| if n > 0 { s / n as f64 } else { f64::NAN };
-        BlobMoments {
-            red_count: self.red_n,
-            red_centroid: (
-                mean(self.red_n, wide(self.red_su, self.red_su_hi)),
-                mean(self.red_n, wide(self.red_sv, self.red_sv_hi)),
-            ),
-            blue_count: self.blue_n,
-            blue_centroid: (
-                mean(self.blue_n, wide(self.blue_su, self.blue_su_hi)),
-                mean(self.blue_n, wide(self.blue_sv, self.blue_sv_hi)),
-            ),
-            blue_min_radius: if self.blue_n > 0 { self.blue_rmin as f64 / FIX } else { f64::NAN },
-        }
-    }
-}
-
-/// Per-row moments of one environment; keep in sync with `struct RowSums`
-/// in the shader (`tests/shaders.rs` checks the size).
-#[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
-pub struct RowSums {
-    /// Red pixels of the row.
-    pub red_n: u32,
-    /// Σ of their column centres (FIX units per px).
-    pub red_su: u32,
-    /// Blue pixels of the row.
-    pub blue_n: u32,
-    /// Σ of their column centres (FIX units per px).
-    pub blue_su: u32,
-    /// Smallest squared column offset of a blue pixel centre from the
-    /// principal point (px²); `1e30` without one.
-    pub blue_du2: f32,
-    pub _pad0: u32,
-    pub _pad1: u32,
-    pub _pad2: u32,
-}
-
-/// Invocations per workgroup (`@workgroup_size` of every entry point): rows of
-/// one environment in the render passes, environments in the reduction
-/// (`tests/shaders.rs` checks it against the shader).
-pub const WORKGROUP: u32 = 64;
-/// Bytes of one `RowSums` of the shader (per-row moments).
-const ROW_SUMS_SIZE: u64 = size_of::<RowSums>() as u64;
-
 /// What the pipelines are specialised on (the shader's pipeline constants).
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct PipelineKey {
@@ -276,30 +152,6 @@ struct Pipelines {
     compiled: [Option<wgpu::ComputePipeline>; Entry::COUNT],
 }
 
-/// Splits RGBA8 + id pixels (`src`, 4 bytes each) into RGB (3 bytes each) and
-/// ids (1 byte each). Four pixels at a time as two 64-bit words: the
-/// byte-by-byte loop does not vectorise and took twice as long.
-fn split_rgba_id(src: &[u8], rgb: &mut [u8], ids: &mut [u8]) {
-    let mut s = src.chunks_exact(16);
-    let mut r = rgb.chunks_exact_mut(12);
-    let mut d = ids.chunks_exact_mut(4);
-    for ((s, r), d) in (&mut s).zip(&mut r).zip(&mut d) {
-        let word = |k: usize| u64::from_le_bytes(s[k..k + 8].try_into().expect("8 bytes"));
-        let (a, b) = (word(0), word(8));
-        // Each word is two pixels, R G B id R G B id: drop the ids.
-        let ra = (a & 0xFF_FFFF) | ((a >> 8) & 0xFFFF_FF00_0000);
-        let rb = (b & 0xFF_FFFF) | ((b >> 8) & 0xFFFF_FF00_0000);
-        r[..8].copy_from_slice(&(ra | (rb << 48)).to_le_bytes());
-        r[8..].copy_from_slice(&((rb >> 16) as u32).to_le_bytes());
-        d.copy_from_slice(&[(a >> 24) as u8, (a >> 56) as u8, (b >> 24) as u8, (b >> 56) as u8]);
-    }
-    let rest = s.remainder().chunks_exact(4).zip(r.into_remainder().chunks_exact_mut(3)).zip(d.into_remainder());
-    for ((p, c), id) in rest {
-        c.copy_from_slice(&p[..3]);
-        *id = p[3];
-    }
-}
-
 /// Which entry point a dispatch runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Output {
@@ -326,66 +178,6 @@ impl Output {
             Output::Image => Entry::Image,
             Output::Moments => Entry::Features,
             Output::Both => Entry::ImageFeatures,
-        }
-    }
-}
-
-fn albedo(c: Rgb) -> [f32; 4] {
-    [c[0] as f32 / 255.0, c[1] as f32 / 255.0, c[2] as f32 / 255.0, 1.0]
-}
-
-impl Params {
-    /// The uniforms of a scene.
-    pub fn from_scene(scene: &Scene) -> Self {
-        let m = scene.mirror();
-        let s = scene.sensor();
-        let (cx, cy) = s.centre();
-        let l = scene.light.direction;
-        let ln = (l[0] * l[0] + l[1] * l[1] + l[2] * l[2]).sqrt();
-        Params {
-            a2: m.a2 as f32,
-            b2: m.b2 as f32,
-            c: m.c() as f32,
-            mirror_h: m.height as f32,
-            rim_r2: (m.rim_radius * m.rim_radius) as f32,
-            tan_g_rim: m.tan_gamma_rim() as f32,
-            pitch: s.pitch as f32,
-            n_sub: scene.camera.supersampling,
-            width: s.width,
-            height: s.height,
-            cx: cx as f32,
-            cy: cy as f32,
-            noise_sigma: scene.camera.noise_sigma as f32,
-            _reserved: 0,
-            n_envs: 0,
-            _pad0: 0,
-            field_hw: scene.half_width() as f32,
-            field_len: scene.field.length_mm as f32,
-            line_w: scene.field.line_width_mm as f32,
-            ga_hw: (scene.field.goal_area_width_mm / 2.0) as f32,
-            ga_depth: scene.field.goal_area_depth_mm as f32,
-            goal_hw: (scene.goal.width_mm / 2.0) as f32,
-            goal_h: scene.goal.height_mm as f32,
-            goal_d: scene.goal.depth_mm as f32,
-            ball_r: scene.ball.radius_mm as f32,
-            robot_r: scene.robot.radius_mm as f32,
-            robot_h: scene.robot.height_mm as f32,
-            ambient: scene.light.ambient as f32,
-            diffuse: scene.light.diffuse as f32,
-            shadows: scene.light.shadows as u32,
-            _pad1: 0,
-            _pad2: 0,
-            light_dir: [(l[0] / ln) as f32, (l[1] / ln) as f32, (l[2] / ln) as f32, 0.0],
-            carpet: albedo(scene.field.carpet_color),
-            line: albedo(scene.field.line_color),
-            floor: albedo(scene.field.floor_color),
-            sky: albedo(scene.field.sky_color),
-            goal_in: albedo(scene.goal.color),
-            goal_out: albedo(scene.goal.outer_color),
-            ball: albedo(scene.ball.color),
-            robot: albedo(scene.robot.color),
-            red_rule: scene.perception.ball.gpu_words(),
-            blue_rule: scene.perception.goal.gpu_words(),
         }
     }
 }
@@ -780,25 +572,5 @@ impl Renderer {
             )
         })?;
         Ok(&self.moments)
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::split_rgba_id;
-
-    /// The word-at-a-time split against the plain byte loop, for pixel
-    /// counts that leave every remainder (0–3 pixels) after the groups of four.
-    #[test]
-    fn split_matches_the_byte_loop() {
-        for n in [0usize, 1, 2, 3, 4, 5, 7, 8, 13, 640 * 3 + 3] {
-            let src: Vec<u8> = (0..n * 4).map(|i| (i * 37 % 251) as u8).collect();
-            let (mut rgb, mut ids) = (vec![0xAA; n * 3], vec![0xAA; n]);
-            split_rgba_id(&src, &mut rgb, &mut ids);
-            let want_rgb: Vec<u8> = src.chunks_exact(4).flat_map(|p| p[..3].to_vec()).collect();
-            let want_ids: Vec<u8> = src.chunks_exact(4).map(|p| p[3]).collect();
-            assert_eq!(rgb, want_rgb, "{n} pixels");
-            assert_eq!(ids, want_ids, "{n} pixels");
-        }
     }
 }
