@@ -297,11 +297,8 @@ impl VecEnv {
             }
             ObsMode::ImageCpu => {
                 let r = self.renderer.as_mut().expect("image mode has a renderer");
-                let mut frames = std::mem::take(&mut self.frames);
-                r.render_into(&self.specs, &mut frames)?;
-                let seen = self.segment(&frames);
-                self.frames = frames;
-                seen?;
+                r.render_into(&self.specs, &mut self.frames)?;
+                self.segment()?;
             }
         }
         self.feed_servos();
@@ -327,17 +324,12 @@ impl VecEnv {
             if rgb.len() != expected {
                 return Err(RenderError::OutputSize { expected, found: rgb.len() }.into());
             }
-            let mut frames = std::mem::take(&mut self.frames);
-            r.render_into(&self.specs, &mut frames)?;
-            let seen = self.segment(&frames);
-            if seen.is_ok() {
-                let px = expected / frames.len();
-                for (out, f) in rgb.chunks_exact_mut(px).zip(&frames) {
-                    out.copy_from_slice(f.rgb.as_raw());
-                }
+            r.render_into(&self.specs, &mut self.frames)?;
+            self.segment()?;
+            let px = expected / self.frames.len();
+            for (out, f) in rgb.chunks_exact_mut(px).zip(&self.frames) {
+                out.copy_from_slice(f.rgb.as_raw());
             }
-            self.frames = frames;
-            seen?;
         } else {
             let moments = r.render_rgb_with_moments(&self.specs, rgb)?;
             let centre = self.scene.sensor().centre();
@@ -363,10 +355,11 @@ impl VecEnv {
         self.frames_rendered += 1;
     }
 
-    /// Features of rendered frames by the CPU segmenter (`image-cpu`).
-    fn segment(&mut self, frames: &[Frame]) -> Result<(), EnvError> {
+    /// Features of the rendered frames (`self.frames`) by the CPU segmenter
+    /// (`image-cpu`).
+    fn segment(&mut self) -> Result<(), EnvError> {
         let seg = self.segmenter.as_mut().expect("image-cpu mode has a segmenter");
-        for ((o, s), f) in self.obs.iter_mut().zip(&self.specs).zip(frames) {
+        for ((o, s), f) in self.obs.iter_mut().zip(&self.specs).zip(&self.frames) {
             let feats = seg.segment((&f.rgb).into(), None)?;
             *o = Observation { features: features_from_segmenter(&feats), focal_mm: s.focal_mm };
         }
