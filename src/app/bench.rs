@@ -310,8 +310,7 @@ pub fn bench(ctx: &GpuContext, args: &BenchArgs) -> Result<BenchReport, AppError
     // batches, read back into frames handed back): the pace it is held to.
     {
         let (scene, field) = ds.setup()?;
-        let specs = (0..n).map(|k| crate::app::dataset::frame_spec(&field, &scene, ds.seed, k));
-        let specs = specs.collect::<Result<Vec<_>, _>>().map_err(crate::app::dataset::DatasetError::from)?;
+        let specs = ds.frame_specs(&field, &scene)?;
         let mut rd = Renderer::new(ctx, &scene)?;
         let mut frames = Vec::new();
         let fps = rate(reps, || {

@@ -286,6 +286,12 @@ impl DatasetArgs {
         let field = Field::new(&scene).map_err(DatasetError::from)?;
         Ok((scene, field))
     }
+
+    /// Every frame's spec ([`frame_spec`] of frames `0..n`), for the scene and
+    /// field of [`DatasetArgs::setup`].
+    pub fn frame_specs(&self, field: &Field, scene: &Scene) -> Result<Vec<FrameSpec>, DatasetError> {
+        Ok((0..self.n).map(|k| frame_spec(field, scene, self.seed, k)).collect::<Result<_, _>>()?)
+    }
 }
 
 /// Why a kept frame's labels disagree with what this run would make, if they do.
@@ -446,8 +452,7 @@ pub fn dataset(
     let dir = args.out.as_path();
     std::fs::create_dir_all(dir)
         .map_err(|source| DatasetError::CreateDir { path: dir.display().to_string(), source })?;
-    let specs = (0..args.n).map(|k| frame_spec(&field, &scene, args.seed, k)).collect::<Result<Vec<_>, _>>();
-    let specs = specs.map_err(DatasetError::from)?;
+    let specs = args.frame_specs(&field, &scene)?;
 
     let mut rows: Vec<Option<String>> = vec![None; args.n as usize];
     let (mut todo, mut damaged) = (Vec::new(), Vec::new());
