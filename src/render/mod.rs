@@ -492,13 +492,12 @@ impl Renderer {
         let (w, h) = (self.params.width, self.params.height);
         let len = self.pixels() * 4 * frames.len() as u64;
         let b = self.buffers.as_ref().expect("buffers exist after dispatch");
+        let fresh = || Frame { rgb: RgbImage::new(w, h), ids: GrayImage::new(w, h) };
         out.truncate(frames.len());
-        out.resize_with(frames.len(), || Frame { rgb: RgbImage::new(0, 0), ids: GrayImage::new(0, 0) });
-        for f in out.iter_mut() {
-            if f.rgb.dimensions() != (w, h) || f.ids.dimensions() != (w, h) {
-                *f = Frame { rgb: RgbImage::new(w, h), ids: GrayImage::new(w, h) };
-            }
+        for f in out.iter_mut().filter(|f| f.rgb.dimensions() != (w, h) || f.ids.dimensions() != (w, h)) {
+            *f = fresh();
         }
+        out.resize_with(frames.len(), fresh);
         // Split RGBA8 + id straight out of the mapped staging buffer (no
         // intermediate copy), on one thread per core: on a CPU driver the
         // GPU's threads are idle meanwhile, so this copy is on the critical
