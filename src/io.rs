@@ -246,9 +246,9 @@ pub fn fnv1a64(bytes: &[u8]) -> u64 {
 /// frame in 0.35 ms to 28.9 KB and an id mask in 0.22 ms to 6.7 KB; the
 /// `image` crate's default, adaptive filtering (the best of five filters per
 /// row), takes 1.85 ms and 0.68 ms for 25.5 KB and 6.3 KB, and the default
-/// (slower) deflate level 7.3 ms and 3.5 ms for 12.0 KB and 4.9 KB. 10–15 % more bytes for an
-/// encoder 3–5× faster, since a dataset's writer shares the CPU with a
-/// software renderer.
+/// (slower) deflate level 7.3 ms and 3.5 ms for 12.0 KB and 4.9 KB. So
+/// 10–15 % more bytes for an encoder 3–5× faster, since a dataset's writers
+/// share the CPU with a software renderer.
 pub fn save_png<P, C>(path: &Path, img: &image::ImageBuffer<P, C>) -> Result<(), IoError>
 where
     P: image::PixelWithColorType,
