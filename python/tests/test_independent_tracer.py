@@ -1,0 +1,99 @@
+"""omni-keeper against a second tracer written from SPEC alone
+(`spec_tracer.py`: inverse eq. 1 instead of the mirror reflection, f64,
+its own colours and light):
+
+- the renderer's object ids (`render --gt-mask`) are the second tracer's
+  pixel-centre classes, on random poses including the robot beside the
+  goal, the ball across the goal line and zoomed-in frames;
+- the segmenter, on frames the second tracer made, finds the ball and the
+  goal where that tracer's own masks put them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import omni_keeper as ok
+import spec_tracer as T
+
+W, H = 320, 240
+
+# omnikeeper's object ids (README) as the second tracer's classes; field
+# lines are floor to it.
+OURS = np.full(256, -99)
+for ours, ref in {0: T.SKY, 1: T.HOLDER, 2: T.FLOOR, 3: T.FLOOR, 4: T.GOAL_INSIDE, 5: T.BALL, 6: T.ROBOT,
+                  7: T.GOAL_OUTSIDE}.items():
+    OURS[ours] = ref
+
+
+def poses(seed: int, n: int, f_range: tuple[float, float]):
+    """Random robot poses (x, y mm, heading deg), balls (x, y mm) clear of
+    the body and focal lengths (mm): anywhere in front of and beside the
+    goal, the ball anywhere on the field side of the line."""
+    rng = np.random.default_rng(seed)
+    out = []
+    while len(out) < n:
+        robot = (rng.uniform(-2100, 2100), rng.uniform(250, 2300), rng.uniform(-180, 180))
+        ball = (rng.uniform(-2100, 2100), rng.uniform(0, 2500))
+        if np.hypot(ball[0] - robot[0], ball[1] - robot[1]) > 310:
+            out.append((robot, ball, float(rng.uniform(*f_range))))
+    return out
+
+
+def boundary(mask: np.ndarray) -> np.ndarray:
+    """Pixels with a 4-neighbour of another class."""
+    b = np.zeros(mask.shape, bool)
+    b[1:] |= mask[1:] != mask[:-1]
+    b[:-1] |= mask[1:] != mask[:-1]
+    b[:, 1:] |= mask[:, 1:] != mask[:, :-1]
+    b[:, :-1] |= mask[:, 1:] != mask[:, :-1]
+    return b
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_renderer_ids_are_the_second_tracers_classes(cli, gpu, tmp_path, seed):
+    seen = {T.BALL: 0, T.GOAL_INSIDE: 0, T.GOAL_OUTSIDE: 0, T.ROBOT: 0}
+    for k, (robot, ball, f) in enumerate(poses(seed, 12, (5.0, 25.0))):
+        rgb, ids = tmp_path / f"{k}.png", tmp_path / f"{k}-ids.png"
+        cli.ok("render", f"--robot={robot[0]},{robot[1]},{robot[2]}", f"--ball={ball[0]},{ball[1]}",
+               "--focal", f, "--size", f"{W}x{H}", "-o", rgb, "--gt-mask", ids)
+        ours = OURS[ok.load_image(ids)[:, :, 0]]
+        _, ref = T.frame(W, H, f, (robot[0], robot[1], np.radians(robot[2])), ball, sub=1)
+        for c in seen:
+            seen[c] += int((ref == c).sum())
+        wrong = ours != ref
+        # f32 on the GPU against f64 here: a pixel centre within rounding of
+        # an outline may fall either way, nothing else.
+        where = f"frame {k}: robot {robot}, ball {ball}, f {f:.2f} mm"
+        assert wrong.sum() <= 3, f"{where}: {wrong.sum()} pixels differ"
+        assert (boundary(ref) | ~wrong).all(), f"{where}: a pixel off every outline differs"
+    assert min(seen.values()) > 200, f"every object in view somewhere: {seen}"
+
+
+PALETTES = {
+    "plain": dict(colours=T.PLAIN, ambient=0.35, light=(0.3, -0.4, 1.0)),
+    # Another ball red, a lighter blue, a brighter light from elsewhere.
+    "bright": dict(colours={**T.PLAIN, T.BALL: (255, 60, 60), T.GOAL_INSIDE: (80, 110, 255),
+                            T.FLOOR: (90, 200, 90), T.SKY: (230, 230, 230)}, ambient=0.6, light=(-0.5, 0.2, 1.0)),
+}
+
+
+@pytest.mark.parametrize("palette", sorted(PALETTES))
+def test_segmenter_finds_what_the_second_tracer_drew(palette):
+    checked = {"ball": 0, "goal": 0}
+    for robot, ball, f in poses(3, 10, (6.0, 20.0)):
+        img, mask = T.frame(W, H, f, (robot[0], robot[1], np.radians(robot[2])), ball, sub=3, **PALETTES[palette])
+        got = ok.perceive(img)
+        for key, cls in (("ball", T.BALL), ("goal", T.GOAL_INSIDE)):
+            jj, ii = np.nonzero(mask == cls)
+            if len(ii) < 20:
+                continue  # a sliver: no centroid worth comparing
+            blob = got[key]
+            where = f"{palette} {key}: robot {robot}, ball {ball}, f {f:.2f} mm"
+            assert blob["visible"], f"{where}: not found ({len(ii)} px in the mask)"
+            err = np.hypot(blob["u_px"] - (ii.mean() + 0.5), blob["v_px"] - (jj.mean() + 0.5))
+            assert err < 0.25, f"{where}: centroid {err:.3f} px from the mask's"
+            assert abs(blob["area_px"] / len(ii) - 1) < 0.04, f"{where}: area {blob['area_px']} vs {len(ii)} px"
+            checked[key] += 1
+    assert min(checked.values()) >= 5, checked
