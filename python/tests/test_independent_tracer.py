@@ -79,12 +79,39 @@ PALETTES = {
 }
 
 
-@pytest.mark.parametrize("palette", sorted(PALETTES))
-def test_segmenter_finds_what_the_second_tracer_drew(palette):
+# Darker than the default colour rules take (README, Segmenter): an orange
+# ball and a dark blue goal under a weak ambient light, read with the lower
+# level and margin floors README suggests for such images.
+DARK = dict(colours={**T.PLAIN, T.SKY: (90, 90, 100), T.FLOOR: (60, 110, 40), T.BALL: (240, 120, 20),
+                     T.GOAL_INSIDE: (20, 40, 140), T.GOAL_OUTSIDE: (170, 170, 170), T.ROBOT: (30, 30, 30)},
+            ambient=0.15, light=(0.3, -0.4, 1.0))
+DARK_RULES = """
+[perception.ball]
+channel = "red"
+min_level = 15
+min_margin = 8
+min_ratio = 0.40
+
+[perception.goal]
+channel = "blue"
+min_level = 12
+min_margin = 8
+min_ratio = 0.40
+"""
+
+
+@pytest.mark.parametrize("palette", sorted(PALETTES) + ["dark"])
+def test_segmenter_finds_what_the_second_tracer_drew(palette, tmp_path):
+    # Bounds (px, fraction of the area): the dark frames' outlines blend into
+    # near-black, which the outline refinement unmixes less well.
+    scene, look, (c_tol, area_tol) = None, PALETTES.get(palette), (0.25, 0.04)
+    if palette == "dark":
+        scene, look, (c_tol, area_tol) = tmp_path / "dark.toml", DARK, (0.5, 0.15)
+        scene.write_text(DARK_RULES)
     checked = {"ball": 0, "goal": 0}
     for robot, ball, f in poses(3, 10, (6.0, 20.0)):
-        img, mask = T.frame(W, H, f, (robot[0], robot[1], np.radians(robot[2])), ball, sub=3, **PALETTES[palette])
-        got = ok.perceive(img)
+        img, mask = T.frame(W, H, f, (robot[0], robot[1], np.radians(robot[2])), ball, sub=3, **look)
+        got = ok.perceive(img, scene=scene)
         for key, cls in (("ball", T.BALL), ("goal", T.GOAL_INSIDE)):
             jj, ii = np.nonzero(mask == cls)
             if len(ii) < 20:
@@ -93,7 +120,7 @@ def test_segmenter_finds_what_the_second_tracer_drew(palette):
             where = f"{palette} {key}: robot {robot}, ball {ball}, f {f:.2f} mm"
             assert blob["visible"], f"{where}: not found ({len(ii)} px in the mask)"
             err = np.hypot(blob["u_px"] - (ii.mean() + 0.5), blob["v_px"] - (jj.mean() + 0.5))
-            assert err < 0.25, f"{where}: centroid {err:.3f} px from the mask's"
-            assert abs(blob["area_px"] / len(ii) - 1) < 0.04, f"{where}: area {blob['area_px']} vs {len(ii)} px"
+            assert err < c_tol, f"{where}: centroid {err:.3f} px from the mask's"
+            assert abs(blob["area_px"] / len(ii) - 1) < area_tol, f"{where}: area {blob['area_px']} vs {len(ii)} px"
             checked[key] += 1
     assert min(checked.values()) >= 5, checked
