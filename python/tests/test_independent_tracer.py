@@ -124,3 +124,21 @@ def test_segmenter_finds_what_the_second_tracer_drew(palette, tmp_path):
             assert abs(blob["area_px"] / len(ii) - 1) < area_tol, f"{where}: area {blob['area_px']} vs {len(ii)} px"
             checked[key] += 1
     assert min(checked.values()) >= 5, checked
+
+
+def test_goal_fit_on_the_second_tracers_frames():
+    """`perceive --focal`'s goal-mouth fit, on frames it has never seen the
+    like of, against the true direction and ground distance of the mouth's
+    centre (the world origin) from the robot."""
+    angle, dist = [], []
+    for robot, ball, f in poses(7, 12, (6.0, 20.0)):
+        img, _ = T.frame(W, H, f, (robot[0], robot[1], np.radians(robot[2])), ball, sub=2)
+        fit = ok.perceive(img, focal_mm=f).get("goal_fit")
+        assert fit is not None, f"robot {robot}, f {f:.2f} mm: no goal fit"
+        true = np.degrees(np.arctan2(-robot[1], -robot[0])) - robot[2]
+        angle.append(abs((fit["centre_theta_deg"] - true + 180) % 360 - 180))
+        dist.append(abs(fit["centre_distance_mm"] / np.hypot(robot[0], robot[1]) - 1))
+    # README (Goal fit): on our own frames at 320×240 the median error is
+    # 0.24° and none is over 2°.
+    assert np.median(angle) < 0.5 and max(angle) < 2.0, f"direction errors (deg): {np.round(angle, 2)}"
+    assert max(dist) < 0.04, f"distance errors: {np.round(dist, 3)}"
