@@ -6,7 +6,10 @@ its own colours and light):
   pixel-centre classes, on random poses including the robot beside the
   goal, the ball across the goal line and zoomed-in frames;
 - the segmenter, on frames the second tracer made, finds the ball and the
-  goal where that tracer's own masks put them.
+  goal where that tracer's own masks put them (and, with lowered colour
+  floors, on frames darker than the defaults take);
+- the goal-mouth fit, on those frames, finds the mouth's true direction and
+  distance.
 """
 
 from __future__ import annotations
