@@ -126,3 +126,93 @@ def frame(width, height, f, robot, ball, colours=PLAIN, light=(0.3, -0.4, 1.0), 
     dc, seen_c = directions(width, height, f, robot[2], 1)
     mask = np.where(seen_c, trace(dc, robot, ball)[0], HOLDER)[:, :, 0, 0]
     return img, mask
+
+
+# omni-keeper's default scene as it looks (its `Scene::default()` values,
+# which SPEC leaves to the scene file): albedo in 8-bit levels, ambient
+# 0.45 plus 0.55 of one directional light towards (0.3, 0.5, 1.0), shadows
+# of the ball, the robot and the goal's faces, 50 mm lines inside the
+# field's boundary and the goal area's (2500 × 500 mm).
+SCENE_COLOURS = {SKY: (150, 150, 150), BALL: (210, 30, 25), GOAL_INSIDE: (30, 60, 200), GOAL_OUTSIDE: (220, 220, 220),
+                 ROBOT: (45, 45, 50)}
+CARPET, LINE, OFF_FIELD = (40, 140, 50), (235, 235, 235), (120, 120, 120)
+SCENE_LIGHT, SCENE_AMBIENT, SCENE_DIFFUSE = (0.3, 0.5, 1.0), 0.45, 0.55
+LINE_W, GOAL_AREA = 50.0, (1250.0, 500.0)
+
+
+def in_shadow(q: np.ndarray, cls: np.ndarray, robot, ball, light: np.ndarray) -> np.ndarray:
+    """Whether the ray from `q` towards the light meets the ball, the solid
+    robot body (not for the body's own top) or one of the goal's four faces
+    (each intersected as a rectangle)."""
+    qc = q - np.array([ball[0], ball[1], BALL_R])
+    b, c = qc @ light, (qc * qc).sum(-1) - BALL_R**2
+    disc = b * b - c
+    ball_sh = (disc >= 0) & (np.sqrt(np.maximum(disc, 0)) - b > 0)
+    qo = q[..., :2] - np.array(robot[:2])
+    a = light[0] ** 2 + light[1] ** 2
+    cb, cc = qo @ light[:2], (qo * qo).sum(-1) - ROBOT_R**2
+    cd = cb * cb - a * cc
+    s0, s1 = (-cb - np.sqrt(np.maximum(cd, 0))) / a, (-cb + np.sqrt(np.maximum(cd, 0))) / a
+    z0, z1 = -q[..., 2] / light[2], (ROBOT_H - q[..., 2]) / light[2]
+    robot_sh = (cd >= 0) & (np.maximum(np.maximum(s0, z0), 0) <= np.minimum(s1, z1)) & (cls != ROBOT)
+    gw, gd, gh = GOAL
+    goal_sh = np.zeros(q.shape[:-1], bool)
+    for ax, val, (a1, a2), ((l1, h1), (l2, h2)) in [(1, -gd, (0, 2), ((-gw, gw), (0, gh))),
+                                                     (0, -gw, (1, 2), ((-gd, 0), (0, gh))),
+                                                     (0, gw, (1, 2), ((-gd, 0), (0, gh))),
+                                                     (2, gh, (0, 1), ((-gw, gw), (-gd, 0)))]:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            s = (val - q[..., ax]) / light[ax]
+        p = q + s[..., None] * light
+        goal_sh |= (s > 0) & (p[..., a1] >= l1) & (p[..., a1] <= h1) & (p[..., a2] >= l2) & (p[..., a2] <= h2)
+    return ball_sh | robot_sh | goal_sh
+
+
+def floor_albedo(p: np.ndarray):
+    """Floor colour at the hit points `p` and whether each lies within 3 mm
+    of a line's edge (where the two tracers' rounding may disagree)."""
+    ax, y = np.abs(p[..., 0]), p[..., 1]
+    # Signed distances (mm, ≤ 0 inside) to the field's and the goal area's outlines.
+    e_field = np.maximum(ax - FIELD_HALF_W, np.maximum(-y, y - FIELD_LEN))
+    e_area = np.maximum(ax - GOAL_AREA[0], y - GOAL_AREA[1])
+    line = (e_field <= 0) & ((e_field >= -LINE_W) | ((e_area <= 0) & (e_area >= -LINE_W)))
+    carpet = (e_field <= 0) | ((ax <= GOAL[0]) & (y < 0) & (y >= -GOAL[1]))
+    albedo = np.where(carpet[..., None], CARPET, OFF_FIELD).astype(float)
+    albedo = np.where(line[..., None], LINE, albedo)
+    edges = [np.abs(e_field), np.abs(e_field + LINE_W), np.where(e_area <= 5, np.abs(e_area), 1e9),
+             np.where(e_area <= 5, np.abs(e_area + LINE_W), 1e9)]
+    return albedo, np.minimum.reduce(edges) < 3.0
+
+
+def scene_frame(width, height, f, robot, ball):
+    """omni-keeper's default scene at one sample per pixel (its centre): the
+    8-bit frame (H, W, 3), the classes (H, W), the pixels fit to judge (off
+    every object outline and line edge) and those in a cast shadow. `robot`
+    is (x mm, y mm, heading rad)."""
+    d, seen = directions(width, height, f, robot[2], 1)
+    cls, nrm, p = (a[:, :, 0, 0] for a in trace(d, robot, ball))
+    seen = seen[:, :, 0, 0]
+    light = np.asarray(SCENE_LIGHT, float) / np.linalg.norm(SCENE_LIGHT)
+    albedo = np.zeros(cls.shape + (3,))
+    for k, col in SCENE_COLOURS.items():
+        albedo[cls == k] = col
+    fa, line_edge = floor_albedo(p)
+    floor = cls == FLOOR
+    albedo[floor] = fa[floor]
+    # The shadow ray leaves half a millimetre off the surface, as a renderer must.
+    shadow = in_shadow(p + 0.5 * nrm, cls, robot, ball, light) & (cls != SKY)
+    lam = np.where(shadow, 0.0, np.clip(nrm @ light, 0, 1))
+    rgb = albedo * (SCENE_AMBIENT + SCENE_DIFFUSE * lam)[..., None]
+    rgb[cls == SKY] = SCENE_COLOURS[SKY]
+    rgb[~seen] = 0
+    cls = np.where(seen, cls, HOLDER)
+    b = np.zeros(cls.shape, bool)
+    for axis in (0, 1):
+        step = np.diff(cls, axis=axis) != 0
+        lo = [slice(None)] * 2
+        hi = [slice(None)] * 2
+        lo[axis], hi[axis] = slice(1, None), slice(None, -1)
+        b[tuple(lo)] |= step
+        b[tuple(hi)] |= step
+    judge = ~b & ~(floor & line_edge)
+    return np.clip(np.round(rgb), 0, 255).astype(np.uint8), cls, judge, shadow & seen

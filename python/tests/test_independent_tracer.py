@@ -145,3 +145,24 @@ def test_goal_fit_on_the_second_tracers_frames():
     # 0.24° and none is over 2°.
     assert np.median(angle) < 0.5 and max(angle) < 2.0, f"direction errors (deg): {np.round(angle, 2)}"
     assert max(dist) < 0.04, f"distance errors: {np.round(dist, 3)}"
+
+
+def test_renderer_colours_are_the_second_tracers(cli, gpu, tmp_path):
+    """The shading: at one sample per pixel both tracers shade the pixel
+    centre, so off outlines and line edges their 8-bit colours must agree
+    to rounding: Lambert with the default light, every cast shadow (ball,
+    robot, the goal's faces, here by four rectangle tests, in the shader by
+    one box), the lines and the off-field floor."""
+    judged = shadowed = 0
+    for k, (robot, ball, f) in enumerate(poses(11, 8, (5.0, 20.0))):
+        out = tmp_path / f"{k}.png"
+        cli.ok("render", f"--robot={robot[0]},{robot[1]},{robot[2]}", f"--ball={ball[0]},{ball[1]}",
+               "--focal", f, "--size", f"{W}x{H}", "--spp", "1", "-o", out)
+        ours = ok.load_image(out).astype(int)
+        ref, cls, judge, shadow = T.scene_frame(W, H, f, (robot[0], robot[1], np.radians(robot[2])), ball)
+        diff = np.abs(ours - ref.astype(int)).max(-1)
+        where = f"frame {k}: robot {robot}, ball {ball}, f {f:.2f} mm"
+        assert diff[judge].max() <= 1, f"{where}: {(diff[judge] > 1).sum()} pixels off by up to {diff[judge].max()}"
+        judged += judge.sum()
+        shadowed += (judge & shadow).sum()
+    assert judged > 400_000 and shadowed > 1000, f"{judged} pixels judged, {shadowed} of them in shadow"
