@@ -26,6 +26,26 @@ GOAL = (750.0, 450.0, 600.0)  # half width, depth, height (mm)
 BALL_R, ROBOT_R, ROBOT_H = 100.0, 200.0, 150.0
 
 
+# The goal's four faces (SPEC §4: back wall, two side walls, roof), each a
+# rectangle: (axis, its value there, the two other axes and their ranges),
+# with the unit normal into the goal's inside.
+_GW, _GD, _GH = GOAL
+GOAL_FACES = [
+    ((1, -_GD, (0, 2), ((-_GW, _GW), (0, _GH))), np.array([0.0, 1.0, 0.0])),
+    ((0, -_GW, (1, 2), ((-_GD, 0), (0, _GH))), np.array([1.0, 0.0, 0.0])),
+    ((0, _GW, (1, 2), ((-_GD, 0), (0, _GH))), np.array([-1.0, 0.0, 0.0])),
+    ((2, _GH, (0, 1), ((-_GW, _GW), (-_GD, 0))), np.array([0.0, 0.0, -1.0])),
+]
+
+
+def face_hit(o: np.ndarray, d: np.ndarray, face) -> np.ndarray:
+    """Whether the rays `o + t d`, t > 0, meet the rectangle `face`."""
+    ax, val, (a1, a2), ((l1, h1), (l2, h2)) = face
+    t = (val - o[..., ax]) / d[..., ax]
+    p = o + t[..., None] * d
+    return (t > 0) & (p[..., a1] >= l1) & (p[..., a1] <= h1) & (p[..., a2] >= l2) & (p[..., a2] <= h2)
+
+
 def directions(width: int, height: int, f: float, heading: float, sub: int = 1):
     """World directions of the `sub`×`sub` samples of every pixel from F_m,
     shape (H, W, sub, sub, 3), and whether each sees the mirror (inside the
@@ -76,19 +96,8 @@ def trace(d: np.ndarray, robot, ball):
         disc = bq * bq - (cc @ cc - BALL_R**2)
         tb = np.where(disc >= 0, bq - np.sqrt(np.maximum(disc, 0)), far)
         take(tb, BALL, (o + tb[..., None] * d - (cc + o)) / BALL_R)
-        gw, gd, gh = GOAL
-        # (axis, value, the two other axes and their ranges, inner normal)
-        faces = [
-            (1, -gd, (0, 2), ((-gw, gw), (0, gh)), np.array([0.0, 1.0, 0.0])),
-            (0, -gw, (1, 2), ((-gd, 0), (0, gh)), np.array([1.0, 0.0, 0.0])),
-            (0, gw, (1, 2), ((-gd, 0), (0, gh)), np.array([-1.0, 0.0, 0.0])),
-            (2, gh, (0, 1), ((-gw, gw), (-gd, 0)), np.array([0.0, 0.0, -1.0])),
-        ]
-        for ax, val, (a1, a2), ((l1, h1), (l2, h2)), inner in faces:
-            tt = (val - o[ax]) / d[..., ax]
-            p = o + tt[..., None] * d
-            on = (p[..., a1] >= l1) & (p[..., a1] <= h1) & (p[..., a2] >= l2) & (p[..., a2] <= h2)
-            tt = np.where(on, tt, far)
+        for face, inner in GOAL_FACES:
+            tt = np.where(face_hit(o, d, face), (face[1] - o[face[0]]) / d[..., face[0]], far)
             inside = (d @ inner) < 0  # met from the goal's inner side
             better = (tt > 1e-9) & (tt < t)
             t = np.where(better, tt, t)
@@ -105,6 +114,16 @@ def trace(d: np.ndarray, robot, ball):
 
 PLAIN = {SKY: (150, 150, 160), FLOOR: (40, 130, 50), BALL: (210, 40, 30), GOAL_INSIDE: (30, 60, 190),
          GOAL_OUTSIDE: (200, 200, 200), ROBOT: (40, 40, 40)}
+
+
+def outlines(mask: np.ndarray) -> np.ndarray:
+    """Pixels of a class mask with a 4-neighbour of another class."""
+    b = np.zeros(mask.shape, bool)
+    b[1:] |= mask[1:] != mask[:-1]
+    b[:-1] |= mask[1:] != mask[:-1]
+    b[:, 1:] |= mask[:, 1:] != mask[:, :-1]
+    b[:, :-1] |= mask[:, 1:] != mask[:, :-1]
+    return b
 
 
 def frame(width, height, f, robot, ball, colours=PLAIN, light=(0.3, -0.4, 1.0), ambient=0.35, sub=2):
@@ -155,16 +174,10 @@ def in_shadow(q: np.ndarray, cls: np.ndarray, robot, ball, light: np.ndarray) ->
     s0, s1 = (-cb - np.sqrt(np.maximum(cd, 0))) / a, (-cb + np.sqrt(np.maximum(cd, 0))) / a
     z0, z1 = -q[..., 2] / light[2], (ROBOT_H - q[..., 2]) / light[2]
     robot_sh = (cd >= 0) & (np.maximum(np.maximum(s0, z0), 0) <= np.minimum(s1, z1)) & (cls != ROBOT)
-    gw, gd, gh = GOAL
     goal_sh = np.zeros(q.shape[:-1], bool)
-    for ax, val, (a1, a2), ((l1, h1), (l2, h2)) in [(1, -gd, (0, 2), ((-gw, gw), (0, gh))),
-                                                     (0, -gw, (1, 2), ((-gd, 0), (0, gh))),
-                                                     (0, gw, (1, 2), ((-gd, 0), (0, gh))),
-                                                     (2, gh, (0, 1), ((-gw, gw), (-gd, 0)))]:
-        with np.errstate(divide="ignore", invalid="ignore"):
-            s = (val - q[..., ax]) / light[ax]
-        p = q + s[..., None] * light
-        goal_sh |= (s > 0) & (p[..., a1] >= l1) & (p[..., a1] <= h1) & (p[..., a2] >= l2) & (p[..., a2] <= h2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for face, _ in GOAL_FACES:
+            goal_sh |= face_hit(q, np.broadcast_to(light, q.shape), face)
     return ball_sh | robot_sh | goal_sh
 
 
@@ -206,13 +219,5 @@ def scene_frame(width, height, f, robot, ball):
     rgb[cls == SKY] = SCENE_COLOURS[SKY]
     rgb[~seen] = 0
     cls = np.where(seen, cls, HOLDER)
-    b = np.zeros(cls.shape, bool)
-    for axis in (0, 1):
-        step = np.diff(cls, axis=axis) != 0
-        lo = [slice(None)] * 2
-        hi = [slice(None)] * 2
-        lo[axis], hi[axis] = slice(1, None), slice(None, -1)
-        b[tuple(lo)] |= step
-        b[tuple(hi)] |= step
-    judge = ~b & ~(floor & line_edge)
+    judge = ~outlines(cls) & ~(floor & line_edge)
     return np.clip(np.round(rgb), 0, 255).astype(np.uint8), cls, judge, shadow & seen

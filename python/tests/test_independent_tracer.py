@@ -44,16 +44,6 @@ def poses(seed: int, n: int, f_range: tuple[float, float]):
     return out
 
 
-def boundary(mask: np.ndarray) -> np.ndarray:
-    """Pixels with a 4-neighbour of another class."""
-    b = np.zeros(mask.shape, bool)
-    b[1:] |= mask[1:] != mask[:-1]
-    b[:-1] |= mask[1:] != mask[:-1]
-    b[:, 1:] |= mask[:, 1:] != mask[:, :-1]
-    b[:, :-1] |= mask[:, 1:] != mask[:, :-1]
-    return b
-
-
 @pytest.mark.parametrize("seed", [1, 2])
 def test_renderer_ids_are_the_second_tracers_classes(cli, gpu, tmp_path, seed):
     seen = {T.BALL: 0, T.GOAL_INSIDE: 0, T.GOAL_OUTSIDE: 0, T.ROBOT: 0}
@@ -70,7 +60,7 @@ def test_renderer_ids_are_the_second_tracers_classes(cli, gpu, tmp_path, seed):
         # an outline may fall either way, nothing else.
         where = f"frame {k}: robot {robot}, ball {ball}, f {f:.2f} mm"
         assert wrong.sum() <= 3, f"{where}: {wrong.sum()} pixels differ"
-        assert (boundary(ref) | ~wrong).all(), f"{where}: a pixel off every outline differs"
+        assert (T.outlines(ref) | ~wrong).all(), f"{where}: a pixel off every outline differs"
     assert min(seen.values()) > 200, f"every object in view somewhere: {seen}"
 
 
