@@ -5,8 +5,10 @@ It shares no code and no method with `shaders/omni.wgsl`: a pixel's scene
 direction comes from the inverse of eq. 1 (the mirror's focal property: the
 ray leaves the focus F_m at the elevation whose image radius is the pixel's),
 not from a reflection off the hyperboloid; every object is intersected in
-f64; colours and light are its own (flat albedo, ambient plus one
-directional light, no shadows, no field lines). Defaults are SPEC's scene:
+f64. `frame` shades with colours and a light of its own (flat albedo,
+ambient plus one directional light, no shadows, no field lines);
+`scene_frame` with omni-keeper's default scene's colours, light, lines and
+its own shadow rays, to compare colours. Geometry is SPEC's scene:
 mirror a² = 233.3, b² = 1135.7 mm², h = 250 mm, rim 9 mm; pitch 7.5 µm on a
 640×480 sensor; goal 1500 × 600 × 450 mm; ball radius 100 mm; robot
 radius 200 mm, height 150 mm.

@@ -5,6 +5,8 @@ its own colours and light):
 - the renderer's object ids (`render --gt-mask`) are the second tracer's
   pixel-centre classes, on random poses including the robot beside the
   goal, the ball across the goal line and zoomed-in frames;
+- its colours, at one sample per pixel with the default scene's albedos and
+  light, are the second tracer's (Lambert, lines, every cast shadow);
 - the segmenter, on frames the second tracer made, finds the ball and the
   goal where that tracer's own masks put them (and, with lowered colour
   floors, on frames darker than the defaults take);
