@@ -40,19 +40,36 @@ GOAL_FACES = [
 ]
 
 
-def face_hit(o: np.ndarray, d: np.ndarray, face) -> np.ndarray:
-    """Whether the rays `o + t d`, t > 0, meet the rectangle `face`."""
+def face_t(o: np.ndarray, d: np.ndarray, face) -> np.ndarray:
+    """Where the rays `o + t d` meet the rectangle `face` (t > 0), inf where
+    they miss it."""
     ax, val, (a1, a2), ((l1, h1), (l2, h2)) = face
     t = (val - o[..., ax]) / d[..., ax]
     p = o + t[..., None] * d
-    return (t > 0) & (p[..., a1] >= l1) & (p[..., a1] <= h1) & (p[..., a2] >= l2) & (p[..., a2] <= h2)
+    on = (t > 0) & (p[..., a1] >= l1) & (p[..., a1] <= h1) & (p[..., a2] >= l2) & (p[..., a2] <= h2)
+    return np.where(on, t, np.inf)
+
+
+def tan_gamma(tan: np.ndarray, a2: float = A2, b2: float = B2) -> np.ndarray:
+    """Eq. 1: `tan γ` of a scene direction of elevation `tan α` seen from
+    F_m. It is an involution: the same formula takes `tan γ` back to
+    `tan α`."""
+    c, b = np.sqrt(a2 + b2), np.sqrt(b2)
+    return ((b2 + c * c) * tan - 2 * b * c * np.sqrt(1 + tan**2)) / (b2 - c * c)
+
+
+def tan_gamma_rim(a2: float = A2, b2: float = B2, rim: float = RIM) -> float:
+    """`tan γ` of the camera ray through the mirror rim (the mirror point at
+    radius `rim` seen from the pinhole F_c); a pixel sees the mirror when its
+    `tan γ` is larger."""
+    c, b = np.sqrt(a2 + b2), np.sqrt(b2)
+    return (b * np.sqrt(1 + rim**2 / a2) + c) / rim
 
 
 def directions(width: int, height: int, f: float, heading: float, sub: int = 1):
     """World directions of the `sub`×`sub` samples of every pixel from F_m,
     shape (H, W, sub, sub, 3), and whether each sees the mirror (inside the
     rim's image)."""
-    c, b = np.sqrt(A2 + B2), np.sqrt(B2)
     pitch = SENSOR_MM[0] / width
     s = (np.arange(sub) + 0.5) / sub
     u = np.arange(width)[None, :, None, None] + s[None, None, None, :]
@@ -63,10 +80,8 @@ def directions(width: int, height: int, f: float, heading: float, sub: int = 1):
     psi = np.arctan2(-xs, ys)  # SPEC §3: u = W/2 − r sin ψ, v = H/2 − r cos ψ
     with np.errstate(divide="ignore"):
         tan_g = f / r
-    # Eq. 1 is an involution: the same formula takes tan γ back to tan α.
-    tan_a = ((B2 + c * c) * tan_g - 2 * b * c * np.sqrt(1 + tan_g**2)) / (B2 - c * c)
-    z_rim = b * np.sqrt(1 + RIM**2 / A2)
-    seen = tan_g > (z_rim + c) / RIM
+    tan_a = tan_gamma(tan_g)
+    seen = tan_g > tan_gamma_rim()
     cos_a = 1 / np.sqrt(1 + tan_a**2)
     az = psi + heading
     return np.stack([cos_a * np.cos(az), cos_a * np.sin(az), tan_a * cos_a], -1), seen
@@ -99,12 +114,9 @@ def trace(d: np.ndarray, robot, ball):
         tb = np.where(disc >= 0, bq - np.sqrt(np.maximum(disc, 0)), far)
         take(tb, BALL, (o + tb[..., None] * d - (cc + o)) / BALL_R)
         for face, inner in GOAL_FACES:
-            tt = np.where(face_hit(o, d, face), (face[1] - o[face[0]]) / d[..., face[0]], far)
             inside = (d @ inner) < 0  # met from the goal's inner side
-            better = (tt > 1e-9) & (tt < t)
-            t = np.where(better, tt, t)
-            cls = np.where(better, np.where(inside, GOAL_INSIDE, GOAL_OUTSIDE), cls)
-            nrm = np.where(better[..., None], np.where(inside[..., None], inner, -inner), nrm)
+            take(face_t(o, d, face), np.where(inside, GOAL_INSIDE, GOAL_OUTSIDE),
+                 np.where(inside[..., None], inner, -inner))
         # The body seen from the focus on its axis: only its top disc.
         tt = (ROBOT_H - o[2]) / dz
         p = o + tt[..., None] * d
@@ -116,6 +128,22 @@ def trace(d: np.ndarray, robot, ball):
 
 PLAIN = {SKY: (150, 150, 160), FLOOR: (40, 130, 50), BALL: (210, 40, 30), GOAL_INSIDE: (30, 60, 190),
          GOAL_OUTSIDE: (200, 200, 200), ROBOT: (40, 40, 40)}
+
+
+def on_carpet(p: np.ndarray) -> np.ndarray:
+    """Whether floor points `p` are carpet: the field, and the goal's
+    footprint, under which the carpet runs on (SPEC §4 paints only the
+    goal's walls and roof)."""
+    ax, y = np.abs(p[..., 0]), p[..., 1]
+    field = (ax <= FIELD_HALF_W) & (y >= 0) & (y <= FIELD_LEN)
+    return field | ((ax <= GOAL[0]) & (y < 0) & (y >= -GOAL[1]))
+
+
+def centre_classes(width, height, f, robot, ball) -> np.ndarray:
+    """The class of every pixel-centre ray (H, W), HOLDER outside the rim.
+    `robot` is (x mm, y mm, heading rad)."""
+    d, seen = directions(width, height, f, robot[2], 1)
+    return np.where(seen, trace(d, robot, ball)[0], HOLDER)[:, :, 0, 0]
 
 
 def outlines(mask: np.ndarray) -> np.ndarray:
@@ -137,16 +165,11 @@ def frame(width, height, f, robot, ball, colours=PLAIN, light=(0.3, -0.4, 1.0), 
     albedo = np.zeros(cls.shape + (3,))
     for k, col in colours.items():
         albedo[cls == k] = col
-    floor = cls == FLOOR
-    in_goal = (p[..., 1] < 0) & (np.abs(p[..., 0]) <= GOAL[0]) & (p[..., 1] >= -GOAL[1])
-    off_field = (np.abs(p[..., 0]) > FIELD_HALF_W) | (p[..., 1] > FIELD_LEN) | ((p[..., 1] < 0) & ~in_goal)
-    albedo[floor & off_field] = (110, 110, 110)
+    albedo[(cls == FLOOR) & ~on_carpet(p)] = (110, 110, 110)
     rgb = albedo * (ambient + (1 - ambient) * np.clip(nrm @ l, 0, 1))[..., None]
     rgb[~seen] = 0
     img = np.clip(rgb.mean(axis=(2, 3)), 0, 255).round().astype(np.uint8)
-    dc, seen_c = directions(width, height, f, robot[2], 1)
-    mask = np.where(seen_c, trace(dc, robot, ball)[0], HOLDER)[:, :, 0, 0]
-    return img, mask
+    return img, centre_classes(width, height, f, robot, ball)
 
 
 # omni-keeper's default scene as it looks (its `Scene::default()` values,
@@ -179,7 +202,7 @@ def in_shadow(q: np.ndarray, cls: np.ndarray, robot, ball, light: np.ndarray) ->
     goal_sh = np.zeros(q.shape[:-1], bool)
     with np.errstate(divide="ignore", invalid="ignore"):
         for face, _ in GOAL_FACES:
-            goal_sh |= face_hit(q, np.broadcast_to(light, q.shape), face)
+            goal_sh |= face_t(q, np.broadcast_to(light, q.shape), face) < np.inf
     return ball_sh | robot_sh | goal_sh
 
 
@@ -191,8 +214,7 @@ def floor_albedo(p: np.ndarray):
     e_field = np.maximum(ax - FIELD_HALF_W, np.maximum(-y, y - FIELD_LEN))
     e_area = np.maximum(ax - GOAL_AREA[0], y - GOAL_AREA[1])
     line = (e_field <= 0) & ((e_field >= -LINE_W) | ((e_area <= 0) & (e_area >= -LINE_W)))
-    carpet = (e_field <= 0) | ((ax <= GOAL[0]) & (y < 0) & (y >= -GOAL[1]))
-    albedo = np.where(carpet[..., None], CARPET, OFF_FIELD).astype(float)
+    albedo = np.where(on_carpet(p)[..., None], CARPET, OFF_FIELD).astype(float)
     albedo = np.where(line[..., None], LINE, albedo)
     edges = [np.abs(e_field), np.abs(e_field + LINE_W), np.where(e_area <= 5, np.abs(e_area), 1e9),
              np.where(e_area <= 5, np.abs(e_area + LINE_W), 1e9)]

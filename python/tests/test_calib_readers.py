@@ -3,7 +3,8 @@ OpenCV and Kalibr files projected by OpenCV's `cv2.omnidir` (the library
 itself, not our Mei code), its OCamCalib file by a line-for-line port of the
 toolbox's `ocam_functions.c` (`get_ocam_model`, `world2cam`, `cam2world`),
 each held against SPEC §2's eq. 1 and §3's image convention written out here
-in numpy, so no code is shared with the Rust that wrote the files.
+in numpy (`spec_tracer.tan_gamma`), so no code is shared with the Rust
+that wrote the files.
 
 Points are drawn in the mirror frame (mm) over the whole visible range: from
 under the robot to 6 m away, from the floor to above the horizon, kept where
@@ -16,6 +17,8 @@ import re
 
 import numpy as np
 import pytest
+
+import spec_tracer as T
 
 cv2 = pytest.importorskip("cv2", reason="opencv-contrib-python-headless (scripts/test installs it)")
 
@@ -38,7 +41,7 @@ zoom_max_mm = 30.0
 target_radius_px = 60.0
 """
 
-DEFAULT = dict(a2=233.3, b2=1135.7, h=250.0, rim=9.0, pitch=0.0075, w=640, h_px=480)
+DEFAULT = dict(a2=T.A2, b2=T.B2, h=T.MIRROR_H, rim=T.RIM, pitch=0.0075, w=640, h_px=480)
 OTHER = dict(a2=300.0, b2=900.0, h=300.0, rim=14.0, pitch=0.012, w=320, h_px=200)
 CASES = [(DEFAULT, f) for f in (5.0, 10.0, 27.4, 40.0)] + [(OTHER, f) for f in (4.0, 12.0, 30.0)]
 
@@ -48,17 +51,13 @@ def spec_projection(m: dict, f: float, n: int = 50000, seed: int = 1):
     `(P (n, 3) mm, u, v px with the origin at the top-left corner)`, only
     points that image inside the frame and the mirror rim."""
     rng = np.random.default_rng(seed)
-    a2, b2 = m["a2"], m["b2"]
-    c, b = np.sqrt(a2 + b2), np.sqrt(b2)
+    c = np.sqrt(m["a2"] + m["b2"])
     R = rng.uniform(5.0, 6000.0, n)
     psi = rng.uniform(-np.pi, np.pi, n)
     Z = rng.uniform(0.0, 900.0, n) - m["h"]  # world heights 0..900 mm
-    tan_a = (Z - c) / R
-    tan_g = ((b2 + c * c) * tan_a - 2 * b * c * np.sqrt(1 + tan_a**2)) / (b2 - c * c)
+    tan_g = T.tan_gamma((Z - c) / R, m["a2"], m["b2"])
     r = f / tan_g / m["pitch"]
-    # The rim: the mirror point at radius `rim` seen from the pinhole F_c.
-    z_rim = b * np.sqrt(1 + m["rim"] ** 2 / a2)
-    r_rim = f / ((z_rim + c) / m["rim"]) / m["pitch"]
+    r_rim = f / T.tan_gamma_rim(m["a2"], m["b2"], m["rim"]) / m["pitch"]
     u = m["w"] / 2 - r * np.sin(psi)
     v = m["h_px"] / 2 - r * np.cos(psi)
     keep = (tan_g > 0) & (r <= r_rim) & (u > 0) & (u < m["w"]) & (v > 0) & (v < m["h_px"])

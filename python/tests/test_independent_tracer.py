@@ -46,15 +46,20 @@ def poses(seed: int, n: int, f_range: tuple[float, float]):
     return out
 
 
+def render(cli, out, robot, ball, f, *more):
+    """`omnikeeper render` of one pose at the tests' size into `out`."""
+    cli.ok("render", f"--robot={robot[0]},{robot[1]},{robot[2]}", f"--ball={ball[0]},{ball[1]}",
+           "--focal", f, "--size", f"{W}x{H}", "-o", out, *more)
+
+
 @pytest.mark.parametrize("seed", [1, 2])
 def test_renderer_ids_are_the_second_tracers_classes(cli, gpu, tmp_path, seed):
     seen = {T.BALL: 0, T.GOAL_INSIDE: 0, T.GOAL_OUTSIDE: 0, T.ROBOT: 0}
     for k, (robot, ball, f) in enumerate(poses(seed, 12, (5.0, 25.0))):
-        rgb, ids = tmp_path / f"{k}.png", tmp_path / f"{k}-ids.png"
-        cli.ok("render", f"--robot={robot[0]},{robot[1]},{robot[2]}", f"--ball={ball[0]},{ball[1]}",
-               "--focal", f, "--size", f"{W}x{H}", "-o", rgb, "--gt-mask", ids)
+        ids = tmp_path / f"{k}-ids.png"
+        render(cli, tmp_path / f"{k}.png", robot, ball, f, "--gt-mask", ids)
         ours = OURS[ok.load_image(ids)[:, :, 0]]
-        _, ref = T.frame(W, H, f, (robot[0], robot[1], np.radians(robot[2])), ball, sub=1)
+        ref = T.centre_classes(W, H, f, (robot[0], robot[1], np.radians(robot[2])), ball)
         for c in seen:
             seen[c] += int((ref == c).sum())
         wrong = ours != ref
@@ -148,8 +153,7 @@ def test_renderer_colours_are_the_second_tracers(cli, gpu, tmp_path):
     judged = shadowed = 0
     for k, (robot, ball, f) in enumerate(poses(11, 8, (5.0, 20.0))):
         out = tmp_path / f"{k}.png"
-        cli.ok("render", f"--robot={robot[0]},{robot[1]},{robot[2]}", f"--ball={ball[0]},{ball[1]}",
-               "--focal", f, "--size", f"{W}x{H}", "--spp", "1", "-o", out)
+        render(cli, out, robot, ball, f, "--spp", "1")
         ours = ok.load_image(out).astype(int)
         ref, cls, judge, shadow = T.scene_frame(W, H, f, (robot[0], robot[1], np.radians(robot[2])), ball)
         diff = np.abs(ours - ref.astype(int)).max(-1)
