@@ -333,3 +333,35 @@ fn damaged_frames_are_rendered_again_on_resume() {
         assert_eq!(d.bytes, before[&d.name].0.len() as u64, "{}", d.name);
     }
 }
+
+/// Stopped in the middle of a run (the flag set once the first frame stands):
+/// the index lists exactly the complete frames, though it is rewritten only
+/// now and then while the frames are written, and the rerun finishes the job.
+#[test]
+fn stop_in_mid_run_leaves_an_index_of_exactly_the_complete_frames() {
+    let Some(ctx) = common::gpu() else { return };
+    let (_keep, dir) = tmp();
+    let n = 400;
+    let stop = AtomicBool::new(false);
+    let first = dir.join(FrameFiles::new(0).labels);
+    let err = std::thread::scope(|sc| {
+        sc.spawn(|| {
+            while !first.exists() {
+                std::thread::sleep(std::time::Duration::from_millis(1));
+            }
+            stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        });
+        dataset(&ctx, &args(&dir, n, 3, 2), &stop, false).unwrap_err()
+    });
+    let AppError::Dataset(DatasetError::Interrupted { done, total, .. }) = err else { panic!("{err}") };
+    assert_eq!(total, n);
+    assert!(done > 0 && done < n, "stopped after {done} of {n} frames");
+    let complete: Vec<u32> = (0..n).filter(|&k| FrameFiles::new(k).complete(&dir)).collect();
+    assert_eq!(complete.len() as u32, done);
+    let csv = std::fs::read_to_string(dir.join(INDEX_CSV)).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(lines.next(), Some(INDEX_HEADER));
+    let listed: Vec<u32> = lines.map(|l| l.split(',').next().unwrap().parse().unwrap()).collect();
+    assert_eq!(listed, complete);
+    assert_eq!(run(&ctx, &args(&dir, n, 3, 2)).rendered.len() as u32, n - done);
+}

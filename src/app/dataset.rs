@@ -27,7 +27,10 @@
 //!   (a file truncated, overwritten or garbled since) is rendered again, to
 //!   the same bytes;
 //! - `index.csv`: one row per complete frame ([`INDEX_HEADER`]), rewritten
-//!   atomically after every batch and at the end.
+//!   atomically while frames are written ([`IndexPace`]: at most once a
+//!   second, so it trails the frames on disk by a second or so) and always
+//!   at the end, also when the command is interrupted or fails. A rerun
+//!   rebuilds it from the complete frames.
 //!
 //! Pace: batch `n + 1` renders while batches `n`, `n − 1`, … (up to four)
 //! are labelled, encoded and written on worker threads (one per core each).
@@ -332,6 +335,60 @@ fn read_labels(path: &Path) -> Result<Option<DatasetLabels>, DatasetError> {
     Ok(std::str::from_utf8(&bytes).ok().and_then(|text| serde_json::from_str(text).ok()))
 }
 
+/// When `index.csv` is rewritten during a run. A rewrite costs time linear
+/// in the rows it holds (about 1 µs a row here with the fsync: 105 ms at
+/// 100,000 frames, 0.93 s at 1,000,000; `tests::index_rewrite_cost`), so a
+/// rewrite after every batch of 8 made the command quadratic in `--n`: at
+/// 100,000 frames about 10 minutes of the render thread's time beside 45 of
+/// rendering (640×480 2×2 at 37 frames/s) and 134 GB written, at 1,000,000
+/// 17 hours beside 7.5 and 13 TB. Rewrites during a run are
+/// therefore at least [`IndexPace::MIN_GAP`] apart and at least
+/// [`IndexPace::COST_FACTOR`] times the last one's duration apart, which
+/// holds their cost under 5 % of the run at any `--n`.
+#[derive(Debug)]
+pub struct IndexPace {
+    next: std::time::Instant,
+}
+
+impl IndexPace {
+    /// Least time between two rewrites during a run.
+    pub const MIN_GAP: std::time::Duration = std::time::Duration::from_secs(1);
+    /// Least time between two rewrites, in durations of the last one.
+    pub const COST_FACTOR: u32 = 20;
+
+    /// A pace whose first rewrite is due at once.
+    pub fn new() -> Self {
+        Self { next: std::time::Instant::now() }
+    }
+
+    /// Whether a rewrite is due at `now`.
+    pub fn due(&self, now: std::time::Instant) -> bool {
+        now >= self.next
+    }
+
+    /// Records a rewrite that ended at `end` after taking `took`.
+    pub fn wrote(&mut self, end: std::time::Instant, took: std::time::Duration) {
+        self.next = end + Self::MIN_GAP.max(took * Self::COST_FACTOR);
+    }
+
+    /// Rewrites the index if one is due (`force`: in any case).
+    fn write(&mut self, dir: &Path, rows: &[Option<String>], force: bool) -> Result<(), AppError> {
+        let start = std::time::Instant::now();
+        if force || self.due(start) {
+            write_index(dir, rows)?;
+            let end = std::time::Instant::now();
+            self.wrote(end, end - start);
+        }
+        Ok(())
+    }
+}
+
+impl Default for IndexPace {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
 fn write_index(dir: &Path, rows: &[Option<String>]) -> Result<PathBuf, AppError> {
     let mut text = String::from(INDEX_HEADER);
     text.push('\n');
@@ -488,7 +545,8 @@ pub fn dataset(
             .progress_chars("=> "),
     );
     bar.set_position(skipped as u64);
-    let mut index = write_index(dir, &rows)?;
+    let mut pace = IndexPace::new();
+    pace.write(dir, &rows, true)?;
     let mut rendered = Vec::with_capacity(todo.len());
     if !todo.is_empty() {
         let mut renderer = Renderer::new(ctx, &scene)?;
@@ -497,13 +555,14 @@ pub fn dataset(
         let (scene, seed, oracle) = (&scene, args.seed, oracle.as_ref());
         let mut stopped = false;
         // Batches render while the files of the ones before are encoded and
-        // written on worker threads; the index follows each batch, in order,
-        // once its files stand. Up to four batches' writers in flight: a
-        // writer's fsyncs now and then stall for a journal commit (60 ms
+        // written on worker threads; a batch's rows enter the index, in
+        // order, once its files stand. Up to four batches' writers in flight:
+        // a writer's fsyncs now and then stall for a journal commit (60 ms
         // seen), and with two in flight the renderer then waited for it;
         // with four the waits between batches are the index writes alone.
         const IN_FLIGHT: usize = 4;
-        std::thread::scope(|sc| -> Result<(), AppError> {
+        let (rows, rendered, pace) = (&mut rows, &mut rendered, &mut pace);
+        let run = std::thread::scope(|sc| -> Result<(), AppError> {
             let mut writing = std::collections::VecDeque::new();
             // Frames back from the writers, rendered into again.
             let mut spare: Vec<Vec<Frame>> = Vec::new();
@@ -533,7 +592,7 @@ pub fn dataset(
                         rendered.push(k);
                         bar.inc(1);
                     }
-                    index = write_index(dir, &rows)?;
+                    pace.write(dir, rows, false)?;
                 }
                 let Some((chunk, batch, frames)) = next else {
                     return Ok(());
@@ -543,7 +602,12 @@ pub fn dataset(
                     Ok((done, frames))
                 }));
             }
-        })?;
+        });
+        // The index of every frame that stands, however the run ended (a
+        // failed run's error comes first; its index is written if it can be).
+        let index = pace.write(dir, rows, true);
+        run?;
+        index?;
         if stopped {
             bar.finish_and_clear();
             let done = skipped + rendered.len() as u32;
@@ -552,5 +616,46 @@ pub fn dataset(
         }
     }
     bar.finish_and_clear();
+    let index = dir.join(INDEX_CSV);
     Ok(DatasetOutcome { adapter: ctx.summary(), frames: args.n, rendered, skipped, damaged, index })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::time::{Duration, Instant};
+
+    /// The rewrite rule: due at once, then not before a second has passed
+    /// nor before 20 durations of the last rewrite have.
+    #[test]
+    fn index_rewrites_are_paced_by_time_and_by_their_own_cost() {
+        let t0 = Instant::now();
+        let mut pace = IndexPace::new();
+        assert!(pace.due(Instant::now()));
+        pace.wrote(t0, Duration::from_millis(5));
+        assert!(!pace.due(t0 + Duration::from_millis(999)));
+        assert!(pace.due(t0 + Duration::from_secs(1)));
+        // A slow rewrite (a large index) spaces the next ones out.
+        pace.wrote(t0, Duration::from_millis(200));
+        assert!(!pace.due(t0 + Duration::from_millis(3999)));
+        assert!(pace.due(t0 + Duration::from_secs(4)));
+    }
+
+    /// Measured, not asserted (`cargo test --release --lib index_rewrite_cost
+    /// -- --ignored --nocapture`): what one rewrite of a large index costs.
+    #[test]
+    #[ignore]
+    fn index_rewrite_cost() {
+        let dir = tempfile::tempdir().unwrap();
+        // A row as long as a real one (about 190 bytes).
+        let row = "12345,21.35585262542093,-1134.7606815524785,2139.5807212066103,-138.58718289063066,\
+                   1612.2734210815305,1623.0451519069516,true,true,12,frame_012345.png,frame_012345_mask.png,\
+                   frame_012345.json,frame_012345_calib.yaml";
+        for n in [10_000usize, 100_000, 1_000_000] {
+            let rows = vec![Some(row.to_string()); n];
+            let t = Instant::now();
+            write_index(dir.path(), &rows).unwrap();
+            eprintln!("{n} rows: {:?} ({} bytes a row)", t.elapsed(), row.len() + 1);
+        }
+    }
 }
