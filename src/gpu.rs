@@ -24,7 +24,10 @@ pub enum GpuError {
     #[error("GPU read-back failed: {0}")]
     Map(String),
     /// The request exceeds what the device allows.
-    #[error("{what} needs {needed} bytes but the GPU allows at most {limit}")]
+    #[error(
+        "{what} needs {needed} bytes but the GPU allows at most {limit}: render fewer frames at once \
+         (`dataset --batch`, `--envs`) or smaller ones (`--size`)"
+    )]
     TooLarge { what: &'static str, needed: u64, limit: u64 },
 }
 
