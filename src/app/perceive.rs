@@ -13,7 +13,7 @@ use crate::scene::Scene;
 /// Options of `omnikeeper perceive`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct PerceiveArgs {
-    /// Image file (PNG, JPEG or GIF; any size, detected from the content).
+    /// Image file (PNG, JPEG, GIF, BMP, TIFF or WebP; any size, detected from the content).
     pub image: PathBuf,
     /// Scene file (TOML) whose `[perception]` table is used; the built-in
     /// default scene when omitted.

@@ -6,8 +6,9 @@ use image::{DynamicImage, RgbImage};
 
 use super::{Features, PerceptionConfig, PerceptionError, Segmenter};
 
-/// Loads an image file of any supported format (PNG, JPEG, GIF; detected
-/// from the content, not the extension) as 8-bit RGB.
+/// Loads an image file of any supported format (PNG, JPEG, GIF, BMP, TIFF,
+/// WebP; detected from the content, not the extension) as 8-bit RGB (an
+/// alpha channel is dropped, 16-bit channels are scaled to 8 bits).
 ///
 /// A missing or unreadable file gives [`PerceptionError::Read`]; a file that
 /// is not an image, or is truncated or corrupt, gives

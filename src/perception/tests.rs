@@ -476,6 +476,41 @@ fn bad_files_are_errors_not_panics() {
     assert!(e.to_string().contains("missing.png"));
 }
 
+/// Photographs and camera tools write more than PNG: the same frame saved
+/// losslessly as BMP, TIFF, WebP, GIF (its palette holds the frame's few
+/// colours exactly) or RGBA and 16-bit PNG loads to the same pixels, so the
+/// segmenter reports the same features. A file's extension does not matter.
+#[test]
+fn every_lossless_format_gives_the_same_features() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut img = canvas(64, 48, CARPET);
+    disc(&mut img, 20.0, 20.0, 8.0, BALL_C);
+    let cfg = PerceptionConfig::default();
+    let png = dir.path().join("frame.png");
+    img.save(&png).unwrap();
+    let want = perceive_file(&png, &cfg, None, None).unwrap();
+    assert!(want.ball.visible);
+    let rgba = image::DynamicImage::ImageRgb8(img.clone()).into_rgba8();
+    let deep = image::DynamicImage::ImageRgb8(img.clone()).into_rgb16();
+    for (name, format) in [
+        ("frame.bmp", image::ImageFormat::Bmp),
+        ("frame.tiff", image::ImageFormat::Tiff),
+        ("frame.webp", image::ImageFormat::WebP),
+        ("frame.gif", image::ImageFormat::Gif),
+        ("frame_tiff.png", image::ImageFormat::Tiff),
+    ] {
+        let path = dir.path().join(name);
+        img.save_with_format(&path, format).unwrap();
+        assert_eq!(load_image(&path).unwrap(), img, "{name}");
+        assert_eq!(perceive_file(&path, &cfg, None, None).unwrap(), want, "{name}");
+    }
+    for (name, other) in [("rgba.png", image::DynamicImage::ImageRgba8(rgba)), ("deep.png", deep.into())] {
+        let path = dir.path().join(name);
+        other.save(&path).unwrap();
+        assert_eq!(load_image(&path).unwrap(), img, "{name}");
+    }
+}
+
 #[test]
 fn mask_png_is_colour_coded_and_atomic() {
     let dir = tempfile::tempdir().unwrap();
