@@ -201,7 +201,7 @@ def perceive(
 
 
 def load_image(path: str | os.PathLike) -> np.ndarray:
-    """An image file (PNG, JPEG or GIF, by content) as ``(H, W, 3)`` uint8,
+    """An image file (PNG, JPEG, GIF, BMP, TIFF or WebP, by content) as ``(H, W, 3)`` uint8,
     decoded exactly as ``omnikeeper perceive`` decodes it."""
     return _core.load_image(os.fspath(path))
 

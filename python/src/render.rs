@@ -193,7 +193,7 @@ pub fn adapter(py: Python<'_>) -> PyResult<(String, String, String, String)> {
     Ok((s.name, s.backend, s.device_type, s.driver))
 }
 
-/// An image file (PNG, JPEG, GIF) as `(H, W, 3)` uint8, decoded as `perceive` does.
+/// An image file (PNG, JPEG, GIF, BMP, TIFF, WebP) as `(H, W, 3)` uint8, decoded as `perceive` does.
 #[pyfunction]
 pub fn load_image<'py>(py: Python<'py>, path: std::path::PathBuf) -> PyResult<Bound<'py, PyAny>> {
     let img = detached(py, || omni_keeper::perception::load_image(&path))?;
