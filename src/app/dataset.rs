@@ -558,8 +558,7 @@ pub fn dataset(
         // written on worker threads; a batch's rows enter the index, in
         // order, once its files stand. Up to four batches' writers in flight:
         // a writer's fsyncs now and then stall for a journal commit (60 ms
-        // seen), and with two in flight the renderer then waited for it;
-        // with four the waits between batches are the index writes alone.
+        // seen), and with two in flight the renderer then waited for it.
         const IN_FLIGHT: usize = 4;
         let (rows, rendered, pace) = (&mut rows, &mut rendered, &mut pace);
         let run = std::thread::scope(|sc| -> Result<(), AppError> {
