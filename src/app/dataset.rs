@@ -27,8 +27,9 @@
 //!   (a file truncated, overwritten or garbled since) is rendered again, to
 //!   the same bytes;
 //! - `index.csv`: one row per complete frame ([`INDEX_HEADER`]), rewritten
-//!   atomically while frames are written ([`IndexPace`]: at most once a
-//!   second, so it trails the frames on disk by a second or so) and always
+//!   atomically while frames are written (at most once a second, so it
+//!   trails the frames on disk by a second or so: its cost grows with the
+//!   frames done, and a rewrite per batch made the command quadratic) and always
 //!   at the end, also when the command is interrupted or fails. A rerun
 //!   rebuilds it from the complete frames.
 //!
@@ -337,7 +338,8 @@ fn read_labels(path: &Path) -> Result<Option<DatasetLabels>, DatasetError> {
 
 /// When `index.csv` is rewritten during a run. A rewrite costs time linear
 /// in the rows it holds (about 1 µs a row here with the fsync: 105 ms at
-/// 100,000 frames, 0.93 s at 1,000,000; `tests::index_rewrite_cost`), so a
+/// 100,000 frames, 0.93 s at 1,000,000, timed on rows of a real index's
+/// length, 215 bytes), so a
 /// rewrite after every batch of 8 made the command quadratic in `--n`: at
 /// 100,000 frames about 10 minutes of the render thread's time beside 45 of
 /// rendering (640×480 2×2 at 37 frames/s) and 134 GB written, at 1,000,000
@@ -346,28 +348,28 @@ fn read_labels(path: &Path) -> Result<Option<DatasetLabels>, DatasetError> {
 /// [`IndexPace::COST_FACTOR`] times the last one's duration apart, which
 /// holds their cost under 5 % of the run at any `--n`.
 #[derive(Debug)]
-pub struct IndexPace {
+struct IndexPace {
     next: std::time::Instant,
 }
 
 impl IndexPace {
     /// Least time between two rewrites during a run.
-    pub const MIN_GAP: std::time::Duration = std::time::Duration::from_secs(1);
+    const MIN_GAP: std::time::Duration = std::time::Duration::from_secs(1);
     /// Least time between two rewrites, in durations of the last one.
-    pub const COST_FACTOR: u32 = 20;
+    const COST_FACTOR: u32 = 20;
 
     /// A pace whose first rewrite is due at once.
-    pub fn new() -> Self {
+    fn new() -> Self {
         Self { next: std::time::Instant::now() }
     }
 
     /// Whether a rewrite is due at `now`.
-    pub fn due(&self, now: std::time::Instant) -> bool {
+    fn due(&self, now: std::time::Instant) -> bool {
         now >= self.next
     }
 
     /// Records a rewrite that ended at `end` after taking `took`.
-    pub fn wrote(&mut self, end: std::time::Instant, took: std::time::Duration) {
+    fn wrote(&mut self, end: std::time::Instant, took: std::time::Duration) {
         self.next = end + Self::MIN_GAP.max(took * Self::COST_FACTOR);
     }
 
@@ -383,22 +385,15 @@ impl IndexPace {
     }
 }
 
-impl Default for IndexPace {
-    fn default() -> Self {
-        Self::new()
-    }
-}
-
-fn write_index(dir: &Path, rows: &[Option<String>]) -> Result<PathBuf, AppError> {
+fn write_index(dir: &Path, rows: &[Option<String>]) -> Result<(), AppError> {
     let mut text = String::from(INDEX_HEADER);
     text.push('\n');
     for r in rows.iter().flatten() {
         text.push_str(r);
         text.push('\n');
     }
-    let path = dir.join(INDEX_CSV);
-    crate::io::write_atomic(&path, text.as_bytes())?;
-    Ok(path)
+    crate::io::write_atomic(&dir.join(INDEX_CSV), text.as_bytes())?;
+    Ok(())
 }
 
 /// Writes frame `k`'s files, the labels last.
@@ -560,7 +555,6 @@ pub fn dataset(
         // a writer's fsyncs now and then stall for a journal commit (60 ms
         // seen), and with two in flight the renderer then waited for it.
         const IN_FLIGHT: usize = 4;
-        let (rows, rendered, pace) = (&mut rows, &mut rendered, &mut pace);
         let run = std::thread::scope(|sc| -> Result<(), AppError> {
             let mut writing = std::collections::VecDeque::new();
             // Frames back from the writers, rendered into again.
@@ -591,7 +585,7 @@ pub fn dataset(
                         rendered.push(k);
                         bar.inc(1);
                     }
-                    pace.write(dir, rows, false)?;
+                    pace.write(dir, &rows, false)?;
                 }
                 let Some((chunk, batch, frames)) = next else {
                     return Ok(());
@@ -604,7 +598,7 @@ pub fn dataset(
         });
         // The index of every frame that stands, however the run ended (a
         // failed run's error comes first; its index is written if it can be).
-        let index = pace.write(dir, rows, true);
+        let index = pace.write(dir, &rows, true);
         run?;
         index?;
         if stopped {
@@ -638,23 +632,5 @@ mod tests {
         pace.wrote(t0, Duration::from_millis(200));
         assert!(!pace.due(t0 + Duration::from_millis(3999)));
         assert!(pace.due(t0 + Duration::from_secs(4)));
-    }
-
-    /// Measured, not asserted (`cargo test --release --lib index_rewrite_cost
-    /// -- --ignored --nocapture`): what one rewrite of a large index costs.
-    #[test]
-    #[ignore]
-    fn index_rewrite_cost() {
-        let dir = tempfile::tempdir().unwrap();
-        // A row as long as a real one (about 190 bytes).
-        let row = "12345,21.35585262542093,-1134.7606815524785,2139.5807212066103,-138.58718289063066,\
-                   1612.2734210815305,1623.0451519069516,true,true,12,frame_012345.png,frame_012345_mask.png,\
-                   frame_012345.json,frame_012345_calib.yaml";
-        for n in [10_000usize, 100_000, 1_000_000] {
-            let rows = vec![Some(row.to_string()); n];
-            let t = Instant::now();
-            write_index(dir.path(), &rows).unwrap();
-            eprintln!("{n} rows: {:?} ({} bytes a row)", t.elapsed(), row.len() + 1);
-        }
     }
 }
