@@ -10,10 +10,10 @@
 //!   frame at 160×120.
 //! - [`Oracle`], the fast path of `--obs oracle`: the same pixel centres, but
 //!   tested against the objects' **image regions in closed form**, with no
-//!   ray tracing: the ball's pixel by pixel over a tight polar box, the
-//!   goal's **row by row** ([`rows`]: on a row every boundary of the goal's
-//!   region is a conic or a line, so each row's pixels are a few runs whose
-//!   ends are roots of quadratics, and their moments follow from the ends).
+//!   ray tracing, **row by row** ([`rows`]: on a row every boundary of the
+//!   ball's and the goal's regions is a conic or a line, so each row's
+//!   pixels are a few runs whose ends are roots of quadratics, and their
+//!   moments follow from the ends).
 //!
 //! # The image regions in closed form
 //!
@@ -71,12 +71,10 @@
 //! behind the line outside the goal box, the pixels in both the mouth's and
 //! the ball's cones are ray traced as the mask oracle does.
 //!
-//! The ball's scan runs these tests on four pixels at once in `f32` ([`lanes`]):
-//! wherever an `f32` value lies within its doubt band of zero (a bound on
-//! its rounding error, derived there), the pixel is decided again by the
-//! `f64` arithmetic above, so the pixel sets are those of the `f64` tests.
-//! The goal's rows do the same at the ends of their runs: a pixel centre
-//! within 1e-7 px of a computed root is decided by the `f64` test.
+//! The rows find the ends of their runs as roots of the same inequalities
+//! ([`rows`]); a pixel centre within 1e-7 px of a computed root is decided
+//! by the per-pixel `f64` test above, so the pixel sets are those of the
+//! `f64` tests.
 //! Measured by `tests/oracle.rs` on 20,000 random-policy frames: every ball
 //! and goal mask identical, quantized states identical on every step.
 //!
@@ -91,12 +89,10 @@
 //! identical without attention, 93 % with it). The segmenter sees pixels,
 //! so the oracle counts pixels.
 
-mod lanes;
 mod rows;
 
 use nalgebra::{Vector2, Vector3};
 
-use lanes::{Ball32, Frame32, LANES, V, lane, less};
 use rows::floor_i;
 
 use crate::geometry::Pose;
@@ -201,10 +197,6 @@ struct View<'a> {
     /// box, where a side wall may hide it: the robot pose and the ball centre
     /// (world mm) for the ray-traced decision.
     straddle: Option<(Pose, Vector3<f64>)>,
-    /// The ball's test in `f32` with its doubt bands ([`lanes`]) and the
-    /// camera's.
-    frame32: Frame32,
-    ball32: Ball32,
 }
 
 /// Inward edge normals of the cone over the convex polygon `q` (directions
@@ -288,7 +280,7 @@ impl Oracle {
         }
         let view = self.view(pose, ball, focal_mm);
         let ball_box = view.ball_box();
-        let ball_m = view.ball_scan(ball_box);
+        let ball_m = view.ball_rows(&ball_box);
         let goal_box = view.goal_box(pose);
         let goal_m = view.goal_rows(&goal_box, &view.floor_box(pose, &goal_box), &ball_box);
         Ok((ball_m, goal_m))
@@ -310,7 +302,6 @@ impl Oracle {
         let r_sensor = |tan_g: f64| f / tan_g;
         let (rim2, body2) = (r_sensor(self.tan_g_rim).powi(2), r_sensor(self.tan_g_body).powi(2));
         let k = c.norm_squared() - self.ball_r * self.ball_r;
-        let frame32 = Frame32::new(self.pitch, self.cx, f, self.ka, self.kb, rim2, body2);
         View {
             o: self,
             f,
@@ -323,8 +314,6 @@ impl Oracle {
             posts: [p0, p1],
             straddle: (ball.y.max(0.0).hypot((self.gw - ball.x.abs()).max(0.0)) < self.ball_r)
                 .then(|| (*pose, Vector3::new(ball.x, ball.y, self.ball_r))),
-            ball32: frame32.ball(&c, k),
-            frame32,
         }
     }
 
@@ -438,99 +427,6 @@ impl View<'_> {
         let o = self.o;
         let far = (pose.x.abs() + o.gw).hypot(pose.y + o.gd);
         PolarBox::new(goal.r0, self.radius_px(-o.focus_z / far), goal.sweep)
-    }
-
-    /// Moments of the ball's pixel mask: the pixel centres of its polar box
-    /// `pb` that meet the ball ([`View::in_ball`]), outside the body's disc
-    /// and inside the rim. The tests run in `f32` with their doubt
-    /// ([`lanes`]); where one is in doubt, the pixel is decided in `f64` as
-    /// one at a time.
-    fn ball_scan(&self, pb: PolarBox) -> MaskMoments {
-        let o = self.o;
-        let (r0, r1) = (pb.r0.max(self.body2.sqrt() / o.pitch), pb.r1);
-        if r0 >= r1 {
-            return MaskMoments::default();
-        }
-        let (du0, du1, dv0, dv1) = pb.bounds(r0, r1);
-        let (i0, i1) = centres_within(o.cx + du0, o.cx + du1, o.width);
-        let (j0, j1) = centres_within(o.cy + dv0, o.cy + dv1, o.height);
-        let (p, fr) = (o.pitch, &self.frame32);
-        // The f64 decision of pixel column `i` on the row of ordinate `ys`.
-        let exact = |i: u32, ys: f64| {
-            let du = i as f64 + 0.5 - o.cx;
-            let (xs, r2, rt) = self.pixel(du, ys);
-            ((r2 <= self.rim2) & (r2 > self.body2) & self.in_ball(xs, ys, rt, r2), du)
-        };
-        let (lo, hi) = (first_centre, end_centre);
-        // Integer sums of pixel indices (in f32 lanes, exact below 2²⁴): in
-        // any order the same centroid as the mask oracle's sums of pixel
-        // centres; the smallest |du| of a row squared is its smallest du².
-        let (mut n, mut si, mut sj, mut rmin2) = (0u64, 0.0f64, 0u64, f64::INFINITY);
-        for j in j0..j1 {
-            let v = j as f64 + 0.5;
-            let dv = v - o.cy;
-            let w1 = r1 * r1 - dv * dv;
-            if w1 < 0.0 {
-                continue;
-            }
-            let w1 = w1.sqrt();
-            let w0 = (r0 * r0 - dv * dv).max(0.0).sqrt();
-            // The row's runs outside the inner circle: one when it misses it.
-            let runs = if w0 > 0.0 {
-                [(o.cx - w1, o.cx - w0), (o.cx + w0, o.cx + w1)]
-            } else {
-                [(o.cx - w1, o.cx + w1), (0.0, -1.0)]
-            };
-            let ys = -dv * p;
-            let ys32 = V::splat(ys as f32);
-            let (sa, sb) = pb.row_span(dv);
-            // Per lane: pixels in the mask, the sum of their columns, the
-            // smallest |du|; and the same of the pixels decided in f64.
-            let (mut cnt, mut sum, mut dumin) = (V::ZERO, V::ZERO, V::splat(f32::INFINITY));
-            let (mut xn, mut xsum, mut xdu) = (0u64, 0.0f64, f64::INFINITY);
-            const IOTA: V = V::new([0.0, 1.0, 2.0, 3.0]);
-            for (a, b) in runs {
-                let (a, b) = (a.max(o.cx + sa), b.min(o.cx + sb));
-                let (ia, ib) = (lo(a, o.width).max(i0), hi(b, o.width).min(i1));
-                let end = V::splat(ib as f32);
-                // Whole chunks of LANES pixels, the last one masked.
-                let mut start = ia;
-                while start < ib {
-                    let i = V::splat(start as f32) + IOTA;
-                    let du = i + V::splat(0.5) - fr.cx;
-                    let (px, inside, d0) = fr.pixels(du, ys32);
-                    let (h, d1) = self.ball32.test(&px);
-                    let valid = less(i, end);
-                    let doubt = valid & (d0 | d1);
-                    let ok = valid & inside & h & !doubt;
-                    cnt += ok & V::ONE;
-                    sum += ok & i;
-                    dumin = dumin.min(ok.blend(du.abs(), V::splat(f32::INFINITY)));
-                    if doubt.any() {
-                        for k in (0..LANES).filter(|&k| lane(doubt, k)) {
-                            let i = start + k as u32;
-                            if let (true, du) = exact(i, ys) {
-                                xn += 1;
-                                xsum += i as f64;
-                                xdu = xdu.min(du.abs());
-                            }
-                        }
-                    }
-                    start += LANES as u32;
-                }
-            }
-            let rn = cnt.to_array().iter().sum::<f32>() as u64 + xn;
-            n += rn;
-            si += sum.to_array().iter().map(|&x| x as f64).sum::<f64>() + xsum;
-            sj += rn * j as u64;
-            let du = dumin.to_array().iter().fold(xdu, |m, &x| m.min(x as f64));
-            rmin2 = rmin2.min(du * du + dv * dv);
-        }
-        if n == 0 {
-            return MaskMoments::default();
-        }
-        let mean = |s: f64| s / n as f64 + 0.5;
-        MaskMoments { count: n as u32, centroid: (mean(si), mean(sj as f64)), min_radius: rmin2.sqrt() }
     }
 }
 

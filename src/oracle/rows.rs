@@ -1,9 +1,10 @@
-//! The goal's pixel moments row by row, without visiting its pixels.
+//! The ball's and the goal's pixel moments row by row, without visiting
+//! their pixels.
 //!
-//! On one pixel row (sensor ordinate `y_s`, mm) every test of the goal's
-//! region is a sign test of a function of the sensor abscissa `x` alone, and
-//! each cuts the row into at most three pieces whose ends follow in closed
-//! form:
+//! On one pixel row (sensor ordinate `y_s`, mm) every test of the two
+//! regions is a sign test of a function of the sensor abscissa `x` alone,
+//! and each cuts the row into at most three pieces whose ends follow in
+//! closed form:
 //!
 //! - a **plane** `n · d > 0` (the mouth's bottom and top, the goal floor's
 //!   three other edges) reads, with `d = (y_s, −x, r tan α)` and
@@ -20,6 +21,17 @@
 //!   (the others solve `a₀ + a₁ x = −m s`). Which side is positive follows
 //!   from the curvature, or for one root from `p`'s slope at `±∞`,
 //!   `a₁ ∓ m`;
+//! - the **ball** (`C · d > 0` and `(C · d)² ≥ k |d|²`, `k = |C|² − ρ²`)
+//!   is a test of the same form: the pixel direction's length is
+//!   `|d| = |k_a| s − |k_b| f` (`k_a² − k_b² = 1`, and `|k_a| s > |k_b| f`),
+//!   so with `C · d > 0` the test reads `C · d ≥ √k |d|`, that is
+//!
+//!   ```text
+//!   a₀ = C_x y_s + f (C_z k_a + √k |k_b|),  a₁ = −C_y,  m = C_z k_b + √k |k_a|
+//!   ```
+//!
+//!   in `p(x)` above (`p > 0` implies `C · d > 0`). This is the unified
+//!   model's statement that a sphere's outline images to a conic;
 //! - the **posts** are vertical planes through the axis: straight lines in
 //!   the image ([`super::PolarBox::row_span`]);
 //! - the **rim** and the **body's disc** are circles: `|x| ≤ √(r²_rim − y_s²)`
@@ -28,15 +40,16 @@
 //! So the row's part of the goal region is a union of a few intervals
 //! ([`Spans`]), and the pixel centres `i + ½` in an interval are a run of
 //! consecutive columns: their count, the sum of their indices and the
-//! smallest `|du|` follow from its two ends. Only where the ball's polar box
-//! crosses the row are the pixels tested one by one (the ball hides the
-//! goal, and its outline is not a conic on a row; where part of the ball
-//! may be behind a side wall, [`super::View::ball_hides`] ray traces them).
+//! smallest `|du|` follow from its two ends. The ball's run is cut out of
+//! the goal's; only where part of the ball may be behind a side wall are
+//! the ball's columns of the goal's rows tested one by one
+//! ([`super::View::ball_hides`] ray traces them).
 //!
 //! # Exactness
 //!
 //! The pixel sets are those of the per-pixel `f64` tests
-//! ([`super::View::open_goal`] and the circles), which decide the same
+//! ([`super::View::open_goal`], [`super::View::in_ball`] and the circles),
+//! which decide the same
 //! inequalities: a run's end can differ only where a pixel centre lies
 //! within the rounding error of a root. The roots are computed with the
 //! cancellation-free quadratic formula; wherever a pixel centre lies within
@@ -173,6 +186,17 @@ impl Spans {
             Half::Nothing => self.n = 0,
         }
     }
+
+    /// Remove where the test holds.
+    #[inline(always)]
+    fn remove(&mut self, h: Half) {
+        match h {
+            Half::Inside(a, b, d) => self.cut(a, b, d),
+            Half::Outside(a, b, d) => self.keep(a, b, d),
+            Half::All => self.n = 0,
+            Half::Nothing => {}
+        }
+    }
 }
 
 /// A plane's test `n · d > 0` prepared for rows: the constants of `p(x)`
@@ -200,13 +224,25 @@ pub(super) struct RowPlane {
 }
 
 impl RowPlane {
+    /// The plane of normal `n` at focal length `f` (mm).
     pub(super) fn new(n: &Vector3<f64>, f: f64, ka: f64, kb: f64, pitch: f64) -> Self {
-        let (a1, m) = (-n.y, n.z * kb);
+        Self::of(n.x, n.z * ka * f, -n.y, n.z * kb, pitch)
+    }
+
+    /// The ball's test (module doc, "The ball"): centre `c` from the focus
+    /// (mm), `k = |C|² − ρ²` (mm², positive: the focus is outside the ball).
+    pub(super) fn ball(c: &Vector3<f64>, k: f64, f: f64, ka: f64, kb: f64, pitch: f64) -> Self {
+        let rk = k.sqrt();
+        Self::of(c.x, f * (c.z * ka + rk * kb.abs()), -c.y, c.z * kb + rk * ka.abs(), pitch)
+    }
+
+    /// The test `p(x) = nx y_s + c0 + a1 x − m s > 0` (module doc).
+    fn of(nx: f64, c0: f64, a1: f64, m: f64, pitch: f64) -> Self {
         let qa = a1 * a1 - m * m;
         let right = a1 - m; // p's slope at +∞ (s ≈ x)
         Self {
-            nx: n.x,
-            c0: n.z * ka * f,
+            nx,
+            c0,
             a1,
             m,
             m2: m * m,
@@ -325,6 +361,7 @@ impl View<'_> {
         let plane = |n: &Vector3<f64>| RowPlane::new(n, self.f, o.ka, o.kb, p);
         let (bottom, top) = (plane(&self.mouth[0]), plane(&self.mouth[2]));
         let floor_planes = [1, 2, 3].map(|k| plane(&self.floor[k]));
+        let ball = RowPlane::ball(&self.c, self.k, self.f, o.ka, o.kb, p);
         let f2 = self.f * self.f;
         let (w, cx) = (o.width as i64, o.cx);
         let mut acc = Acc::default();
@@ -373,10 +410,16 @@ impl View<'_> {
                 }
                 s.overflow |= floor.overflow;
             }
-            // The ball's candidate columns on this row (none off its rows).
-            let ball_cols = match ball_rows {
-                Some((b0, b1)) if (b0..b1).contains(&j) => ball_columns(ball_box, dv),
-                _ => None,
+            // The ball hides the goal: its run is cut out, or where it may
+            // be behind a side wall its columns are decided one by one.
+            let on_ball_row = matches!(ball_rows, Some((b0, b1)) if (b0..b1).contains(&j));
+            let ball_cols = match (on_ball_row, self.straddle.is_some()) {
+                (true, true) => ball_columns(ball_box, dv),
+                (true, false) => {
+                    s.remove(ball.half(ys, q));
+                    None
+                }
+                (false, _) => None,
             };
             let exact = |i: i64| self.goal_pixel(i, ys, pb, dv);
             if s.overflow {
@@ -395,6 +438,54 @@ impl View<'_> {
                     let (xs, r2, rt) = self.pixel(i as f64 + 0.5 - cx, ys);
                     self.ball_hides(xs, ys, rt, r2)
                 });
+            }
+        }
+        acc.moments()
+    }
+
+    /// Moments of the ball's pixel mask (the pixels of its polar box `pb`
+    /// that meet the ball, outside the body's disc and inside the rim), row
+    /// by row: on a row the ball's pixels are one run of its test's
+    /// [`RowPlane::ball`] (module doc), cut by the body's disc.
+    pub(super) fn ball_rows(&self, pb: &PolarBox) -> MaskMoments {
+        let o = self.o;
+        let p = o.pitch;
+        let (rim_px2, body_px2) = (self.rim2 / (p * p), self.body2 / (p * p));
+        let (r0, r1) = (pb.r0.max(body_px2.sqrt()), pb.r1);
+        if r0 >= r1 {
+            return MaskMoments::default();
+        }
+        let Some((j0, j1)) = self.row_range(pb, r0, r1) else {
+            return MaskMoments::default();
+        };
+        let ball = RowPlane::ball(&self.c, self.k, self.f, o.ka, o.kb, p);
+        let f2 = self.f * self.f;
+        let (w, cx) = (o.width as i64, o.cx);
+        let mut acc = Acc::default();
+        for j in j0..j1 {
+            let dv = j as f64 + 0.5 - o.cy;
+            let ys = -dv * p;
+            let rim = rim_px2 - dv * dv;
+            if rim <= 0.0 {
+                continue;
+            }
+            let rim = rim.sqrt();
+            let (a, b) = ((-rim).max(-cx), rim.min(w as f64 - cx));
+            let on_rim = |x: f64| if x.abs() == rim { DOUBT_PX } else { 0.0 };
+            let mut s = Spans::new(a, b, on_rim(a), on_rim(b));
+            s.apply(ball.half(ys, ys * ys + f2));
+            let body = body_px2 - dv * dv;
+            if body > 0.0 {
+                let b = body.sqrt();
+                s.cut(-b, b, DOUBT_PX);
+            }
+            let exact = |i: i64| {
+                let du = i as f64 + 0.5 - cx;
+                let (xs, r2, rt) = self.pixel(du, ys);
+                (0..w).contains(&i) & (r2 <= self.rim2) & (r2 > self.body2) & self.in_ball(xs, ys, rt, r2)
+            };
+            for sp in s.spans() {
+                acc.run(sp, cx, w, j, dv, None, &exact, |_| false);
             }
         }
         acc.moments()
@@ -566,6 +657,50 @@ mod tests {
             }
         }
         assert!(kinds.iter().all(|&k| k > 20), "every kind of row met: {kinds:?}");
+    }
+
+    /// The ball's `Half` against the per-pixel ball test (`C · d > 0` and
+    /// `(C · d)² ≥ k |d|²` with `|d|² = r² + (r tan α)²`) on a fine grid of
+    /// the row, for random balls around the robot and rows across them; the
+    /// mirror constants of a real mirror (`k_a² − k_b² = 1`, which the
+    /// rewritten test relies on).
+    #[test]
+    fn ball_halves_match_the_ball_test() {
+        let (b, c) = (17.0f64, 25.0f64);
+        let den = b * b - c * c;
+        let (ka, kb, pitch) = ((b * b + c * c) / den, 2.0 * b * c / den, 0.04);
+        let mut rng = StdRng::seed_from_u64(5);
+        let mut inside = 0;
+        for _ in 0..2000 {
+            let f = rng.random_range(8.0..40.0);
+            let rho = 100.0;
+            let (dist, psi) = (rng.random_range(150.0..6000.0f64), rng.random_range(-3.2..3.2f64));
+            let cv = Vector3::new(dist * psi.cos(), dist * psi.sin(), rho - rng.random_range(200.0..600.0));
+            let k = cv.norm_squared() - rho * rho;
+            let ball = RowPlane::ball(&cv, k, f, ka, kb, pitch);
+            // A row through the ball's image, or near it.
+            let ys = rng.random_range(-1.0..1.0) * f * 0.3;
+            let h = ball.half(ys, ys * ys + f * f);
+            for kk in -3000..=3000 {
+                let du = kk as f64 * 0.0371;
+                let xs = du * pitch;
+                let r2 = xs * xs + ys * ys;
+                let rt = ka * f - kb * (r2 + f * f).sqrt();
+                let cd = cv.x * ys - cv.y * xs + cv.z * rt;
+                let hit = cd > 0.0 && cd * cd >= k * (r2 + rt * rt);
+                let (got, edge) = match h {
+                    Half::Inside(a, b, _) => (du > a && du < b, (du - a).abs().min((du - b).abs())),
+                    Half::Outside(a, b, _) => (du < a || du > b, (du - a).abs().min((du - b).abs())),
+                    Half::All => (true, f64::INFINITY),
+                    Half::Nothing => (false, f64::INFINITY),
+                };
+                if edge > 1e-6 {
+                    assert_eq!(got, hit, "ball {cv:?} f {f} ys {ys} du {du}: {h:?}");
+                }
+                inside += hit as usize;
+            }
+        }
+        assert!(inside > 10_000, "the rows met the balls: {inside} pixels inside");
     }
 
     /// The integer rounding the scans rely on, at the ends too: infinite
