@@ -66,7 +66,8 @@ impl TileCoder {
             ));
         }
         for (k, r) in ranges.iter().enumerate() {
-            if !r.periodic && !(r.lo.is_finite() && r.hi.is_finite() && r.lo < r.hi) {
+            let bounded = r.lo.is_finite() && r.hi.is_finite() && r.lo < r.hi;
+            if !r.periodic && !bounded {
                 return bad(format!("input {} range [{}, {}] must be finite with lo < hi", INPUT_NAMES[k], r.lo, r.hi));
             }
         }

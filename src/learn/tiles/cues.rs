@@ -97,7 +97,7 @@ impl CueReader {
     /// Ground distance (mm) of a point at height `z_mm` seen at image radius
     /// `r_px` with focal length `focal_mm` (module doc), in `[0, max]`.
     pub fn ground_distance(&self, r_px: f64, focal_mm: f64, z_mm: f64) -> f64 {
-        if !(r_px > 0.0) {
+        if r_px.is_nan() || r_px <= 0.0 {
             return 0.0;
         }
         let tan_g = focal_mm / (r_px * self.pitch_mm);
