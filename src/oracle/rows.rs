@@ -105,11 +105,20 @@ enum Half {
 impl Spans {
     fn new(a: f64, b: f64, da: f64, db: f64) -> Self {
         let mut s = Self { n: 0, iv: [Span::default(); MAX_SPANS], overflow: false };
-        if a < b {
-            s.iv[0] = Span { a, b, da, db };
-            s.n = 1;
-        }
+        s.reset(a, b, da, db);
         s
+    }
+
+    /// Start over as `(a, b)`, in place (the rows reuse one set: a new one
+    /// costs its whole array).
+    #[inline(always)]
+    fn reset(&mut self, a: f64, b: f64, da: f64, db: f64) {
+        self.overflow = false;
+        self.n = 0;
+        if a < b {
+            self.iv[0] = Span { a, b, da, db };
+            self.n = 1;
+        }
     }
 
     fn spans(&self) -> &[Span] {
@@ -137,7 +146,8 @@ impl Spans {
 
     /// Remove `[a, b]`.
     fn cut(&mut self, a: f64, b: f64, d: f64) {
-        if !(a < b) {
+        // Nothing to remove (NaN ends included).
+        if a.is_nan() || b.is_nan() || a >= b {
             return;
         }
         let mut k = 0;
@@ -342,21 +352,18 @@ impl View<'_> {
     /// in the mouth's cone, not in the goal floor's, outside the body's disc,
     /// inside the rim, not hidden by the ball), row by row (module doc).
     /// `floor_box` holds the goal floor's part of `pb`; `ball_box` is the
-    /// ball's polar box: on its rows, its columns are tested pixel by pixel.
+    /// ball's polar box: on its rows the ball's run is cut out (its columns
+    /// are tested one by one where part of the ball may be behind a side
+    /// wall).
     pub(super) fn goal_rows(&self, pb: &PolarBox, floor_box: &PolarBox, ball_box: &PolarBox) -> MaskMoments {
         let o = self.o;
         let p = o.pitch;
-        let (rim_px2, body_px2) = (self.rim2 / (p * p), self.body2 / (p * p));
-        let (r0, r1) = (pb.r0.max(body_px2.sqrt()), pb.r1);
-        if r0 >= r1 {
-            return MaskMoments::default();
-        }
-        let Some((j0, j1)) = self.row_range(pb, r0, r1) else {
+        let Some(rf) = self.row_frame(pb) else {
             return MaskMoments::default();
         };
         // Rows the goal floor cannot reach skip its three planes.
-        let floor_rows = self.row_range(floor_box, r0, floor_box.r1.max(r0)).unwrap_or((0, 0));
-        let ball_r0 = ball_box.r0.max(body_px2.sqrt());
+        let floor_rows = self.row_range(floor_box, rf.r0, floor_box.r1.max(rf.r0)).unwrap_or((0, 0));
+        let ball_r0 = ball_box.r0.max(rf.body_px2.sqrt());
         let ball_rows = self.row_range(ball_box, ball_r0, ball_box.r1).filter(|_| ball_r0 < ball_box.r1);
         let plane = |n: &Vector3<f64>| RowPlane::new(n, self.f, o.ka, o.kb, p);
         let (bottom, top) = (plane(&self.mouth[0]), plane(&self.mouth[2]));
@@ -365,28 +372,13 @@ impl View<'_> {
         let f2 = self.f * self.f;
         let (w, cx) = (o.width as i64, o.cx);
         let mut acc = Acc::default();
-        for j in j0..j1 {
+        let (mut s, mut floor) = (Spans::new(0.0, 0.0, 0.0, 0.0), Spans::new(0.0, 0.0, 0.0, 0.0));
+        for j in rf.j0..rf.j1 {
             let dv = j as f64 + 0.5 - o.cy;
-            let ys = -dv * p;
-            let rim = rim_px2 - dv * dv;
-            if rim <= 0.0 {
+            // The posts are exact lines (row_span's slack is their doubt).
+            let Some(ys) = self.frame_row(&rf, dv, pb.row_span(dv), &mut s) else {
                 continue;
-            }
-            let rim = rim.sqrt();
-            let (sa, sb) = pb.row_span(dv);
-            // The frame: column centres lie in (−cx, w − cx); the posts are
-            // exact lines (row_span's slack is their doubt).
-            let (a, b) = (sa.max(-rim).max(-cx), sb.min(rim).min(w as f64 - cx));
-            let on_rim = |x: f64| if x.abs() == rim { DOUBT_PX } else { 0.0 };
-            let mut s = Spans::new(a, b, on_rim(a), on_rim(b));
-            let body = body_px2 - dv * dv;
-            if body > 0.0 {
-                let b = body.sqrt();
-                s.cut(-b, b, DOUBT_PX);
-            }
-            if s.n == 0 {
-                continue;
-            }
+            };
             let q = ys * ys + f2;
             s.apply(bottom.half(ys, q));
             s.apply(top.half(ys, q));
@@ -398,7 +390,7 @@ impl View<'_> {
             let lo = s.spans()[0].a;
             let hi = s.spans()[s.n - 1].b;
             if (floor_rows.0..floor_rows.1).contains(&j) {
-                let mut floor = Spans::new(lo - 1.0, hi + 1.0, 0.0, 0.0);
+                floor.reset(lo - 1.0, hi + 1.0, 0.0, 0.0);
                 for fp in &floor_planes {
                     floor.apply(fp.half(ys, q));
                     if floor.n == 0 {
@@ -449,36 +441,20 @@ impl View<'_> {
     /// [`RowPlane::ball`] (module doc), cut by the body's disc.
     pub(super) fn ball_rows(&self, pb: &PolarBox) -> MaskMoments {
         let o = self.o;
-        let p = o.pitch;
-        let (rim_px2, body_px2) = (self.rim2 / (p * p), self.body2 / (p * p));
-        let (r0, r1) = (pb.r0.max(body_px2.sqrt()), pb.r1);
-        if r0 >= r1 {
-            return MaskMoments::default();
-        }
-        let Some((j0, j1)) = self.row_range(pb, r0, r1) else {
+        let Some(rf) = self.row_frame(pb) else {
             return MaskMoments::default();
         };
-        let ball = RowPlane::ball(&self.c, self.k, self.f, o.ka, o.kb, p);
+        let ball = RowPlane::ball(&self.c, self.k, self.f, o.ka, o.kb, o.pitch);
         let f2 = self.f * self.f;
         let (w, cx) = (o.width as i64, o.cx);
         let mut acc = Acc::default();
-        for j in j0..j1 {
+        let mut s = Spans::new(0.0, 0.0, 0.0, 0.0);
+        for j in rf.j0..rf.j1 {
             let dv = j as f64 + 0.5 - o.cy;
-            let ys = -dv * p;
-            let rim = rim_px2 - dv * dv;
-            if rim <= 0.0 {
+            let Some(ys) = self.frame_row(&rf, dv, (f64::NEG_INFINITY, f64::INFINITY), &mut s) else {
                 continue;
-            }
-            let rim = rim.sqrt();
-            let (a, b) = ((-rim).max(-cx), rim.min(w as f64 - cx));
-            let on_rim = |x: f64| if x.abs() == rim { DOUBT_PX } else { 0.0 };
-            let mut s = Spans::new(a, b, on_rim(a), on_rim(b));
+            };
             s.apply(ball.half(ys, ys * ys + f2));
-            let body = body_px2 - dv * dv;
-            if body > 0.0 {
-                let b = body.sqrt();
-                s.cut(-b, b, DOUBT_PX);
-            }
             let exact = |i: i64| {
                 let du = i as f64 + 0.5 - cx;
                 let (xs, r2, rt) = self.pixel(du, ys);
@@ -489,6 +465,42 @@ impl View<'_> {
             }
         }
         acc.moments()
+    }
+
+    /// The rows of the polar box `pb` outside the body's disc; `None` when
+    /// none is left.
+    fn row_frame(&self, pb: &PolarBox) -> Option<RowFrame> {
+        let p2 = self.o.pitch * self.o.pitch;
+        let (rim_px2, body_px2) = (self.rim2 / p2, self.body2 / p2);
+        let (r0, r1) = (pb.r0.max(body_px2.sqrt()), pb.r1);
+        if r0 >= r1 {
+            return None;
+        }
+        let (j0, j1) = self.row_range(pb, r0, r1)?;
+        Some(RowFrame { rim_px2, body_px2, r0, j0, j1 })
+    }
+
+    /// The row at offset `dv` (px): its sensor ordinate `y_s` (mm), and in
+    /// `s` its set before the object's own tests, the column offsets within
+    /// `span` (px) inside the rim and the frame (column centres lie in `(−cx,
+    /// w − cx)`) and outside the body's disc; `None` where that is empty.
+    #[inline(always)]
+    fn frame_row(&self, rf: &RowFrame, dv: f64, (sa, sb): (f64, f64), s: &mut Spans) -> Option<f64> {
+        let o = self.o;
+        let rim = rf.rim_px2 - dv * dv;
+        if rim <= 0.0 {
+            return None;
+        }
+        let rim = rim.sqrt();
+        let (a, b) = (sa.max(-rim).max(-o.cx), sb.min(rim).min(o.width as f64 - o.cx));
+        let on_rim = |x: f64| if x.abs() == rim { DOUBT_PX } else { 0.0 };
+        s.reset(a, b, on_rim(a), on_rim(b));
+        let body = rf.body_px2 - dv * dv;
+        if body > 0.0 {
+            let b = body.sqrt();
+            s.cut(-b, b, DOUBT_PX);
+        }
+        (s.n > 0).then_some(-dv * o.pitch)
     }
 
     /// Rows `j0..j1` (clamped to the image) that the polar box at radii
@@ -513,6 +525,17 @@ impl View<'_> {
         (du >= sa) & (du <= sb) & (r2 <= self.rim2) & (r2 > self.body2) & self.open_goal(xs, ys, rt)
             && !self.ball_hides(xs, ys, rt, r2)
     }
+}
+
+/// The rows `j0..j1` of an object's polar box and the image's circles on
+/// them: squared radii (px²) of the rim and of the body's disc, and the
+/// box's inner radius cut to the body's (px).
+struct RowFrame {
+    rim_px2: f64,
+    body_px2: f64,
+    r0: f64,
+    j0: u32,
+    j1: u32,
 }
 
 /// Running pixel moments: count, sums of column and row indices, smallest
@@ -622,6 +645,16 @@ mod tests {
     use super::*;
     use rand::{Rng, SeedableRng, rngs::StdRng};
 
+    /// Whether `h` holds at `du` (px), and the distance (px) to its nearest end.
+    fn holds(h: Half, du: f64) -> (bool, f64) {
+        match h {
+            Half::Inside(a, b, _) => (du > a && du < b, (du - a).abs().min((du - b).abs())),
+            Half::Outside(a, b, _) => (du < a || du > b, (du - a).abs().min((du - b).abs())),
+            Half::All => (true, f64::INFINITY),
+            Half::Nothing => (false, f64::INFINITY),
+        }
+    }
+
     /// `Half` against the sign of `n · d` evaluated directly on a fine grid
     /// of the row, for random planes and rows (both curvatures, one and two
     /// roots, none).
@@ -645,12 +678,7 @@ mod tests {
                 let xs = du * pitch;
                 let rt = ka * f - kb * (xs * xs + ys * ys + f * f).sqrt();
                 let v = n.x * ys - n.y * xs + n.z * rt;
-                let (inside, edge) = match h {
-                    Half::Inside(a, b, _) => (du > a && du < b, (du - a).abs().min((du - b).abs())),
-                    Half::Outside(a, b, _) => (du < a || du > b, (du - a).abs().min((du - b).abs())),
-                    Half::All => (true, f64::INFINITY),
-                    Half::Nothing => (false, f64::INFINITY),
-                };
+                let (inside, edge) = holds(h, du);
                 if edge > 1e-6 {
                     assert_eq!(inside, v > 0.0, "n {n:?} ys {ys} du {du}: {h:?}, n·d = {v:e}");
                 }
@@ -688,12 +716,7 @@ mod tests {
                 let rt = ka * f - kb * (r2 + f * f).sqrt();
                 let cd = cv.x * ys - cv.y * xs + cv.z * rt;
                 let hit = cd > 0.0 && cd * cd >= k * (r2 + rt * rt);
-                let (got, edge) = match h {
-                    Half::Inside(a, b, _) => (du > a && du < b, (du - a).abs().min((du - b).abs())),
-                    Half::Outside(a, b, _) => (du < a || du > b, (du - a).abs().min((du - b).abs())),
-                    Half::All => (true, f64::INFINITY),
-                    Half::Nothing => (false, f64::INFINITY),
-                };
+                let (got, edge) = holds(h, du);
                 if edge > 1e-6 {
                     assert_eq!(got, hit, "ball {cv:?} f {f} ys {ys} du {du}: {h:?}");
                 }
