@@ -52,12 +52,14 @@
 //! - **mirror rim**: `tan γ < tan γ_rim`, the outside of the disc of radius
 //!   `r_rim`; **frame**: the pixel grid itself.
 //!
-//! The pixels tested are those of a polar box `r ∈ [r₀, r₁]`, `ψ ∈ [ψ₀, ψ₁]`
+//! The rows visited are those of a polar box `r ∈ [r₀, r₁]`, `ψ ∈ [ψ₀, ψ₁]`
 //! that holds the region exactly: the ball's azimuth range is `ψ_C ± asin(ρ /
 //! R_C)` (`R_C` its horizontal distance) and its elevation range `α_C ± β`,
 //! `sin β = ρ / |C|`; the goal mouth's azimuths are those of its posts and
 //! its elevations run from the bottom edge's to the top edge's at the edge's
-//! nearest point. Each row is cut to the annulus `r₀ ≤ r ≤ r₁`.
+//! nearest point. The goal's rows are cut to the box's azimuths (its posts'
+//! planes, exact) and the ball's rows need no cut (its test is exact on
+//! the whole row).
 //!
 //! # Error bound
 //!
