@@ -95,7 +95,7 @@ mod rows;
 
 use nalgebra::{Vector2, Vector3};
 
-use rows::floor_i;
+use rows::{RowPlane, floor_i};
 
 use crate::geometry::Pose;
 use crate::labels::MaskMoments;
@@ -188,6 +188,9 @@ struct View<'a> {
     /// Ball centre from the focus (mm) and `|C|² − ρ²` (mm²).
     c: Vector3<f64>,
     k: f64,
+    /// The ball's test prepared for rows ([`RowPlane::ball`]), for its own
+    /// rows and the goal's.
+    ball_row: RowPlane,
     /// Inward edge normals of the mouth's cone (bottom, right post, top, left
     /// post) and the goal floor's (front = the mouth's bottom, right, back,
     /// left).
@@ -311,6 +314,7 @@ impl Oracle {
             body2,
             c,
             k,
+            ball_row: RowPlane::ball(&c, k, f, self.ka, self.kb, self.pitch),
             mouth,
             floor,
             posts: [p0, p1],

@@ -363,12 +363,10 @@ impl View<'_> {
         };
         // Rows the goal floor cannot reach skip its three planes.
         let floor_rows = self.row_range(floor_box, rf.r0, floor_box.r1.max(rf.r0)).unwrap_or((0, 0));
-        let ball_r0 = ball_box.r0.max(rf.body_px2.sqrt());
-        let ball_rows = self.row_range(ball_box, ball_r0, ball_box.r1).filter(|_| ball_r0 < ball_box.r1);
+        let ball_rows = self.row_frame(ball_box).map(|b| (b.j0, b.j1));
         let plane = |n: &Vector3<f64>| RowPlane::new(n, self.f, o.ka, o.kb, p);
         let (bottom, top) = (plane(&self.mouth[0]), plane(&self.mouth[2]));
         let floor_planes = [1, 2, 3].map(|k| plane(&self.floor[k]));
-        let ball = RowPlane::ball(&self.c, self.k, self.f, o.ka, o.kb, p);
         let f2 = self.f * self.f;
         let (w, cx) = (o.width as i64, o.cx);
         let mut acc = Acc::default();
@@ -408,7 +406,7 @@ impl View<'_> {
             let ball_cols = match (on_ball_row, self.straddle.is_some()) {
                 (true, true) => ball_columns(ball_box, dv),
                 (true, false) => {
-                    s.remove(ball.half(ys, q));
+                    s.remove(self.ball_row.half(ys, q));
                     None
                 }
                 (false, _) => None,
@@ -444,7 +442,6 @@ impl View<'_> {
         let Some(rf) = self.row_frame(pb) else {
             return MaskMoments::default();
         };
-        let ball = RowPlane::ball(&self.c, self.k, self.f, o.ka, o.kb, o.pitch);
         let f2 = self.f * self.f;
         let (w, cx) = (o.width as i64, o.cx);
         let mut acc = Acc::default();
@@ -454,7 +451,7 @@ impl View<'_> {
             let Some(ys) = self.frame_row(&rf, dv, (f64::NEG_INFINITY, f64::INFINITY), &mut s) else {
                 continue;
             };
-            s.apply(ball.half(ys, ys * ys + f2));
+            s.apply(self.ball_row.half(ys, ys * ys + f2));
             let exact = |i: i64| {
                 let du = i as f64 + 0.5 - cx;
                 let (xs, r2, rt) = self.pixel(du, ys);
