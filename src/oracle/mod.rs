@@ -439,6 +439,20 @@ impl View<'_> {
 /// The indices `k0..k1` (clamped to `0..n`) of the pixel centres `k + ½`
 /// within `[a, b]` (px), with a hair of slack for rounding: the ranges the
 /// scans visit (their tests are exact).
+/// `a.max(b)` in one instruction (`maxsd`) where `f64::max` takes five to
+/// order NaN; the same value unless `b` is NaN (a NaN `a` gives `b`, as
+/// there). The hot loops' second operands are never NaN.
+#[inline(always)]
+fn max_f(a: f64, b: f64) -> f64 {
+    if a > b { a } else { b }
+}
+
+/// `a.min(b)` in one instruction; as [`max_f`], the same unless `b` is NaN.
+#[inline(always)]
+fn min_f(a: f64, b: f64) -> f64 {
+    if a < b { a } else { b }
+}
+
 fn centres_within(a: f64, b: f64, n: u32) -> (u32, u32) {
     (first_centre(a, n), end_centre(b, n))
 }
@@ -470,8 +484,8 @@ impl PolarBox {
         for l in &self.lines {
             let x = l.slope * dv;
             match l.side {
-                Side::Upper => b = b.min(x + SLACK),
-                Side::Lower => a = a.max(x - SLACK),
+                Side::Upper => b = min_f(x + SLACK, b),
+                Side::Lower => a = max_f(x - SLACK, a),
                 Side::None => {}
             }
         }
@@ -507,7 +521,7 @@ impl PolarBox {
         let mut b = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
         let mut add = |r: f64, c: [f64; 2]| {
             let (du, dv) = (-r * c[1], -r * c[0]);
-            b = (b.0.min(du), b.1.max(du), b.2.min(dv), b.3.max(dv));
+            b = (min_f(du, b.0), max_f(du, b.1), min_f(dv, b.2), max_f(dv, b.3));
         };
         for c in [s, e] {
             add(r0, c);

@@ -58,7 +58,7 @@
 //! `f64` test instead. `tests/oracle.rs` checks the masks against the
 //! ray-traced oracle.
 
-use super::{PolarBox, View, centres_within};
+use super::{PolarBox, View, centres_within, max_f, min_f};
 use crate::labels::MaskMoments;
 use nalgebra::Vector3;
 
@@ -297,13 +297,13 @@ impl RowPlane {
         let ok = |x: f64| x.is_finite() && (a0 + self.a1 * x) * self.m > 0.0;
         // Nearly double roots are ill-conditioned (an error of about √ε of
         // the terms): widen their doubt.
-        let doubt = if disc < 1e-8 * (qb * qb).max((self.qa * qc).abs()) { 1e-2 } else { DOUBT_PX };
+        let doubt = if disc < 1e-8 * max_f(qb * qb, (self.qa * qc).abs()) { 1e-2 } else { DOUBT_PX };
         let roots = (ok(x0), ok(x1));
         let (x0, x1) = (x0 * self.inv_pitch, x1 * self.inv_pitch);
         match roots {
             (false, false) => self.constant(a0, q),
             (true, true) => {
-                let (lo, hi) = (x0.min(x1), x0.max(x1));
+                let (lo, hi) = if x0 < x1 { (x0, x1) } else { (x1, x0) };
                 // Concave p (m > 0) is positive between its roots.
                 if self.m > 0.0 { Half::Inside(lo, hi, doubt) } else { Half::Outside(lo, hi, doubt) }
             }
@@ -326,6 +326,58 @@ impl RowPlane {
     }
 }
 
+/// The goal floor's cone on a row: where its three planes hold within `(a, b)`.
+enum FloorRun {
+    Empty,
+    /// One interval (the usual case: every plane's half an interval).
+    One(Span),
+    /// Several: they are in the interval set passed in.
+    Many,
+}
+
+/// The goal floor's cone on the row `(ys, q)` within `(a, b)` (column
+/// offsets, px): the intersection of the planes' halves, kept as one
+/// interval while each half is one (no interval set to maintain), and in
+/// `spans` once a half is the outside of an interval. The same set, ends and
+/// doubts as applying every half to `spans` in turn.
+fn floor_run(planes: &[RowPlane; 3], ys: f64, q: f64, a: f64, b: f64, spans: &mut Spans) -> FloorRun {
+    let mut cur = Span { a, b, da: 0.0, db: 0.0 };
+    // NaN ends: empty, as `Spans::reset` has it.
+    if a.is_nan() || b.is_nan() || a >= b {
+        return FloorRun::Empty;
+    }
+    for (k, fp) in planes.iter().enumerate() {
+        match fp.half(ys, q) {
+            Half::Inside(ha, hb, d) => {
+                if ha > cur.a {
+                    (cur.a, cur.da) = (ha, d);
+                }
+                if hb < cur.b {
+                    (cur.b, cur.db) = (hb, d);
+                }
+                // (A NaN end is never taken, so `cur` has none.)
+                if cur.a >= cur.b {
+                    return FloorRun::Empty;
+                }
+            }
+            Half::All => {}
+            Half::Nothing => return FloorRun::Empty,
+            h @ Half::Outside(..) => {
+                spans.reset(cur.a, cur.b, cur.da, cur.db);
+                spans.apply(h);
+                for fp in &planes[k + 1..] {
+                    if spans.n == 0 {
+                        break;
+                    }
+                    spans.apply(fp.half(ys, q));
+                }
+                return if spans.n == 0 { FloorRun::Empty } else { FloorRun::Many };
+            }
+        }
+    }
+    FloorRun::One(cur)
+}
+
 /// The column-offset range `(du0, du1)` (px) of the polar box `pb` on the
 /// row at offset `dv` (px), widened by a pixel; `None` off it. A superset of
 /// the box's columns: its inner circle is not cut out.
@@ -336,7 +388,7 @@ fn ball_columns(pb: &PolarBox, dv: f64) -> Option<(f64, f64)> {
     }
     let (sa, sb) = pb.row_span(dv);
     let w1 = w1.sqrt();
-    let (a, b) = (sa.max(-w1) - 1.0, sb.min(w1) + 1.0);
+    let (a, b) = (max_f(sa, -w1) - 1.0, min_f(sb, w1) + 1.0);
     (a < b).then_some((a, b))
 }
 
@@ -388,17 +440,16 @@ impl View<'_> {
             let lo = s.spans()[0].a;
             let hi = s.spans()[s.n - 1].b;
             if (floor_rows.0..floor_rows.1).contains(&j) {
-                floor.reset(lo - 1.0, hi + 1.0, 0.0, 0.0);
-                for fp in &floor_planes {
-                    floor.apply(fp.half(ys, q));
-                    if floor.n == 0 {
-                        break;
+                match floor_run(&floor_planes, ys, q, lo - 1.0, hi + 1.0, &mut floor) {
+                    FloorRun::Empty => {}
+                    FloorRun::One(fl) => s.cut(fl.a, fl.b, max_f(max_f(fl.da, fl.db), DOUBT_PX)),
+                    FloorRun::Many => {
+                        for fl in floor.spans() {
+                            s.cut(fl.a, fl.b, max_f(max_f(fl.da, fl.db), DOUBT_PX));
+                        }
+                        s.overflow |= floor.overflow;
                     }
                 }
-                for fl in floor.spans() {
-                    s.cut(fl.a, fl.b, DOUBT_PX.max(fl.da).max(fl.db));
-                }
-                s.overflow |= floor.overflow;
             }
             // The ball hides the goal: its run is cut out, or where it may
             // be behind a side wall its columns are decided one by one.
@@ -489,7 +540,7 @@ impl View<'_> {
             return None;
         }
         let rim = rim.sqrt();
-        let (a, b) = (sa.max(-rim).max(-o.cx), sb.min(rim).min(o.width as f64 - o.cx));
+        let (a, b) = (max_f(max_f(sa, -rim), -o.cx), min_f(min_f(sb, rim), o.width as f64 - o.cx));
         let on_rim = |x: f64| if x.abs() == rim { DOUBT_PX } else { 0.0 };
         s.reset(a, b, on_rim(a), on_rim(b));
         let body = rf.body_px2 - dv * dv;
@@ -552,7 +603,7 @@ impl Acc {
         self.si += (i0 + i1) as f64 * n as f64 / 2.0;
         self.sj += n * j as u64;
         let r2 = du_min * du_min + dv * dv;
-        self.rmin2 = Some(self.rmin2.map_or(r2, |m| m.min(r2)));
+        self.rmin2 = Some(self.rmin2.map_or(r2, |m| min_f(m, r2)));
     }
 
     /// Adds the columns `i0..=i1` of row `j` (offset `dv`) analytically.
@@ -568,7 +619,7 @@ impl Acc {
             -d1
         } else {
             let c = floor_i(cx - 0.5);
-            du(c).abs().min(du(c + 1).abs())
+            min_f(du(c).abs(), du(c + 1).abs())
         };
         self.add(i0, i1, j, du_min, dv);
     }
