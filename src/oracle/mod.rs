@@ -436,9 +436,6 @@ impl View<'_> {
     }
 }
 
-/// The indices `k0..k1` (clamped to `0..n`) of the pixel centres `k + ½`
-/// within `[a, b]` (px), with a hair of slack for rounding: the ranges the
-/// scans visit (their tests are exact).
 /// `a.max(b)` in one instruction (`maxsd`) where `f64::max` takes five to
 /// order NaN; the same value unless `b` is NaN (a NaN `a` gives `b`, as
 /// there). The hot loops' second operands are never NaN.
@@ -453,6 +450,9 @@ fn min_f(a: f64, b: f64) -> f64 {
     if a < b { a } else { b }
 }
 
+/// The indices `k0..k1` (clamped to `0..n`) of the pixel centres `k + ½`
+/// within `[a, b]` (px), with a hair of slack for rounding: the ranges the
+/// scans visit (their tests are exact).
 fn centres_within(a: f64, b: f64, n: u32) -> (u32, u32) {
     (first_centre(a, n), end_centre(b, n))
 }

@@ -160,7 +160,10 @@ impl Spans {
             let (left, right) = (Span { b: a, db: d, ..s }, Span { a: b, da: d, ..s });
             match (left.a < left.b, right.a < right.b) {
                 (true, true) if self.n < MAX_SPANS => {
-                    self.iv.copy_within(k + 1..self.n, k + 2);
+                    // (Most cuts are in the last span: no call to move nothing.)
+                    if k + 1 < self.n {
+                        self.iv.copy_within(k + 1..self.n, k + 2);
+                    }
                     self.iv[k] = left;
                     self.iv[k + 1] = right;
                     self.n += 1;
@@ -180,7 +183,9 @@ impl Spans {
                     k += 1;
                 }
                 (false, false) => {
-                    self.iv.copy_within(k + 1..self.n, k);
+                    if k + 1 < self.n {
+                        self.iv.copy_within(k + 1..self.n, k);
+                    }
                     self.n -= 1;
                 }
             }
@@ -293,12 +298,14 @@ impl RowPlane {
         let w = -(qb + disc.sqrt().copysign(qb));
         let (x0, x1) =
             if self.stable { (w / self.qa, qc / w) } else { (w * self.inv_qa, -(w + 2.0 * qb) * self.inv_qa) };
-        // Roots of a₀ + a₁ x = +m s only.
-        let ok = |x: f64| x.is_finite() && (a0 + self.a1 * x) * self.m > 0.0;
+        // Roots of a₀ + a₁ x = +m s only. Only the stable formula can divide
+        // by zero (otherwise |a₁² − m²| is bounded away from 0), so only its
+        // roots need the finiteness check.
+        let ok = |x: f64| (a0 + self.a1 * x) * self.m > 0.0;
         // Nearly double roots are ill-conditioned (an error of about √ε of
         // the terms): widen their doubt.
         let doubt = if disc < 1e-8 * max_f(qb * qb, (self.qa * qc).abs()) { 1e-2 } else { DOUBT_PX };
-        let roots = (ok(x0), ok(x1));
+        let roots = if self.stable { (x0.is_finite() && ok(x0), x1.is_finite() && ok(x1)) } else { (ok(x0), ok(x1)) };
         let (x0, x1) = (x0 * self.inv_pitch, x1 * self.inv_pitch);
         match roots {
             (false, false) => self.constant(a0, q),
@@ -586,24 +593,30 @@ struct RowFrame {
     j1: u32,
 }
 
-/// Running pixel moments: count, sums of column and row indices, smallest
-/// squared radius (px²).
-#[derive(Debug, Default)]
+/// Running pixel moments: count, twice the sum of column indices (a run's
+/// sum is `(i₀ + i₁) n / 2`: kept whole), sum of row indices, smallest
+/// squared radius (px², infinite before the first pixel).
+#[derive(Debug)]
 struct Acc {
     n: u64,
-    si: f64,
+    si2: i64,
     sj: u64,
-    rmin2: Option<f64>,
+    rmin2: f64,
+}
+
+impl Default for Acc {
+    fn default() -> Self {
+        Self { n: 0, si2: 0, sj: 0, rmin2: f64::INFINITY }
+    }
 }
 
 impl Acc {
     fn add(&mut self, i0: i64, i1: i64, j: u32, du_min: f64, dv: f64) {
         let n = (i1 - i0 + 1) as u64;
         self.n += n;
-        self.si += (i0 + i1) as f64 * n as f64 / 2.0;
+        self.si2 += (i0 + i1) * n as i64;
         self.sj += n * j as u64;
-        let r2 = du_min * du_min + dv * dv;
-        self.rmin2 = Some(self.rmin2.map_or(r2, |m| min_f(m, r2)));
+        self.rmin2 = min_f(du_min * du_min + dv * dv, self.rmin2);
     }
 
     /// Adds the columns `i0..=i1` of row `j` (offset `dv`) analytically.
@@ -642,18 +655,28 @@ impl Acc {
     ) {
         // Columns i with sp.a < i + ½ − cx < sp.b.
         let (xa, xb) = (sp.a + cx - 0.5, sp.b + cx - 0.5);
-        let mut i0 = floor_i(xa) + 1;
-        let mut i1 = floor_i(xb);
-        if xb == i1 as f64 {
-            i1 -= 1;
-        }
-        let near = |x: f64, d: f64| d > 0.0 && (x - floor_i(x + 0.5) as f64).abs() < d;
-        if near(xa, sp.da) {
-            let k = floor_i(xa + 0.5);
+        let (t0, t1) = (floor_i(xa), floor_i(xb));
+        let mut i0 = t0 + 1;
+        let mut i1 = if xb == t1 as f64 { t1 - 1 } else { t1 };
+        // The column centre nearest `x` (`⌊x + ½⌋`) when `x` is within `d`
+        // of it, from `x`'s floor `t` (the fraction `x − t` is exact): doubts
+        // are far below ½.
+        let near = |x: f64, t: i64, d: f64| {
+            let frac = x - t as f64;
+            if d <= 0.0 {
+                None
+            } else if frac < d {
+                Some(t)
+            } else if 1.0 - frac < d {
+                Some(t + 1)
+            } else {
+                None
+            }
+        };
+        if let Some(k) = near(xa, t0, sp.da) {
             i0 = if exact(k) { k } else { k + 1 };
         }
-        if near(xb, sp.db) {
-            let k = floor_i(xb + 0.5);
+        if let Some(k) = near(xb, t1, sp.db) {
             i1 = if exact(k) { k } else { k - 1 };
         }
         let (i0, i1) = (i0.max(0), i1.min(w - 1));
@@ -682,8 +705,8 @@ impl Acc {
         let mean = |s: f64| s / self.n as f64 + 0.5;
         MaskMoments {
             count: self.n as u32,
-            centroid: (mean(self.si), mean(self.sj as f64)),
-            min_radius: self.rmin2.unwrap_or(0.0).sqrt(),
+            centroid: (mean(self.si2 as f64 / 2.0), mean(self.sj as f64)),
+            min_radius: self.rmin2.sqrt(),
         }
     }
 }
