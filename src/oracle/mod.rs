@@ -318,7 +318,7 @@ impl Oracle {
             mouth,
             floor,
             posts: [p0, p1],
-            straddle: (ball.y.max(0.0).hypot((self.gw - ball.x.abs()).max(0.0)) < self.ball_r)
+            straddle: (len(ball.y.max(0.0), (self.gw - ball.x.abs()).max(0.0)) < self.ball_r)
                 .then(|| (*pose, Vector3::new(ball.x, ball.y, self.ball_r))),
         }
     }
@@ -394,7 +394,7 @@ impl View<'_> {
     /// `α_C ± β` with `sin β = ρ / |C|`.
     fn ball_box(&self) -> PolarBox {
         let (c, rho) = (self.c, self.o.ball_r);
-        let rh = c.x.hypot(c.y);
+        let rh = len(c.x, c.y);
         let ta = c.z / rh;
         let tb = rho / self.k.sqrt();
         // tan(α_C − β) and tan(α_C + β); a sum past 90° is beyond the rim.
@@ -417,12 +417,12 @@ impl View<'_> {
         let o = self.o;
         // The posts' bases are the mouth cone's first two corners.
         let post = |p: Vector3<f64>| {
-            let n = p.x.hypot(p.y);
+            let n = len(p.x, p.y);
             [p.x / n, p.y / n]
         };
         let (a, b) = (post(self.posts[0]), post(self.posts[1]));
         let sweep = if a[0] * b[1] - a[1] * b[0] >= 0.0 { (a, b) } else { (b, a) };
-        let near = if pose.x.abs() <= o.gw { pose.y } else { (pose.x.abs() - o.gw).hypot(pose.y) };
+        let near = if pose.x.abs() <= o.gw { pose.y } else { len(pose.x.abs() - o.gw, pose.y) };
         PolarBox::new(self.radius_px(-o.focus_z / near), self.radius_px((o.gh - o.focus_z) / near), Some(sweep))
     }
 
@@ -431,9 +431,17 @@ impl View<'_> {
     /// farther away lies nearer the horizon, so farther out).
     fn floor_box(&self, pose: &Pose, goal: &PolarBox) -> PolarBox {
         let o = self.o;
-        let far = (pose.x.abs() + o.gw).hypot(pose.y + o.gd);
+        let far = len(pose.x.abs() + o.gw, pose.y + o.gd);
         PolarBox::new(goal.r0, self.radius_px(-o.focus_z / far), goal.sweep)
     }
+}
+
+/// `√(x² + y²)` for lengths in mm: a square root where `f64::hypot` calls
+/// libm's overflow-safe routine (50 instructions), which field lengths never
+/// need.
+#[inline(always)]
+fn len(x: f64, y: f64) -> f64 {
+    (x * x + y * y).sqrt()
 }
 
 /// `a.max(b)` in one instruction (`maxsd`) where `f64::max` takes five to

@@ -126,6 +126,7 @@ impl Spans {
     }
 
     /// Intersect with `(a, b)`.
+    #[inline(always)]
     fn keep(&mut self, a: f64, b: f64, d: f64) {
         let mut n = 0;
         for k in 0..self.n {
@@ -145,6 +146,7 @@ impl Spans {
     }
 
     /// Remove `[a, b]`.
+    #[inline(always)]
     fn cut(&mut self, a: f64, b: f64, d: f64) {
         // Nothing to remove (NaN ends included).
         if a.is_nan() || b.is_nan() || a >= b {
