@@ -79,7 +79,7 @@ fn library_modules_import_one_way() {
 }
 
 /// Issue 12: files split by concern; none of `src/` grows past this many
-/// lines (the largest, `src/oracle/rows.rs`, has about 645).
+/// lines (the largest, `src/app/dataset.rs`, has about 640).
 const MAX_LINES: usize = 700;
 
 #[test]

@@ -1,6 +1,7 @@
 //! Unit tests of the row machinery: the plane and ball tests' halves against
 //! the per-pixel tests, the integer rounding, the interval sets.
 
+use super::spans::MAX_SPANS;
 use super::*;
 use rand::{Rng, SeedableRng, rngs::StdRng};
 
