@@ -1,5 +1,6 @@
 //! Unit tests of the row machinery: the plane and ball tests' halves against
-//! the per-pixel tests, the integer rounding, the interval sets.
+//! the per-pixel tests, the integer rounding, the interval sets, the goal
+//! floor's one-interval shortcut and the run ends in doubt.
 
 use super::spans::MAX_SPANS;
 use super::*;
@@ -115,4 +116,100 @@ fn spans_keep_and_cut_like_sets() {
         s.cut(10.0 * k as f64 + 1.0, 10.0 * k as f64 + 2.0, 0.0);
     }
     assert!(s.overflow && s.n == MAX_SPANS);
+}
+
+/// A span's ends and doubts, bit for bit.
+fn bits(s: &Span) -> [u64; 4] {
+    [s.a, s.b, s.da, s.db].map(f64::to_bits)
+}
+
+/// `floor_run` (one interval while every half is one) against the interval
+/// set it shortcuts: the three halves applied to `Spans` in turn. The same
+/// set, ends and doubts, for random planes and rows, with every outcome met.
+#[test]
+fn floor_run_is_the_halves_applied_in_turn() {
+    let (ka, kb, f, pitch) = (-10.74, -10.69, 10.0, 0.04);
+    let mut rng = StdRng::seed_from_u64(11);
+    let mut seen = [0usize; 3];
+    let mut v = |rng: &mut StdRng| rng.random_range(-1.0..1.0);
+    for _ in 0..20_000 {
+        let planes = [0; 3].map(|_| {
+            let n = Vector3::new(v(&mut rng), v(&mut rng), v(&mut rng));
+            RowPlane::new(&n, f, ka, kb, pitch)
+        });
+        let ys = rng.random_range(-3.0..3.0);
+        let q = ys * ys + f * f;
+        let a = rng.random_range(-80.0..40.0);
+        let b = a + rng.random_range(0.0..120.0);
+        let mut want = Spans::new(a, b, 0.0, 0.0);
+        for p in &planes {
+            want.apply(p.half(ys, q));
+            if want.n == 0 {
+                break;
+            }
+        }
+        let want_bits: Vec<_> = want.spans().iter().map(bits).collect();
+        let mut got = Spans::new(0.0, 0.0, 0.0, 0.0);
+        match floor_run(&planes, ys, q, a, b, &mut got) {
+            FloorRun::Empty => {
+                assert!(want_bits.is_empty(), "empty, the set has {want_bits:?}");
+                seen[0] += 1;
+            }
+            FloorRun::One(s) => {
+                assert_eq!(vec![bits(&s)], want_bits);
+                seen[1] += 1;
+            }
+            FloorRun::Many => {
+                assert_eq!(got.spans().iter().map(bits).collect::<Vec<_>>(), want_bits);
+                assert_eq!(got.overflow, want.overflow);
+                seen[2] += 1;
+            }
+        }
+    }
+    assert!(seen.iter().all(|&k| k > 500), "every outcome met: {seen:?}");
+}
+
+/// A run's ends in doubt: a pixel centre within an end's doubt is decided
+/// by `exact`, every other centre by the end itself. Against a column-by-
+/// column reference, for ends placed on, near and away from centres.
+#[test]
+fn run_ends_in_doubt_are_decided_by_the_exact_test() {
+    let (cx, w, d) = (80.0, 160i64, 1e-7);
+    let mut rng = StdRng::seed_from_u64(13);
+    let mut decided = 0;
+    for _ in 0..5000 {
+        // An end on a centre, a hair off it, or anywhere.
+        let mut end = |rng: &mut StdRng| {
+            let c = rng.random_range(0..w) as f64 + 0.5 - cx;
+            match rng.random_range(0..3) {
+                0 => c,
+                1 => c + rng.random_range(-0.9..0.9) * d,
+                _ => c + rng.random_range(-0.5..0.5),
+            }
+        };
+        let (a, b) = (end(&mut rng), end(&mut rng));
+        if b - a < 3.0 {
+            continue;
+        }
+        let parity = rng.random_range(0..2i64);
+        let exact = |i: i64| i % 2 == parity;
+        let mut acc = Acc::default();
+        acc.run(&Span { a, b, da: d, db: d }, cx, w, 7, 0.0, None, &exact, |_| false);
+        let (mut n, mut si2) = (0u64, 0i64);
+        for i in 0..w {
+            let du = i as f64 + 0.5 - cx;
+            let inside = if (du - a).abs() < d || (du - b).abs() < d {
+                decided += 1;
+                exact(i)
+            } else {
+                du > a && du < b
+            };
+            if inside {
+                n += 1;
+                si2 += 2 * i;
+            }
+        }
+        assert_eq!((acc.n, acc.si2), (n, si2), "span ({a}, {b}), exact on parity {parity}");
+    }
+    assert!(decided > 2000, "ends in doubt met: {decided}");
 }
