@@ -131,7 +131,7 @@ fn floor_run_is_the_halves_applied_in_turn() {
     let (ka, kb, f, pitch) = (-10.74, -10.69, 10.0, 0.04);
     let mut rng = StdRng::seed_from_u64(11);
     let mut seen = [0usize; 3];
-    let mut v = |rng: &mut StdRng| rng.random_range(-1.0..1.0);
+    let v = |rng: &mut StdRng| rng.random_range(-1.0..1.0);
     for _ in 0..20_000 {
         let planes = [0; 3].map(|_| {
             let n = Vector3::new(v(&mut rng), v(&mut rng), v(&mut rng));
@@ -179,7 +179,7 @@ fn run_ends_in_doubt_are_decided_by_the_exact_test() {
     let mut decided = 0;
     for _ in 0..5000 {
         // An end on a centre, a hair off it, or anywhere.
-        let mut end = |rng: &mut StdRng| {
+        let end = |rng: &mut StdRng| {
             let c = rng.random_range(0..w) as f64 + 0.5 - cx;
             match rng.random_range(0..3) {
                 0 => c,
