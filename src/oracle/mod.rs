@@ -285,9 +285,11 @@ impl Oracle {
         }
         let view = self.view(pose, ball, focal_mm);
         let ball_box = view.ball_box();
-        let ball_m = view.ball_rows(&ball_box);
+        // The ball's rows, once: its own mask's and those the goal's cut it from.
+        let ball_frame = view.row_frame(&ball_box);
+        let ball_m = ball_frame.as_ref().map_or_else(MaskMoments::default, |rf| view.ball_rows(rf));
         let goal_box = view.goal_box(pose);
-        let goal_m = view.goal_rows(&goal_box, &view.floor_box(pose, &goal_box), &ball_box);
+        let goal_m = view.goal_rows(&goal_box, &view.floor_box(pose, &goal_box), &ball_box, ball_frame.as_ref());
         Ok((ball_m, goal_m))
     }
 

@@ -210,14 +210,7 @@ fn floor_run(planes: &[RowPlane; 3], ys: f64, q: f64, a: f64, b: f64, spans: &mu
     for (k, fp) in planes.iter().enumerate() {
         match fp.half(ys, q) {
             Half::Inside(ha, hb, d) => {
-                if ha > cur.a {
-                    (cur.a, cur.da) = (ha, d);
-                }
-                if hb < cur.b {
-                    (cur.b, cur.db) = (hb, d);
-                }
-                // (A NaN end is never taken, so `cur` has none.)
-                if cur.a >= cur.b {
+                if !cur.keep(ha, hb, d) {
                     return FloorRun::Empty;
                 }
             }
@@ -265,13 +258,19 @@ impl View<'_> {
     /// in the mouth's cone, not in the goal floor's, outside the body's disc,
     /// inside the rim, not hidden by the ball), row by row (module doc).
     /// `floor_box` holds the goal floor's part of `pb`; `ball_box` is the
-    /// ball's polar box: on its rows the ball's run is cut out (its columns
-    /// are tested one by one where part of the ball may be behind a side
-    /// wall).
+    /// ball's polar box and `ball_frame` its rows: on them the ball's run is
+    /// cut out (its columns are tested one by one where part of the ball may
+    /// be behind a side wall).
     // Out of line, as ball_rows: 0.7 % fewer instructions than inlined into
     // `Oracle::moments` (callgrind), and a profile that splits them.
     #[inline(never)]
-    pub(super) fn goal_rows(&self, pb: &PolarBox, floor_box: &PolarBox, ball_box: &PolarBox) -> MaskMoments {
+    pub(super) fn goal_rows(
+        &self,
+        pb: &PolarBox,
+        floor_box: &PolarBox,
+        ball_box: &PolarBox,
+        ball_frame: Option<&RowFrame>,
+    ) -> MaskMoments {
         let o = self.o;
         let p = o.pitch;
         let Some(rf) = self.row_frame(pb) else {
@@ -279,7 +278,7 @@ impl View<'_> {
         };
         // Rows the goal floor cannot reach skip its three planes.
         let floor_rows = self.row_range(floor_box, rf.r0, floor_box.r1.max(rf.r0)).unwrap_or((0, 0));
-        let ball_rows = self.row_frame(ball_box).map(|b| (b.j0, b.j1));
+        let ball_rows = ball_frame.map(|b| (b.j0, b.j1));
         let plane = |n: &Vector3<f64>| RowPlane::new(n, self.f, o.ka, o.kb, p);
         let (bottom, top) = (plane(&self.mouth[0]), plane(&self.mouth[2]));
         let floor_planes = [1, 2, 3].map(|k| plane(&self.floor[k]));
@@ -304,12 +303,14 @@ impl View<'_> {
             let lo = s.spans()[0].a;
             let hi = s.spans()[s.n - 1].b;
             if (floor_rows.0..floor_rows.1).contains(&j) {
+                // A floor span's cut is in doubt by either of its ends.
+                let cut = |s: &mut Spans, fl: &Span| s.cut(fl.a, fl.b, max_f(max_f(fl.da, fl.db), DOUBT_PX));
                 match floor_run(&floor_planes, ys, q, lo - 1.0, hi + 1.0, &mut floor) {
                     FloorRun::Empty => {}
-                    FloorRun::One(fl) => s.cut(fl.a, fl.b, max_f(max_f(fl.da, fl.db), DOUBT_PX)),
+                    FloorRun::One(fl) => cut(&mut s, &fl),
                     FloorRun::Many => {
                         for fl in floor.spans() {
-                            s.cut(fl.a, fl.b, max_f(max_f(fl.da, fl.db), DOUBT_PX));
+                            cut(&mut s, fl);
                         }
                         s.overflow |= floor.overflow;
                     }
@@ -348,23 +349,21 @@ impl View<'_> {
         acc.moments()
     }
 
-    /// Moments of the ball's pixel mask (the pixels of its polar box `pb`
-    /// that meet the ball, outside the body's disc and inside the rim), row
-    /// by row: on a row the ball's pixels are one run of its test's
-    /// [`RowPlane::ball`] (module doc), cut by the body's disc.
+    /// Moments of the ball's pixel mask (the pixels on the rows `rf` of its
+    /// polar box, [`Self::row_frame`], that meet the ball, outside the body's
+    /// disc and inside the rim), row by row: on a row the ball's pixels are
+    /// one run of its test's [`RowPlane::ball`] (module doc), cut by the
+    /// body's disc.
     #[inline(never)]
-    pub(super) fn ball_rows(&self, pb: &PolarBox) -> MaskMoments {
+    pub(super) fn ball_rows(&self, rf: &RowFrame) -> MaskMoments {
         let o = self.o;
-        let Some(rf) = self.row_frame(pb) else {
-            return MaskMoments::default();
-        };
         let f2 = self.f * self.f;
         let (w, cx) = (o.width as i64, o.cx);
         let mut acc = Acc::default();
         let mut s = Spans::new(0.0, 0.0, 0.0, 0.0);
         for j in rf.j0..rf.j1 {
             let dv = j as f64 + 0.5 - o.cy;
-            let Some(ys) = self.frame_row(&rf, dv, (f64::NEG_INFINITY, f64::INFINITY), &mut s) else {
+            let Some(ys) = self.frame_row(rf, dv, (f64::NEG_INFINITY, f64::INFINITY), &mut s) else {
                 continue;
             };
             s.apply(self.ball_row.half(ys, ys * ys + f2));
@@ -382,7 +381,10 @@ impl View<'_> {
 
     /// The rows of the polar box `pb` outside the body's disc; `None` when
     /// none is left.
-    fn row_frame(&self, pb: &PolarBox) -> Option<RowFrame> {
+    // Out of line: inlined twice into `Oracle::moments` it costs more
+    // instructions than the calls (callgrind).
+    #[inline(never)]
+    pub(super) fn row_frame(&self, pb: &PolarBox) -> Option<RowFrame> {
         let p2 = self.o.pitch * self.o.pitch;
         let (rim_px2, body_px2) = (self.rim2 / p2, self.body2 / p2);
         let (r0, r1) = (pb.r0.max(body_px2.sqrt()), pb.r1);
@@ -443,7 +445,7 @@ impl View<'_> {
 /// The rows `j0..j1` of an object's polar box and the image's circles on
 /// them: squared radii (px²) of the rim and of the body's disc, and the
 /// box's inner radius cut to the body's (px).
-struct RowFrame {
+pub(super) struct RowFrame {
     rim_px2: f64,
     body_px2: f64,
     r0: f64,

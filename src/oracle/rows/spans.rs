@@ -27,6 +27,21 @@ pub(super) struct Span {
     pub(super) db: f64,
 }
 
+impl Span {
+    /// Intersect with `(a, b)`, an end taken from it getting the doubt `d`;
+    /// whether anything is left (a NaN end is never taken).
+    #[inline(always)]
+    pub(super) fn keep(&mut self, a: f64, b: f64, d: f64) -> bool {
+        if a > self.a {
+            (self.a, self.da) = (a, d);
+        }
+        if b < self.b {
+            (self.b, self.db) = (b, d);
+        }
+        self.a < self.b
+    }
+}
+
 /// Where a sign test holds on a row: inside `(a, b)`, outside it, everywhere
 /// or nowhere; `doubt` is the doubt of both ends (px).
 #[derive(Debug, Clone, Copy)]
@@ -66,13 +81,7 @@ impl Spans {
         let mut n = 0;
         for k in 0..self.n {
             let mut s = self.iv[k];
-            if a > s.a {
-                (s.a, s.da) = (a, d);
-            }
-            if b < s.b {
-                (s.b, s.db) = (b, d);
-            }
-            if s.a < s.b {
+            if s.keep(a, b, d) {
                 self.iv[n] = s;
                 n += 1;
             }
