@@ -1,4 +1,4 @@
-//! Study of the `tiles` keeper (issue 16): trains it in oracle mode (the
+//! Study of the `tiles` keeper: trains it in oracle mode (the
 //! image features without rendering) and evaluates it greedily on *tuning*
 //! starts drawn from their own seed, never the fixed evaluation starts.
 //!

@@ -6,7 +6,7 @@
 //!    count and sub-pixel area against the ball's image area (the analytic
 //!    mask at 4 × 4 samples per pixel), with and without outline refinement.
 //! 2. Goal direction over the keeper's area (robot on a 100 mm grid inside
-//!    the SPEC §7 half circle): the direction of the analytic goal mask's
+//!    the docs/design.md §7 half circle): the direction of the analytic goal mask's
 //!    centroid (which the blob's matches, `tests/perception.rs`) against the
 //!    goal-mouth centre's. Pure geometry, no rendering.
 //!
@@ -136,7 +136,7 @@ fn goal_direction() -> anyhow::Result<()> {
     let scene = Scene::default().resized(320, 240)?;
     let cam = scene.camera_at(10.0)?;
     let (cx, cy) = cam.sensor.centre();
-    let radius = 2287.5; // SPEC §7: the ball's start circle
+    let radius = 2287.5; // docs/design.md §7: the ball's start circle
     let mut devs = vec![];
     for yi in 0..23 {
         for xi in -23..=23 {

@@ -2,7 +2,7 @@
 //! resolution: how much of the per-frame change substates ("ball direction
 //! change", "ball distance change") is pixel noise rather than motion.
 //!
-//! For B random SPEC §7 starts per setting, image mode (rendered frames,
+//! For B random docs/design.md §7 starts per setting, image mode (rendered frames,
 //! 1 sample per pixel, GPU colour moments), the keeper driven by a policy
 //! (random actions, or standing still so that only the ball moves), every
 //! frame in which the ball is seen now and one frame before gives:
@@ -19,7 +19,7 @@
 //! - decision rate: the share of frames whose full quantized state differs
 //!   from the previous frame's, from the measured features and from the
 //!   analytic ball (the goal as measured in both), which is what the
-//!   action-hold rule (SPEC §9) sees.
+//!   action-hold rule (docs/design.md §9) sees.
 //!
 //! `cargo run --release --example state_jitter [B] [FRAMES]` (defaults 256, 150).
 

@@ -27,7 +27,7 @@
 // Units: mm for the scene, mm on the sensor; the mirror frame has X along the
 // robot heading, Y to its left, Z up, origin at the hyperboloid centre.
 //
-// Keep `Params`, `Env`, `Feature` and `RowSums` in sync with `src/render.rs`.
+// Keep `Params`, `Env`, `Feature` and `RowSums` in sync with `src/render/layout.rs` (`Feature` is `FeatureGpu` there).
 
 // Pipeline constants, fixed per pipeline so that the compiler drops what is
 // off: supersamples per axis (= Params.n_sub), sensor noise on
@@ -78,8 +78,8 @@ struct Params {
     goal_out: vec4<f32>,
     ball: vec4<f32>,
     robot: vec4<f32>,
-    // Colour rules of the batched perception (see perception.rs).
-    // (channel, min level, min margin, min ratio · 256), as perception.rs.
+    // Colour rules of the batched perception (see `src/perception/colour.rs`).
+    // (channel, min level, min margin, min ratio · 256), as `src/perception/colour.rs`.
     red_rule: vec4<u32>,
     blue_rule: vec4<u32>,
 }
@@ -372,7 +372,7 @@ fn trace_sample(sx: f32, sy: f32, v: View) -> Sample {
     let xs = (sx - P.cx) * P.pitch;   // image right (mm)
     let ys = (P.cy - sy) * P.pitch;   // image up (mm)
     // Camera ray from F_c in the mirror frame: image-up is the heading (+X),
-    // image-left is +Y (SPEC §3 orientation). Not normalised: the reflected
+    // image-left is +Y (docs/design.md §3 orientation). Not normalised: the reflected
     // ray has the same length, normalised with the reflection's own scale.
     let d = vec3<f32>(ys, -xs, v.f);
     // Hyperboloid (X²+Y²)/a² − Z²/b² + 1 = 0 along (0, 0, −c) + t d. A ray
@@ -519,7 +519,7 @@ fn holder_x(k: u32, span: vec2<u32>) -> u32 {
 
 
 // Ball-red / goal-blue rules on 8-bit colour (integers held in f32, so the
-// arithmetic is exact), as `Rule::hit` in perception.rs: the dominant channel's
+// arithmetic is exact), as `Rule::hit` in `src/perception/colour.rs`: the dominant channel's
 // level d ≥ min level, and its lead over the larger other channel, d − m,
 // ≥ min margin and ≥ ratio · d. rule = (channel, min level, min margin,
 // round(min ratio · 256)).

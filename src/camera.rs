@@ -1,4 +1,4 @@
-//! The camera with attention control (SPEC §6): it renders a frame at the
+//! The camera with attention control (docs/design.md §6): it renders a frame at the
 //! current focal length, segments it, and lets the [`ZoomServo`] set the
 //! focal length of the next frame.
 

@@ -16,7 +16,7 @@
 //! - `oracle`: features from the closed-form image regions, no rendering
 //!   ([`crate::oracle::Oracle`]);
 //! - `oracle-mask`: the same features from ray-traced analytic pixel masks
-//!   (the oracle's reference, ≈ 15× slower).
+//!   (the oracle's reference, much slower).
 
 use nalgebra::Vector2;
 use rand::Rng;
@@ -253,7 +253,7 @@ impl VecEnv {
         }
     }
 
-    /// Starts a new trial in environment `i` from the SPEC §7 distribution;
+    /// Starts a new trial in environment `i` from the docs/design.md §7 distribution;
     /// the zoom returns to the scene's start focal length.
     pub fn reset<R: Rng + ?Sized>(&mut self, i: usize, rng: &mut R) -> Result<(), EnvError> {
         self.worlds[i] = self.field.reset(rng)?;

@@ -1,11 +1,11 @@
 //! Mirror geometry: the single-viewpoint hyperbolic catadioptric camera of
-//! SPEC §2–§3, in plain `f64` Rust.
+//! docs/design.md §2–§3, in plain `f64` Rust.
 //!
 //! This module is the oracle. The GPU renderer never calls these functions to
 //! draw (it traces rays through the mirror surface); its tests hold its output
 //! against them.
 //!
-//! Frames (SPEC §1): world in mm with `z` up; the mirror frame has its origin at
+//! Frames (docs/design.md §1): world in mm with `z` up; the mirror frame has its origin at
 //! the hyperboloid centre, `X` along the robot heading, `Y` to its left, `Z` up.
 //! Image: `u` right, `v` down, origin at the top-left corner, pixels in px.
 
@@ -24,7 +24,7 @@ pub fn wrap_pi(a: f64) -> f64 {
     if w > PI { w - TAU } else { w }
 }
 
-/// Image polar coordinates (SPEC §3) of the offset `(dx, dy)` (px) of an image
+/// Image polar coordinates (docs/design.md §3) of the offset `(dx, dy)` (px) of an image
 /// point from the image centre: `r = hypot(dx, dy)` (px) and
 /// `θ = atan2(−dx, −dy)` (rad), counter-clockwise from image-up in (−π, π]
 /// (image-left +π/2, image-down π; −0 is returned as +0). The crate's one
@@ -34,7 +34,7 @@ pub fn image_polar(dx: f64, dy: f64) -> (f64, f64) {
     (dx.hypot(dy), if t <= -PI { t + TAU } else { t })
 }
 
-/// Robot pose on the floor (SPEC §1).
+/// Robot pose on the floor (docs/design.md §1).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Pose {
     /// Robot centre, world x (mm).
@@ -140,7 +140,7 @@ impl Mirror {
     }
 }
 
-/// The pinhole camera under the mirror: sensor size and pitch (SPEC §3).
+/// The pinhole camera under the mirror: sensor size and pitch (docs/design.md §3).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sensor {
     /// Image width (px).
@@ -233,7 +233,7 @@ impl OmniCamera {
     /// `F_m = (0, 0, c)`. `None` outside the mirror rim or at the exact centre.
     pub fn back_project(&self, u: f64, v: f64) -> Option<Vector3<f64>> {
         let (cx, cy) = self.sensor.centre();
-        // Sensor coordinates: image right / image up (SPEC §3).
+        // Sensor coordinates: image right / image up (docs/design.md §3).
         let xs = (u - cx) * self.sensor.pitch;
         let ys = (cy - v) * self.sensor.pitch;
         let r = (xs * xs + ys * ys).sqrt();

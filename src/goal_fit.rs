@@ -14,11 +14,11 @@
 //!   follows from the posts' azimuths: one unknown is left, the place `t` on
 //!   the arc (how obliquely the goal is seen).
 //! - For each `t` the analytic goal mask of that pose (pixel centres
-//!   back-projected, SPEC §5) is compared with the blue pixels; the `t` with
+//!   back-projected, docs/design.md §5) is compared with the blue pixels; the `t` with
 //!   the fewest disagreeing pixels wins (pixels of the ball's colour, which
 //!   may hide the goal, are left out of the count).
 //!
-//! The answer is the mouth centre's direction in the image (SPEC §5
+//! The answer is the mouth centre's direction in the image (docs/design.md §5
 //! convention), its ground distance, and the robot's pose in the goal's
 //! frame. Where the frame cuts the goal at one end of its extent, the post
 //! there is searched for beyond the frame (up to 60° further); the mirror's
@@ -61,7 +61,7 @@ pub struct GoalFit {
     pub centre_theta_deg: f64,
     /// Ground distance robot centre → goal-mouth centre (mm).
     pub centre_distance_mm: f64,
-    /// The robot's pose in the goal's frame (SPEC §1 world frame):
+    /// The robot's pose in the goal's frame (docs/design.md §1 world frame):
     /// x (mm), y (mm), heading (deg, counter-clockwise from +x, in (−180, 180]).
     pub robot: [f64; 3],
     /// Disagreeing pixels of the best fit over the blue pixels (0 is a

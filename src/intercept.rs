@@ -1,7 +1,7 @@
 //! A hand-written keeper that cheats: it reads the simulator's true positions
 //! (no camera, no learning) and drives to where it can meet the ball's path
 //! first. It is the upper reference for the learners, showing how much of the
-//! task is reachable at all at these speeds (SPEC §7 defaults: ball 600 mm/s,
+//! task is reachable at all at these speeds (docs/design.md §7 defaults: ball 600 mm/s,
 //! wheels 500 mm/s, so the keeper is the slower of the two).
 //!
 //! Each step, unless the ball's path already passes within reach, it looks

@@ -241,14 +241,11 @@ pub fn fnv1a64(bytes: &[u8]) -> u64 {
 /// Encodes an image as PNG and writes it atomically.
 ///
 /// Compression is chosen for speed: `fdeflate`'s fast mode with every row
-/// filtered by "Up" (the difference to the row above). On the `dataset`
-/// command's 640×480 frames (measured here, 40 frames) that encodes an RGB
-/// frame in 0.35 ms to 28.9 KB and an id mask in 0.22 ms to 6.7 KB; the
-/// `image` crate's default, adaptive filtering (the best of five filters per
-/// row), takes 1.85 ms and 0.68 ms for 25.5 KB and 6.3 KB, and the default
-/// (slower) deflate level 7.3 ms and 3.5 ms for 12.0 KB and 4.9 KB. So
-/// 10–15 % more bytes for an encoder 3–5× faster, since a dataset's writers
-/// share the CPU with a software renderer.
+/// filtered by "Up" (the difference to the row above), rather than the
+/// `image` crate's default adaptive filtering (the best of five filters per
+/// row) or its slower deflate levels. The files are somewhat larger and the
+/// encoder several times faster, which matters because a dataset's writers
+/// share the CPU with a software renderer (docs/speed.md has the figures).
 pub fn save_png<P, C>(path: &Path, img: &image::ImageBuffer<P, C>) -> Result<(), IoError>
 where
     P: image::PixelWithColorType,

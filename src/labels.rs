@@ -1,7 +1,7 @@
 //! Ground truth for a frame, from the analytic model (never from the renderer):
-//! where the ball and the goal-mouth centre project (SPEC §2 eq. 1), whether
+//! where the ball and the goal-mouth centre project (docs/design.md §2 eq. 1), whether
 //! they are in view, and the **analytic masks** of the ball and the goal
-//! (SPEC §5): every pixel centre back-projected through the inverse of eq. 1,
+//! (docs/design.md §5): every pixel centre back-projected through the inverse of eq. 1,
 //! intersected with the ball sphere (the robot body occluding) or the goal's
 //! painted inside faces (floor, ball and robot occluding).
 

@@ -1,4 +1,4 @@
-//! Zoom servo (attention control, SPEC §6, paper eq. 2).
+//! Zoom servo (attention control, docs/design.md §6, paper eq. 2).
 //!
 //! `u_f = K (r_d − r)`: from the ball's image radius `r` measured by the
 //! segmenter on frame `k` (rendered with focal length `f_k`), the servo sets
@@ -9,7 +9,7 @@
 //! # Stability
 //!
 //! For a fixed ball the image radius is proportional to the focal length,
-//! `r = g f` with `g = 1 / (pitch · tan γ(α))` px/mm (SPEC §2, eq. 1), so the
+//! `r = g f` with `g = 1 / (pitch · tan γ(α))` px/mm (docs/design.md §2, eq. 1), so the
 //! loop is `e_{k+1} = (1 − K g) e_k`: stable iff `0 < K g < 2`, monotone (no
 //! overshoot) iff `K g ≤ 1`. `g` is largest for a point at the horizon
 //! (`α → 0`; a ball on the floor is always below the mirror focus), so
@@ -151,7 +151,7 @@ mod tests {
     fn unstable_gain_is_rejected_with_its_limit() {
         let mut scene = Scene::default();
         let g = ServoConfig::plant_gain_max(&scene);
-        // SPEC §3: horizon at 124.7 px for f = 10 mm → g_max = 12.47 px/mm.
+        // docs/design.md §3: horizon at 124.7 px for f = 10 mm → g_max = 12.47 px/mm.
         assert!((g - 12.47).abs() < 0.01, "{g}");
         scene.servo.gain_mm_per_px = 2.0 / g + 1e-6;
         let e = ZoomServo::new(&scene).unwrap_err().to_string();

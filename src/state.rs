@@ -1,4 +1,4 @@
-//! State quantizer (SPEC §8): image features → one discrete state index.
+//! State quantizer (docs/design.md §8): image features → one discrete state index.
 //!
 //! Input is [`ImageFeatures`], a plain record that both the colour segmenter
 //! (via the perception module) and the analytic [`crate::oracle`] fill; this
@@ -7,7 +7,7 @@
 //! # Substates
 //!
 //! Angles are image angles θ (rad), counter-clockwise from image-up (= the robot's
-//! heading, SPEC §3), in (−π, π].
+//! heading, docs/design.md §3), in (−π, π].
 //!
 //! | substate | values | rule (defaults) |
 //! |---|---|---|
@@ -19,7 +19,7 @@
 //! | goal distance | near / far | goal `r` ≤ threshold / > threshold |
 //!
 //! Below the horizon a point's image radius grows with its ground distance
-//! (SPEC §3 table), so a larger radius means farther. The change substates
+//! (docs/design.md §3 table), so a larger radius means farther. The change substates
 //! compare with the previous frame; with no previous frame, or the ball not seen
 //! in it, the change is "none".
 //!
@@ -36,7 +36,7 @@
 //!
 //! Totals (`S` = 8): without attention 3456 + 216 + 16 + 1 = **3689**; with
 //! attention 384 + 24 + 16 + 1 = **425**. (The paper prints 320 for the attention
-//! case; the product of its own listed substates is 384, which SPEC §8 follows.)
+//! case; the product of its own listed substates is 384, which docs/design.md §8 follows.)
 //!
 //! `ball_code = ((sector·3 + turn)·3 + distance)·3 + distance_change` without
 //! attention, `sector·3 + turn` with it; `goal_code = sector·2 + distance`; each

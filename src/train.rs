@@ -1,4 +1,4 @@
-//! The learning loop (SPEC §9): Q-learning on quantized image features over a
+//! The learning loop (docs/design.md §9): Q-learning on quantized image features over a
 //! [`VecEnv`], greedy evaluation on a fixed set of starts, and the paper's
 //! with/without attention comparison.
 //!

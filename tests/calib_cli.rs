@@ -9,7 +9,7 @@ use std::process::{Command, Output};
 use omni_keeper::calib::MeiModel;
 use omni_keeper::scene::Scene;
 
-/// SPEC §2/§3 defaults, for the closed forms the files are checked against.
+/// docs/design.md §2 and §3 defaults, for the closed forms the files are checked against.
 const A2: f64 = 233.3;
 const B2: f64 = 1135.7;
 const PITCH_MM: f64 = 0.0075;
@@ -72,7 +72,7 @@ fn nums(v: &str) -> Vec<f64> {
     v.trim_start_matches('[').trim_end_matches(']').split(',').map(|x| x.trim().parse().unwrap()).collect()
 }
 
-/// Closed forms of the unified model (see `src/calib.rs`): ξ = 2bc/(b² + c²),
+/// Closed forms of the unified model (see `src/calib/mod.rs`): ξ = 2bc/(b² + c²),
 /// γ = f·a²/((b² + c²)·pitch) px.
 fn mei_closed_form(f_mm: f64) -> (f64, f64) {
     let (b, c) = (B2.sqrt(), (A2 + B2).sqrt());
@@ -115,7 +115,7 @@ fn opencv_file_parses_back_to_the_exact_model() {
     let x: f64 = y["xi"].parse().unwrap();
     assert!((x - xi).abs() < 1e-12, "{x} vs {xi}");
     assert_eq!(nums(&y["distortion_coefficients.data"]), vec![0.0; 4]);
-    // SPEC §3: the horizon at f = 10 mm is at 124.7 px; it scales with f.
+    // docs/design.md §3: the horizon at f = 10 mm is at 124.7 px; it scales with f.
     assert!((k[0] / x - 124.7 * 1.25).abs() < 0.1, "horizon {} px", k[0] / x);
 
     // --size rescales the pitch, so the principal point and γ follow the width.
@@ -190,7 +190,7 @@ fn ocamcalib_file_parses_back_and_the_summary_reports_the_fit() {
     assert_eq!(row(10), vec![239.5, 319.5]);
     assert_eq!(row(14), vec![1.0, 0.0, 0.0]);
     assert_eq!(row(18), vec![480.0, 640.0]);
-    // The horizon (θ = 0) maps to ρ = invpol[0]: SPEC §3's 124.7 px at f = 10 mm
+    // The horizon (θ = 0) maps to ρ = invpol[0]: docs/design.md §3's 124.7 px at f = 10 mm
     // (0.1 px: the fit's promise plus the table's rounding).
     assert!((invpol[1] - 124.7).abs() < 0.1, "horizon {} px", invpol[1]);
     // And F(ρ) = Σ pol[i]·ρ^i vanishes there (a horizontal ray); at the centre it

@@ -113,7 +113,7 @@ fn render_writes_png_labels_and_mask() {
     assert!((n - expected).abs() <= 2 + expected / 50, "ball ids {n} vs analytic {expected}");
 }
 
-/// Issue 12: one check, one message for a per-frame focal length, whichever
+/// One check, one message for a per-frame focal length, whichever
 /// command takes it.
 #[test]
 fn a_bad_focal_length_reads_the_same_in_every_command() {

@@ -104,7 +104,7 @@ fn dataset_is_complete_indexed_and_resumes() {
         assert_eq!(row[8], l.labels.goal.visible.to_string());
         assert_eq!(row[9], l.labels.ball_mask.area_px.to_string());
         // Labels: this frame, the id table, 160x120, a focal length in the zoom range
-        // and a SPEC §7 start (robot inside the 2287.5 mm start circle, ball on it).
+        // and a docs/design.md §7 start (robot inside the 2287.5 mm start circle, ball on it).
         assert_eq!((l.frame, l.seed, l.labels.width_px, l.labels.height_px), (k, 11, 160, 120));
         assert_eq!(l.object_ids, object_id::NAMES);
         assert_eq!((l.image.as_str(), l.mask.as_str(), l.calib.as_str()), (f.image.as_str(), &*f.mask, &*f.calib));
@@ -286,7 +286,7 @@ fn stop_flag_ends_between_batches_with_a_valid_index() {
 
 #[test]
 fn damaged_frames_are_rendered_again_on_resume() {
-    // Issue 13, item 10: a frame whose four files exist is not necessarily
+    // A frame whose four files exist is not necessarily
     // intact. Each kind of damage, one frame each, is found and repaired to
     // the very bytes of the first run; intact frames are not touched.
     let Some(ctx) = common::gpu() else { return };

@@ -1,4 +1,4 @@
-//! README's "Guarantees", each held against the real binary (issue 13):
+//! README's "Guarantees", each held against the real binary:
 //! outputs never replace what they point at, results are not overwritten
 //! without `--force`, `--resume` refuses another run's settings and ends with
 //! the bytes of the uninterrupted run wherever it was killed, a checkpoint is

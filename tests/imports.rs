@@ -1,4 +1,4 @@
-//! Issue 12: data flows one way in the code too. The `crate::` references
+//! Data flows one way in the code too. The `crate::` references
 //! between the library's top-level modules (tests and `app` excepted, which
 //! sit on top) form a graph without a cycle.
 
@@ -78,8 +78,8 @@ fn library_modules_import_one_way() {
     }
 }
 
-/// Issue 12: files split by concern; none of `src/` grows past this many
-/// lines (the largest, `src/app/dataset.rs`, has about 640).
+/// Files split by concern: none of `src/` grows past this many lines, so
+/// that each file can be read whole.
 const MAX_LINES: usize = 700;
 
 #[test]

@@ -1,4 +1,4 @@
-//! The `tiles` keeper (issue 16): its camera cues against SPEC §3's
+//! The `tiles` keeper: its camera cues against docs/design.md §3's
 //! reference table, its saved state (exact resume, damage refused), its
 //! evaluation slots, and that it learns to block from camera cues alone.
 
@@ -14,9 +14,9 @@ use omni_keeper::train::{Policy, Silent, TrainOptions, evaluate, train};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
 
-/// SPEC §3: ball centre (100 mm high) at ground distance R (mm) → image
+/// docs/design.md §3: ball centre (100 mm high) at ground distance R (mm) → image
 /// radius at f = 10 mm (px, 640×480), and the f (mm) that puts it at 120 px.
-const SPEC_TABLE: [(f64, f64, f64); 4] =
+const BALL_RADIUS_TABLE: [(f64, f64, f64); 4] =
     [(150.0, 43.8, 27.4), (300.0, 69.1, 17.4), (1000.0, 103.5, 11.6), (2000.0, 113.6, 10.6)];
 
 fn obs(ball: Option<(f64, f64)>, goal: Option<(f64, f64)>, focal_mm: f64) -> Observation {
@@ -30,10 +30,10 @@ fn obs(ball: Option<(f64, f64)>, goal: Option<(f64, f64)>, focal_mm: f64) -> Obs
 }
 
 #[test]
-fn ball_distance_inverts_the_spec_reference_table() {
+fn ball_distance_inverts_the_design_reference_table() {
     let scene = Scene::default();
     let cues = CueReader::new(&scene);
-    for (r_mm, r_px, f_mm) in SPEC_TABLE {
+    for (r_mm, r_px, f_mm) in BALL_RADIUS_TABLE {
         // The table rounds to 0.05 px and 0.05 mm; the tolerance is what that
         // rounding moves the distance by (the slope from a 0.1 px / 0.1 mm step).
         let at_10 = cues.ground_distance(r_px, 10.0, 100.0);
@@ -167,7 +167,7 @@ fn evaluation_slots_run_the_trained_policy_apart_from_training() {
     assert_eq!(l.save_state(), before);
 }
 
-/// Issue 16 in small: from camera cues alone (oracle features, which agree
+/// The keeper's claim in small: from camera cues alone (oracle features, which agree
 /// with image mode), a short training run blocks clearly more than standing
 /// still on the same starts. The full result (≥ 0.60 on 1000 starts in
 /// image mode) is README's; this pins that the learner learns at all.

@@ -78,8 +78,8 @@ fn cases() -> Vec<(&'static str, Manifest)> {
         ball,
         focal_mm,
     };
-    // Noisy frames are incompressible (~160 KiB at 320 × 240), so they are
-    // stored at 160 × 120 (~40 KiB); their pixel tolerances scale with the width.
+    // Noisy frames are incompressible, so they are stored at 160 × 120 (a
+    // quarter of the pixels); their pixel tolerances scale with the width.
     let noisy = |mut c: Manifest, seed: u32| {
         c.width_px = 160;
         c.height_px = 120;
@@ -326,7 +326,7 @@ fn manifests_and_labels_on_disk_match_the_case_list() {
         let fresh = serde_json::to_value(labels_of(&want)).unwrap();
         let stored = serde_json::to_value(&f.labels).unwrap();
         json_close(&fresh, &stored, 1e-9, name).unwrap();
-        // Tens of KiB each, as STYLE.md asks of reference images.
+        // Tens of KiB each: reference images live in git, so they stay small.
         let size = std::fs::metadata(&f.png).unwrap().len();
         assert!(size < 64 * 1024, "{name}: {size} bytes");
     }

@@ -1,4 +1,4 @@
-//! The GPU renderer held against the analytic model of SPEC §2 (never against
+//! The GPU renderer held against the analytic model of docs/design.md §2 (never against
 //! itself): ball masks, horizon and rim radii, orientation, the single
 //! viewpoint, determinism.
 
@@ -134,7 +134,7 @@ fn horizon_and_rim_radii_at_10mm() {
     // Facing into the field from its middle: ahead, the floor runs to the horizon.
     let pose = Pose::new(0.0, 1500.0, std::f64::consts::FRAC_PI_2);
     let frame = r.render_one(&FrameSpec { pose, ball: [2000.0, 300.0], focal_mm: 10.0, noise_seed: 0 }).unwrap();
-    // SPEC §3: horizon ≈ 125 px, rim ≈ 158 px; the analytic values are the reference.
+    // docs/design.md §3: horizon ≈ 125 px, rim ≈ 158 px; the analytic values are the reference.
     let (hz, rim) = (cam.horizon_radius_px(), cam.rim_radius_px());
     assert!((hz - 124.7).abs() < 0.1 && (rim - 157.7).abs() < 0.2, "analytic {hz} {rim}");
     for theta in [0.0f64, 0.3, -0.3] {

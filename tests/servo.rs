@@ -1,10 +1,10 @@
-//! The zoom servo closed on rendered frames (SPEC §6): settling on a static
+//! The zoom servo closed on rendered frames (docs/design.md §6): settling on a static
 //! ball, tracking a ball rolling at the robot, finding a lost ball, and the
 //! `omnikeeper servo` command. GPU tests skip without an adapter.
 //!
 //! Frames are 640 × 480 (the default sensor, so the scene's 120 px target
 //! and every pixel tolerance are in its own pixels) at 1 sample per pixel,
-//! which llvmpipe renders in ~40 ms. One sample per pixel makes the blob the
+//! cheap enough on a software renderer. One sample per pixel makes the blob the
 //! set of pixels whose centre ray hits the ball, i.e. the analytic mask.
 
 mod common;
@@ -33,7 +33,7 @@ fn settled_from(rows: &[ServoRow], tol: f64) -> Option<usize> {
     (k < rows.len()).then_some(k)
 }
 
-/// SPEC §3: the focal length that puts the image of the ball's centre at
+/// docs/design.md §3: the focal length that puts the image of the ball's centre at
 /// `r_px`, from its elevation seen from the mirror focus.
 fn focal_for_centre(scene: &Scene, dist: f64, r_px: f64) -> f64 {
     let cam = scene.camera_at(scene.camera.focal_mm).unwrap();
@@ -42,7 +42,7 @@ fn focal_for_centre(scene: &Scene, dist: f64, r_px: f64) -> f64 {
     cam.focal_for_radius(alpha, r_px)
 }
 
-/// SPEC §6: the focal length that puts the centroid of the analytic mask
+/// docs/design.md §6: the focal length that puts the centroid of the analytic mask
 /// at `r_px`, by bisection (the centroid radius grows with f) between the
 /// shortest focal length and 1.5× the centre's (where the ball is still
 /// inside the frame, and its centroid beyond `r_px`).
@@ -85,7 +85,7 @@ fn static_ball_settles_at_the_analytic_focal_length() {
         let f_settled = rows[35..].iter().map(|r| r.focal_mm).sum::<f64>() / 5.0;
         let centre_ref = focal_for_centre(&scene, dist, rd);
         let mask_ref = focal_for_mask_centroid(&scene, &pose, ball, rd);
-        // SPEC §6: the reference is the centre's f (the §3 table), except
+        // docs/design.md §6: the reference is the centre's f (the docs/design.md §3 table), except
         // for the ball touching the robot, where the body hides its lower
         // part and the reference is the f that puts the mask's centroid at r_d.
         let reference = if dist <= scene.robot.radius_mm + scene.ball.radius_mm + 1e-6 { mask_ref } else { centre_ref };
@@ -95,13 +95,13 @@ fn static_ball_settles_at_the_analytic_focal_length() {
              mask-centroid ref {mask_ref:.3}; error {:+.2} %",
             100.0 * err
         ));
-        // The analytic value agrees with the §3 table to its printed digit.
+        // The analytic value agrees with the docs/design.md §3 table to its printed digit.
         assert!((centre_ref - table).abs() < 0.05, "{dist}: {centre_ref} vs table {table}");
         // Within 30 frames, to 2 px: from f = 10 mm the rate limit (1.5
         // mm/frame) needs ≤ 5 frames to reach 17.4 mm, then the error shrinks
         // by 1 − K g ≤ 0.5 per frame.
         assert!(k <= 30, "{dist} mm: settled only from frame {k}");
-        // 3 %: the blob centroid is not the image of the centre (SPEC §5,
+        // 3 %: the blob centroid is not the image of the centre (docs/design.md §5,
         // ≤ 1.4 px of 120 at 500 mm, ~1.2 %); against the mask centroid
         // (what 1 spp renders) it is tighter still.
         assert!(err.abs() <= 0.03, "{}", report.last().unwrap());
@@ -321,7 +321,7 @@ fn cli_writes_frames_csv_and_plot() {
     assert!(!fixed.join("frame_0000.png").exists());
 }
 
-/// The ball's centre elevation used by the §3 reference is that of eq. 1:
+/// The ball's centre elevation used by the docs/design.md §3 reference is that of eq. 1:
 /// `tan α = (Z − c) / R` with `Z` the height above the mirror centre.
 #[test]
 fn analytic_reference_reproduces_the_spec_table() {

@@ -18,13 +18,13 @@ import numpy as np
 from . import _core
 
 Scene = _core.Scene
-Scene.__doc__ = """A scene: every setting of SPEC (one TOML file).
+Scene.__doc__ = """A scene: every setting of docs/design.md §1–§9 (one TOML file).
 
 ``Scene()`` is the built-in default scene, ``Scene(path)`` a scene file,
 ``Scene.from_toml(text)`` a scene from text; ``.resized(w, h)`` the same scene
 at another image size (px)."""
 
-#: Number of actions (SPEC §7: each wheel forward, stop or backward).
+#: Number of actions (docs/design.md §7: each wheel forward, stop or backward).
 N_ACTIONS: int = _core.N_ACTIONS
 
 

@@ -1,14 +1,14 @@
 """``OmniKeeper-v0``: the goalkeeper task as a Gymnasium environment.
 
-One ``step`` is **one simulation frame** (SPEC §7: 1/30 s by default): the
+One ``step`` is **one simulation frame** (docs/design.md §7: 1/30 s by default): the
 action (``Discrete(9)``, index ``3 * left + right`` with each wheel 0 =
 forward, 1 = stop, 2 = backward: 0 is straight ahead, 4 standing still; see
 :func:`action_name`) drives the wheels
 for one time step, then the next frame is rendered and observed. Holding an
-action until the quantized state changes (SPEC §9) is the tabular learner's
+action until the quantized state changes (docs/design.md §9) is the tabular learner's
 business, not the environment's; wrap the env if you want it.
 
-Rewards are SPEC §9's: +1 when the ball touches the robot (a block), −1 when
+Rewards are docs/design.md §9's: +1 when the ball touches the robot (a block), −1 when
 it enters the goal, 0 otherwise. ``terminated`` is true on a block, a goal or
 the ball leaving the field (the trial is over); ``truncated`` at the scene's
 time limit (``[sim] time_limit_s``, 10 s). ``info["outcome"]`` is
@@ -22,11 +22,11 @@ Observations (``obs=``):
   counter-clockwise from image-up, in [−π, π]), ball image radius r (px),
   goal seen, goal θ (rad), goal's nearest image radius (px), focal length
   (mm); θ and r are 0 for an object not seen. The blob area is not in it;
-- ``"state"``: ``Discrete(n)``, the SPEC §8 state index of the crate's
+- ``"state"``: ``Discrete(n)``, the docs/design.md §8 state index of the crate's
   quantizer (n = 3689 without attention, 425 with, not-seen states
   included; ``omni_keeper.Scene().num_states(attention)``).
 
-``attention=True`` closes the zoom servo (SPEC §6) on the ball's image
+``attention=True`` closes the zoom servo (docs/design.md §6) on the ball's image
 radius: each frame sets the focal length of the next. The features come from
 the GPU colour-moment pass (``features_from="image"``, as ``train --obs
 image``); ``"oracle"`` takes them from the closed-form oracle without

@@ -68,7 +68,7 @@ fn gpu(py: Python<'_>) -> PyResult<&'static GpuContext> {
     ctx.as_ref().map_err(|e| PyRuntimeError::new_err(e.clone()))
 }
 
-/// A scene (every setting of SPEC, one TOML file).
+/// A scene (every setting of docs/design.md §1–§9, one TOML file).
 #[pyclass(name = "Scene", module = "omni_keeper._core", frozen, from_py_object)]
 #[derive(Clone)]
 struct PyScene {
@@ -136,7 +136,7 @@ impl PyScene {
         self.inner.sim.dt_s
     }
 
-    /// Number of quantized states (SPEC §8) with or without attention control.
+    /// Number of quantized states (docs/design.md §8) with or without attention control.
     fn num_states(&self, attention: bool) -> usize {
         self.inner.state.num_states(attention)
     }

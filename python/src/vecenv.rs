@@ -32,7 +32,7 @@ enum Obs {
     Image,
     /// [`N_FEATURES`] float32 numbers.
     Features,
-    /// The SPEC §8 state index.
+    /// The docs/design.md §8 state index.
     State,
 }
 

@@ -1,4 +1,4 @@
-"""A second omni tracer, written from SPEC alone in numpy, for tests that want
+"""A second omni tracer, written from docs/design.md alone in numpy, for tests that want
 frames and masks not made by omni-keeper's renderer.
 
 It shares no code and no method with `shaders/omni.wgsl`: a pixel's scene
@@ -8,7 +8,7 @@ not from a reflection off the hyperboloid; every object is intersected in
 f64. `frame` shades with colours and a light of its own (flat albedo,
 ambient plus one directional light, no shadows, no field lines);
 `scene_frame` with omni-keeper's default scene's colours, light, lines and
-its own shadow rays, to compare colours. Geometry is SPEC's scene:
+its own shadow rays, to compare colours. Geometry is the scene of docs/design.md §4:
 mirror a² = 233.3, b² = 1135.7 mm², h = 250 mm, rim 9 mm; pitch 7.5 µm on a
 640×480 sensor; goal 1500 × 600 × 450 mm; ball radius 100 mm; robot
 radius 200 mm, height 150 mm.
@@ -28,7 +28,7 @@ GOAL = (750.0, 450.0, 600.0)  # half width, depth, height (mm)
 BALL_R, ROBOT_R, ROBOT_H = 100.0, 200.0, 150.0
 
 
-# The goal's four faces (SPEC §4: back wall, two side walls, roof), each a
+# The goal's four faces (docs/design.md §4: back wall, two side walls, roof), each a
 # rectangle: (axis, its value there, the two other axes and their ranges),
 # with the unit normal into the goal's inside.
 _GW, _GD, _GH = GOAL
@@ -77,7 +77,7 @@ def directions(width: int, height: int, f: float, heading: float, sub: int = 1):
     xs = (u - width / 2) * pitch + 0 * v  # sensor mm, image right
     ys = (height / 2 - v) * pitch + 0 * u  # image up
     r = np.hypot(xs, ys)
-    psi = np.arctan2(-xs, ys)  # SPEC §3: u = W/2 − r sin ψ, v = H/2 − r cos ψ
+    psi = np.arctan2(-xs, ys)  # docs/design.md §3: u = W/2 − r sin ψ, v = H/2 − r cos ψ
     with np.errstate(divide="ignore"):
         tan_g = f / r
     tan_a = tan_gamma(tan_g)
@@ -132,7 +132,7 @@ PLAIN = {SKY: (150, 150, 160), FLOOR: (40, 130, 50), BALL: (210, 40, 30), GOAL_I
 
 def on_carpet(p: np.ndarray) -> np.ndarray:
     """Whether floor points `p` are carpet: the field, and the goal's
-    footprint, under which the carpet runs on (SPEC §4 paints only the
+    footprint, under which the carpet runs on (docs/design.md §4 paints only the
     goal's walls and roof)."""
     ax, y = np.abs(p[..., 0]), p[..., 1]
     field = (ax <= FIELD_HALF_W) & (y >= 0) & (y <= FIELD_LEN)
@@ -173,7 +173,7 @@ def frame(width, height, f, robot, ball, colours=PLAIN, light=(0.3, -0.4, 1.0), 
 
 
 # omni-keeper's default scene as it looks (its `Scene::default()` values,
-# which SPEC leaves to the scene file): albedo in 8-bit levels, ambient
+# which docs/design.md leaves to the scene file): albedo in 8-bit levels, ambient
 # 0.45 plus 0.55 of one directional light towards (0.3, 0.5, 1.0), shadows
 # of the ball, the robot and the goal's faces, 50 mm lines inside the
 # field's boundary and the goal area's (2500 × 500 mm).

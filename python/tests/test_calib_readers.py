@@ -2,7 +2,7 @@
 OpenCV and Kalibr files projected by OpenCV's `cv2.omnidir` (the library
 itself, not our Mei code), its OCamCalib file by a line-for-line port of the
 toolbox's `ocam_functions.c` (`get_ocam_model`, `world2cam`, `cam2world`),
-each held against SPEC §2's eq. 1 and §3's image convention written out here
+each held against docs/design.md §2's eq. 1 and §3's image convention written out here
 in numpy (`spec_tracer.tan_gamma`), so no code is shared with the Rust
 that wrote the files.
 
@@ -47,7 +47,7 @@ CASES = [(DEFAULT, f) for f in (5.0, 10.0, 27.4, 40.0)] + [(OTHER, f) for f in (
 
 
 def spec_projection(m: dict, f: float, n: int = 50000, seed: int = 1):
-    """Mirror-frame points and their image positions by eq. 1 and §3:
+    """Mirror-frame points and their image positions by eq. 1 (docs/design.md §2) and docs/design.md §3:
     `(P (n, 3) mm, u, v px with the origin at the top-left corner)`, only
     points that image inside the frame and the mirror rim."""
     rng = np.random.default_rng(seed)

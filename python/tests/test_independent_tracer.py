@@ -1,4 +1,4 @@
-"""omni-keeper against a second tracer written from SPEC alone
+"""omni-keeper against a second tracer written from docs/design.md alone
 (`spec_tracer.py`: inverse eq. 1 instead of the mirror reflection, f64,
 its own colours and light):
 

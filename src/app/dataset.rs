@@ -3,7 +3,7 @@
 //!
 //! Frame `k` of a dataset with seed `S` is a pure function of the scene, the
 //! command's image settings, `S` and `k` ([`frame_spec`]): its start is drawn
-//! by [`Field::reset`] (SPEC §7: ball on the start half circle, robot in the
+//! by [`Field::reset`] (docs/design.md §7: ball on the start half circle, robot in the
 //! start disc, random heading) from a [`StdRng`] seeded from `(S, k)` alone
 //! ([`frame_rng`]), then its focal length, uniform over the scene's zoom range
 //! (not rounded, so every frame has its own calibration file), then its
@@ -29,15 +29,15 @@
 //! - `index.csv`: one row per complete frame ([`INDEX_HEADER`]), rewritten
 //!   atomically while frames are written (at most once a second, so it
 //!   trails the frames on disk by a second or so: its cost grows with the
-//!   frames done, and a rewrite per batch made the command quadratic) and always
+//!   frames done, and a rewrite per batch would make the command quadratic) and always
 //!   at the end, also when the command is interrupted or fails. A rerun
 //!   rebuilds it from the complete frames.
 //!
 //! Pace: batch `n + 1` renders while batches `n`, `n − 1`, … (up to four)
 //! are labelled, encoded and written on worker threads (one per core each).
 //! PNGs are encoded for speed ([`crate::io::save_png`]: fast deflate, "Up"
-//! filter, 3–5× faster than adaptive filtering for 10–15 % more bytes),
-//! because the writers share the CPU with a software renderer.
+//! filter: several times faster than adaptive filtering for slightly larger
+//! files), because the writers share the CPU with a software renderer.
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -223,7 +223,7 @@ pub fn frame_rng(seed: u64, k: u32) -> StdRng {
     StdRng::from_seed(s)
 }
 
-/// Frame `k`: a SPEC §7 start ([`Field::reset`]), then a focal length uniform
+/// Frame `k`: a docs/design.md §7 start ([`Field::reset`]), then a focal length uniform
 /// in `[zoom_min, zoom_max]` (mm), then a noise seed, all from [`frame_rng`].
 pub fn frame_spec(field: &Field, scene: &Scene, seed: u64, k: u32) -> Result<FrameSpec, SimError> {
     let mut rng = frame_rng(seed, k);
@@ -337,16 +337,12 @@ fn read_labels(path: &Path) -> Result<Option<DatasetLabels>, DatasetError> {
 }
 
 /// When `index.csv` is rewritten during a run. A rewrite costs time linear
-/// in the rows it holds (about 1 µs a row here with the fsync: 105 ms at
-/// 100,000 frames, 0.93 s at 1,000,000, timed on rows of a real index's
-/// length, 215 bytes), so a
-/// rewrite after every batch of 8 made the command quadratic in `--n`: at
-/// 100,000 frames about 10 minutes of the render thread's time beside 45 of
-/// rendering (640×480 2×2 at 37 frames/s) and 134 GB written, at 1,000,000
-/// 17 hours beside 7.5 and 13 TB. Rewrites during a run are
-/// therefore at least [`IndexPace::MIN_GAP`] apart and at least
-/// [`IndexPace::COST_FACTOR`] times the last one's duration apart, which
-/// holds their cost under 5 % of the run at any `--n`.
+/// in the rows it holds, so a rewrite after every batch would make the
+/// command quadratic in `--n` (in render-thread time and in bytes written).
+/// Rewrites during a run are therefore at least [`IndexPace::MIN_GAP`] apart
+/// and at least [`IndexPace::COST_FACTOR`] times the last one's duration
+/// apart, which holds their cost to a small fixed share of the run at any
+/// `--n` (docs/speed.md has the figures).
 #[derive(Debug)]
 struct IndexPace {
     next: std::time::Instant,
@@ -416,7 +412,7 @@ fn write_frame(
         _ => {}
     }
     // The masks' moments from the closed-form oracle (the same pixels as the
-    // ray-traced masks, about 70× faster at 640×480); ray traced where it
+    // ray-traced masks, at a fraction of the cost); ray traced where it
     // does not apply.
     let ball = nalgebra::Vector2::new(spec.ball[0], spec.ball[1]);
     let labels = match oracle.and_then(|o| o.moments(&spec.pose, ball, spec.focal_mm).ok()) {
@@ -552,8 +548,8 @@ pub fn dataset(
         // Batches render while the files of the ones before are encoded and
         // written on worker threads; a batch's rows enter the index, in
         // order, once its files stand. Up to four batches' writers in flight:
-        // a writer's fsyncs now and then stall for a journal commit (60 ms
-        // seen), and with two in flight the renderer then waited for it.
+        // a writer's fsync now and then stalls for a journal commit, and
+        // with only two in flight the renderer would wait for it.
         const IN_FLIGHT: usize = 4;
         let run = std::thread::scope(|sc| -> Result<(), AppError> {
             let mut writing = std::collections::VecDeque::new();

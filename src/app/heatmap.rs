@@ -1,5 +1,5 @@
 //! `eval --heatmap`: where a keeper fails, as its success rate over the start
-//! positions: ball start angle on the SPEC §7 half circle (x) × the robot's
+//! positions: ball start angle on the docs/design.md §7 half circle (x) × the robot's
 //! start distance from the ball's path (y).
 //!
 //! Each start is rebuilt from its seed exactly as the evaluation built it

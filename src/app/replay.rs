@@ -3,7 +3,7 @@
 //! half field), an animated GIF of them and the trajectory as CSV.
 //!
 //! The trial starts from `StdRng::seed_from_u64(seed)` passed to
-//! [`VecEnv::reset`], the same start distribution as training (SPEC §7). Each
+//! [`VecEnv::reset`], the same start distribution as training (docs/design.md §7). Each
 //! frame the environment observes (renders at the observation size, or
 //! projects in oracle mode), the state is quantized and the greedy action
 //! applied by the crate's one episode loop ([`crate::episode`]), as in

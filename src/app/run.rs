@@ -31,8 +31,8 @@ use crate::train::{CurvePoint, Progress, TrainOptions};
 /// What a run leaves in its folder besides the table and the curve.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct RunInfo {
-    /// The learner's name ([`crate::learn::LEARNERS`]); `paper` in run
-    /// folders written before it was recorded.
+    /// The learner's name ([`crate::learn::LEARNERS`]); `paper` where a
+    /// `run.json` lacks the key.
     #[serde(default = "paper")]
     pub learner: String,
     pub attention: bool,
@@ -46,7 +46,7 @@ pub struct RunInfo {
     pub adapter: Option<String>,
     /// The adapter's backend (Vulkan, Gl, …): the renderer's last-bit rounding,
     /// and so the Q-table, differ between backends. `None` in oracle modes
-    /// (no rendering) and in run folders written before it was recorded.
+    /// (no rendering) and where a `run.json` lacks the key.
     #[serde(default)]
     pub backend: Option<String>,
     pub final_success: Option<f64>,

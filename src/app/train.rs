@@ -138,7 +138,7 @@ pub struct TrainOutcome {
 struct Checkpointer<'a> {
     dir: &'a Path,
     settings: RunSettings,
-    /// Wall time of earlier sessions of this run (s).
+    /// Wall time of this run's earlier invocations, before a resume (s).
     wall_before: f64,
     started: Instant,
     info: RunInfo,

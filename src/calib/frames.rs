@@ -4,17 +4,17 @@ use nalgebra::Vector3;
 
 use crate::geometry::Mirror;
 
-/// Offset (px) between SPEC §3 continuous pixel coordinates and the
+/// Offset (px) between docs/design.md §3 continuous pixel coordinates and the
 /// integer-centre coordinates of OpenCV, Kalibr and OCamCalib:
 /// `u_spec = u_file + 0.5`.
 pub const PIXEL_CENTRE_OFFSET_PX: f64 = 0.5;
 
-/// SPEC §3 continuous pixel coordinates (px) → integer-centre (file) ones.
+/// docs/design.md §3 continuous pixel coordinates (px) → integer-centre (file) ones.
 pub fn spec_to_file_px(u: f64, v: f64) -> (f64, f64) {
     (u - PIXEL_CENTRE_OFFSET_PX, v - PIXEL_CENTRE_OFFSET_PX)
 }
 
-/// Integer-centre (file) pixel coordinates (px) → SPEC §3 continuous ones.
+/// Integer-centre (file) pixel coordinates (px) → docs/design.md §3 continuous ones.
 pub fn file_to_spec_px(u: f64, v: f64) -> (f64, f64) {
     (u + PIXEL_CENTRE_OFFSET_PX, v + PIXEL_CENTRE_OFFSET_PX)
 }

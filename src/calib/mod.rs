@@ -2,14 +2,14 @@
 //! OpenCV (`cv::omnidir`), Kalibr and OCamCalib (Scaramuzza) read.
 //!
 //! The hyperbolic mirror with the pinhole at its second focus is a central
-//! camera (SPEC §2), so the **unified (Mei) model** represents it exactly; the
+//! camera (docs/design.md §2), so the **unified (Mei) model** represents it exactly; the
 //! OCamCalib polynomial model is a least-squares fit to it.
 //!
 //! # Frames
 //!
 //! All exported models take points relative to the single viewpoint, the
 //! mirror focus `F_m = (0, 0, c)` of the mirror frame (`X` forward, `Y` left,
-//! `Z` up, mm; SPEC §1). With `q = p_mirror − F_m`:
+//! `Z` up, mm; docs/design.md §1). With `q = p_mirror − F_m`:
 //!
 //! - **Mei / OpenCV / Kalibr camera frame** (`x` right in the image, `y` down,
 //!   `z` towards the image centre, which sees straight down):
@@ -21,14 +21,14 @@
 //!   `x = −q_X`, `y = −q_Y`, `z = +q_Z` (180° about `Z`). See [`mirror_to_ocam`].
 //!
 //! With these frames every model has positive focal terms and no flip, and
-//! reproduces SPEC §3's image `u = W/2 − r·sin ψ`, `v = H/2 − r·cos ψ`. (The
-//! SPEC image is the left-right flip of what a physical camera under the mirror
+//! reproduces docs/design.md §3's image `u = W/2 − r·sin ψ`, `v = H/2 − r·cos ψ`. (The
+//! image of docs/design.md §3 is the left-right flip of what a physical camera under the mirror
 //! records; that flip is what makes the frames above proper rotations. A real
 //! camera's image would need a reflection, i.e. a negative `fx`.)
 //!
 //! # Pixel coordinates
 //!
-//! SPEC §3 coordinates are continuous with pixel `i` covering `[i, i+1)`, so
+//! docs/design.md §3 coordinates are continuous with pixel `i` covering `[i, i+1)`, so
 //! its centre is at `i + 0.5` and the principal point at `(W/2, H/2)`.
 //! OpenCV, Kalibr and OCamCalib's C code put pixel centres at integers
 //! (`u_file = u_spec − 0.5`), so **every file and every evaluator in this
@@ -38,7 +38,7 @@
 //! # The unified model of the hyperbolic mirror
 //!
 //! Write a scene direction seen from `F_m` by its elevation `α` (up positive)
-//! and azimuth `ψ`. SPEC eq. 1 with `b² − c² = −a²` gives the image radius
+//! and azimuth `ψ`. docs/design.md §2 eq. 1 with `b² − c² = −a²` gives the image radius
 //!
 //! ```text
 //! r = f / tan γ = f·a²·cos α / (2bc − (b² + c²)·sin α)
@@ -57,7 +57,7 @@
 //! focal distance `d = 2c` and latus rectum `4p = 2a²/b`:
 //! `ξ = d/√(d² + 4p²)` and `γ = (ψ − ξ)·f/pitch`, `ψ = (d + 2p)/√(d² + 4p²)`.
 //! Defaults (`a² = 233.3`, `b² = 1135.7` mm², 7.5 µm, f = 10 mm):
-//! `ξ = 0.99565`, `γ = 124.19` px, horizon at `γ/ξ = 124.74` px (SPEC §3: 124.7).
+//! `ξ = 0.99565`, `γ = 124.19` px, horizon at `γ/ξ = 124.74` px (docs/design.md §3: 124.7).
 //! `tests::mei_reproduces_eq1_*` check this against [`OmniCamera`](crate::geometry::OmniCamera).
 //!
 //! The Mei model has no mirror rim: it also projects directions the holder hides

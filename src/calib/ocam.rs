@@ -212,7 +212,7 @@ pub fn fit_ocam(cam: &OmniCamera) -> Result<OcamFit, CalibError> {
     })
 }
 
-/// SPEC-convention pixels `(u, v)` on which the OCamCalib residuals are measured:
+/// Pixels in the docs/design.md §3 convention `(u, v)` on which the OCamCalib residuals are measured:
 /// radii from the centre to the rim times [`OCAM_RESIDUAL_AZIMUTHS`] azimuths.
 fn residual_pixels(cam: &OmniCamera) -> Vec<(f64, f64)> {
     let rim = cam.rim_radius_px();

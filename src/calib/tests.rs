@@ -95,7 +95,7 @@ fn mei_parameters_match_closed_forms_and_spec_numbers() {
     assert!((m.xi - 0.995652).abs() < 1e-6, "xi {}", m.xi);
     assert!((m.fx - 124.1935).abs() < 1e-3, "fx {}", m.fx);
     assert_eq!((m.cx, m.cy), (319.5, 239.5));
-    // Horizon (zs = 0) at fx/xi: SPEC §3 says about 125 px, table 124.7.
+    // Horizon (zs = 0) at fx/xi: docs/design.md §3 says about 125 px, table 124.7.
     assert!((m.fx / m.xi - cam.horizon_radius_px()).abs() < 1e-9);
     // Straight ahead (mirror +X) is image-up; left (+Y) is image-left.
     let c = cam.mirror.c();

@@ -1,9 +1,9 @@
-//! The learners (SPEC §9 and beyond): what every learner sees of a frame
+//! The learners (docs/design.md §9 and beyond): what every learner sees of a frame
 //! ([`Frame`]: the camera's features and the paper's quantized state, never
 //! the world), the [`Learner`] trait the training loop drives, and the
 //! learners by name. [`paper`] is the paper's tabular Q-learner, on the
 //! [`qtable`] it learns and saves; [`tiles`] learns SARSA(λ) on finer,
-//! tile-coded camera cues (issue 16).
+//! tile-coded camera cues.
 //!
 //! Randomness only enters through the rng passed to each call, so a learner
 //! is deterministic for a seed.
@@ -21,7 +21,7 @@ pub use paper::Agent;
 pub use qtable::{Q_MAGIC, QMeta, QTable, load_q, save_q};
 
 /// Number of actions: (left, right) wheel command ∈ {forward, stop,
-/// backward}² (SPEC §7); [`crate::sim::Action`] spells them out.
+/// backward}² (docs/design.md §7); [`crate::sim::Action`] spells them out.
 pub const N_ACTIONS: usize = 9;
 
 /// What can go wrong in learning and with Q-table files.
@@ -83,7 +83,7 @@ impl LearnConfig {
 /// quantized state of them, never the world.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Frame {
-    /// The SPEC §8 state index of this frame.
+    /// The docs/design.md §8 state index of this frame.
     pub state: usize,
     /// This frame's image features.
     pub features: ImageFeatures,
@@ -143,7 +143,7 @@ pub struct LearnerState {
 /// The learners by name, in the order `--learner`'s help lists them.
 pub const LEARNERS: [&str; 2] = [paper::NAME, tiles::NAME];
 
-/// A fresh learner `name` for a state space of `n_states` (the SPEC §8
+/// A fresh learner `name` for a state space of `n_states` (the docs/design.md §8
 /// quantizer's) with the scene's learning settings (and, for `tiles`, its
 /// camera and the default [`tiles::TileConfig`]).
 pub fn new_learner(name: &str, n_states: usize, scene: &Scene) -> Result<Box<dyn Learner>, LearnError> {

@@ -1,4 +1,4 @@
-//! The paper's learner (SPEC §9): one-step tabular Q-learning on the SPEC §8
+//! The paper's learner (docs/design.md §9): one-step tabular Q-learning on the docs/design.md §8
 //! state, holding each action until the state changes.
 
 use rand::{Rng, RngCore};

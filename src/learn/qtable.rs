@@ -1,4 +1,4 @@
-//! The Q-table (SPEC §9): ε-greedy selection, the one-step update, and an
+//! The Q-table (docs/design.md §9): ε-greedy selection, the one-step update, and an
 //! atomic save/load.
 //!
 //! # File format (version 1)

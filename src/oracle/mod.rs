@@ -1,4 +1,4 @@
-//! The oracle: image features (SPEC §5) of a frame from the scene geometry
+//! The oracle: image features (docs/design.md §5) of a frame from the scene geometry
 //! alone, without rendering.
 //!
 //! Two implementations of the same measures:
@@ -6,8 +6,7 @@
 //! - [`mask_features`], the reference: every pixel centre of the ball's and
 //!   the goal's bounding boxes is back-projected through the inverse of eq. 1
 //!   and its ray traced against the ball sphere, the goal's faces, the floor
-//!   and the robot body ([`crate::labels`]'s analytic masks); about 100 µs a
-//!   frame at 160×120.
+//!   and the robot body ([`crate::labels`]'s analytic masks).
 //! - [`Oracle`], the fast path of `--obs oracle`: the same pixel centres, but
 //!   tested against the objects' **image regions in closed form**, with no
 //!   ray tracing, **row by row** ([`rows`]: on a row every boundary of the
@@ -76,20 +75,19 @@
 //! The rows find the ends of their runs as roots of the same inequalities
 //! ([`rows`]); a pixel centre within 1e-7 px of a computed root is decided
 //! by the per-pixel `f64` test above, so the pixel sets are those of the
-//! `f64` tests.
-//! Measured by `tests/oracle.rs` on 20,000 random-policy frames: every ball
-//! and goal mask identical, quantized states identical on every step.
+//! `f64` tests. `tests/oracle.rs` holds the two against each other on
+//! random-policy frames: every ball and goal mask and every quantized state
+//! identical.
 //!
 //! Why not a continuous outline (Green's theorem on a few boundary points)?
 //! At the training resolution (160×120, one sample per pixel) the quantizer's
-//! no-change bands are below a pixel: 0.48 px a frame, and 0.125 px when
-//! this was measured. The pixel-sampled centroid differs from the continuous one by
-//! about a tenth of a pixel for a small ball, so the change substates of a
-//! continuous oracle disagree with the pixel masks (and with the rendered
-//! image, which samples the same pixel centres) on about half of the steps
-//! without attention (measured with a 4×4-supersampled mask: 54 % of states
-//! identical without attention, 93 % with it). The segmenter sees pixels,
-//! so the oracle counts pixels.
+//! no-change bands are below a pixel (`[state]` in the scene file). The
+//! pixel-sampled centroid differs from the continuous one by about a tenth
+//! of a pixel for a small ball, so the change substates of a continuous
+//! oracle would disagree with the pixel masks (and with the rendered image,
+//! which samples the same pixel centres) on a large share of the steps
+//! without attention (docs/design.md §12). The segmenter sees pixels, so the
+//! oracle counts pixels.
 
 mod rows;
 
@@ -439,8 +437,7 @@ impl View<'_> {
 }
 
 /// `√(x² + y²)` for lengths in mm: a square root where `f64::hypot` calls
-/// libm's overflow-safe routine (50 instructions), which field lengths never
-/// need.
+/// libm's slower overflow-safe routine, which field lengths never need.
 #[inline(always)]
 fn len(x: f64, y: f64) -> f64 {
     (x * x + y * y).sqrt()
@@ -523,7 +520,7 @@ impl PolarBox {
     /// Image-offset bounds `(du_min, du_max, dv_min, dv_max)` (px) of the
     /// sector at radii `r0..r1`: its four corners and the cardinal points of
     /// the outer arc within its sweep. Image offsets of `(r, ψ)` are
-    /// `(−r sin ψ, −r cos ψ)` (SPEC §3).
+    /// `(−r sin ψ, −r cos ψ)` (docs/design.md §3).
     fn bounds(&self, r0: f64, r1: f64) -> (f64, f64, f64, f64) {
         let Some((s, e)) = self.sweep else {
             return (-r1, r1, -r1, r1);
@@ -557,7 +554,7 @@ impl PolarBox {
 /// (in `f64`, no renderer involved):
 ///
 /// - ball: centroid of the pixels whose ray meets the ball before the robot
-///   body (SPEC §5: the centroid, not the projected centre);
+///   body (docs/design.md §5: the centroid, not the projected centre);
 /// - goal: direction of the centroid of the pixels whose ray first meets a
 ///   painted inside face of the goal, and its distance measure, the smallest
 ///   image radius of those pixels.
@@ -576,7 +573,7 @@ pub fn mask_features(
     Ok(features_of(cam.sensor.centre(), scene.perception.min_area_px, &b, &g))
 }
 
-/// The features of a ball and a goal mask (SPEC §5): the ball at its
+/// The features of a ball and a goal mask (docs/design.md §5): the ball at its
 /// centroid, the goal's direction at its centroid and its distance measure at
 /// its smallest radius; an object is seen with at least `min_area_px` pixels.
 /// `centre` is the image centre (px).

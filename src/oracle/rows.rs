@@ -261,8 +261,8 @@ impl View<'_> {
     /// ball's polar box and `ball_frame` its rows: on them the ball's run is
     /// cut out (its columns are tested one by one where part of the ball may
     /// be behind a side wall).
-    // Out of line, as ball_rows: 0.7 % fewer instructions than inlined into
-    // `Oracle::moments` (callgrind), and a profile that splits them.
+    // Out of line, as ball_rows: fewer instructions than inlined into
+    // `Oracle::moments`, and a profile that splits them.
     #[inline(never)]
     pub(super) fn goal_rows(
         &self,

@@ -1,4 +1,4 @@
-//! Unit tests of the oracle: the mask oracle against SPEC's tables, hiding
+//! Unit tests of the oracle: the mask oracle against the tables of docs/design.md §3 and §5, hiding
 //! by the body and cutting by the frame.
 
 use std::f64::consts::PI;
@@ -14,8 +14,8 @@ fn q(attention: bool) -> Quantizer {
 fn oracle_matches_the_spec_table_and_orientation() {
     let scene = Scene::default();
     let pose = Pose::new(0.0, 1000.0, PI / 2.0); // facing +y, away from the goal
-    // Ball 1 m ahead: SPEC §3 table puts its centre at 103.5 px; the mask
-    // centroid lies within 1.4 px of that (SPEC §5), straight up (θ = 0,
+    // Ball 1 m ahead: docs/design.md §3 table puts its centre at 103.5 px; the mask
+    // centroid lies within 1.4 px of that (docs/design.md §5), straight up (θ = 0,
     // the mask is mirror-symmetric about the image's vertical axis).
     let f = mask_features(&scene, &pose, Vector2::new(0.0, 2000.0), 10.0).unwrap();
     let b = f.ball.unwrap();
@@ -46,8 +46,8 @@ fn oracle_hides_and_frames() {
     let pose = Pose::new(0.0, 1000.0, 0.0);
     // A ball touching the body is partly hidden by it: its lower part is
     // cut off, so its centroid sits farther out than the centre's image
-    // (SPEC §5: 5–17 px); without the body the centroid of this near ball
-    // is off by under 2.5 px (SPEC §5 measured ~1.4 px at 500 mm).
+    // (docs/design.md §5: 5–17 px); without the body the centroid of this near ball
+    // is off by under 2.5 px (docs/design.md §5 measured ~1.4 px at 500 mm).
     let cam = scene.camera_at(10.0).unwrap();
     let centre = cam.project_world(&pose, nalgebra::Vector3::new(300.0, 1000.0, 100.0)).unwrap();
     let f = mask_features(&scene, &pose, Vector2::new(300.0, 1000.0), 10.0).unwrap();

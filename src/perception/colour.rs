@@ -26,8 +26,8 @@ impl ColourRule {
 /// A [`ColourRule`] in the integer form of the per-pixel test.
 ///
 /// The dominant channel is picked with a byte mask rather than an index so
-/// that the row loop has no data-dependent indexing and vectorises
-/// (measured: about 3× faster than indexing by channel).
+/// that the row loop has no data-dependent indexing and vectorises, which
+/// indexing by channel does not.
 #[derive(Debug, Clone, Copy)]
 pub(super) struct Rule {
     /// 0xFF for the dominant channel, 0 for the others.

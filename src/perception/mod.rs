@@ -1,4 +1,4 @@
-//! Perception: the colour-blob segmenter of SPEC §5 (red ball, blue goal).
+//! Perception: the colour-blob segmenter of docs/design.md §5 (red ball, blue goal).
 //!
 //! It works on any 8-bit RGB(A) image (a rendered frame or a photograph), not
 //! on renderer internals. One pass over the image classifies every pixel as
@@ -15,7 +15,7 @@
 //! goal's kept runs also give its nearest radius and angular width
 //! ([`GoalBlob`]).
 //!
-//! # Conventions (SPEC §3)
+//! # Conventions (docs/design.md §3)
 //!
 //! - Pixel column `i`, row `j` covers `[i, i+1) × [j, j+1)`; its centre is
 //!   `(i + 0.5, j + 0.5)`. `u` grows to the right, `v` downwards, origin at the

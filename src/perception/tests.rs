@@ -6,7 +6,7 @@ use super::*;
 use crate::geometry::image_polar;
 use rand::{Rng, SeedableRng, rngs::StdRng};
 
-// Renderer colours (SPEC §4, assets/scenes/default.toml).
+// Renderer colours (docs/design.md §4, assets/scenes/default.toml).
 const BALL_C: [u8; 3] = [210, 30, 25];
 const GOAL_C: [u8; 3] = [30, 60, 200];
 const CARPET: [u8; 3] = [40, 140, 50];
@@ -105,7 +105,7 @@ fn shadowed_disc_centroid_and_area() {
     assert!(!f.goal.blob.visible);
     // Every drawn pixel counts, shaded or not.
     assert_eq!(f.ball.area_px, n);
-    // Bounds: the brief's; the pixel-sampled disc's digitisation error
+    // Bounds: 2 % in area, 0.1 px in position; the pixel-sampled disc's digitisation error
     // for r = 25 px is a few hundredths of a pixel and under 1 % in area.
     let area = std::f64::consts::PI * r * r;
     assert!((f64::from(f.ball.area_px) - area).abs() < 0.02 * area);

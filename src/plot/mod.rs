@@ -142,8 +142,8 @@ pub fn stacked_chart(path: &Path, title: &str, x_label: &str, panels: &[Panel]) 
 }
 
 /// Writes a chart PNG atomically ([`crate::io::write_atomic`]), with the
-/// encoder's best compression: a chart is mostly flat colour, and this keeps
-/// a two-panel chart well under 100 KiB.
+/// encoder's best compression: a chart is mostly flat colour, so the best
+/// level keeps the file small at little cost.
 fn save(path: &Path, img: &RgbImage) -> Result<(), PlotError> {
     use image::ImageEncoder;
     use image::codecs::png::{CompressionType, FilterType, PngEncoder};

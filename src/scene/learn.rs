@@ -1,4 +1,4 @@
-//! The `[learning]` section: Q-learning parameters (SPEC §9).
+//! The `[learning]` section: Q-learning parameters (docs/design.md §9).
 
 use serde::{Deserialize, Serialize};
 
@@ -17,7 +17,7 @@ pub enum DecisionMode {
     PerFrame,
 }
 
-/// Learning parameters (SPEC §9). Dimensionless unless stated.
+/// Learning parameters (docs/design.md §9). Dimensionless unless stated.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct LearnConfig {

@@ -1,6 +1,6 @@
-//! Scene configuration: every number of SPEC §2–§9, loaded from TOML.
+//! Scene configuration: every number of docs/design.md §2–§9, loaded from TOML.
 //!
-//! Each section has defaults equal to the SPEC's (so `Scene::default()` is the
+//! Each section has defaults equal to those of docs/design.md (so `Scene::default()` is the
 //! paper's set-up); a scene file overrides any of them. Unknown keys are
 //! rejected so that a typo is never silently ignored, and [`Scene::validate`]
 //! rejects physically impossible values, naming the key and the value.
@@ -57,7 +57,7 @@ pub(crate) fn invalid(key: &'static str, value: impl std::fmt::Display, reason: 
 /// An sRGB colour, 0–255 per channel.
 pub type Rgb = [u8; 3];
 
-/// SPEC §2: the hyperbolic mirror.
+/// docs/design.md §2: the hyperbolic mirror.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct MirrorConfig {
@@ -77,7 +77,7 @@ impl Default for MirrorConfig {
     }
 }
 
-/// SPEC §3: the camera under the mirror.
+/// docs/design.md §3: the camera under the mirror.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct CameraConfig {
@@ -117,7 +117,7 @@ impl Default for CameraConfig {
     }
 }
 
-/// SPEC §1 and §4: the half field, its lines and colours.
+/// docs/design.md §1 and §4: the half field, its lines and colours.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct FieldConfig {
@@ -155,7 +155,7 @@ impl Default for FieldConfig {
     }
 }
 
-/// SPEC §4: the goal, behind the goal line, mouth centred on `x = 0`.
+/// docs/design.md §4: the goal, behind the goal line, mouth centred on `x = 0`.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct GoalConfig {
@@ -177,7 +177,7 @@ impl Default for GoalConfig {
     }
 }
 
-/// SPEC §4 and §7: the ball.
+/// docs/design.md §4 and §7: the ball.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct BallConfig {
@@ -194,7 +194,7 @@ impl Default for BallConfig {
     }
 }
 
-/// SPEC §4 and §7: the robot body and drive.
+/// docs/design.md §4 and §7: the robot body and drive.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct RobotConfig {
@@ -215,7 +215,7 @@ impl Default for RobotConfig {
     }
 }
 
-/// SPEC §4: ambient plus one directional light, Lambertian.
+/// docs/design.md §4: ambient plus one directional light, Lambertian.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct LightConfig {
@@ -489,7 +489,7 @@ impl Scene {
     /// give black or one-colour frames, or starts that cannot be placed.
     fn check_physical_sense(&self) -> Result<(), SceneError> {
         let (m, c) = (self.mirror(), self.mirror.height_mm);
-        // SPEC §2: the pinhole sits at the lower focus, c below the mirror centre.
+        // docs/design.md §2: the pinhole sits at the lower focus, c below the mirror centre.
         if c - m.c() <= 0.0 {
             return Err(invalid(
                 "mirror.height_mm",
@@ -553,7 +553,7 @@ mod tests {
         assert_eq!(s, Scene::default());
     }
 
-    /// Issues 12 and 13: each stage section is checked once, when the scene
+    /// Each stage section is checked once, when the scene
     /// is loaded, with the one error naming the key; the servo's too, though
     /// with attention off it is unused (a scene file is right or refused as
     /// a whole).

@@ -9,7 +9,7 @@ use super::{Scene, SceneError, invalid};
 #[serde(deny_unknown_fields, default)]
 pub struct SimConfig {
     /// Time step (s), default 1/30: video rate, one perception and control
-    /// cycle per frame (SPEC §7).
+    /// cycle per frame (docs/design.md §7).
     pub dt_s: f64,
     /// A trial ends after this long (s), default 10. The longest default roll
     /// (corner of the start circle to the far post, ≈ 3.0 m at 600 mm/s) takes
@@ -18,7 +18,7 @@ pub struct SimConfig {
     /// Radius (mm) of the start circle around the goal centre: the ball starts
     /// on its half with `y > 0`, the robot anywhere inside it. `None` (default)
     /// means half the field width (2287.5 mm at the defaults), the circle through
-    /// the two field corners on the goal line (SPEC §7).
+    /// the two field corners on the goal line (docs/design.md §7).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub start_radius_mm: Option<f64>,
 }

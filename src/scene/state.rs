@@ -4,17 +4,17 @@ use serde::{Deserialize, Serialize};
 
 use super::{SceneError, invalid};
 
-/// Quantization thresholds (SPEC §8). Pixel thresholds are radii from the image
+/// Quantization thresholds (docs/design.md §8). Pixel thresholds are radii from the image
 /// centre in the image as perceived; without attention control the focal length
 /// stays at its start value (10 mm), at which the distances quoted hold.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct StateConfig {
     /// Number of direction sectors for ball and goal, default 8 (45° each,
-    /// SPEC §8), sector 0 centred on image-up (ahead).
+    /// docs/design.md §8), sector 0 centred on image-up (ahead).
     pub sectors: u32,
     /// Ball is "near" when its image radius is below this (px), default 100:
-    /// ground distance below ≈ 0.84 m at f = 10 mm (SPEC §3: 103.5 px at 1 m).
+    /// ground distance below ≈ 0.84 m at f = 10 mm (docs/design.md §3: 103.5 px at 1 m).
     pub ball_near_below_px: f64,
     /// Ball is "far" when its image radius is above this (px), default 112:
     /// ground distance above ≈ 1.75 m at f = 10 mm (113.6 px at 2 m).
@@ -24,8 +24,8 @@ pub struct StateConfig {
     /// [`StateConfig::ball_radial_band_px`] it follows one criterion: three
     /// standard deviations of the centroid's pixel-sampling jitter at the
     /// default training size, 160×120, where it is largest (0.16 px on
-    /// either axis; 0.11–0.14 px at 320×240 and 640×480: README, measured
-    /// with `examples/state_jitter`), so a change registers only when the
+    /// either axis, less at 320×240 and 640×480; `examples/state_jitter`
+    /// measures it), so a change registers only when the
     /// ball really moved. Not scaled by [`super::Scene::resized`], since the
     /// jitter hardly is.
     pub ball_turn_band_px: f64,

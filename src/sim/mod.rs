@@ -1,6 +1,6 @@
-//! Field simulation (SPEC §7): a ball rolling at the goal and a two-wheel robot.
+//! Field simulation (docs/design.md §7): a ball rolling at the goal and a two-wheel robot.
 //!
-//! Pure kinematics on the floor plane, world frame of SPEC §1 (mm, s, rad): origin
+//! Pure kinematics on the floor plane, world frame of docs/design.md §1 (mm, s, rad): origin
 //! at the centre of the goal mouth, `x` along the goal line, `y` into the field.
 //! This module knows nothing of images. All numbers come from a [`Scene`]
 //! ([`Field::new`]); a step takes all its state explicitly
@@ -69,7 +69,7 @@ pub enum Outcome {
 }
 
 impl Outcome {
-    /// Reward of SPEC §9: +1 on a block, −1 on a goal, 0 otherwise.
+    /// Reward of docs/design.md §9: +1 on a block, −1 on a goal, 0 otherwise.
     pub fn reward(self) -> f64 {
         match self {
             Outcome::Blocked => 1.0,
@@ -323,7 +323,7 @@ impl Field {
         if n > 0.0 { d * (self.ball_speed / n) } else { Vector2::zeros() }
     }
 
-    /// A random start (SPEC §7): ball angle uniform in (0, π) on the start half
+    /// A random start (docs/design.md §7): ball angle uniform in (0, π) on the start half
     /// circle; robot area-uniform in the start disc (`r = R·√u`, angle in
     /// [0, π)), heading uniform in [−π, π); the ball aimed at a uniform point of
     /// the mouth. Draws are rejected and redrawn (all of them) while the ball is

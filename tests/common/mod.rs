@@ -36,7 +36,7 @@ pub fn output_dir() -> std::path::PathBuf {
     d
 }
 
-/// `n` random worlds from the SPEC §7 start distribution, each advanced by
+/// `n` random worlds from the docs/design.md §7 start distribution, each advanced by
 /// up to 60 random-policy steps, seen at focal lengths uniform in
 /// `[camera.zoom_min_mm, max_focal_mm)` (mm).
 pub fn random_frames(scene: &Scene, n: usize, seed: u64, max_focal_mm: f64) -> Vec<FrameSpec> {

@@ -2,7 +2,7 @@
 //! distances read from one frame's image features and the focal length it
 //! was taken with, and their rates of change over the last few frames.
 //!
-//! A distance is the inverse of the mirror projection (SPEC §2, eq. 1): the
+//! A distance is the inverse of the mirror projection (docs/design.md §2, eq. 1): the
 //! image radius `r` (px) at focal length `f` (mm) gives the camera ray's
 //! elevation `tan γ = f / (r · pitch)`, eq. 1 inverted gives the scene
 //! elevation `α` from the mirror focus, and a point at known height `z` (the
