@@ -2,7 +2,7 @@
 
 use std::f64::consts::{PI, TAU};
 
-use super::segment::Run;
+use super::runs::Run;
 use crate::geometry::{image_polar, wrap_pi};
 
 /// Pass 2, over the runs of the kept goal component only: the smallest

@@ -2,7 +2,7 @@
 
 use serde::Serialize;
 
-use super::segment::Stats;
+use super::runs::Stats;
 use crate::geometry::image_polar;
 
 /// The two colour classes of the segmenter.

@@ -5,7 +5,7 @@ use std::path::Path;
 use image::RgbImage;
 
 use super::colour::{BALL, GOAL};
-use super::segment::DROPPED;
+use super::runs::DROPPED;
 use super::{Colour, PerceptionError, Segmenter};
 
 impl Segmenter {

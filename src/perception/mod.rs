@@ -36,6 +36,7 @@ mod extent;
 mod features;
 mod load;
 mod mask;
+mod runs;
 mod segment;
 mod view;
 
