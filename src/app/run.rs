@@ -75,32 +75,6 @@ pub fn write_curve_csv(path: &Path, curve: &[CurvePoint]) -> Result<(), AppError
     Ok(crate::io::write_atomic(path, s.as_bytes())?)
 }
 
-/// Reads a curve written by [`write_curve_csv`] (for `--resume`).
-pub fn read_curve_csv(path: &Path) -> Result<Vec<CurvePoint>, AppError> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| AppError::BadArgument(format!("cannot resume: {}: {e}", path.display())))?;
-    text.lines()
-        .skip(1)
-        .filter(|l| !l.trim().is_empty())
-        .map(|l| {
-            let v: Vec<&str> = l.split(',').collect();
-            let bad = || AppError::BadArgument(format!("cannot resume: bad line `{l}` in {}", path.display()));
-            if v.len() != 6 {
-                return Err(bad());
-            }
-            let f = |k: usize| v[k].trim().parse::<f64>().map_err(|_| bad());
-            Ok(CurvePoint {
-                trial: v[0].trim().parse().map_err(|_| bad())?,
-                success: f(1)?,
-                goal_rate: f(2)?,
-                out_rate: f(3)?,
-                epsilon: f(4)?,
-                steps: v[5].trim().parse().map_err(|_| bad())?,
-            })
-        })
-        .collect()
-}
-
 /// A run folder that cannot be used as asked.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
