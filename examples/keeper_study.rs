@@ -18,7 +18,7 @@ use omni_keeper::env::{EnvError, ObsMode, VecEnv};
 use omni_keeper::episode::{EpisodeRunner, Episodes, Next};
 use omni_keeper::learn::tiles::cues::INPUT_NAMES;
 use omni_keeper::learn::tiles::{TileConfig, TileKeeper};
-use omni_keeper::learn::{Frame, LearnConfig, Learner};
+use omni_keeper::learn::{LearnConfig, Learner, Percept};
 use omni_keeper::sim::Step;
 use omni_keeper::train::{Policy, evaluate};
 use rand::SeedableRng;
@@ -43,7 +43,7 @@ struct Train<'a> {
 
 impl Episodes for Train<'_> {
     type Error = EnvError;
-    fn act(&mut self, _: &VecEnv, i: usize, frame: &Frame) -> usize {
+    fn act(&mut self, _: &VecEnv, i: usize, frame: &Percept) -> usize {
         let eps = self.epsilon.epsilon(self.done, self.total);
         self.keeper.act(i, frame, eps, &mut self.rng)
     }

@@ -28,9 +28,9 @@ use omni_keeper::env::{ObsMode, VecEnv};
 use omni_keeper::geometry::wrap_pi;
 use omni_keeper::gpu::GpuContext;
 use omni_keeper::labels::point_label;
+use omni_keeper::quantize::{ImageFeatures, Polar, Quantizer};
 use omni_keeper::scene::Scene;
 use omni_keeper::sim::Action;
-use omni_keeper::state::{ImageFeatures, Polar, Quantizer};
 use rand::{Rng, SeedableRng, rngs::StdRng};
 
 #[derive(Default)]

@@ -4,7 +4,7 @@
 
 use crate::geometry::Pose;
 use crate::perception::{Features, ImageView, PerceptionError, Segmenter};
-use crate::render::{Frame, FrameSpec, RenderError, Renderer};
+use crate::render::{FrameSpec, RenderError, RenderedFrame, Renderer};
 use crate::scene::Scene;
 use crate::scene::SceneError;
 use crate::servo::{ServoMode, ZoomServo};
@@ -27,9 +27,9 @@ pub enum AttentionError {
 /// One frame seen by the [`AttentionCamera`]: the rendered image, what the
 /// segmenter found in it and the servo's answer.
 #[derive(Debug, Clone)]
-pub struct CameraFrame {
+pub struct ObservedFrame {
     /// The rendered frame.
-    pub frame: Frame,
+    pub frame: RenderedFrame,
     /// What the segmenter found in it.
     pub features: Features,
     /// Focal length the frame was rendered with (mm).
@@ -134,11 +134,11 @@ impl AttentionCamera {
         pose: &Pose,
         ball: [f64; 2],
         noise_seed: u32,
-    ) -> Result<CameraFrame, AttentionError> {
+    ) -> Result<ObservedFrame, AttentionError> {
         let focal_mm = self.focal();
         let frame = renderer.render_one(&FrameSpec { pose: *pose, ball, focal_mm, noise_seed })?;
         let (features, next_focal_mm) = self.observe_image((&frame.rgb).into(), None)?;
-        Ok(CameraFrame { frame, features, focal_mm, next_focal_mm, mode: self.mode() })
+        Ok(ObservedFrame { frame, features, focal_mm, next_focal_mm, mode: self.mode() })
     }
 }
 

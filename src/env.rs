@@ -26,11 +26,11 @@ use crate::geometry::{Pose, image_polar};
 use crate::gpu::GpuContext;
 use crate::oracle::{Oracle, OracleError, mask_features};
 use crate::perception::{Features, PerceptionError, Segmenter};
-use crate::render::{BlobMoments, Frame, FrameSpec, RenderError, Renderer};
+use crate::quantize::{GoalPolar, ImageFeatures, Polar, QuantizeError};
+use crate::render::{BlobMoments, FrameSpec, RenderError, RenderedFrame, Renderer};
 use crate::scene::Scene;
 use crate::servo::{ServoMode, ZoomServo};
 use crate::sim::{Action, Field, SimError, Step, World};
-use crate::state::{GoalPolar, ImageFeatures, Polar, StateError};
 
 /// Where the features come from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -86,7 +86,7 @@ pub enum EnvError {
     #[error(transparent)]
     Scene(#[from] crate::scene::SceneError),
     #[error(transparent)]
-    State(#[from] StateError),
+    Quantize(#[from] QuantizeError),
     #[error(transparent)]
     Oracle(#[from] OracleError),
     /// Image modes need a GPU context.
@@ -162,7 +162,7 @@ pub struct VecEnv {
     oracle: Option<Oracle>,
     specs: Vec<FrameSpec>,
     /// `image-cpu` mode's frames, rendered into again each step.
-    frames: Vec<Frame>,
+    frames: Vec<RenderedFrame>,
     obs: Vec<Observation>,
     frames_rendered: u64,
 }
@@ -378,17 +378,17 @@ impl VecEnv {
     /// Everything that decides the environments' next frames: the worlds,
     /// each servo's focal length and mode, and the frame counter (noise
     /// seeds), for a checkpoint.
-    pub fn save_state(&self) -> EnvState {
-        EnvState {
+    pub fn snapshot(&self) -> EnvSnapshot {
+        EnvSnapshot {
             worlds: self.worlds.clone(),
             servos: self.servos.iter().map(|s| (s.focal(), s.mode())).collect(),
             frames_rendered: self.frames_rendered,
         }
     }
 
-    /// Continues from `state` (written by [`VecEnv::save_state`] of a
+    /// Continues from `state` (written by [`VecEnv::snapshot`] of a
     /// `VecEnv` of the same length and attention setting).
-    pub fn restore(&mut self, state: &EnvState) -> Result<(), EnvError> {
+    pub fn restore(&mut self, state: &EnvSnapshot) -> Result<(), EnvError> {
         if state.worlds.len() != self.len() || state.servos.len() != self.servos.len() {
             return Err(EnvError::StateShape {
                 expected: (self.len(), self.servos.len()),
@@ -414,9 +414,9 @@ impl VecEnv {
     }
 }
 
-/// A [`VecEnv`]'s state between frames ([`VecEnv::save_state`]).
+/// A [`VecEnv`]'s state between frames ([`VecEnv::snapshot`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct EnvState {
+pub struct EnvSnapshot {
     worlds: Vec<World>,
     /// Focal length (mm) and mode of each servo (attention on only).
     servos: Vec<(f64, ServoMode)>,

@@ -11,9 +11,9 @@
 use serde::{Deserialize, Serialize};
 
 use crate::env::{EnvError, Observation, VecEnv};
-use crate::learn::{Frame, N_ACTIONS};
+use crate::learn::{N_ACTIONS, Percept};
+use crate::quantize::{ImageFeatures, QuantizeError, Quantizer};
 use crate::sim::{Action, Step};
-use crate::state::{ImageFeatures, Quantizer, StateError};
 
 /// What happens to an environment after a step ([`Episodes::stepped`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -34,7 +34,7 @@ pub trait Episodes {
     /// The action index (< [`N_ACTIONS`]) for environment `i` having seen
     /// `frame` (its features, the previous frame's, its quantized state);
     /// `env` shows the world as it was observed.
-    fn act(&mut self, env: &VecEnv, i: usize, frame: &Frame) -> usize;
+    fn act(&mut self, env: &VecEnv, i: usize, frame: &Percept) -> usize;
 
     /// Environment `i` took `step`. After a terminal step the runner has
     /// forgotten its previous features; start the next trial
@@ -43,9 +43,9 @@ pub trait Episodes {
     fn stepped(&mut self, env: &mut VecEnv, i: usize, step: &Step) -> Result<Next, Self::Error>;
 }
 
-/// An [`EpisodeRunner`]'s state between rounds ([`EpisodeRunner::save_state`]).
+/// An [`EpisodeRunner`]'s state between rounds ([`EpisodeRunner::snapshot`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct RunnerState {
+pub struct RunnerSnapshot {
     prev: Vec<Option<ImageFeatures>>,
     active: Vec<bool>,
 }
@@ -64,7 +64,7 @@ impl EpisodeRunner {
     /// A runner for `env`'s state space (its scene's `[state]` section and
     /// attention setting), every environment active. The caller has reset
     /// the environments.
-    pub fn new(env: &VecEnv) -> Result<Self, StateError> {
+    pub fn new(env: &VecEnv) -> Result<Self, QuantizeError> {
         let n = env.len();
         Ok(Self {
             quantizer: Quantizer::new(&env.scene().state, env.attention())?,
@@ -86,14 +86,14 @@ impl EpisodeRunner {
 
     /// Each environment's previous features and whether it is active, for a
     /// checkpoint between rounds.
-    pub fn save_state(&self) -> RunnerState {
-        RunnerState { prev: self.prev.clone(), active: self.active.clone() }
+    pub fn snapshot(&self) -> RunnerSnapshot {
+        RunnerSnapshot { prev: self.prev.clone(), active: self.active.clone() }
     }
 
     /// Continues from `state` (of a runner over as many environments).
-    pub fn restore(&mut self, state: &RunnerState) -> Result<(), StateError> {
+    pub fn restore(&mut self, state: &RunnerSnapshot) -> Result<(), QuantizeError> {
         if state.prev.len() != self.prev.len() || state.active.len() != self.active.len() {
-            return Err(StateError::SavedShape { expected: self.prev.len(), found: state.prev.len() });
+            return Err(QuantizeError::SavedShape { expected: self.prev.len(), found: state.prev.len() });
         }
         self.prev.clone_from(&state.prev);
         self.active.clone_from(&state.active);
@@ -118,7 +118,7 @@ impl EpisodeRunner {
             let prev = self.prev[i];
             let state = self.quantizer.quantize(&obs.features, prev.as_ref());
             self.prev[i] = Some(obs.features);
-            let a = hooks.act(env, i, &Frame { state, features: obs.features, prev, focal_mm: obs.focal_mm });
+            let a = hooks.act(env, i, &Percept { state, features: obs.features, prev, focal_mm: obs.focal_mm });
             let action = Action::from_index(a).unwrap_or_else(|| panic!("action index {a} ≥ {N_ACTIONS}"));
             let step = env.step(i, action)?;
             if step.outcome.is_terminal() {

@@ -6,7 +6,7 @@
 //! [`scene`] (every setting, one section per stage) → [`render`] (on
 //! [`gpu`]; [`moments`] is its moments pass in plain Rust) and [`labels`] /
 //! [`oracle`] (image features without rendering) → image → [`perception`]
-//! → features → [`servo`] / [`camera`] (the zoom loop) → [`state`] →
+//! → features → [`servo`] / [`camera`] (the zoom loop) → [`quantize`] →
 //! [`learn`] → action → [`sim`] → [`env`] → [`episode`] (the one episode
 //! loop) → [`train`] → [`app`]. [`goal_fit`] finds the goal
 //! mouth from the goal's pixels and the camera model; [`intercept`] is a
@@ -29,9 +29,9 @@ pub mod moments;
 pub mod oracle;
 pub mod perception;
 pub mod plot;
+pub mod quantize;
 pub mod render;
 pub mod scene;
 pub mod servo;
 pub mod sim;
-pub mod state;
 pub mod train;

@@ -50,10 +50,10 @@ use crate::geometry::wrap_pi;
 use crate::scene::SceneError;
 pub use crate::scene::StateConfig;
 
-/// What can go wrong in the state module.
+/// What can go wrong in the quantizer.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
-pub enum StateError {
+pub enum QuantizeError {
     /// A quantizer threshold is impossible.
     #[error(transparent)]
     Scene(#[from] SceneError),
@@ -193,7 +193,7 @@ pub struct Quantizer {
 impl Quantizer {
     /// A quantizer for the given thresholds; `attention` drops the ball-distance
     /// substates.
-    pub fn new(config: &StateConfig, attention: bool) -> Result<Self, StateError> {
+    pub fn new(config: &StateConfig, attention: bool) -> Result<Self, QuantizeError> {
         config.validate()?;
         Ok(Self { config: config.clone(), attention })
     }

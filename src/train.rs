@@ -21,11 +21,11 @@ use rand::rngs::StdRng;
 use rand_chacha::ChaCha12Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::env::{EnvError, EnvState, VecEnv};
-use crate::episode::{EpisodeRunner, Episodes, Next, RunnerState};
-use crate::learn::{Frame, LearnError, Learner};
+use crate::env::{EnvError, EnvSnapshot, VecEnv};
+use crate::episode::{EpisodeRunner, Episodes, Next, RunnerSnapshot};
+use crate::learn::{LearnError, Learner, Percept};
+use crate::quantize::QuantizeError;
 use crate::sim::{Action, Outcome, Step};
-use crate::state::StateError;
 
 /// Seed of the fixed evaluation starts.
 pub const EVAL_SEED: u64 = 0x0e7a_15ee_d000;
@@ -39,7 +39,7 @@ pub enum TrainError {
     #[error(transparent)]
     Learn(#[from] LearnError),
     #[error(transparent)]
-    State(#[from] StateError),
+    Quantize(#[from] QuantizeError),
     /// Writing a checkpoint failed.
     #[error("checkpoint: {0}")]
     Checkpoint(String),
@@ -273,7 +273,7 @@ impl Evaluation<'_> {
 impl Episodes for Evaluation<'_> {
     type Error = TrainError;
 
-    fn act(&mut self, env: &VecEnv, i: usize, frame: &Frame) -> usize {
+    fn act(&mut self, env: &VecEnv, i: usize, frame: &Percept) -> usize {
         match self.policy {
             Policy::Greedy => self.learner.expect("greedy evaluation needs a learner").greedy_in(i, frame),
             Policy::Random => rand::Rng::random_range(&mut self.policy_rng, 0..crate::learn::N_ACTIONS),
@@ -361,9 +361,9 @@ pub struct Progress {
     /// Whether the run has done all its trials.
     pub finished: bool,
     rng: ChaCha12Rng,
-    env: EnvState,
-    eval_env: EnvState,
-    runner: RunnerState,
+    env: EnvSnapshot,
+    eval_env: EnvSnapshot,
+    runner: RunnerSnapshot,
 }
 
 /// What [`TrainMonitor::checkpoint`] gets.
@@ -480,9 +480,9 @@ impl Training<'_> {
             steps: self.steps,
             finished: self.trials_done >= self.opts.trials,
             rng: self.rng.clone(),
-            env: env.save_state(),
-            eval_env: self.eval_env.save_state(),
-            runner: runner.save_state(),
+            env: env.snapshot(),
+            eval_env: self.eval_env.snapshot(),
+            runner: runner.snapshot(),
         };
         self.monitor.checkpoint(&Checkpoint { learner: &*self.learner, progress: &progress })
     }
@@ -491,7 +491,7 @@ impl Training<'_> {
 impl Episodes for Training<'_> {
     type Error = TrainError;
 
-    fn act(&mut self, _: &VecEnv, i: usize, frame: &Frame) -> usize {
+    fn act(&mut self, _: &VecEnv, i: usize, frame: &Percept) -> usize {
         let eps = self.schedule.epsilon(self.trials_done, self.opts.trials);
         self.learner.act(i, frame, eps, &mut self.rng)
     }

@@ -7,13 +7,13 @@ mod common;
 use nalgebra::Vector2;
 use omni_keeper::env::{EnvError, ObsMode, VecEnv, features_from_moments, features_from_segmenter};
 use omni_keeper::episode::{EpisodeRunner, Episodes, Next};
-use omni_keeper::learn::{Agent, Frame, Learner, LearnerState, restore_learner};
+use omni_keeper::learn::{Learner, LearnerSnapshot, Percept, QLearner, restore_learner};
 use omni_keeper::oracle::mask_features;
 use omni_keeper::perception::{PerceptionConfig, Segmenter};
+use omni_keeper::quantize::{ImageFeatures, Quantizer};
 use omni_keeper::render::Renderer;
 use omni_keeper::scene::Scene;
 use omni_keeper::sim::Step;
-use omni_keeper::state::{ImageFeatures, Quantizer};
 use omni_keeper::train::{
     Checkpoint, Policy, Progress, Silent, TrainError, TrainMonitor, TrainOptions, Trained, eval_starts, evaluate, train,
 };
@@ -114,7 +114,7 @@ struct Agreement {
 impl Episodes for Agreement {
     type Error = EnvError;
 
-    fn act(&mut self, env: &VecEnv, i: usize, frame: &Frame) -> usize {
+    fn act(&mut self, env: &VecEnv, i: usize, frame: &Percept) -> usize {
         let w = env.world(i);
         let orc = mask_features(&self.scene, &w.robot, Vector2::new(w.ball.x, w.ball.y), frame.focal_mm).unwrap();
         if frame.state == self.q.quantize(&orc, self.prev_orc[i].as_ref()) {
@@ -146,7 +146,7 @@ fn image_and_oracle_states_agree() {
 }
 
 fn paper_agent(scene: &Scene, attention: bool) -> Box<dyn Learner> {
-    Box::new(Agent::new(scene.state.num_states(attention), scene.learning.clone()).unwrap())
+    Box::new(QLearner::new(scene.state.num_states(attention), scene.learning.clone()).unwrap())
 }
 
 fn short_run(seed: u64) -> Trained {
@@ -162,20 +162,20 @@ fn training_is_deterministic_for_a_seed() {
     let a = short_run(3);
     let b = short_run(3);
     assert_eq!(a.curve, b.curve);
-    assert_eq!(a.learner.save_state(), b.learner.save_state());
+    assert_eq!(a.learner.snapshot(), b.learner.snapshot());
     assert_eq!(a.steps, b.steps);
     let c = short_run(4);
-    assert_ne!(a.learner.save_state().body, c.learner.save_state().body);
+    assert_ne!(a.learner.snapshot().body, c.learner.snapshot().body);
     assert_eq!(a.curve.len(), 3, "evaluations at 0, 100 and 200 trials");
 }
 
 /// Keeps every checkpoint a run hands out.
 #[derive(Default)]
-struct Keep(Vec<(Progress, LearnerState)>);
+struct Keep(Vec<(Progress, LearnerSnapshot)>);
 
 impl TrainMonitor for Keep {
     fn checkpoint(&mut self, c: &Checkpoint<'_>) -> Result<(), TrainError> {
-        self.0.push((c.progress.clone(), c.learner.save_state()));
+        self.0.push((c.progress.clone(), c.learner.snapshot()));
         Ok(())
     }
 }
@@ -197,7 +197,7 @@ fn a_run_resumed_from_any_checkpoint_ends_exactly_as_the_uninterrupted_one() {
             let resumed = train(&mut envs(7), &mut envs(7), &opts, learner, Some(progress), &mut Silent).unwrap();
             assert_eq!(resumed.curve, whole.curve, "attention {attention}, resumed at checkpoint {k}");
             assert_eq!(resumed.steps, whole.steps, "attention {attention}, resumed at checkpoint {k}");
-            assert_eq!(resumed.learner.save_state(), whole.learner.save_state(), "resumed at checkpoint {k}");
+            assert_eq!(resumed.learner.snapshot(), whole.learner.snapshot(), "resumed at checkpoint {k}");
         }
         assert!(keep.0[4].0.finished);
     }
@@ -229,7 +229,7 @@ fn a_stopped_run_checkpoints_where_it_stopped() {
     let learner = restore_learner(&learner, &scene).unwrap();
     let resumed = train(&mut envs(5), &mut envs(5), &opts, learner, Some(&progress), &mut Silent).unwrap();
     assert_eq!(resumed.curve, whole.curve);
-    assert_eq!(resumed.learner.save_state(), whole.learner.save_state());
+    assert_eq!(resumed.learner.snapshot(), whole.learner.snapshot());
 }
 
 #[test]

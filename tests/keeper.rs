@@ -7,9 +7,9 @@ use omni_keeper::learn::tiles::cues::{
     ANGLE_RATE, BALL_BEARING, BALL_DISTANCE, BALL_GOAL_ANGLE, CueReader, DISTANCE_RATE, GOAL_DISTANCE, History,
 };
 use omni_keeper::learn::tiles::{NAME, TileConfig, TileKeeper};
-use omni_keeper::learn::{Frame, Learner, new_learner, restore_learner};
+use omni_keeper::learn::{Learner, Percept, new_learner, restore_learner};
+use omni_keeper::quantize::{GoalPolar, ImageFeatures, Polar};
 use omni_keeper::scene::Scene;
-use omni_keeper::state::{GoalPolar, ImageFeatures, Polar};
 use omni_keeper::train::{Policy, Silent, TrainOptions, evaluate, train};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
@@ -93,10 +93,10 @@ fn rates_come_from_the_oldest_kept_sighting() {
     assert!(x[ANGLE_RATE].is_none() && x[DISTANCE_RATE].is_none() && x[BALL_DISTANCE].is_some());
 }
 
-fn frame(k: usize) -> Frame {
+fn frame(k: usize) -> Percept {
     let o =
         obs(Some((28.0 - 0.05 * (k % 50) as f64, 0.02 * (k % 37) as f64)), Some((24.0, 3.0 - 0.01 * k as f64)), 10.0);
-    Frame { state: 0, features: o.features, prev: None, focal_mm: o.focal_mm }
+    Percept { state: 0, features: o.features, prev: None, focal_mm: o.focal_mm }
 }
 
 /// Drives `l` through `n` frames from frame `from` on two slots, a trial ending every 23 frames.
@@ -118,14 +118,14 @@ fn a_restored_keeper_continues_exactly_and_damage_is_refused() {
     let mut rng = StdRng::seed_from_u64(3);
     // Stop mid-trial (frame 100: both slots hold decisions and traces).
     drive(&mut *whole, 0, 100, &mut rng);
-    let saved = whole.save_state();
+    let saved = whole.snapshot();
     assert!(whole.updates() > 20, "{} updates", whole.updates());
     let mut resumed = restore_learner(&saved, &scene).unwrap();
-    assert_eq!(resumed.save_state(), saved, "restoring changes nothing");
+    assert_eq!(resumed.snapshot(), saved, "restoring changes nothing");
     let mut rng2 = rng.clone();
     drive(&mut *whole, 100, 60, &mut rng);
     drive(&mut *resumed, 100, 60, &mut rng2);
-    assert_eq!(resumed.save_state(), whole.save_state(), "the resumed keeper diverged");
+    assert_eq!(resumed.snapshot(), whole.snapshot(), "the resumed keeper diverged");
     // A cut body, a body of another coder's size, and a saved trial whose
     // tiles do not fit the coder are refused by name.
     let mut cut = saved.clone();
@@ -153,7 +153,7 @@ fn evaluation_slots_run_the_trained_policy_apart_from_training() {
     let mut l = new_learner(NAME, 1, &scene).unwrap();
     l.set_slots(2);
     drive(&mut *l, 0, 200, &mut StdRng::seed_from_u64(4));
-    let before = l.save_state();
+    let before = l.snapshot();
     // Evaluation holds each decision for hold_frames frames, per slot, and
     // neither learns nor touches the training slots.
     let hold = TileConfig::default().hold_frames as usize;
@@ -164,7 +164,7 @@ fn evaluation_slots_run_the_trained_policy_apart_from_training() {
     l.greedy_done(1);
     let again: Vec<usize> = (0..3 * hold).map(|k| l.greedy_in(1, &frame(k))).collect();
     assert_eq!(actions, again, "a finished evaluation trial leaves no memory");
-    assert_eq!(l.save_state(), before);
+    assert_eq!(l.snapshot(), before);
 }
 
 /// The keeper's claim in small: from camera cues alone (oracle features, which agree

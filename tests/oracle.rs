@@ -7,9 +7,9 @@ use omni_keeper::env::{ObsMode, VecEnv};
 use omni_keeper::geometry::Pose;
 use omni_keeper::labels::{MaskMoments, ball_moments, goal_moments};
 use omni_keeper::oracle::Oracle;
+use omni_keeper::quantize::{ImageFeatures, Quantizer};
 use omni_keeper::scene::Scene;
 use omni_keeper::sim::Action;
-use omni_keeper::state::{ImageFeatures, Quantizer};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 

@@ -6,7 +6,7 @@ mod common;
 
 use omni_keeper::geometry::Pose;
 use omni_keeper::labels::{ball_mask, goal_mask, mask_stats};
-use omni_keeper::render::{Frame, FrameSpec, Renderer, object_id};
+use omni_keeper::render::{FrameSpec, RenderedFrame, Renderer, object_id};
 use omni_keeper::scene::Scene;
 
 fn scene_1spp() -> Scene {
@@ -19,7 +19,7 @@ fn scene_1spp() -> Scene {
 /// At one sample per pixel a ball pixel is the pure ball albedo times a shade
 /// in [ambient, 1], so R ≥ 1.5·max(G, B) holds everywhere on it and nowhere
 /// on the green, grey, white or blue surfaces.
-fn red_pixels(f: &Frame) -> Vec<bool> {
+fn red_pixels(f: &RenderedFrame) -> Vec<bool> {
     f.rgb.pixels().map(|p| p[0] > 30 && p[0] as f32 >= 1.5 * p[1].max(p[2]) as f32).collect()
 }
 
@@ -28,7 +28,7 @@ fn ball_at(pose: &Pose, dist: f64, azimuth_deg: f64) -> [f64; 2] {
     [pose.x + dist * a.cos(), pose.y + dist * a.sin()]
 }
 
-fn save_failure(name: &str, f: &Frame, expected: &[bool]) {
+fn save_failure(name: &str, f: &RenderedFrame, expected: &[bool]) {
     let dir = common::output_dir();
     f.rgb.save(dir.join(format!("{name}-actual.png"))).unwrap();
     let red = red_pixels(f);
@@ -102,7 +102,7 @@ fn ball_masks_match_the_analytic_model() {
 /// Radius (px) along image direction `theta` (rad, CCW from up) where the
 /// object id first changes from one of `inner` to something else, scanned
 /// outwards in 0.05 px steps at pixel-centre resolution.
-fn transition_radius(f: &Frame, theta: f64, inner: &[u8]) -> f64 {
+fn transition_radius(f: &RenderedFrame, theta: f64, inner: &[u8]) -> f64 {
     let (w, h) = f.ids.dimensions();
     let (cx, cy) = (w as f64 / 2.0, h as f64 / 2.0);
     let mut r = 60.0;
@@ -149,7 +149,7 @@ fn horizon_and_rim_radii_at_10mm() {
     }
 }
 
-fn red_centroid_polar(f: &Frame) -> (f64, f64) {
+fn red_centroid_polar(f: &RenderedFrame) -> (f64, f64) {
     let s = mask_stats(&red_pixels(f), f.rgb.width(), f.rgb.height());
     assert!(s.area_px > 0, "no ball pixels");
     (s.centroid_r_px, s.centroid_theta_deg)
@@ -260,7 +260,7 @@ fn batch_equals_single_frames() {
     // frames, and only as many.
     let mut reused = r.render(&specs[1..]).unwrap();
     reused.extend(r.render(&specs[..3]).unwrap());
-    reused[0] = Frame { rgb: image::RgbImage::new(7, 3), ids: image::GrayImage::new(7, 3) };
+    reused[0] = RenderedFrame { rgb: image::RgbImage::new(7, 3), ids: image::GrayImage::new(7, 3) };
     r.render_into(&specs, &mut reused).unwrap();
     assert_eq!(reused.len(), specs.len());
     for (a, b) in reused.iter().zip(&batch) {

@@ -16,9 +16,9 @@ use omni_keeper::plot::{
     BALL_PATH_COLOUR, HEADING_COLOUR, MIN_TOPDOWN_HEIGHT, ROBOT_PATH_COLOUR, TOPDOWN_MARGIN_PX, TOPDOWN_SCALE_STRIP_PX,
     TopDown,
 };
+use omni_keeper::quantize::Quantizer;
 use omni_keeper::scene::Scene;
 use omni_keeper::sim::{Action, Field, Outcome};
-use omni_keeper::state::Quantizer;
 use omni_keeper::train::{Policy, evaluate};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
@@ -154,7 +154,7 @@ fn oracle_replay_writes_frames_gif_and_csv_of_the_evaluated_trial() {
     assert_eq!(r.rows[0].ball, [start.ball.x, start.ball.y]);
     // The greedy evaluation of the same start ends the same way (oracle mode is exact).
     let mut env = VecEnv::new(None, &obs_scene, ObsMode::Oracle, true, 1).unwrap();
-    let agent = omni_keeper::learn::Agent::with_table(table.clone(), obs_scene.learning.clone());
+    let agent = omni_keeper::learn::QLearner::with_table(table.clone(), obs_scene.learning.clone());
     let e = evaluate(&mut env, Some(&agent), Policy::Greedy, &[11]).unwrap();
     let counted = match r.outcome {
         Outcome::Blocked => e.blocked,

@@ -6,7 +6,7 @@ use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3, P
 use omni_keeper::app::{AppError, CameraArgs, frame_spec, with_camera};
 use omni_keeper::labels::frame_labels;
 use omni_keeper::perception::ImageView;
-use omni_keeper::render::{Frame, FrameSpec, Renderer};
+use omni_keeper::render::{FrameSpec, RenderedFrame, Renderer};
 use omni_keeper::scene::Scene;
 use pyo3::prelude::*;
 
@@ -21,7 +21,7 @@ pub struct PyRenderer {
 }
 
 /// Frames as `(B, H, W, 3)` RGB and `(B, H, W)` ids, copied out of the library's frames.
-fn stack(frames: &[Frame], ids: bool) -> (Array4<u8>, Option<Array3<u8>>) {
+fn stack(frames: &[RenderedFrame], ids: bool) -> (Array4<u8>, Option<Array3<u8>>) {
     let (w, h) = frames[0].rgb.dimensions();
     let (w, h) = (w as usize, h as usize);
     let mut rgb = Vec::with_capacity(frames.len() * w * h * 3);
@@ -57,7 +57,7 @@ impl PyRenderer {
         scene: &Scene,
         specs: &[FrameSpec],
         labels: bool,
-    ) -> Result<(Vec<Frame>, Vec<String>), AppError> {
+    ) -> Result<(Vec<RenderedFrame>, Vec<String>), AppError> {
         let frames = self.renderer.render(specs)?;
         let mut json = Vec::new();
         if labels {

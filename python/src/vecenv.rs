@@ -8,10 +8,10 @@ use numpy::{PyReadonlyArray1, PyReadwriteArray1, PyReadwriteArray2, PyReadwriteA
 use omni_keeper::app::{AppError, CameraArgs, with_camera};
 use omni_keeper::env::{EnvError, ObsMode, Observation, VecEnv};
 use omni_keeper::episode::{EpisodeRunner, Episodes, Next};
+use omni_keeper::quantize::{ImageFeatures, Quantizer};
 use omni_keeper::render::{FrameSpec, Renderer};
 use omni_keeper::scene::Scene;
 use omni_keeper::sim::{Action, Outcome, Step};
-use omni_keeper::state::{ImageFeatures, Quantizer};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use rand::rngs::StdRng;
@@ -371,7 +371,7 @@ struct RandomPlay {
 impl Episodes for RandomPlay {
     type Error = EnvError;
 
-    fn act(&mut self, _: &VecEnv, _: usize, _: &omni_keeper::learn::Frame) -> usize {
+    fn act(&mut self, _: &VecEnv, _: usize, _: &omni_keeper::learn::Percept) -> usize {
         self.rng.random_range(0..omni_keeper::learn::N_ACTIONS)
     }
 

@@ -12,7 +12,7 @@ use crate::env::{ObsMode, VecEnv};
 use crate::episode::{EpisodeRunner, Episodes, Next};
 use crate::geometry::Pose;
 use crate::gpu::{AdapterSummary, GpuContext};
-use crate::learn::{Agent, Frame};
+use crate::learn::{Percept, QLearner};
 use crate::perception::{PerceptionConfig, Segmenter};
 use crate::render::{FrameSpec, Renderer};
 use crate::scene::Scene;
@@ -107,7 +107,7 @@ fn env_steps(
     };
     let mut runner = EpisodeRunner::new(&env)?;
     let mut hooks = Learning {
-        agent: Agent::new(runner.quantizer().num_states(), scene.learning.clone())?,
+        agent: QLearner::new(runner.quantizer().num_states(), scene.learning.clone())?,
         rng: StdRng::seed_from_u64(2),
         rendered: Some(Vec::with_capacity(frames_per_run)),
     };
@@ -146,7 +146,7 @@ fn env_steps(
 /// The hooks of the environment-step figure: ε-greedy (ε = 0.1) actions and
 /// Q-updates, as in training, and the frames each round rendered.
 struct Learning {
-    agent: Agent,
+    agent: QLearner,
     rng: StdRng,
     /// The frame specs of each round of the current run, to render again
     /// alone (`None`: not kept, as in oracle mode).
@@ -156,7 +156,7 @@ struct Learning {
 impl Episodes for Learning {
     type Error = AppError;
 
-    fn act(&mut self, env: &VecEnv, i: usize, frame: &Frame) -> usize {
+    fn act(&mut self, env: &VecEnv, i: usize, frame: &Percept) -> usize {
         if let (0, Some(rendered)) = (i, self.rendered.as_mut()) {
             // The round's observation has just rendered these.
             rendered.push(env.last_frames().to_vec());
@@ -189,7 +189,7 @@ pub fn oracle_run(scene: &Scene, mode: ObsMode, attention: bool, steps: u64, see
     let mut env = VecEnv::new(None, scene, mode, attention, 1)?;
     let mut runner = EpisodeRunner::new(&env)?;
     let mut hooks = Learning {
-        agent: Agent::new(runner.quantizer().num_states(), scene.learning.clone())?,
+        agent: QLearner::new(runner.quantizer().num_states(), scene.learning.clone())?,
         rng: StdRng::seed_from_u64(seed),
         rendered: None,
     };

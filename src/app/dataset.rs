@@ -51,7 +51,7 @@ use crate::calib::{CalibFormat, write_calibration};
 use crate::gpu::{AdapterSummary, GpuContext};
 use crate::labels::{FrameLabels, frame_labels, frame_labels_with};
 use crate::oracle::Oracle;
-use crate::render::{Frame, FrameSpec, Renderer, object_id};
+use crate::render::{FrameSpec, RenderedFrame, Renderer, object_id};
 use crate::scene::Scene;
 use crate::sim::{Field, SimError};
 
@@ -400,7 +400,7 @@ fn write_frame(
     seed: u64,
     k: u32,
     spec: &FrameSpec,
-    frame: &Frame,
+    frame: &RenderedFrame,
 ) -> Result<DatasetLabels, AppError> {
     let files = FrameFiles::new(k);
     let json = dir.join(&files.labels);
@@ -455,7 +455,7 @@ fn write_batch(
     seed: u64,
     ks: &[u32],
     specs: &[FrameSpec],
-    frames: &[Frame],
+    frames: &[RenderedFrame],
     workers: usize,
 ) -> Result<Vec<(u32, String)>, AppError> {
     let per = ks.len().div_ceil(workers.max(1)).max(1);
@@ -484,7 +484,7 @@ fn write_batch(
 
 /// What a batch's writer gives back: each frame's index row, and the frames
 /// (to be rendered into again).
-type Written = Result<(Vec<(u32, String)>, Vec<Frame>), AppError>;
+type Written = Result<(Vec<(u32, String)>, Vec<RenderedFrame>), AppError>;
 
 /// Builds (or completes) the dataset `args` asks for in `args.out`. Complete
 /// frames already there are checked against this run's settings and kept;
@@ -554,7 +554,7 @@ pub fn dataset(
         let run = std::thread::scope(|sc| -> Result<(), AppError> {
             let mut writing = std::collections::VecDeque::new();
             // Frames back from the writers, rendered into again.
-            let mut spare: Vec<Vec<Frame>> = Vec::new();
+            let mut spare: Vec<Vec<RenderedFrame>> = Vec::new();
             let mut chunks = todo.chunks(args.batch as usize);
             loop {
                 let next = match chunks.next() {

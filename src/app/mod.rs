@@ -48,7 +48,7 @@ pub enum AppError {
     #[error(transparent)]
     Learn(#[from] crate::learn::LearnError),
     #[error(transparent)]
-    State(#[from] crate::state::StateError),
+    Quantize(#[from] crate::quantize::QuantizeError),
     #[error(transparent)]
     Perception(#[from] crate::perception::PerceptionError),
     #[error(transparent)]

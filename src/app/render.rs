@@ -6,7 +6,7 @@ use crate::app::{AppError, CameraArgs, parse_ball, parse_robot, scene_with_camer
 use crate::geometry::Pose;
 use crate::gpu::{AdapterSummary, GpuContext};
 use crate::labels::{FrameLabels, frame_labels};
-use crate::render::{Frame, FrameSpec, Renderer};
+use crate::render::{FrameSpec, RenderedFrame, Renderer};
 use crate::scene::Scene;
 
 /// Options of `omnikeeper render`.
@@ -46,7 +46,7 @@ pub struct RenderArgs {
 /// What `render` produced.
 pub struct RenderOutcome {
     pub adapter: AdapterSummary,
-    pub frame: Frame,
+    pub frame: RenderedFrame,
     pub labels: FrameLabels,
 }
 

@@ -30,7 +30,7 @@ use crate::env::{ObsMode, VecEnv};
 use crate::episode::{EpisodeRunner, Episodes, Next};
 use crate::geometry::Pose;
 use crate::gpu::{AdapterSummary, GpuContext};
-use crate::learn::{Agent, Frame, Learner, N_ACTIONS, load_q, restore_learner};
+use crate::learn::{Learner, N_ACTIONS, Percept, QLearner, load_q, restore_learner};
 use crate::plot::{MIN_TOPDOWN_HEIGHT, TopDown, compose, fonts_available};
 use crate::render::{FrameSpec, Renderer};
 use crate::scene::Scene;
@@ -182,7 +182,7 @@ impl ReplayArgs {
             }
             .into());
         }
-        let learner = Box::new(Agent::with_table(table, meta.config));
+        let learner = Box::new(QLearner::with_table(table, meta.config));
         Ok(ReplaySetup { obs_scene, view_scene, learner, attention, obs })
     }
 }
@@ -313,7 +313,7 @@ struct Trial<'a> {
 impl Episodes for Trial<'_> {
     type Error = AppError;
 
-    fn act(&mut self, env: &VecEnv, i: usize, frame: &Frame) -> usize {
+    fn act(&mut self, env: &VecEnv, i: usize, frame: &Percept) -> usize {
         let world = env.world(i);
         let state = frame.state;
         let action = self.learner.greedy_in(i, frame);

@@ -24,7 +24,7 @@ use serde_json::Value;
 
 use crate::app::AppError;
 use crate::env::ObsMode;
-use crate::learn::LearnerState;
+use crate::learn::LearnerSnapshot;
 use crate::scene::Scene;
 use crate::train::{CurvePoint, Progress, TrainOptions};
 
@@ -117,7 +117,7 @@ pub struct RunSettings {
 pub struct SavedRun {
     pub settings: RunSettings,
     pub progress: Progress,
-    pub learner: LearnerState,
+    pub learner: LearnerSnapshot,
     /// Training wall time so far (s).
     pub wall_s: f64,
 }
@@ -137,12 +137,12 @@ struct Header {
 pub const CHECKPOINT_MAGIC: &str = "omni-keeper checkpoint v1";
 
 /// Writes the run `settings` at `progress`, with the learner's `state`
-/// ([`crate::learn::Learner::save_state`]), into `dir` as one atomic file.
+/// ([`crate::learn::Learner::snapshot`]), into `dir` as one atomic file.
 pub fn write_checkpoint(
     dir: &Path,
     settings: &RunSettings,
     progress: &Progress,
-    state: &LearnerState,
+    state: &LearnerSnapshot,
     wall_s: f64,
 ) -> Result<(), AppError> {
     let header = Header {
@@ -189,7 +189,7 @@ pub fn read_checkpoint(dir: &Path) -> Result<Option<SavedRun>, AppError> {
     Ok(Some(SavedRun {
         settings: header.settings,
         progress: header.progress,
-        learner: LearnerState { name: header.learner, meta: header.learner_meta, body },
+        learner: LearnerSnapshot { name: header.learner, meta: header.learner_meta, body },
         wall_s: header.wall_s,
     }))
 }
@@ -254,12 +254,12 @@ pub fn run_info(settings: &RunSettings, progress: Option<&Progress>, wall_s: f64
 pub fn write_views(
     dir: &Path,
     info: &RunInfo,
-    state: &LearnerState,
+    state: &LearnerSnapshot,
     curve: &[CurvePoint],
     config: &crate::learn::LearnConfig,
 ) -> Result<(), AppError> {
     if state.name == crate::learn::paper::NAME {
-        let agent = crate::learn::Agent::restore(state, config.clone())?;
+        let agent = crate::learn::QLearner::restore(state, config.clone())?;
         let meta = crate::learn::QMeta { attention: info.attention, trials: info.trials_done, config: config.clone() };
         crate::learn::save_q(&dir.join(QTABLE_FILE), &agent.table, &meta)?;
     }

@@ -5,7 +5,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use crate::app::{AppError, CameraArgs, parse_ball, parse_robot, scene_with_camera};
-use crate::camera::{AttentionCamera, CameraFrame};
+use crate::camera::{AttentionCamera, ObservedFrame};
 use crate::geometry::Pose;
 use crate::gpu::{AdapterSummary, GpuContext};
 use crate::plot::{Corner, Panel, Series, stacked_chart};
@@ -140,7 +140,7 @@ pub fn servo_loop(
     pose: &Pose,
     path: &[[f64; 2]],
     seed: u32,
-    mut on_frame: impl FnMut(u32, &CameraFrame) -> Result<(), AppError>,
+    mut on_frame: impl FnMut(u32, &ObservedFrame) -> Result<(), AppError>,
 ) -> Result<Vec<ServoRow>, AppError> {
     let dt = renderer.scene().sim.dt_s;
     let target = camera.servo().map_or(renderer.scene().servo.target_radius_px, |s| s.config().target_radius_px);

@@ -14,7 +14,7 @@ use crate::app::run::{
 use crate::app::{AppError, load_scene, parse_size};
 use crate::env::{ObsMode, VecEnv};
 use crate::gpu::GpuContext;
-use crate::learn::{Agent, LEARNERS, Learner, load_q, new_learner, restore_learner};
+use crate::learn::{LEARNERS, Learner, QLearner, load_q, new_learner, restore_learner};
 use crate::scene::Scene;
 pub use crate::servo::Attention;
 use crate::train::{
@@ -160,7 +160,7 @@ impl TrainMonitor for Checkpointer<'_> {
         let io = |e: AppError| TrainError::Checkpoint(e.to_string());
         // The learner is serialised once; the checkpoint first: it alone is
         // the run; the views follow it.
-        let state = c.learner.save_state();
+        let state = c.learner.snapshot();
         write_checkpoint(self.dir, &self.settings, c.progress, &state, wall_s).map_err(io)?;
         self.info = run_info(&self.settings, Some(c.progress), wall_s);
         write_views(self.dir, &self.info, &state, &c.progress.curve, &self.settings.scene.learning).map_err(io)
@@ -309,7 +309,7 @@ pub fn eval_command(ctx: Option<&GpuContext>, args: &EvalArgs) -> Result<EvalRes
         (Some(p), _) => {
             let (table, meta) = load_q(p)?;
             table.check_shape(scene.state.num_states(meta.attention), crate::learn::N_ACTIONS)?;
-            Some((Box::new(Agent::with_table(table, meta.config)), meta.attention))
+            Some((Box::new(QLearner::with_table(table, meta.config)), meta.attention))
         }
         (None, Some(dir)) => {
             let saved =

@@ -1,5 +1,5 @@
 //! The learners (docs/design.md §9 and beyond): what every learner sees of a frame
-//! ([`Frame`]: the camera's features and the paper's quantized state, never
+//! ([`Percept`]: the camera's features and the paper's quantized state, never
 //! the world), the [`Learner`] trait the training loop drives, and the
 //! learners by name. [`paper`] is the paper's tabular Q-learner, on the
 //! [`qtable`] it learns and saves; [`tiles`] learns SARSA(λ) on finer,
@@ -14,10 +14,10 @@ pub mod tiles;
 
 use rand::RngCore;
 
+use crate::quantize::ImageFeatures;
 use crate::scene::Scene;
 pub use crate::scene::{DecisionMode, LearnConfig};
-use crate::state::ImageFeatures;
-pub use paper::Agent;
+pub use paper::QLearner;
 pub use qtable::{Q_MAGIC, QMeta, QTable, load_q, save_q};
 
 /// Number of actions: (left, right) wheel command ∈ {forward, stop,
@@ -82,7 +82,7 @@ impl LearnConfig {
 /// What a learner sees of one frame: the camera's features and the paper's
 /// quantized state of them, never the world.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Frame {
+pub struct Percept {
     /// The docs/design.md §8 state index of this frame.
     pub state: usize,
     /// This frame's image features.
@@ -105,16 +105,16 @@ pub trait Learner: Send {
     fn set_slots(&mut self, n: usize);
     /// The action for `slot`'s `frame`, exploring with probability
     /// `epsilon`; learns from the slot's previous decision where it ended.
-    fn act(&mut self, slot: usize, frame: &Frame, epsilon: f64, rng: &mut dyn RngCore) -> usize;
+    fn act(&mut self, slot: usize, frame: &Percept, epsilon: f64, rng: &mut dyn RngCore) -> usize;
     /// The reward of `slot`'s last step; `done` ends its trial.
     fn observe(&mut self, slot: usize, reward: f64, done: bool);
     /// The greedy action for `frame` (evaluation): deterministic, no learning.
-    fn greedy(&self, frame: &Frame) -> usize;
+    fn greedy(&self, frame: &Percept) -> usize;
     /// The greedy action for evaluation slot `slot`'s `frame`: as
     /// [`Learner::greedy`] for a learner that decides from this frame and the
     /// previous one alone; one that looks further back or holds decisions
     /// keeps that memory per evaluation slot, apart from the training slots.
-    fn greedy_in(&self, _slot: usize, frame: &Frame) -> usize {
+    fn greedy_in(&self, _slot: usize, frame: &Percept) -> usize {
         self.greedy(frame)
     }
     /// Evaluation slot `slot`'s trial ended: forget its memory.
@@ -125,13 +125,13 @@ pub trait Learner: Send {
     fn updates(&self) -> u64;
     /// Everything needed to continue exactly where it stands: the learned
     /// values and every slot's trial in flight.
-    fn save_state(&self) -> LearnerState;
+    fn snapshot(&self) -> LearnerSnapshot;
 }
 
 /// A learner's saved state: a small JSON part and a bulk binary part (the
 /// values as raw bits, so a reload is exact).
 #[derive(Debug, Clone, PartialEq)]
-pub struct LearnerState {
+pub struct LearnerSnapshot {
     /// [`Learner::name`].
     pub name: String,
     /// Small things: counters, per-slot memory, shapes.
@@ -148,17 +148,17 @@ pub const LEARNERS: [&str; 2] = [paper::NAME, tiles::NAME];
 /// camera and the default [`tiles::TileConfig`]).
 pub fn new_learner(name: &str, n_states: usize, scene: &Scene) -> Result<Box<dyn Learner>, LearnError> {
     match name {
-        paper::NAME => Ok(Box::new(Agent::new(n_states, scene.learning.clone())?)),
+        paper::NAME => Ok(Box::new(QLearner::new(n_states, scene.learning.clone())?)),
         tiles::NAME => Ok(Box::new(tiles::TileKeeper::new(tiles::TileConfig::default(), scene)?)),
         other => Err(LearnError::UnknownLearner { name: other.to_string() }),
     }
 }
 
-/// A learner continuing from `state` (written by [`Learner::save_state`])
+/// A learner continuing from `state` (written by [`Learner::snapshot`])
 /// on `scene`.
-pub fn restore_learner(state: &LearnerState, scene: &Scene) -> Result<Box<dyn Learner>, LearnError> {
+pub fn restore_learner(state: &LearnerSnapshot, scene: &Scene) -> Result<Box<dyn Learner>, LearnError> {
     match state.name.as_str() {
-        paper::NAME => Ok(Box::new(Agent::restore(state, scene.learning.clone())?)),
+        paper::NAME => Ok(Box::new(QLearner::restore(state, scene.learning.clone())?)),
         tiles::NAME => Ok(Box::new(tiles::TileKeeper::restore(state, scene)?)),
         other => Err(LearnError::UnknownLearner { name: other.to_string() }),
     }

@@ -4,7 +4,7 @@
 use rand::{Rng, RngCore};
 use serde::{Deserialize, Serialize};
 
-use super::{DecisionMode, Frame, LearnConfig, LearnError, Learner, LearnerState, N_ACTIONS, QTable};
+use super::{DecisionMode, LearnConfig, LearnError, Learner, LearnerSnapshot, N_ACTIONS, Percept, QTable};
 
 /// The paper learner's name.
 pub const NAME: &str = "paper";
@@ -17,11 +17,11 @@ struct Pending {
     reward: f64,
 }
 
-/// A learning agent: the table plus the decision logic of
+/// The paper's tabular Q-learner: the table plus the decision logic of
 /// [`LearnConfig::decision`].
 ///
-/// Per frame the caller calls [`Agent::act`] with the frame's state, applies
-/// the action, then [`Agent::observe`] with the step's reward. In `hold` mode
+/// Per frame the caller calls [`QLearner::act`] with the frame's state, applies
+/// the action, then [`QLearner::observe`] with the step's reward. In `hold` mode
 /// `act` returns the held action while the state is unchanged; when it changes
 /// the held decision `(s, a, R)` is updated towards `R + γ max Q(s')` (R the
 /// undiscounted sum of rewards while held; γ applies once per decision) and a
@@ -32,11 +32,11 @@ struct Pending {
 /// timeout, which the default time limit makes unreachable (see
 /// [`crate::sim::SimConfig::time_limit_s`]).
 ///
-/// Several environments may share one agent (one table): each has its own
+/// Several environments may share one learner (one table): each has its own
 /// held decision, its *slot* (`act_in`, `observe_in`); `act`/`observe` use
 /// slot 0.
 #[derive(Debug, Clone)]
-pub struct Agent {
+pub struct QLearner {
     /// The table being learned.
     pub table: QTable,
     /// α, γ and the decision mode in use (ε is passed per call).
@@ -45,15 +45,15 @@ pub struct Agent {
     updates: u64,
 }
 
-impl Agent {
-    /// An agent with a fresh table of `n_states` × [`N_ACTIONS`] at `q_init`.
+impl QLearner {
+    /// A learner with a fresh table of `n_states` × [`N_ACTIONS`] at `q_init`.
     pub fn new(n_states: usize, config: LearnConfig) -> Result<Self, LearnError> {
         config.validate()?;
         let table = QTable::new(n_states, N_ACTIONS, config.q_init);
         Ok(Self::with_table(table, config))
     }
 
-    /// An agent continuing from an existing table.
+    /// A learner continuing from an existing table.
     pub fn with_table(table: QTable, config: LearnConfig) -> Self {
         Self { table, config, pending: vec![None], updates: 0 }
     }
@@ -69,7 +69,7 @@ impl Agent {
         self.act_in(0, s, epsilon, rng)
     }
 
-    /// [`Agent::act`] for the environment of `slot`.
+    /// [`QLearner::act`] for the environment of `slot`.
     pub fn act_in<R: Rng + ?Sized>(&mut self, slot: usize, s: usize, epsilon: f64, rng: &mut R) -> usize {
         if let Some(p) = self.pending[slot] {
             if self.config.decision == DecisionMode::Hold && p.state == s {
@@ -87,7 +87,7 @@ impl Agent {
         self.observe_in(0, reward, done)
     }
 
-    /// [`Agent::observe`] for the environment of `slot`.
+    /// [`QLearner::observe`] for the environment of `slot`.
     pub fn observe_in(&mut self, slot: usize, reward: f64, done: bool) {
         if let Some(p) = self.pending[slot].as_mut() {
             p.reward += reward;
@@ -116,7 +116,7 @@ impl Agent {
     }
 }
 
-/// The small part of a saved [`Agent`] ([`LearnerState::meta`]); the body is
+/// The small part of a saved [`QLearner`] ([`LearnerSnapshot::meta`]); the body is
 /// the table's values as little-endian f64.
 #[derive(Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -127,9 +127,9 @@ struct SavedAgent {
     updates: u64,
 }
 
-impl Agent {
-    /// The agent saved by [`Learner::save_state`], with `config`.
-    pub fn restore(state: &LearnerState, config: LearnConfig) -> Result<Self, LearnError> {
+impl QLearner {
+    /// The learner saved by [`Learner::snapshot`], with `config`.
+    pub fn restore(state: &LearnerSnapshot, config: LearnConfig) -> Result<Self, LearnError> {
         let bad = |message: String| LearnError::BadState { name: NAME.into(), message };
         let saved: SavedAgent = serde_json::from_value(state.meta.clone()).map_err(|e| bad(e.to_string()))?;
         let n = saved.n_states.checked_mul(saved.n_actions).filter(|&n| n * 8 == state.body.len());
@@ -148,16 +148,16 @@ impl Agent {
     }
 }
 
-impl Learner for Agent {
+impl Learner for QLearner {
     fn name(&self) -> &'static str {
         NAME
     }
 
     fn set_slots(&mut self, n: usize) {
-        Agent::set_slots(self, n)
+        QLearner::set_slots(self, n)
     }
 
-    fn act(&mut self, slot: usize, frame: &Frame, epsilon: f64, rng: &mut dyn RngCore) -> usize {
+    fn act(&mut self, slot: usize, frame: &Percept, epsilon: f64, rng: &mut dyn RngCore) -> usize {
         self.act_in(slot, frame.state, epsilon, rng)
     }
 
@@ -165,7 +165,7 @@ impl Learner for Agent {
         self.observe_in(slot, reward, done)
     }
 
-    fn greedy(&self, frame: &Frame) -> usize {
+    fn greedy(&self, frame: &Percept) -> usize {
         self.table.greedy(frame.state)
     }
 
@@ -177,14 +177,14 @@ impl Learner for Agent {
         self.updates
     }
 
-    fn save_state(&self) -> LearnerState {
+    fn snapshot(&self) -> LearnerSnapshot {
         let saved = SavedAgent {
             n_states: self.table.n_states,
             n_actions: self.table.n_actions,
             pending: self.pending.clone(),
             updates: self.updates,
         };
-        LearnerState {
+        LearnerSnapshot {
             name: NAME.into(),
             meta: serde_json::to_value(saved).expect("agent state serialises"),
             body: self.table.values.iter().flat_map(|v| v.to_le_bytes()).collect(),
@@ -201,7 +201,7 @@ mod tests {
     #[test]
     fn hold_mode_updates_only_on_state_change() {
         let mut rng = StdRng::seed_from_u64(1);
-        let mut agent = Agent::new(10, LearnConfig::default()).unwrap();
+        let mut agent = QLearner::new(10, LearnConfig::default()).unwrap();
         let a = agent.act(3, 0.3, &mut rng);
         agent.observe(0.0, false);
         for _ in 0..20 {
@@ -228,7 +228,7 @@ mod tests {
     fn per_frame_mode_updates_every_frame() {
         let mut rng = StdRng::seed_from_u64(1);
         let config = LearnConfig { decision: DecisionMode::PerFrame, ..LearnConfig::default() };
-        let mut agent = Agent::new(10, config).unwrap();
+        let mut agent = QLearner::new(10, config).unwrap();
         for _ in 0..5 {
             agent.act(3, 0.3, &mut rng);
             agent.observe(0.0, false);
@@ -244,7 +244,7 @@ mod tests {
         // rewards 0.1 and 0.2 while held: target 0.3 + 0.99·0.4 = 0.696,
         // Q ← 0 + 0.25 · 0.696 = 0.174.
         let mut rng = StdRng::seed_from_u64(2);
-        let mut agent = Agent::new(2, LearnConfig::default()).unwrap();
+        let mut agent = QLearner::new(2, LearnConfig::default()).unwrap();
         agent.table.values[9..].fill(0.4);
         let a = agent.act(0, 0.0, &mut rng);
         agent.observe(0.1, false);
@@ -257,21 +257,21 @@ mod tests {
     #[test]
     fn bad_config_is_named() {
         let c = LearnConfig { alpha: 1.5, ..LearnConfig::default() };
-        let e = Agent::new(3, c).unwrap_err().to_string();
+        let e = QLearner::new(3, c).unwrap_err().to_string();
         assert!(e.contains("learning.alpha") && e.contains("1.5"), "{e}");
     }
 
     #[test]
     fn saved_state_continues_exactly() {
         let mut rng = StdRng::seed_from_u64(5);
-        let mut a = Agent::new(12, LearnConfig::default()).unwrap();
+        let mut a = QLearner::new(12, LearnConfig::default()).unwrap();
         a.set_slots(3);
         for k in 0..200 {
             let slot = k % 3;
             a.act_in(slot, (k * 7) % 12, 0.5, &mut rng);
             a.observe_in(slot, if k % 11 == 0 { 1.0 } else { -0.01 }, k % 13 == 0);
         }
-        let mut b = Agent::restore(&a.save_state(), LearnConfig::default()).unwrap();
+        let mut b = QLearner::restore(&a.snapshot(), LearnConfig::default()).unwrap();
         let (mut ra, mut rb) = (rng.clone(), rng);
         for k in 0..200 {
             let slot = k % 3;
@@ -287,9 +287,9 @@ mod tests {
 
     #[test]
     fn a_damaged_state_is_refused() {
-        let mut s = Agent::new(4, LearnConfig::default()).unwrap().save_state();
+        let mut s = QLearner::new(4, LearnConfig::default()).unwrap().snapshot();
         s.body.pop();
-        let e = Agent::restore(&s, LearnConfig::default()).unwrap_err().to_string();
+        let e = QLearner::restore(&s, LearnConfig::default()).unwrap_err().to_string();
         assert!(e.contains("287 value bytes for 4 states × 9 actions"), "{e}");
     }
 }

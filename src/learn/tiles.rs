@@ -18,12 +18,12 @@
 //! trace, which decays by `γλ` per decision and is reset to 1 where a tile
 //! is active again. Exploration is ε-greedy on the scene's `[learning]`
 //! schedule, as for the paper's learner. Nothing of the simulator's world
-//! state is read: only each [`Frame`]'s features and focal length.
+//! state is read: only each [`Percept`]'s features and focal length.
 //!
 //! Evaluation runs the same policy as training: each evaluation slot
 //! ([`Learner::greedy_in`]) keeps its own recent frames and held decision.
 //! The whole state (weights, every slot's trial in flight) is saved in the
-//! run's checkpoint ([`Learner::save_state`]); a restored keeper continues
+//! run's checkpoint ([`Learner::snapshot`]); a restored keeper continues
 //! exactly.
 
 pub mod coder;
@@ -35,7 +35,7 @@ use std::sync::Mutex;
 use rand::{Rng, RngCore};
 use serde::{Deserialize, Serialize};
 
-use super::{Frame, LearnError, Learner, LearnerState, N_ACTIONS};
+use super::{LearnError, Learner, LearnerSnapshot, N_ACTIONS, Percept};
 use crate::scene::Scene;
 use coder::{Group, MAX_ACTIVE, Range, TileCoder};
 use cues::{
@@ -198,7 +198,7 @@ pub struct TileKeeper {
     eval_slots: Mutex<Vec<Slot>>,
 }
 
-/// The small part of a saved keeper ([`LearnerState::meta`]); the body is
+/// The small part of a saved keeper ([`LearnerSnapshot::meta`]); the body is
 /// the weights as little-endian f32.
 #[derive(Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -226,9 +226,9 @@ impl TileKeeper {
         })
     }
 
-    /// The keeper saved by [`Learner::save_state`], reading cues with
+    /// The keeper saved by [`Learner::snapshot`], reading cues with
     /// `scene`'s camera.
-    pub fn restore(state: &LearnerState, scene: &Scene) -> Result<Self, LearnError> {
+    pub fn restore(state: &LearnerSnapshot, scene: &Scene) -> Result<Self, LearnError> {
         let bad = |message: String| LearnError::BadState { name: NAME.into(), message };
         let saved: Saved = serde_json::from_value(state.meta.clone()).map_err(|e| bad(e.to_string()))?;
         let mut k = Self::new(saved.config, scene)?;
@@ -287,7 +287,7 @@ impl TileKeeper {
     }
 
     /// Records the frame's cue; the held action if it is still to be held.
-    fn hold(&self, slot: &mut Slot, frame: &Frame) -> Option<usize> {
+    fn hold(&self, slot: &mut Slot, frame: &Percept) -> Option<usize> {
         let keep = self.config.rate_frames as usize + 1;
         slot.history.push(self.cues.read(&frame.features, frame.focal_mm), keep);
         let h = slot.held.as_mut()?;
@@ -299,7 +299,7 @@ impl TileKeeper {
 
     /// The slot's action: the held one, or a new ε-greedy decision (ties
     /// broken at random), learning from the decision it ends.
-    fn act_in<R: Rng + ?Sized>(&mut self, slot: &mut Slot, frame: &Frame, epsilon: f64, rng: &mut R) -> usize {
+    fn act_in<R: Rng + ?Sized>(&mut self, slot: &mut Slot, frame: &Percept, epsilon: f64, rng: &mut R) -> usize {
         if let Some(a) = self.hold(slot, frame) {
             return a;
         }
@@ -320,7 +320,7 @@ impl TileKeeper {
     }
 
     /// The slot's greedy action (ties to the lowest index), without learning.
-    fn greedy_slot(&self, slot: &mut Slot, frame: &Frame) -> usize {
+    fn greedy_slot(&self, slot: &mut Slot, frame: &Percept) -> usize {
         if let Some(a) = self.hold(slot, frame) {
             return a;
         }
@@ -377,7 +377,7 @@ impl Learner for TileKeeper {
         self.slots.resize(n.max(1), Slot::default());
     }
 
-    fn act(&mut self, slot: usize, frame: &Frame, epsilon: f64, rng: &mut dyn RngCore) -> usize {
+    fn act(&mut self, slot: usize, frame: &Percept, epsilon: f64, rng: &mut dyn RngCore) -> usize {
         let mut s = std::mem::take(&mut self.slots[slot]);
         let a = self.act_in(&mut s, frame, epsilon, rng);
         self.slots[slot] = s;
@@ -401,7 +401,7 @@ impl Learner for TileKeeper {
     /// One frame alone: its cue and the previous frame's (rates over one
     /// frame), a fresh decision every frame. [`Learner::greedy_in`] runs the
     /// trained policy.
-    fn greedy(&self, frame: &Frame) -> usize {
+    fn greedy(&self, frame: &Percept) -> usize {
         let mut slot = Slot::default();
         if let Some(prev) = &frame.prev {
             slot.history.push(self.cues.read(prev, frame.focal_mm), 2);
@@ -409,7 +409,7 @@ impl Learner for TileKeeper {
         self.greedy_slot(&mut slot, frame)
     }
 
-    fn greedy_in(&self, slot: usize, frame: &Frame) -> usize {
+    fn greedy_in(&self, slot: usize, frame: &Percept) -> usize {
         let mut slots = self.eval_slots.lock().unwrap_or_else(|e| e.into_inner());
         if slots.len() <= slot {
             slots.resize(slot + 1, Slot::default());
@@ -432,14 +432,14 @@ impl Learner for TileKeeper {
         self.updates
     }
 
-    fn save_state(&self) -> LearnerState {
+    fn snapshot(&self) -> LearnerSnapshot {
         let saved = Saved {
             config: self.config.clone(),
             n_weights: self.weights.len(),
             updates: self.updates,
             slots: self.slots.clone(),
         };
-        LearnerState {
+        LearnerSnapshot {
             name: NAME.into(),
             meta: serde_json::to_value(saved).expect("keeper state serialises"),
             body: self.weights.iter().flat_map(|w| w.to_le_bytes()).collect(),

@@ -97,8 +97,8 @@ use rows::{RowPlane, floor_i};
 
 use crate::geometry::Pose;
 use crate::labels::MaskMoments;
+use crate::quantize::{GoalPolar, ImageFeatures, Polar};
 use crate::scene::{Scene, SceneError};
-use crate::state::{GoalPolar, ImageFeatures, Polar};
 
 /// What can go wrong in the oracle.
 #[derive(Debug, thiserror::Error)]

@@ -4,7 +4,7 @@
 use std::f64::consts::PI;
 
 use super::*;
-use crate::state::{BallDistance, Quantizer, StateConfig};
+use crate::quantize::{BallDistance, Quantizer, StateConfig};
 
 fn q(attention: bool) -> Quantizer {
     Quantizer::new(&StateConfig::default(), attention).unwrap()

@@ -80,7 +80,7 @@ pub struct FrameSpec {
 
 /// A rendered frame read back to the CPU.
 #[derive(Debug, Clone)]
-pub struct Frame {
+pub struct RenderedFrame {
     pub rgb: RgbImage,
     /// Object id per pixel (see [`object_id`]), row-major.
     pub ids: GrayImage,
@@ -475,7 +475,7 @@ impl Renderer {
     }
 
     /// Renders a batch and reads every frame back.
-    pub fn render(&mut self, frames: &[FrameSpec]) -> Result<Vec<Frame>, RenderError> {
+    pub fn render(&mut self, frames: &[FrameSpec]) -> Result<Vec<RenderedFrame>, RenderError> {
         let mut out = Vec::new();
         self.render_into(frames, &mut out)?;
         Ok(out)
@@ -487,12 +487,12 @@ impl Renderer {
     /// that renders batch after batch hands back the frames it is done with
     /// and the host never touches fresh memory (on a CPU driver the page
     /// faults of ten fresh megabytes a batch cost as much as copying them).
-    pub fn render_into(&mut self, frames: &[FrameSpec], out: &mut Vec<Frame>) -> Result<(), RenderError> {
+    pub fn render_into(&mut self, frames: &[FrameSpec], out: &mut Vec<RenderedFrame>) -> Result<(), RenderError> {
         self.dispatch(frames, Output::Image)?;
         let (w, h) = (self.params.width, self.params.height);
         let len = self.pixels() * 4 * frames.len() as u64;
         let b = self.buffers.as_ref().expect("buffers exist after dispatch");
-        let fresh = || Frame { rgb: RgbImage::new(w, h), ids: GrayImage::new(w, h) };
+        let fresh = || RenderedFrame { rgb: RgbImage::new(w, h), ids: GrayImage::new(w, h) };
         out.truncate(frames.len());
         for f in out.iter_mut().filter(|f| f.rgb.dimensions() != (w, h) || f.ids.dimensions() != (w, h)) {
             *f = fresh();
@@ -546,7 +546,7 @@ impl Renderer {
     }
 
     /// Renders one frame.
-    pub fn render_one(&mut self, frame: &FrameSpec) -> Result<Frame, RenderError> {
+    pub fn render_one(&mut self, frame: &FrameSpec) -> Result<RenderedFrame, RenderError> {
         Ok(self.render(std::slice::from_ref(frame))?.pop().expect("one frame in, one out"))
     }
 

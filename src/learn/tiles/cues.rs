@@ -18,8 +18,8 @@ use std::collections::VecDeque;
 use serde::{Deserialize, Serialize};
 
 use crate::geometry::{Mirror, wrap_pi};
+use crate::quantize::ImageFeatures;
 use crate::scene::Scene;
-use crate::state::ImageFeatures;
 
 /// Number of continuous inputs of the tile coder ([`Inputs`]).
 pub const N_INPUTS: usize = 6;
