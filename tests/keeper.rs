@@ -1,4 +1,4 @@
-//! The `tiles` keeper (issue 16): its camera cues against SPEC §3's
+//! The `tiles` keeper: its camera cues against docs/design.md §3's
 //! reference table, its saved state (exact resume, damage refused), its
 //! evaluation slots, and that it learns to block from camera cues alone.
 
@@ -7,16 +7,16 @@ use omni_keeper::learn::tiles::cues::{
     ANGLE_RATE, BALL_BEARING, BALL_DISTANCE, BALL_GOAL_ANGLE, CueReader, DISTANCE_RATE, GOAL_DISTANCE, History,
 };
 use omni_keeper::learn::tiles::{NAME, TileConfig, TileKeeper};
-use omni_keeper::learn::{Frame, Learner, new_learner, restore_learner};
+use omni_keeper::learn::{Learner, Percept, new_learner, restore_learner};
+use omni_keeper::quantize::{GoalPolar, ImageFeatures, Polar};
 use omni_keeper::scene::Scene;
-use omni_keeper::state::{GoalPolar, ImageFeatures, Polar};
 use omni_keeper::train::{Policy, Silent, TrainOptions, evaluate, train};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
 
-/// SPEC §3: ball centre (100 mm high) at ground distance R (mm) → image
+/// docs/design.md §3: ball centre (100 mm high) at ground distance R (mm) → image
 /// radius at f = 10 mm (px, 640×480), and the f (mm) that puts it at 120 px.
-const SPEC_TABLE: [(f64, f64, f64); 4] =
+const BALL_RADIUS_TABLE: [(f64, f64, f64); 4] =
     [(150.0, 43.8, 27.4), (300.0, 69.1, 17.4), (1000.0, 103.5, 11.6), (2000.0, 113.6, 10.6)];
 
 fn obs(ball: Option<(f64, f64)>, goal: Option<(f64, f64)>, focal_mm: f64) -> Observation {
@@ -30,10 +30,10 @@ fn obs(ball: Option<(f64, f64)>, goal: Option<(f64, f64)>, focal_mm: f64) -> Obs
 }
 
 #[test]
-fn ball_distance_inverts_the_spec_reference_table() {
+fn ball_distance_inverts_the_design_reference_table() {
     let scene = Scene::default();
     let cues = CueReader::new(&scene);
-    for (r_mm, r_px, f_mm) in SPEC_TABLE {
+    for (r_mm, r_px, f_mm) in BALL_RADIUS_TABLE {
         // The table rounds to 0.05 px and 0.05 mm; the tolerance is what that
         // rounding moves the distance by (the slope from a 0.1 px / 0.1 mm step).
         let at_10 = cues.ground_distance(r_px, 10.0, 100.0);
@@ -93,10 +93,10 @@ fn rates_come_from_the_oldest_kept_sighting() {
     assert!(x[ANGLE_RATE].is_none() && x[DISTANCE_RATE].is_none() && x[BALL_DISTANCE].is_some());
 }
 
-fn frame(k: usize) -> Frame {
+fn frame(k: usize) -> Percept {
     let o =
         obs(Some((28.0 - 0.05 * (k % 50) as f64, 0.02 * (k % 37) as f64)), Some((24.0, 3.0 - 0.01 * k as f64)), 10.0);
-    Frame { state: 0, features: o.features, prev: None, focal_mm: o.focal_mm }
+    Percept { state: 0, features: o.features, prev: None, focal_mm: o.focal_mm }
 }
 
 /// Drives `l` through `n` frames from frame `from` on two slots, a trial ending every 23 frames.
@@ -118,14 +118,14 @@ fn a_restored_keeper_continues_exactly_and_damage_is_refused() {
     let mut rng = StdRng::seed_from_u64(3);
     // Stop mid-trial (frame 100: both slots hold decisions and traces).
     drive(&mut *whole, 0, 100, &mut rng);
-    let saved = whole.save_state();
+    let saved = whole.snapshot();
     assert!(whole.updates() > 20, "{} updates", whole.updates());
     let mut resumed = restore_learner(&saved, &scene).unwrap();
-    assert_eq!(resumed.save_state(), saved, "restoring changes nothing");
+    assert_eq!(resumed.snapshot(), saved, "restoring changes nothing");
     let mut rng2 = rng.clone();
     drive(&mut *whole, 100, 60, &mut rng);
     drive(&mut *resumed, 100, 60, &mut rng2);
-    assert_eq!(resumed.save_state(), whole.save_state(), "the resumed keeper diverged");
+    assert_eq!(resumed.snapshot(), whole.snapshot(), "the resumed keeper diverged");
     // A cut body, a body of another coder's size, and a saved trial whose
     // tiles do not fit the coder are refused by name.
     let mut cut = saved.clone();
@@ -153,7 +153,7 @@ fn evaluation_slots_run_the_trained_policy_apart_from_training() {
     let mut l = new_learner(NAME, 1, &scene).unwrap();
     l.set_slots(2);
     drive(&mut *l, 0, 200, &mut StdRng::seed_from_u64(4));
-    let before = l.save_state();
+    let before = l.snapshot();
     // Evaluation holds each decision for hold_frames frames, per slot, and
     // neither learns nor touches the training slots.
     let hold = TileConfig::default().hold_frames as usize;
@@ -164,10 +164,10 @@ fn evaluation_slots_run_the_trained_policy_apart_from_training() {
     l.greedy_done(1);
     let again: Vec<usize> = (0..3 * hold).map(|k| l.greedy_in(1, &frame(k))).collect();
     assert_eq!(actions, again, "a finished evaluation trial leaves no memory");
-    assert_eq!(l.save_state(), before);
+    assert_eq!(l.snapshot(), before);
 }
 
-/// Issue 16 in small: from camera cues alone (oracle features, which agree
+/// The keeper's claim in small: from camera cues alone (oracle features, which agree
 /// with image mode), a short training run blocks clearly more than standing
 /// still on the same starts. The full result (≥ 0.60 on 1000 starts in
 /// image mode) is README's; this pins that the learner learns at all.

@@ -24,15 +24,15 @@ use serde_json::Value;
 
 use crate::app::AppError;
 use crate::env::ObsMode;
-use crate::learn::LearnerState;
+use crate::learn::LearnerSnapshot;
 use crate::scene::Scene;
 use crate::train::{CurvePoint, Progress, TrainOptions};
 
 /// What a run leaves in its folder besides the table and the curve.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct RunInfo {
-    /// The learner's name ([`crate::learn::LEARNERS`]); `paper` in run
-    /// folders written before it was recorded.
+    /// The learner's name ([`crate::learn::LEARNERS`]); `paper` where a
+    /// `run.json` lacks the key.
     #[serde(default = "paper")]
     pub learner: String,
     pub attention: bool,
@@ -46,7 +46,7 @@ pub struct RunInfo {
     pub adapter: Option<String>,
     /// The adapter's backend (Vulkan, Gl, …): the renderer's last-bit rounding,
     /// and so the Q-table, differ between backends. `None` in oracle modes
-    /// (no rendering) and in run folders written before it was recorded.
+    /// (no rendering) and where a `run.json` lacks the key.
     #[serde(default)]
     pub backend: Option<String>,
     pub final_success: Option<f64>,
@@ -73,32 +73,6 @@ pub fn write_curve_csv(path: &Path, curve: &[CurvePoint]) -> Result<(), AppError
         );
     }
     Ok(crate::io::write_atomic(path, s.as_bytes())?)
-}
-
-/// Reads a curve written by [`write_curve_csv`] (for `--resume`).
-pub fn read_curve_csv(path: &Path) -> Result<Vec<CurvePoint>, AppError> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| AppError::BadArgument(format!("cannot resume: {}: {e}", path.display())))?;
-    text.lines()
-        .skip(1)
-        .filter(|l| !l.trim().is_empty())
-        .map(|l| {
-            let v: Vec<&str> = l.split(',').collect();
-            let bad = || AppError::BadArgument(format!("cannot resume: bad line `{l}` in {}", path.display()));
-            if v.len() != 6 {
-                return Err(bad());
-            }
-            let f = |k: usize| v[k].trim().parse::<f64>().map_err(|_| bad());
-            Ok(CurvePoint {
-                trial: v[0].trim().parse().map_err(|_| bad())?,
-                success: f(1)?,
-                goal_rate: f(2)?,
-                out_rate: f(3)?,
-                epsilon: f(4)?,
-                steps: v[5].trim().parse().map_err(|_| bad())?,
-            })
-        })
-        .collect()
 }
 
 /// A run folder that cannot be used as asked.
@@ -143,7 +117,7 @@ pub struct RunSettings {
 pub struct SavedRun {
     pub settings: RunSettings,
     pub progress: Progress,
-    pub learner: LearnerState,
+    pub learner: LearnerSnapshot,
     /// Training wall time so far (s).
     pub wall_s: f64,
 }
@@ -163,12 +137,12 @@ struct Header {
 pub const CHECKPOINT_MAGIC: &str = "omni-keeper checkpoint v1";
 
 /// Writes the run `settings` at `progress`, with the learner's `state`
-/// ([`crate::learn::Learner::save_state`]), into `dir` as one atomic file.
+/// ([`crate::learn::Learner::snapshot`]), into `dir` as one atomic file.
 pub fn write_checkpoint(
     dir: &Path,
     settings: &RunSettings,
     progress: &Progress,
-    state: &LearnerState,
+    state: &LearnerSnapshot,
     wall_s: f64,
 ) -> Result<(), AppError> {
     let header = Header {
@@ -215,7 +189,7 @@ pub fn read_checkpoint(dir: &Path) -> Result<Option<SavedRun>, AppError> {
     Ok(Some(SavedRun {
         settings: header.settings,
         progress: header.progress,
-        learner: LearnerState { name: header.learner, meta: header.learner_meta, body },
+        learner: LearnerSnapshot { name: header.learner, meta: header.learner_meta, body },
         wall_s: header.wall_s,
     }))
 }
@@ -280,12 +254,12 @@ pub fn run_info(settings: &RunSettings, progress: Option<&Progress>, wall_s: f64
 pub fn write_views(
     dir: &Path,
     info: &RunInfo,
-    state: &LearnerState,
+    state: &LearnerSnapshot,
     curve: &[CurvePoint],
     config: &crate::learn::LearnConfig,
 ) -> Result<(), AppError> {
     if state.name == crate::learn::paper::NAME {
-        let agent = crate::learn::Agent::restore(state, config.clone())?;
+        let agent = crate::learn::QLearner::restore(state, config.clone())?;
         let meta = crate::learn::QMeta { attention: info.attention, trials: info.trials_done, config: config.clone() };
         crate::learn::save_q(&dir.join(QTABLE_FILE), &agent.table, &meta)?;
     }
