@@ -1,13 +1,13 @@
 //! The camera with attention control (docs/design.md §6): it renders a frame at the
-//! current focal length, segments it, and lets the [`ZoomServo`] set the
-//! focal length of the next frame.
+//! current focal length, segments it, and lets its [`Zoom`] set the focal
+//! length of the next frame.
 
 use crate::geometry::Pose;
 use crate::perception::{Features, ImageView, PerceptionError, Segmenter};
 use crate::render::{FrameSpec, RenderError, RenderedFrame, Renderer};
 use crate::scene::Scene;
 use crate::scene::SceneError;
-use crate::servo::{ServoMode, ZoomServo};
+use crate::servo::{Attention, ServoMode, Zoom, ZoomServo};
 
 /// What can go wrong in the attention camera's loop.
 #[derive(Debug, thiserror::Error)]
@@ -41,74 +41,66 @@ pub struct ObservedFrame {
     pub mode: Option<ServoMode>,
 }
 
-/// The camera with attention control: it owns the focal length, the
-/// [`ZoomServo`] and the [`Segmenter`].
+/// The camera with attention control: a [`Zoom`] (the focal length and,
+/// with attention on, the [`ZoomServo`]) and the [`Segmenter`].
 ///
 /// Each frame is rendered at the current focal length, segmented, and the
 /// ball's measured image radius (the blob centroid's distance from the image
-/// centre, px) goes to the servo, which sets the focal length of the **next**
+/// centre, px) goes to the zoom, which sets the focal length of the **next**
 /// frame (one frame of delay, as on the robot). A ball not seen makes the
 /// servo zoom out ([`ServoMode::Searching`]). With attention off the focal
 /// length stays at the scene's `camera.focal_mm` and no servo exists (its
 /// settings are then not checked).
 ///
 /// [`AttentionCamera::observe`] renders with a [`Renderer`]; a caller that
-/// renders or segments by itself (e.g. batched, with
-/// [`Renderer::render_moments`]) renders at [`AttentionCamera::focal`] and
+/// renders or segments by itself renders at [`AttentionCamera::focal`] and
 /// passes the result to [`AttentionCamera::observe_image`] or the measured
 /// radius to [`AttentionCamera::feed`].
 #[derive(Debug, Clone)]
 pub struct AttentionCamera {
-    servo: Option<ZoomServo>,
+    zoom: Zoom,
     segmenter: Segmenter,
-    fixed_focal: f64,
 }
 
 impl AttentionCamera {
     /// A camera for `scene`, starting at the scene's `camera.focal_mm`;
     /// `attention` switches the zoom servo on. Checks the servo settings
     /// (with attention on) and the perception settings.
-    pub fn new(scene: &Scene, attention: bool) -> Result<Self, AttentionError> {
-        let servo = if attention { Some(ZoomServo::new(scene)?) } else { None };
-        Ok(Self { servo, segmenter: Segmenter::new(&scene.perception)?, fixed_focal: scene.camera.focal_mm })
+    pub fn new(scene: &Scene, attention: impl Into<Attention>) -> Result<Self, AttentionError> {
+        Ok(Self { zoom: Zoom::new(scene, attention.into())?, segmenter: Segmenter::new(&scene.perception)? })
     }
 
     /// Whether the zoom servo is on.
     pub fn attention(&self) -> bool {
-        self.servo.is_some()
+        self.zoom.attention().is_on()
     }
 
     /// Focal length (mm) the next frame is to be rendered with.
     pub fn focal(&self) -> f64 {
-        self.servo.as_ref().map_or(self.fixed_focal, ZoomServo::focal)
+        self.zoom.focal()
     }
 
     /// The servo's mode; `None` with attention off.
     pub fn mode(&self) -> Option<ServoMode> {
-        self.servo.as_ref().map(ZoomServo::mode)
+        self.zoom.mode()
     }
 
     /// The servo; `None` with attention off.
     pub fn servo(&self) -> Option<&ZoomServo> {
-        self.servo.as_ref()
+        self.zoom.servo()
     }
 
     /// Restarts the servo at focal length `focal` (mm, clamped to the zoom
     /// range), e.g. at the start of a trial. With attention off it does nothing.
     pub fn reset(&mut self, focal: f64) {
-        if let Some(s) = &mut self.servo {
-            s.reset(focal);
-        }
+        self.zoom.reset(focal);
     }
 
     /// Takes the ball radius (px) measured on a frame rendered at
     /// [`AttentionCamera::focal`] (`None`: not seen) and returns the focal
     /// length (mm) of the next frame.
     pub fn feed(&mut self, ball_radius_px: Option<f64>) -> f64 {
-        match &mut self.servo {
-            Some(s) => s.update(ball_radius_px),
-            None => self.fixed_focal,
-        }
+        self.zoom.feed(ball_radius_px)
     }
 
     /// Segments a frame rendered at [`AttentionCamera::focal`], feeds the

@@ -5,7 +5,7 @@
 //! omni images in one GPU dispatch and reads back only a few numbers per
 //! environment (the colour-blob moments, [`crate::render::BlobMoments`]),
 //! turns them into [`ImageFeatures`] and, with attention control on, feeds the
-//! ball radius to each environment's zoom servo, which sets the focal length
+//! ball radius to each environment's [`Zoom`], which sets the focal length
 //! of that environment's next frame (one frame of delay).
 //!
 //! Observation modes ([`ObsMode`]):
@@ -29,7 +29,7 @@ use crate::perception::{Features, PerceptionError, Segmenter};
 use crate::quantize::{GoalPolar, ImageFeatures, Polar, QuantizeError};
 use crate::render::{BlobMoments, FrameSpec, RenderError, RenderedFrame, Renderer};
 use crate::scene::Scene;
-use crate::servo::{ServoMode, ZoomServo};
+use crate::servo::{Attention, ServoMode, Zoom};
 use crate::sim::{Action, Field, SimError, Step, World};
 
 /// Where the features come from.
@@ -67,11 +67,7 @@ impl ObsMode {
     }
 }
 
-impl std::fmt::Display for ObsMode {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
-}
+crate::names::named_setting!(ObsMode, "obs");
 
 /// What can go wrong in the environment.
 #[derive(Debug, thiserror::Error)]
@@ -153,10 +149,10 @@ pub struct VecEnv {
     scene: Scene,
     field: Field,
     mode: ObsMode,
-    attention: bool,
+    attention: Attention,
     worlds: Vec<World>,
-    /// One per environment with attention on; none with it off.
-    servos: Vec<ZoomServo>,
+    /// The focal length of each environment's next frame.
+    zooms: Vec<Zoom>,
     renderer: Option<Renderer>,
     segmenter: Option<Segmenter>,
     oracle: Option<Oracle>,
@@ -173,9 +169,10 @@ impl VecEnv {
         ctx: Option<&GpuContext>,
         scene: &Scene,
         mode: ObsMode,
-        attention: bool,
+        attention: impl Into<Attention>,
         n: usize,
     ) -> Result<Self, EnvError> {
+        let attention = attention.into();
         if n == 0 {
             return Err(EnvError::Empty);
         }
@@ -187,8 +184,7 @@ impl VecEnv {
             ObsMode::ImageCpu => Some(Segmenter::new(&scene.perception)?),
             _ => None,
         };
-        // Only attention control has a servo (and only then are its settings checked).
-        let servos = if attention { vec![ZoomServo::new(scene)?; n] } else { Vec::new() };
+        let zooms = vec![Zoom::new(scene, attention)?; n];
         // Placeholder worlds until each environment is reset.
         let world = field.place(
             Pose::new(0.0, scene.field.length_mm / 2.0, 0.0),
@@ -201,7 +197,7 @@ impl VecEnv {
             mode,
             attention,
             worlds: vec![world; n],
-            servos,
+            zooms,
             renderer,
             segmenter,
             oracle,
@@ -233,7 +229,7 @@ impl VecEnv {
     }
 
     pub fn attention(&self) -> bool {
-        self.attention
+        self.attention.is_on()
     }
 
     /// Ground truth of environment `i`.
@@ -243,14 +239,12 @@ impl VecEnv {
 
     /// Focal length (mm) environment `i` renders its next frame with.
     pub fn focal(&self, i: usize) -> f64 {
-        self.servos.get(i).map_or(self.scene.camera.focal_mm, ZoomServo::focal)
+        self.zooms[i].focal()
     }
 
     /// Back to the start focal length (attention on; off it never moves).
     fn reset_zoom(&mut self, i: usize) {
-        if let Some(s) = self.servos.get_mut(i) {
-            s.reset(self.scene.camera.focal_mm);
-        }
+        self.zooms[i].reset(self.scene.camera.focal_mm);
     }
 
     /// Starts a new trial in environment `i` from the docs/design.md §7 distribution;
@@ -301,7 +295,7 @@ impl VecEnv {
                 self.segment()?;
             }
         }
-        self.feed_servos();
+        self.feed_zooms();
         Ok(&self.obs)
     }
 
@@ -335,7 +329,7 @@ impl VecEnv {
             let centre = self.scene.sensor().centre();
             observe_moments(&mut self.obs, &self.specs, moments, centre, self.scene.perception.min_area_px);
         }
-        self.feed_servos();
+        self.feed_zooms();
         Ok(&self.obs)
     }
 
@@ -366,12 +360,11 @@ impl VecEnv {
         Ok(())
     }
 
-    /// With attention on, each servo sets its environment's next focal length.
-    fn feed_servos(&mut self) {
-        if self.attention {
-            for (servo, o) in self.servos.iter_mut().zip(&self.obs) {
-                servo.update(o.features.ball.map(|b| b.r_px));
-            }
+    /// Each zoom sets its environment's next focal length (with attention on
+    /// from the ball's radius; off it stays).
+    fn feed_zooms(&mut self) {
+        for (zoom, o) in self.zooms.iter_mut().zip(&self.obs) {
+            zoom.feed(o.features.ball.map(|b| b.r_px));
         }
     }
 
@@ -381,7 +374,7 @@ impl VecEnv {
     pub fn snapshot(&self) -> EnvSnapshot {
         EnvSnapshot {
             worlds: self.worlds.clone(),
-            servos: self.servos.iter().map(|s| (s.focal(), s.mode())).collect(),
+            servos: self.zooms.iter().filter_map(Zoom::state).collect(),
             frames_rendered: self.frames_rendered,
         }
     }
@@ -389,15 +382,16 @@ impl VecEnv {
     /// Continues from `state` (written by [`VecEnv::snapshot`] of a
     /// `VecEnv` of the same length and attention setting).
     pub fn restore(&mut self, state: &EnvSnapshot) -> Result<(), EnvError> {
-        if state.worlds.len() != self.len() || state.servos.len() != self.servos.len() {
+        let servos = if self.attention.is_on() { self.len() } else { 0 };
+        if state.worlds.len() != self.len() || state.servos.len() != servos {
             return Err(EnvError::StateShape {
-                expected: (self.len(), self.servos.len()),
+                expected: (self.len(), servos),
                 found: (state.worlds.len(), state.servos.len()),
             });
         }
         self.worlds.clone_from(&state.worlds);
-        for (s, &(focal, mode)) in self.servos.iter_mut().zip(&state.servos) {
-            s.restore(focal, mode);
+        for (z, &(focal, mode)) in self.zooms.iter_mut().zip(&state.servos) {
+            z.restore(focal, mode);
         }
         self.frames_rendered = state.frames_rendered;
         Ok(())
@@ -439,7 +433,12 @@ pub struct StepResult {
 }
 
 impl Env {
-    pub fn new(ctx: Option<&GpuContext>, scene: &Scene, mode: ObsMode, attention: bool) -> Result<Self, EnvError> {
+    pub fn new(
+        ctx: Option<&GpuContext>,
+        scene: &Scene,
+        mode: ObsMode,
+        attention: impl Into<Attention>,
+    ) -> Result<Self, EnvError> {
         Ok(Self { inner: VecEnv::new(ctx, scene, mode, attention, 1)? })
     }
 

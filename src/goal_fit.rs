@@ -25,13 +25,14 @@
 //! rim, which cuts the top of a near goal, is part of the masks.
 
 use std::f64::consts::{PI, TAU};
+use std::path::Path;
 
 use nalgebra::Vector3;
 use serde::Serialize;
 
 use crate::geometry::{OmniCamera, Pose, image_polar, wrap_pi as wrap};
 use crate::labels::goal_inside_first;
-use crate::perception::{Colour, Features, PerceptionError, Segmenter};
+use crate::perception::{Colour, Features, ImageView, PerceptionError, Segmenter};
 use crate::scene::Scene;
 
 /// What can go wrong in the goal fit.
@@ -51,6 +52,12 @@ pub enum GoalFitError {
         /// Image height (px).
         height: u32,
     },
+    /// The scene does not fit the image or the focal length.
+    #[error(transparent)]
+    Scene(#[from] crate::scene::SceneError),
+    /// A fit about a centre other than the image middle.
+    #[error("--focal and --centre together: the camera model's principal point is the image middle; drop --centre")]
+    CentreWithFocal,
 }
 
 /// The fitted goal mouth.
@@ -319,6 +326,55 @@ fn extent(polar: &mut [(f64, f64)]) -> Option<Ends> {
         slack_a: 3.0 * half(end.1),
         slack_b: 3.0 * half(start.1),
     })
+}
+
+/// What `perceive` found: the segmenter's features and, with `--focal`,
+/// the goal fit (JSON: the features' keys plus `goal_fit`).
+#[derive(Debug, Clone, Serialize)]
+pub struct Perception {
+    #[serde(flatten)]
+    pub features: Features,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub goal_fit: Option<GoalFit>,
+}
+
+/// What `perceive` computes, on an image already in memory (any size, RGB
+/// or RGBA): the segmenter with `scene`'s `[perception]` settings about
+/// `centre` (px; the image middle when `None`), the mask PNG written to
+/// `mask` when given, and with `focal` (mm) the goal-mouth fit.
+pub fn perceive_image(
+    scene: &Scene,
+    img: ImageView<'_>,
+    centre: Option<(f64, f64)>,
+    focal: Option<f64>,
+    mask: Option<&Path>,
+) -> Result<Perception, GoalFitError> {
+    check_centre_focal(centre, focal)?;
+    let camera = match focal {
+        Some(f) => Some(scene.check_focal(f).map(|()| f)?),
+        None => None,
+    };
+    let mut seg = Segmenter::new(&scene.perception)?;
+    let features = seg.segment(img, centre)?;
+    if let Some(m) = mask {
+        seg.write_mask(m)?;
+    }
+    let goal_fit = match camera {
+        Some(f) => {
+            let cam = scene.resized(features.width_px, features.height_px)?.camera_at(f)?;
+            fit_segmented(scene, &cam, &seg, &features)?
+        }
+        None => None,
+    };
+    Ok(Perception { features, goal_fit })
+}
+
+/// Refuses a goal fit (`focal`) about a centre other than the image middle.
+pub fn check_centre_focal(centre: Option<(f64, f64)>, focal: Option<f64>) -> Result<(), GoalFitError> {
+    if focal.is_some() && centre.is_some() {
+        return Err(GoalFitError::CentreWithFocal);
+    }
+    Ok(())
 }
 
 #[cfg(test)]

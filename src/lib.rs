@@ -11,7 +11,8 @@
 //! loop) → [`train`] → [`app`]. [`goal_fit`] finds the goal
 //! mouth from the goal's pixels and the camera model; [`intercept`] is a
 //! cheating keeper on the true positions (the learners' upper reference);
-//! [`io`], [`plot`] and [`calib`] write files.
+//! [`io`], [`plot`] and [`calib`] write files; [`names`] spells the named
+//! settings.
 
 pub mod app;
 pub mod calib;
@@ -26,6 +27,7 @@ pub mod io;
 pub mod labels;
 pub mod learn;
 pub mod moments;
+pub mod names;
 pub mod oracle;
 pub mod perception;
 pub mod plot;
@@ -35,3 +37,22 @@ pub mod scene;
 pub mod servo;
 pub mod sim;
 pub mod train;
+
+/// An error and its causes as one line, outermost first (what `omnikeeper`
+/// prints after `error:`, and the Python package's exception messages); a
+/// cause that an outer message already quotes is not repeated.
+pub fn error_line(e: &(dyn std::error::Error + 'static)) -> String {
+    let mut line = String::new();
+    let mut cause = Some(e);
+    while let Some(c) = cause {
+        let c_text = c.to_string().split_whitespace().collect::<Vec<_>>().join(" ");
+        if !line.contains(&c_text) {
+            if !line.is_empty() {
+                line += ": ";
+            }
+            line += &c_text;
+        }
+        cause = c.source();
+    }
+    line
+}

@@ -71,9 +71,15 @@ fn run(cli: Cli) -> anyhow::Result<Report> {
             let outcome = app::train::train_command(ctx.as_ref(), &args, &STOP, progress)?;
             Report::Train { out: args.out, eval_trials: args.schedule.eval_trials, outcome }
         }
-        Command::Compare(args) => {
+        Command::Compare(mut args) => {
             let ctx = gpu_for(args.env.obs)?;
             on_ctrl_c();
+            if args.jobs > 1 {
+                let exe = std::env::current_exe().context("locating the omnikeeper binary for --jobs")?;
+                app::train::train_jobs(&exe, &args, &STOP)?;
+                // The runs are done (or replaced): compare only summarises them.
+                args.force = false;
+            }
             let summary = app::train::compare_command(ctx.as_ref(), &args, &STOP, progress)?;
             Report::Compare { out: args.out, summary }
         }

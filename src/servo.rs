@@ -62,11 +62,7 @@ impl From<bool> for Attention {
     }
 }
 
-impl std::fmt::Display for Attention {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
-}
+crate::names::named_setting!(Attention, "attention");
 
 /// What the servo is doing.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -140,6 +136,77 @@ impl ZoomServo {
         };
         self.focal = (self.focal + step).clamp(self.zoom.0, self.zoom.1);
         self.focal
+    }
+}
+
+/// The focal length of each next frame, the one attention loop of the
+/// project: with attention control on it is a [`ZoomServo`] fed with the
+/// ball's measured image radius; off, the scene's `camera.focal_mm`, fixed.
+/// The `servo` command's camera ([`crate::camera::AttentionCamera`]) and
+/// every environment of [`crate::env::VecEnv`] hold one.
+#[derive(Debug, Clone)]
+pub struct Zoom {
+    servo: Option<ZoomServo>,
+    fixed_mm: f64,
+}
+
+impl Zoom {
+    /// The zoom of `scene`, starting at its `camera.focal_mm`. Checks the
+    /// servo settings with attention on (only then are they used).
+    pub fn new(scene: &Scene, attention: Attention) -> Result<Self, SceneError> {
+        let servo = if attention.is_on() { Some(ZoomServo::new(scene)?) } else { None };
+        Ok(Self { servo, fixed_mm: scene.camera.focal_mm })
+    }
+
+    /// Whether the servo is on.
+    pub fn attention(&self) -> Attention {
+        self.servo.is_some().into()
+    }
+
+    /// Focal length (mm) the next frame is to be rendered with.
+    pub fn focal(&self) -> f64 {
+        self.servo.as_ref().map_or(self.fixed_mm, ZoomServo::focal)
+    }
+
+    /// The servo's mode; `None` with attention off.
+    pub fn mode(&self) -> Option<ServoMode> {
+        self.servo.as_ref().map(ZoomServo::mode)
+    }
+
+    /// The servo; `None` with attention off.
+    pub fn servo(&self) -> Option<&ZoomServo> {
+        self.servo.as_ref()
+    }
+
+    /// Restarts the servo at focal length `focal` (mm, clamped to the zoom
+    /// range), e.g. at the start of a trial. With attention off it does nothing.
+    pub fn reset(&mut self, focal: f64) {
+        if let Some(s) = &mut self.servo {
+            s.reset(focal);
+        }
+    }
+
+    /// Takes the ball radius (px) measured on a frame rendered at
+    /// [`Zoom::focal`] (`None`: not seen) and returns the focal length (mm)
+    /// of the next frame: one frame of delay, as on the robot.
+    pub fn feed(&mut self, ball_radius_px: Option<f64>) -> f64 {
+        match &mut self.servo {
+            Some(s) => s.update(ball_radius_px),
+            None => self.fixed_mm,
+        }
+    }
+
+    /// The servo's focal length (mm) and mode, for a checkpoint; `None`
+    /// with attention off.
+    pub fn state(&self) -> Option<(f64, ServoMode)> {
+        self.servo.as_ref().map(|s| (s.focal(), s.mode()))
+    }
+
+    /// Continues from a [`Zoom::state`]; with attention off it does nothing.
+    pub fn restore(&mut self, focal: f64, mode: ServoMode) {
+        if let Some(s) = &mut self.servo {
+            s.restore(focal, mode);
+        }
     }
 }
 

@@ -243,3 +243,57 @@ fn runs_record_their_backend_and_the_gl_hint_is_given_only_where_gl_was_not_trie
         serde_json::from_str(&std::fs::read_to_string(run.join("run.json")).unwrap()).unwrap();
     assert_eq!(info["backend"].as_str(), Some(ctx.summary().backend.as_str()), "{info}");
 }
+
+/// `compare --jobs 2` trains its runs in two `train` processes at once and
+/// gives the bytes of `--jobs 1`: the same Q-tables and curves, and the same
+/// comparison. Oracle mode, no GPU.
+#[test]
+fn compare_with_two_jobs_gives_the_runs_of_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |jobs: &str| {
+        let out = dir.path().join(format!("jobs{jobs}"));
+        let o = omnikeeper(&[
+            "compare",
+            "--obs",
+            "oracle",
+            "--learners",
+            "paper,tiles",
+            "--trials",
+            "40",
+            "--eval-every",
+            "20",
+            "--eval-trials",
+            "10",
+            "--envs",
+            "4",
+            "--seeds",
+            "2",
+            "--jobs",
+            jobs,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "--jobs {jobs}: {}", String::from_utf8_lossy(&o.stderr));
+        out
+    };
+    let (one, two) = (run("1"), run("2"));
+    for f in ["compare.csv", "seed0-attention-off/qtable.bin", "seed1-attention-on/qtable.bin"]
+        .into_iter()
+        .chain(["seed1-tiles-attention-on/learning_curve.csv", "seed0-attention-on/learning_curve.csv"])
+    {
+        assert_eq!(std::fs::read(one.join(f)).unwrap(), std::fs::read(two.join(f)).unwrap(), "{f}");
+    }
+    // Each job's output went to its log beside the run.
+    assert!(two.join("seed1-tiles-attention-on.log").exists());
+    let summary = |d: &Path| {
+        let mut v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap();
+        for l in v["learners"].as_array_mut().unwrap() {
+            l["wall_s"] = serde_json::Value::Null;
+        }
+        v
+    };
+    assert_eq!(summary(&one), summary(&two));
+    let line = fails(&omnikeeper(&["compare", "--obs", "oracle", "--jobs", "0", "--out", "x"]));
+    assert!(line.contains("--jobs must be at least 1"), "{line}");
+}

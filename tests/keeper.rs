@@ -6,8 +6,8 @@ use omni_keeper::env::{ObsMode, Observation, VecEnv};
 use omni_keeper::learn::tiles::cues::{
     ANGLE_RATE, BALL_BEARING, BALL_DISTANCE, BALL_GOAL_ANGLE, CueReader, DISTANCE_RATE, GOAL_DISTANCE, History,
 };
-use omni_keeper::learn::tiles::{NAME, TileConfig, TileKeeper};
-use omni_keeper::learn::{Learner, Percept, new_learner, restore_learner};
+use omni_keeper::learn::tiles::{TileConfig, TileKeeper};
+use omni_keeper::learn::{Learner, LearnerKind, Percept, new_learner, restore_learner};
 use omni_keeper::quantize::{GoalPolar, ImageFeatures, Polar};
 use omni_keeper::scene::Scene;
 use omni_keeper::train::{Policy, Silent, TrainOptions, evaluate, train};
@@ -113,7 +113,7 @@ fn drive(l: &mut dyn Learner, from: usize, n: usize, rng: &mut StdRng) {
 #[test]
 fn a_restored_keeper_continues_exactly_and_damage_is_refused() {
     let scene = Scene::default().resized(160, 120).unwrap();
-    let mut whole = new_learner(NAME, 1, &scene).unwrap();
+    let mut whole = new_learner(LearnerKind::Tiles, 1, &scene).unwrap();
     whole.set_slots(2);
     let mut rng = StdRng::seed_from_u64(3);
     // Stop mid-trial (frame 100: both slots hold decisions and traces).
@@ -150,7 +150,7 @@ fn a_restored_keeper_continues_exactly_and_damage_is_refused() {
 #[test]
 fn evaluation_slots_run_the_trained_policy_apart_from_training() {
     let scene = Scene::default().resized(160, 120).unwrap();
-    let mut l = new_learner(NAME, 1, &scene).unwrap();
+    let mut l = new_learner(LearnerKind::Tiles, 1, &scene).unwrap();
     l.set_slots(2);
     drive(&mut *l, 0, 200, &mut StdRng::seed_from_u64(4));
     let before = l.snapshot();
@@ -177,7 +177,7 @@ fn a_short_run_blocks_more_than_standing_still() {
     let mut env = VecEnv::new(None, &scene, ObsMode::Oracle, true, 32).unwrap();
     let mut eval_env = VecEnv::new(None, &scene, ObsMode::Oracle, true, 32).unwrap();
     let opts = TrainOptions { trials: 3000, seed: 11, eval_every: 3000, eval_trials: 300 };
-    let learner = new_learner(NAME, 1, &scene).unwrap();
+    let learner = new_learner(LearnerKind::Tiles, 1, &scene).unwrap();
     let trained = train(&mut env, &mut eval_env, &opts, learner, None, &mut Silent).unwrap();
     let starts: Vec<u64> = (0..300).map(|k| 0x5eed_0016 + k).collect();
     let learned = evaluate(&mut eval_env, Some(&*trained.learner), Policy::Greedy, &starts).unwrap();

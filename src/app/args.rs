@@ -18,6 +18,13 @@ pub struct CameraArgs {
     pub noise: Option<f64>,
 }
 
+impl CameraArgs {
+    /// The library's form of these overrides.
+    pub fn overrides(&self) -> crate::scene::CameraOverrides {
+        crate::scene::CameraOverrides { size: self.size, spp: self.spp, noise: self.noise }
+    }
+}
+
 /// A command-line parser for a library enum that does not know clap: `all`
 /// its values, `name` their spellings, which `--help` lists as the possible
 /// values and which are the only ones accepted.
@@ -29,6 +36,36 @@ pub fn named<T: Copy + Send + Sync + 'static>(
     clap::builder::PossibleValuesParser::new(all.iter().map(|&v| name(v)))
         // clap has checked the name, so the search finds it.
         .map(move |s: String| all.iter().copied().find(|&v| name(v) == s).unwrap_or(all[0]))
+}
+
+/// An image size `WxH` (px), as `--size` takes and `--help` shows it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Size(pub u32, pub u32);
+
+impl From<(u32, u32)> for Size {
+    fn from((w, h): (u32, u32)) -> Self {
+        Size(w, h)
+    }
+}
+
+impl From<Size> for (u32, u32) {
+    fn from(s: Size) -> Self {
+        (s.0, s.1)
+    }
+}
+
+impl std::fmt::Display for Size {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}x{}", self.0, self.1)
+    }
+}
+
+impl std::str::FromStr for Size {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        parse_size(s).map(Size::from)
+    }
 }
 
 /// `X,Y,HEADING_DEG` (mm, mm, degrees) → (x, y, heading in rad).

@@ -1,14 +1,10 @@
 //! `omnikeeper perceive`: the colour-blob segmenter on an image file.
 
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
-
-use serde::Serialize;
+use std::path::PathBuf;
 
 use crate::app::{AppError, load_scene};
-use crate::goal_fit::{GoalFit, fit_segmented};
-use crate::perception::{Features, ImageView, Segmenter};
-use crate::scene::Scene;
+pub use crate::goal_fit::{Perception, perceive_image};
 
 /// Options of `omnikeeper perceive`.
 #[derive(Debug, Clone, clap::Args)]
@@ -43,16 +39,6 @@ pub struct PerceiveArgs {
     pub focal: Option<f64>,
 }
 
-/// What `perceive` found: the segmenter's features and, with `--focal`,
-/// the goal fit (JSON: the features' keys plus `goal_fit`).
-#[derive(Debug, Clone, Serialize)]
-pub struct Perception {
-    #[serde(flatten)]
-    pub features: Features,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub goal_fit: Option<GoalFit>,
-}
-
 /// `U,V` (px).
 pub fn parse_centre(s: &str) -> Result<(f64, f64), String> {
     let v = crate::app::parse_ball(s).map_err(|e| e.replace("X,Y (mm)", "U,V (px)"))?;
@@ -62,7 +48,7 @@ pub fn parse_centre(s: &str) -> Result<(f64, f64), String> {
 /// Segments the image (and writes the mask when asked); with `--focal`
 /// fits the goal mouth.
 pub fn perceive(args: &PerceiveArgs) -> Result<Perception, AppError> {
-    check_centre_focal(args.centre, args.focal)?;
+    crate::goal_fit::check_centre_focal(args.centre, args.focal)?;
     if let Some(mask) = &args.mask {
         crate::io::check_outputs(&[("IMAGE", &args.image)], &[("--mask", mask)], args.force)?;
     }
@@ -72,48 +58,7 @@ pub fn perceive(args: &PerceiveArgs) -> Result<Perception, AppError> {
         scene.check_focal(f)?;
     }
     let img = crate::perception::load_image(&args.image)?;
-    perceive_image(&scene, (&img).into(), args.centre, args.focal, args.mask.as_deref())
-}
-
-/// What `perceive` computes, on an image already in memory (any size, RGB
-/// or RGBA): the segmenter with `scene`'s `[perception]` settings about
-/// `centre` (px; the image middle when `None`), the mask PNG written to
-/// `mask` when given, and with `focal` (mm) the goal-mouth fit.
-pub fn perceive_image(
-    scene: &Scene,
-    img: ImageView<'_>,
-    centre: Option<(f64, f64)>,
-    focal: Option<f64>,
-    mask: Option<&Path>,
-) -> Result<Perception, AppError> {
-    check_centre_focal(centre, focal)?;
-    let camera = match focal {
-        Some(f) => Some(scene.check_focal(f).map(|()| f)?),
-        None => None,
-    };
-    let mut seg = Segmenter::new(&scene.perception)?;
-    let features = seg.segment(img, centre)?;
-    if let Some(m) = mask {
-        seg.write_mask(m)?;
-    }
-    let goal_fit = match camera {
-        Some(f) => {
-            let cam = scene.resized(features.width_px, features.height_px)?.camera_at(f)?;
-            fit_segmented(scene, &cam, &seg, &features)?
-        }
-        None => None,
-    };
-    Ok(Perception { features, goal_fit })
-}
-
-fn check_centre_focal(centre: Option<(f64, f64)>, focal: Option<f64>) -> Result<(), AppError> {
-    if focal.is_some() && centre.is_some() {
-        return Err(AppError::BadArgument(
-            "--focal and --centre together: the camera model's principal point is the image middle; drop --centre"
-                .into(),
-        ));
-    }
-    Ok(())
+    Ok(perceive_image(&scene, (&img).into(), args.centre, args.focal, args.mask.as_deref())?)
 }
 
 /// The features (and the goal fit) as a few lines of text (units in every line).

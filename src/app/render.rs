@@ -3,7 +3,6 @@
 use std::path::PathBuf;
 
 use crate::app::{AppError, CameraArgs, parse_ball, parse_robot, scene_with_camera};
-use crate::geometry::Pose;
 use crate::gpu::{AdapterSummary, GpuContext};
 use crate::labels::{FrameLabels, frame_labels};
 use crate::render::{FrameSpec, RenderedFrame, Renderer};
@@ -66,10 +65,7 @@ impl RenderArgs {
 /// `[x, y]` (mm) checked against the scene, at the scene's start focal
 /// length, noise seed `seed`.
 pub fn frame_spec(scene: &Scene, robot: (f64, f64, f64), ball: [f64; 2], seed: u32) -> Result<FrameSpec, AppError> {
-    let pose = Pose::new(robot.0, robot.1, robot.2);
-    scene.check_robot(&pose)?;
-    scene.check_ball(&pose, ball)?;
-    Ok(FrameSpec { pose, ball, focal_mm: scene.camera.focal_mm, noise_seed: seed })
+    Ok(FrameSpec::checked(scene, robot, ball, seed)?)
 }
 
 /// Renders one frame to PNG, with optional labels and ground-truth mask.

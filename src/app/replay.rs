@@ -24,7 +24,6 @@ use rand::SeedableRng;
 use rand::rngs::StdRng;
 
 use crate::app::args::named;
-use crate::app::run::{RUN_JSON, RunError, RunInfo, read_checkpoint};
 use crate::app::{AppError, load_scene, parse_size};
 use crate::env::{ObsMode, VecEnv};
 use crate::episode::{EpisodeRunner, Episodes, Next};
@@ -36,10 +35,9 @@ use crate::render::{FrameSpec, Renderer};
 use crate::scene::Scene;
 use crate::servo::Attention;
 use crate::sim::{Action, Field, Outcome, Step};
+use crate::train::TrainConfig;
+use crate::train::folder::{RUN_JSON, RunError, RunInfo, read_checkpoint};
 
-/// Observation size (px) when no `run.json` sits beside the Q-table: the
-/// training default of `omnikeeper train --size`.
-pub const DEFAULT_OBS_SIZE: (u32, u32) = (160, 120);
 /// Supersamples per axis of the omni panel.
 pub const VIEW_SPP: u32 = 2;
 /// Replays longer than this many frames put every 2nd frame into the GIF.
@@ -97,7 +95,7 @@ pub struct ReplayArgs {
     #[arg(long, value_parser = crate::app::args::named(&ObsMode::ALL, ObsMode::name))]
     pub obs: Option<ObsMode>,
     /// Image size WxH the policy observes at (px); defaults to the run's
-    /// (`run.json` beside the Q-table), else 160x120.
+    /// (`run.json` beside the Q-table), else the training default.
     #[arg(long, value_parser = parse_size)]
     pub obs_size: Option<(u32, u32)>,
     /// Replace existing output files.
@@ -159,7 +157,7 @@ impl ReplayArgs {
         let attention = self.attention.map_or(meta.attention, Attention::is_on);
         let obs = self.obs.or(run.as_ref().map(|r| r.obs)).unwrap_or(ObsMode::Image);
         let (obs_scene, view_scene) =
-            scenes(self.obs_size.or(run.as_ref().map(|r| r.size)).unwrap_or(DEFAULT_OBS_SIZE))?;
+            scenes(self.obs_size.or(run.as_ref().map(|r| r.size)).unwrap_or(TrainConfig::default().size))?;
         let expected = obs_scene.state.num_states(attention);
         if table.n_states != expected || table.n_actions != N_ACTIONS {
             let other = obs_scene.state.num_states(!attention);

@@ -7,11 +7,12 @@ use std::path::PathBuf;
 
 use crate::app::bench::BenchReport;
 use crate::app::perceive::{Perception, describe};
-use crate::app::train::{CompareSummary, TrainOutcome};
+use crate::app::train::CompareSummary;
 use crate::app::{DatasetOutcome, RenderOutcome, ReplayOutcome, ServoOutcome};
 use crate::calib::CalibReport;
 use crate::gpu::AdapterSummary;
 use crate::train::EvalResult;
+use crate::train::folder::TrainOutcome;
 
 /// The outcome of one subcommand, ready to print.
 pub enum Report {

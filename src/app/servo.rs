@@ -99,7 +99,7 @@ impl ServoArgs {
         let pose = self.pose();
         scene.check_robot(&pose)?;
         scene.check_ball(&pose, self.ball)?;
-        let camera = AttentionCamera::new(&scene, self.attention.is_on())?;
+        let camera = AttentionCamera::new(&scene, self.attention)?;
         Ok((scene, camera))
     }
 

@@ -1,104 +1,93 @@
-//! `omnikeeper train`, `eval` and `compare`.
+//! `omnikeeper train`, `eval` and `compare`: the command-line form of
+//! [`TrainConfig`] (whose defaults `--help` shows) over
+//! [`crate::train::folder`].
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
-use crate::app::args::named;
-use crate::app::run::{
-    CURVE_CSV, CURVE_PNG, QTABLE_FILE, RUN_JSON, RunError, RunInfo, RunSettings, check_same_run, read_checkpoint,
-    run_info, write_checkpoint, write_views,
-};
-use crate::app::{AppError, load_scene, parse_size};
+use crate::app::AppError;
+use crate::app::args::{Size, named};
 use crate::env::{ObsMode, VecEnv};
 use crate::gpu::GpuContext;
-use crate::learn::{LEARNERS, Learner, QLearner, load_q, new_learner, restore_learner};
+use crate::learn::{Learner, LearnerKind, QLearner, load_q, restore_learner};
 use crate::scene::Scene;
 pub use crate::servo::Attention;
-use crate::train::{
-    Checkpoint, CurvePoint, EvalResult, Policy, TrainError, TrainMonitor, TrainOptions, Trained, curve_auc,
-    eval_starts, evaluate_each, train,
-};
+use crate::train::config::{check_envs, check_eval_trials, training_scene};
+use crate::train::folder::{CHECKPOINT_FILE, Existing, RunError, TrainOutcome, read_checkpoint, train_in_folder};
+use crate::train::{EvalResult, Policy, TrainConfig, curve_auc, eval_starts, evaluate_each};
+pub use crate::train::{MAX_ENVS, MAX_EVAL_TRIALS};
+
+/// The defaults `--help` shows: [`TrainConfig::default`].
+fn defaults() -> TrainConfig {
+    TrainConfig::default()
+}
 
 /// Camera and environment options shared by `train`, `eval` and `compare`.
-#[derive(Debug, Clone, clap::Args, Serialize, Deserialize)]
+#[derive(Debug, Clone, clap::Args)]
 pub struct EnvArgs {
     /// Scene file (TOML); the built-in default scene when omitted.
     #[arg(long)]
     pub scene: Option<PathBuf>,
     /// Where the features come from: rendered images (GPU moments), rendered
     /// images segmented on the CPU, or the analytic oracle.
-    #[arg(long, value_parser = named(&ObsMode::ALL, ObsMode::name), default_value_t = ObsMode::Image)]
+    #[arg(long, value_parser = named(&ObsMode::ALL, ObsMode::name), default_value_t = defaults().obs)]
     pub obs: ObsMode,
     /// Image size WxH for training (px); the sensor keeps its physical size.
-    #[arg(long, value_parser = parse_size, default_value = "160x120")]
-    pub size: (u32, u32),
+    #[arg(long, default_value_t = Size::from(defaults().size))]
+    pub size: Size,
     /// Supersamples per axis for training frames.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = defaults().spp)]
     pub spp: u32,
     /// Environments stepped together (one render dispatch per frame).
-    #[arg(long, default_value_t = 64)]
+    #[arg(long, default_value_t = defaults().envs)]
     pub envs: usize,
 }
 
 impl EnvArgs {
     /// The scene at the training resolution.
     pub fn scene(&self) -> Result<Scene, AppError> {
-        let mut scene = load_scene(self.scene.as_deref())?.resized(self.size.0, self.size.1)?;
-        scene.camera.supersampling = self.spp;
-        scene.validate()?;
-        Ok(scene)
+        Ok(training_scene(self.scene.as_deref(), self.size.into(), self.spp)?)
     }
 
     fn vec_env(&self, ctx: Option<&GpuContext>, scene: &Scene, attention: bool, n: usize) -> Result<VecEnv, AppError> {
-        if !(1..=MAX_ENVS).contains(&self.envs) {
-            return Err(AppError::BadArgument(format!("--envs {} outside 1..={MAX_ENVS}", self.envs)));
-        }
+        check_envs(self.envs)?;
         Ok(VecEnv::new(ctx, scene, self.obs, attention, n)?)
     }
 }
-
-/// Most environments stepped together (`--envs`): each holds a world, a servo
-/// and its share of the GPU buffers, and past a few thousand a batch gains
-/// nothing on any adapter (README's bench) while memory grows.
-pub const MAX_ENVS: usize = 65_536;
-
-/// Most evaluation starts (`eval --trials`, `--eval-trials`): a million
-/// trials bound an interval to ±0.001, far finer than any figure needs.
-pub const MAX_EVAL_TRIALS: usize = 1_000_000;
 
 /// How long to train and how to evaluate, shared by `train` and `compare`.
 #[derive(Debug, Clone, Copy, clap::Args)]
 pub struct ScheduleArgs {
     /// Training trials (per learner and seed, for `compare`).
-    #[arg(long, default_value_t = 2000)]
+    #[arg(long, default_value_t = defaults().trials)]
     pub trials: u64,
     /// Evaluate greedily every this many trials.
-    #[arg(long, default_value_t = 250)]
+    #[arg(long, default_value_t = defaults().eval_every)]
     pub eval_every: u64,
     /// Number of fixed evaluation starts.
-    #[arg(long, default_value_t = 200)]
+    #[arg(long, default_value_t = defaults().eval_trials)]
     pub eval_trials: usize,
 }
 
-impl ScheduleArgs {
-    /// The training options for `seed`; every count must be at least 1.
-    pub fn options(&self, seed: u64) -> Result<TrainOptions, AppError> {
-        if self.eval_trials > MAX_EVAL_TRIALS {
-            return Err(AppError::BadArgument(format!(
-                "--eval-trials {} outside 1..={MAX_EVAL_TRIALS}",
-                self.eval_trials
-            )));
+impl EnvArgs {
+    /// The run configuration of these options with `schedule`, `attention`,
+    /// `learner` and `seed`.
+    fn config(&self, schedule: &ScheduleArgs, attention: Attention, learner: LearnerKind, seed: u64) -> TrainConfig {
+        TrainConfig {
+            attention,
+            learner,
+            obs: self.obs,
+            size: self.size.into(),
+            spp: self.spp,
+            envs: self.envs,
+            trials: schedule.trials,
+            eval_every: schedule.eval_every,
+            eval_trials: schedule.eval_trials,
+            seed,
+            scene: self.scene.clone(),
         }
-        if self.trials == 0 || self.eval_every == 0 || self.eval_trials == 0 {
-            return Err(AppError::BadArgument(format!(
-                "--trials ({}), --eval-every ({}) and --eval-trials ({}) must be at least 1",
-                self.trials, self.eval_every, self.eval_trials
-            )));
-        }
-        Ok(TrainOptions { trials: self.trials, seed, eval_every: self.eval_every, eval_trials: self.eval_trials })
     }
 }
 
@@ -111,12 +100,12 @@ pub struct TrainArgs {
     #[arg(long, value_parser = named(&Attention::ALL, Attention::name))]
     pub attention: Attention,
     /// The learner.
-    #[arg(long, default_value = crate::learn::paper::NAME, value_parser = clap::builder::PossibleValuesParser::new(LEARNERS))]
-    pub learner: String,
+    #[arg(long, value_parser = named(&LearnerKind::ALL, LearnerKind::name), default_value_t = defaults().learner)]
+    pub learner: LearnerKind,
     #[command(flatten)]
     pub schedule: ScheduleArgs,
     /// Seed of the run.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = defaults().seed)]
     pub seed: u64,
     /// Output folder (checkpoint.bin, learning_curve.csv/.png, qtable.bin, run.json).
     #[arg(long)]
@@ -129,142 +118,22 @@ pub struct TrainArgs {
     pub force: bool,
 }
 
-/// The result of `train`.
-pub struct TrainOutcome {
-    pub curve: Vec<CurvePoint>,
-    pub info: RunInfo,
-}
-
-struct Checkpointer<'a> {
-    dir: &'a Path,
-    settings: RunSettings,
-    /// Wall time of this run's earlier invocations, before a resume (s).
-    wall_before: f64,
-    started: Instant,
-    info: RunInfo,
-    stop: &'a AtomicBool,
-    bar: indicatif::ProgressBar,
-}
-
-impl TrainMonitor for Checkpointer<'_> {
-    fn trial_done(&mut self, trials: u64, _total: u64) {
-        self.bar.set_position(trials);
-    }
-
-    fn evaluated(&mut self, p: &CurvePoint) {
-        self.bar.set_message(format!("success {:.3}", p.success));
-    }
-
-    fn checkpoint(&mut self, c: &Checkpoint<'_>) -> Result<(), TrainError> {
-        let wall_s = self.wall_before + self.started.elapsed().as_secs_f64();
-        let io = |e: AppError| TrainError::Checkpoint(e.to_string());
-        // The learner is serialised once; the checkpoint first: it alone is
-        // the run; the views follow it.
-        let state = c.learner.snapshot();
-        write_checkpoint(self.dir, &self.settings, c.progress, &state, wall_s).map_err(io)?;
-        self.info = run_info(&self.settings, Some(c.progress), wall_s);
-        write_views(self.dir, &self.info, &state, &c.progress.curve, &self.settings.scene.learning).map_err(io)
-    }
-
-    fn should_stop(&self) -> bool {
-        self.stop.load(Ordering::Relaxed)
+impl TrainArgs {
+    /// The run configuration these options give.
+    pub fn config(&self) -> TrainConfig {
+        self.env.config(&self.schedule, self.attention, self.learner, self.seed)
     }
 }
 
-/// Trains one learner and checkpoints into `args.out` after every
-/// evaluation point and when stopped (the whole state, one atomic file), so
-/// an interrupt loses at most the trials since the last checkpoint and a
-/// resumed run ends with the bytes of the uninterrupted one. `stop` is
-/// polled every frame (set it from a Ctrl-C handler).
+/// Trains one learner into `args.out` ([`train_in_folder`]).
 pub fn train_command(
     ctx: Option<&GpuContext>,
     args: &TrainArgs,
     stop: &AtomicBool,
     progress: bool,
 ) -> Result<TrainOutcome, AppError> {
-    let opts = args.schedule.options(args.seed)?;
-    let scene = args.env.scene()?;
-    let attention = args.attention.is_on();
-    // Checked before anything is written.
-    let mut env = args.env.vec_env(ctx, &scene, attention, args.env.envs)?;
-    let mut eval_env = args.env.vec_env(ctx, &scene, attention, args.env.envs.min(opts.eval_trials))?;
-    let settings = RunSettings {
-        learner: args.learner.clone(),
-        attention,
-        obs: args.env.obs,
-        size: args.env.size,
-        envs: args.env.envs,
-        options: opts.clone(),
-        adapter: ctx.filter(|_| args.env.obs.renders()).map(|c| c.summary().name),
-        backend: ctx.filter(|_| args.env.obs.renders()).map(|c| c.summary().backend),
-        scene: scene.clone(),
-    };
-    let dir = args.out.display().to_string();
-    let saved = if args.force { None } else { read_checkpoint(&args.out)? };
-    let saved = match (saved, args.resume) {
-        (Some(s), true) => {
-            check_same_run(&args.out, &s.settings, &settings)?;
-            Some(s)
-        }
-        (Some(s), false) => {
-            return Err(RunError::Exists { dir, done: s.progress.trials_done, total: s.settings.options.trials }.into());
-        }
-        (None, true) => return Err(RunError::NoCheckpoint { dir }.into()),
-        (None, false) => {
-            if !args.force && [QTABLE_FILE, RUN_JSON, CURVE_CSV].iter().any(|f| args.out.join(f).exists()) {
-                return Err(RunError::Exists { dir, done: 0, total: opts.trials }.into());
-            }
-            None
-        }
-    };
-    std::fs::create_dir_all(&args.out)
-        .map_err(|e| AppError::BadArgument(format!("cannot create {}: {e}", args.out.display())))?;
-    let n_states = scene.state.num_states(attention);
-    let learner = match &saved {
-        Some(s) => restore_learner(&s.learner, &scene)?,
-        None => new_learner(&args.learner, n_states, &scene)?,
-    };
-    let wall_before = saved.as_ref().map_or(0.0, |s| s.wall_s);
-    let info = run_info(&settings, saved.as_ref().map(|s| &s.progress), wall_before);
-    let label = format!("attention {}", if attention { "on" } else { "off" });
-    let bar = if progress { indicatif::ProgressBar::new(opts.trials) } else { indicatif::ProgressBar::hidden() };
-    bar.set_style(
-        indicatif::ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} trials {msg} ({elapsed} / ~{eta})")
-            .expect("valid template")
-            .progress_chars("=> "),
-    );
-    bar.set_prefix(format!("{label:<13}"));
-    bar.set_position(info.trials_done);
-    let mut monitor = Checkpointer { dir: &args.out, settings, wall_before, started: Instant::now(), info, stop, bar };
-    let result = match saved.as_ref().map(|s| &s.progress) {
-        // A finished run only has its views redone (they may be a checkpoint behind).
-        Some(p) if p.finished => {
-            monitor.checkpoint(&Checkpoint { learner: &*learner, progress: p })?;
-            Ok(Trained { learner, curve: p.curve.clone(), trials_done: p.trials_done, steps: p.steps })
-        }
-        resume => train(&mut env, &mut eval_env, &opts, learner, resume, &mut monitor),
-    };
-    monitor.bar.finish_and_clear();
-    let trained = match result {
-        Ok(t) => t,
-        Err(TrainError::Interrupted) => {
-            return Err(AppError::BadArgument(format!(
-                "interrupted: the checkpoint of trial {} is in {}; continue with --resume",
-                monitor.info.trials_done,
-                args.out.display()
-            )));
-        }
-        Err(e) => return Err(e.into()),
-    };
-    let points = trained.curve.iter().map(|p| (p.trial as f64, p.success)).collect();
-    crate::plot::line_chart(
-        &args.out.join(CURVE_PNG),
-        &format!("Greedy success rate on {} fixed starts ({label}, seed {})", opts.eval_trials, args.seed),
-        "training trials",
-        "success rate",
-        &[crate::plot::Series::new(label, points)],
-    )?;
-    Ok(TrainOutcome { curve: trained.curve, info: monitor.info })
+    let existing = Existing::from_flags(args.resume, args.force)?;
+    Ok(train_in_folder(ctx, &args.config(), &args.out, existing, stop, progress)?)
 }
 
 /// Options of `omnikeeper eval`.
@@ -300,9 +169,7 @@ pub struct EvalArgs {
 
 /// Evaluates a policy on the fixed evaluation starts.
 pub fn eval_command(ctx: Option<&GpuContext>, args: &EvalArgs) -> Result<EvalResult, AppError> {
-    if !(1..=MAX_EVAL_TRIALS).contains(&args.trials) {
-        return Err(AppError::BadArgument(format!("--trials {} outside 1..={MAX_EVAL_TRIALS}", args.trials)));
-    }
+    check_eval_trials("--trials", args.trials)?;
     let scene = args.env.scene()?;
     // The learner and the attention setting it was trained with.
     let loaded: Option<(Box<dyn Learner>, bool)> = match (&args.qtable, &args.run) {
@@ -358,9 +225,9 @@ pub struct CompareArgs {
     pub seeds: u64,
     /// Learners to compare, comma-separated: `paper` runs without and with
     /// attention control (the paper's Fig. 9), every other learner with it.
-    #[arg(long, value_delimiter = ',', default_value = crate::learn::paper::NAME,
-        value_parser = clap::builder::PossibleValuesParser::new(LEARNERS))]
-    pub learners: Vec<String>,
+    #[arg(long, value_delimiter = ',', default_values_t = [defaults().learner],
+        value_parser = named(&LearnerKind::ALL, LearnerKind::name))]
+    pub learners: Vec<LearnerKind>,
     /// Output folder: one run folder per learner and seed, compare.csv,
     /// compare.png, summary.json. Runs already there are resumed or, when
     /// finished, kept (same settings only).
@@ -369,6 +236,66 @@ pub struct CompareArgs {
     /// Start every run over, replacing those in --out.
     #[arg(long)]
     pub force: bool,
+    /// Train this many runs at once, each in its own `omnikeeper train`
+    /// process (one-threaded rendering unless `LP_NUM_THREADS` is set);
+    /// their output goes to `RUN.log` beside each run folder. The runs, and
+    /// so every figure, are the same bytes as with `--jobs 1`.
+    #[arg(long, default_value_t = 1)]
+    pub jobs: usize,
+}
+
+/// One run of a comparison: its learner, attention setting, seed and folder.
+struct PlannedRun {
+    learner: LearnerKind,
+    attention: Attention,
+    seed: u64,
+    dir: PathBuf,
+}
+
+impl CompareArgs {
+    /// The (learner, attention) pairs in plotting order: `paper` without and
+    /// with attention, every other learner with it.
+    fn pairs(&self) -> Vec<(LearnerKind, Attention)> {
+        let mut pairs = Vec::new();
+        for &l in &self.learners {
+            let modes: &[Attention] =
+                if l == LearnerKind::Paper { &[Attention::Off, Attention::On] } else { &[Attention::On] };
+            for &a in modes {
+                if !pairs.contains(&(l, a)) {
+                    pairs.push((l, a));
+                }
+            }
+        }
+        pairs
+    }
+
+    /// Every run, seed after seed, each pair within a seed in plotting order.
+    fn planned(&self) -> Vec<PlannedRun> {
+        let pairs = self.pairs();
+        (0..self.seeds)
+            .flat_map(|seed| pairs.iter().map(move |&(learner, attention)| (seed, learner, attention)))
+            .map(|(seed, learner, attention)| {
+                // The paper learner's folders carry no learner name.
+                let dir = if learner == LearnerKind::Paper {
+                    self.out.join(format!("seed{seed}-attention-{attention}"))
+                } else {
+                    self.out.join(format!("seed{seed}-{learner}-attention-{attention}"))
+                };
+                PlannedRun { learner, attention, seed, dir }
+            })
+            .collect()
+    }
+
+    fn check(&self) -> Result<(), AppError> {
+        if self.seeds == 0 {
+            return Err(AppError::BadArgument("--seeds must be at least 1".into()));
+        }
+        if self.jobs == 0 {
+            return Err(AppError::BadArgument("--jobs must be at least 1".into()));
+        }
+        self.env.config(&self.schedule, Attention::Off, LearnerKind::Paper, 0).options()?;
+        Ok(())
+    }
 }
 
 /// Mean curve of one learner over the seeds.
@@ -467,50 +394,22 @@ pub fn compare_command(
     stop: &AtomicBool,
     progress: bool,
 ) -> Result<CompareSummary, AppError> {
-    if args.seeds == 0 {
-        return Err(AppError::BadArgument("--seeds must be at least 1".into()));
-    }
-    args.schedule.options(0)?; // checked before anything is written
+    args.check()?; // before anything is written
     std::fs::create_dir_all(&args.out)
         .map_err(|e| AppError::BadArgument(format!("cannot create {}: {e}", args.out.display())))?;
-    // (learner, attention) pairs in plotting order.
-    let mut pairs: Vec<(&str, Attention)> = Vec::new();
-    for name in &args.learners {
-        let modes: &[Attention] =
-            if name == crate::learn::paper::NAME { &[Attention::Off, Attention::On] } else { &[Attention::On] };
-        for &a in modes {
-            if !pairs.contains(&(name.as_str(), a)) {
-                pairs.push((name.as_str(), a));
-            }
-        }
-    }
+    let pairs = args.pairs();
     let mut runs: Vec<Vec<TrainOutcome>> = pairs.iter().map(|_| Vec::new()).collect();
-    for seed in 0..args.seeds {
-        for (k, &(learner, attention)) in pairs.iter().enumerate() {
-            let on_off = if attention.is_on() { "on" } else { "off" };
-            // The paper learner keeps the folder names of earlier runs.
-            let dir = if learner == crate::learn::paper::NAME {
-                args.out.join(format!("seed{seed}-attention-{on_off}"))
-            } else {
-                args.out.join(format!("seed{seed}-{learner}-attention-{on_off}"))
-            };
-            // A finished run is kept, an interrupted one resumed (same settings only).
-            let targs = TrainArgs {
-                env: args.env.clone(),
-                attention,
-                learner: learner.into(),
-                schedule: args.schedule,
-                seed,
-                resume: !args.force && dir.join(crate::app::run::CHECKPOINT_FILE).exists(),
-                force: args.force,
-                out: dir,
-            };
-            let outcome = train_command(ctx, &targs, stop, progress)?;
-            runs[k].push(outcome);
-        }
+    for run in args.planned() {
+        // A finished run is kept, an interrupted one resumed (same settings only).
+        let resume = !args.force && run.dir.join(CHECKPOINT_FILE).exists();
+        let existing = Existing::from_flags(resume, args.force)?;
+        let config = args.env.config(&args.schedule, run.attention, run.learner, run.seed);
+        let outcome = train_in_folder(ctx, &config, &run.dir, existing, stop, progress)?;
+        let k = pairs.iter().position(|&p| p == (run.learner, run.attention)).expect("a planned pair");
+        runs[k].push(outcome);
     }
     let mut learners: Vec<LearnerSummary> =
-        pairs.iter().zip(&runs).map(|(&(l, a), r)| summarise(l, a.is_on(), r)).collect();
+        pairs.iter().zip(&runs).map(|(&(l, a), r)| summarise(l.name(), a.is_on(), r)).collect();
     let n = learners.len() as f64;
     let start = learners.iter().map(|l| l.curve.first().map_or(0.0, |c| c.1)).sum::<f64>() / n;
     let best = learners.iter().map(|l| l.final_mean).fold(f64::NEG_INFINITY, f64::max);
@@ -529,7 +428,7 @@ pub fn compare_command(
         }
     }
     crate::io::write_atomic(&args.out.join("compare.csv"), csv.as_bytes())?;
-    let paper = |a| pairs.iter().position(|&p| p == (crate::learn::paper::NAME, a));
+    let paper = |a| pairs.iter().position(|&p| p == (LearnerKind::Paper, a));
     let paired: Vec<f64> = match (paper(Attention::On), paper(Attention::Off)) {
         (Some(on), Some(off)) => {
             runs[on].iter().zip(&runs[off]).map(|(on, off)| curve_auc(&on.curve) - curve_auc(&off.curve)).collect()
@@ -541,7 +440,7 @@ pub fn compare_command(
         seeds: args.seeds,
         trials: args.schedule.trials,
         obs: args.env.obs,
-        size: args.env.size,
+        size: args.env.size.into(),
         threshold,
         learners,
         adapter: ctx.map(|c| c.summary().name),
@@ -564,4 +463,105 @@ pub fn compare_command(
         &series,
     )?;
     Ok(summary)
+}
+
+/// Trains the runs of `args` that are not finished, `args.jobs` at a time,
+/// each as `exe train …` (the `omnikeeper` binary) in its own process, so
+/// that [`compare_command`] afterwards finds them finished and only
+/// summarises. A run's output goes to `RUN.log` beside its folder. `stop`
+/// (Ctrl-C) stops starting runs; those running checkpoint on their own
+/// Ctrl-C and are waited for.
+pub fn train_jobs(exe: &Path, args: &CompareArgs, stop: &AtomicBool) -> Result<(), AppError> {
+    args.check()?;
+    std::fs::create_dir_all(&args.out)
+        .map_err(|e| AppError::BadArgument(format!("cannot create {}: {e}", args.out.display())))?;
+    let mut todo: Vec<PlannedRun> = Vec::new();
+    for run in args.planned() {
+        let finished = !args.force && read_checkpoint(&run.dir)?.is_some_and(|s| s.progress.finished);
+        if !finished {
+            todo.push(run);
+        }
+    }
+    todo.reverse();
+    let mut running: Vec<(PathBuf, std::process::Child)> = Vec::new();
+    let mut failed: Vec<String> = Vec::new();
+    loop {
+        while running.len() < args.jobs && !stop.load(Ordering::Relaxed) {
+            let Some(run) = todo.pop() else { break };
+            let log_path = run.dir.with_extension("log");
+            let log = std::fs::File::create(&log_path)
+                .map_err(|e| AppError::BadArgument(format!("cannot create {}: {e}", log_path.display())))?;
+            let mut cmd = std::process::Command::new(exe);
+            cmd.arg("train").args(train_flags(args, &run));
+            if !args.force && run.dir.join(CHECKPOINT_FILE).exists() {
+                cmd.arg("--resume");
+            } else if args.force {
+                cmd.arg("--force");
+            }
+            if std::env::var_os("LP_NUM_THREADS").is_none() {
+                cmd.env("LP_NUM_THREADS", "1");
+            }
+            let err = log.try_clone().map_err(|e| AppError::BadArgument(format!("{}: {e}", log_path.display())))?;
+            let child = cmd
+                .stdout(log)
+                .stderr(err)
+                .spawn()
+                .map_err(|e| AppError::BadArgument(format!("cannot start {}: {e}", exe.display())))?;
+            running.push((run.dir, child));
+        }
+        if running.is_empty() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(200));
+        let mut k = 0;
+        while k < running.len() {
+            let status =
+                running[k].1.try_wait().map_err(|e| AppError::BadArgument(format!("waiting for a run: {e}")))?;
+            match status {
+                None => k += 1,
+                Some(s) => {
+                    let (dir, _) = running.swap_remove(k);
+                    if !s.success() {
+                        failed.push(format!("{} ({s}; see {})", dir.display(), dir.with_extension("log").display()));
+                    }
+                }
+            }
+        }
+    }
+    if !failed.is_empty() {
+        return Err(AppError::BadArgument(format!("runs failed: {}", failed.join(", "))));
+    }
+    if stop.load(Ordering::Relaxed) && !todo.is_empty() {
+        return Err(AppError::BadArgument(format!(
+            "interrupted with {} runs not started; rerun the same command to continue {}",
+            todo.len(),
+            args.out.display()
+        )));
+    }
+    Ok(())
+}
+
+/// The `train` flags of one planned run of `args` (without `--resume`/`--force`).
+fn train_flags(args: &CompareArgs, run: &PlannedRun) -> Vec<std::ffi::OsString> {
+    let e = &args.env;
+    let mut v: Vec<std::ffi::OsString> = [
+        ("--attention", run.attention.to_string()),
+        ("--learner", run.learner.to_string()),
+        ("--seed", run.seed.to_string()),
+        ("--trials", args.schedule.trials.to_string()),
+        ("--eval-every", args.schedule.eval_every.to_string()),
+        ("--eval-trials", args.schedule.eval_trials.to_string()),
+        ("--obs", e.obs.to_string()),
+        ("--size", e.size.to_string()),
+        ("--spp", e.spp.to_string()),
+        ("--envs", e.envs.to_string()),
+    ]
+    .into_iter()
+    .flat_map(|(k, v)| [k.into(), v.into()])
+    .collect();
+    if let Some(s) = &e.scene {
+        v.extend(["--scene".into(), s.clone().into_os_string()]);
+    }
+    v.extend(["--out".into(), run.dir.clone().into_os_string()]);
+    v
 }

@@ -60,7 +60,7 @@ pub enum LearnError {
     )]
     Shape { expected_states: usize, expected_actions: usize, found_states: usize, found_actions: usize },
     /// No learner has this name.
-    #[error("unknown learner {name:?}: choose one of {}", LEARNERS.join(", "))]
+    #[error("unknown learner {name:?}: choose one of {}", LearnerKind::ALL.map(LearnerKind::name).join(", "))]
     UnknownLearner { name: String },
     /// A saved learner state does not fit (damaged or from another version).
     #[error("saved {name} learner state is unusable: {message}")]
@@ -140,26 +140,47 @@ pub struct LearnerSnapshot {
     pub body: Vec<u8>,
 }
 
-/// The learners by name, in the order `--learner`'s help lists them.
-pub const LEARNERS: [&str; 2] = [paper::NAME, tiles::NAME];
+/// Which learner (`--learner`): the paper's Q-learner or the tile-coded keeper.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LearnerKind {
+    /// [`paper`]: tabular Q-learning on the docs/design.md §8 states.
+    Paper,
+    /// [`tiles`]: SARSA(λ) on tile-coded camera cues.
+    Tiles,
+}
 
-/// A fresh learner `name` for a state space of `n_states` (the docs/design.md §8
-/// quantizer's) with the scene's learning settings (and, for `tiles`, its
-/// camera and the default [`tiles::TileConfig`]).
-pub fn new_learner(name: &str, n_states: usize, scene: &Scene) -> Result<Box<dyn Learner>, LearnError> {
-    match name {
-        paper::NAME => Ok(Box::new(QLearner::new(n_states, scene.learning.clone())?)),
-        tiles::NAME => Ok(Box::new(tiles::TileKeeper::new(tiles::TileConfig::default(), scene)?)),
-        other => Err(LearnError::UnknownLearner { name: other.to_string() }),
+impl LearnerKind {
+    /// Every learner, in the order `--learner`'s help lists them.
+    pub const ALL: [LearnerKind; 2] = [LearnerKind::Paper, LearnerKind::Tiles];
+
+    /// `paper` or `tiles`: the serialised and command-line name.
+    pub fn name(self) -> &'static str {
+        match self {
+            LearnerKind::Paper => paper::NAME,
+            LearnerKind::Tiles => tiles::NAME,
+        }
+    }
+}
+
+crate::names::named_setting!(LearnerKind, "learner");
+
+/// A fresh learner of `kind` for a state space of `n_states` (the
+/// docs/design.md §8 quantizer's) with the scene's learning settings (and,
+/// for `tiles`, its camera and the default [`tiles::TileConfig`]).
+pub fn new_learner(kind: LearnerKind, n_states: usize, scene: &Scene) -> Result<Box<dyn Learner>, LearnError> {
+    match kind {
+        LearnerKind::Paper => Ok(Box::new(QLearner::new(n_states, scene.learning.clone())?)),
+        LearnerKind::Tiles => Ok(Box::new(tiles::TileKeeper::new(tiles::TileConfig::default(), scene)?)),
     }
 }
 
 /// A learner continuing from `state` (written by [`Learner::snapshot`])
 /// on `scene`.
 pub fn restore_learner(state: &LearnerSnapshot, scene: &Scene) -> Result<Box<dyn Learner>, LearnError> {
-    match state.name.as_str() {
-        paper::NAME => Ok(Box::new(QLearner::restore(state, scene.learning.clone())?)),
-        tiles::NAME => Ok(Box::new(tiles::TileKeeper::restore(state, scene)?)),
-        other => Err(LearnError::UnknownLearner { name: other.to_string() }),
+    match state.name.parse::<LearnerKind>() {
+        Ok(LearnerKind::Paper) => Ok(Box::new(QLearner::restore(state, scene.learning.clone())?)),
+        Ok(LearnerKind::Tiles) => Ok(Box::new(tiles::TileKeeper::restore(state, scene)?)),
+        Err(_) => Err(LearnError::UnknownLearner { name: state.name.clone() }),
     }
 }

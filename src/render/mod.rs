@@ -78,6 +78,19 @@ pub struct FrameSpec {
     pub noise_seed: u32,
 }
 
+impl FrameSpec {
+    /// The frame of the robot at `robot` (x mm, y mm, heading rad) and the
+    /// ball at `ball` (mm) at the scene's focal length, with noise seed
+    /// `noise_seed`; refuses a robot off the field and a ball inside the
+    /// robot or off the field.
+    pub fn checked(scene: &Scene, robot: (f64, f64, f64), ball: [f64; 2], noise_seed: u32) -> Result<Self, SceneError> {
+        let pose = Pose::new(robot.0, robot.1, robot.2);
+        scene.check_robot(&pose)?;
+        scene.check_ball(&pose, ball)?;
+        Ok(FrameSpec { pose, ball, focal_mm: scene.camera.focal_mm, noise_seed })
+    }
+}
+
 /// A rendered frame read back to the CPU.
 #[derive(Debug, Clone)]
 pub struct RenderedFrame {

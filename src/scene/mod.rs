@@ -256,7 +256,50 @@ pub struct Scene {
 /// The default scene file, shipped in `assets/scenes/default.toml`.
 pub const DEFAULT_SCENE_TOML: &str = include_str!("../../assets/scenes/default.toml");
 
+/// Loads the scene file, or the built-in default scene when none is given.
+pub fn load_scene(path: Option<&Path>) -> Result<Scene, SceneError> {
+    match path {
+        Some(p) => Scene::load(p),
+        None => Scene::from_toml(DEFAULT_SCENE_TOML, "built-in default scene"),
+    }
+}
+
+/// Camera settings that override a scene's for one command (`render`,
+/// `servo`, `dataset`, the Python renderer); `None` keeps the scene's value.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct CameraOverrides {
+    /// Image size (width, height) in px; the sensor keeps its physical size
+    /// and the pixel-valued settings scale ([`Scene::resized`]).
+    pub size: Option<(u32, u32)>,
+    /// Supersamples per pixel along each axis.
+    pub spp: Option<u32>,
+    /// Gaussian sensor noise σ (8-bit levels).
+    pub noise: Option<f64>,
+}
+
 impl Scene {
+    /// This scene with the camera overrides applied and, when given, the
+    /// start focal length `focal` (mm, checked against the zoom range),
+    /// validated.
+    pub fn with_camera(mut self, camera: &CameraOverrides, focal: Option<f64>) -> Result<Scene, SceneError> {
+        if let Some((w, h)) = camera.size {
+            self = self.resized(w, h)?;
+        }
+        if let Some(n) = camera.spp {
+            self.camera.supersampling = n;
+        }
+        if let Some(s) = camera.noise {
+            self.camera.noise_sigma = s;
+        }
+        if let Some(f) = focal {
+            // A focal length from the command line gets the per-frame message.
+            self.check_focal(f)?;
+            self.camera.focal_mm = f;
+        }
+        self.validate()?;
+        Ok(self)
+    }
+
     /// Loads and validates a scene file.
     pub fn load(path: &Path) -> Result<Self, SceneError> {
         let text = std::fs::read_to_string(path)

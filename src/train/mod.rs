@@ -1,6 +1,8 @@
 //! The learning loop (docs/design.md §9): Q-learning on quantized image features over a
 //! [`VecEnv`], greedy evaluation on a fixed set of starts, and the paper's
-//! with/without attention comparison.
+//! with/without attention comparison. [`config`] holds the one training
+//! configuration and its defaults, [`folder`] a run in a folder
+//! (checkpoints, resume, the files a run leaves).
 //!
 //! Determinism: for a given seed, scene, batch size and backend, a run is
 //! reproducible. The environments are processed in index order every frame,
@@ -15,6 +17,11 @@
 //! flight, every environment, the episode loop, the rng's position and the
 //! curve ([`Progress`]). A run continued from a checkpoint takes exactly the
 //! steps the uninterrupted run takes, so it ends with the same bytes.
+
+pub mod config;
+pub mod folder;
+
+pub use config::{ConfigError, MAX_ENVS, MAX_EVAL_TRIALS, TrainConfig};
 
 use rand::SeedableRng;
 use rand::rngs::StdRng;
@@ -79,11 +86,7 @@ impl Policy {
     }
 }
 
-impl std::fmt::Display for Policy {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
-}
+crate::names::named_setting!(Policy, "policy");
 
 /// Outcome counts of an evaluation.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]

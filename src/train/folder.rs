@@ -1,4 +1,5 @@
-//! The run-folder format of `train` and `compare`.
+//! A training run in a folder ([`train_in_folder`]): the run-folder format
+//! of `train`, `compare`, the Python package and its sweep.
 //!
 //! `checkpoint.bin` *is* the run: one file, written atomically, holding the
 //! settings, the learner and the loop's whole state ([`crate::train::Progress`]).
@@ -18,20 +19,23 @@
 //! ```
 
 use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
-use crate::app::AppError;
-use crate::env::ObsMode;
-use crate::learn::LearnerSnapshot;
+use super::config::{ConfigError, TrainConfig};
+use super::{Checkpoint, CurvePoint, Progress, TrainError, TrainMonitor, TrainOptions, Trained, train};
+use crate::env::{ObsMode, VecEnv};
+use crate::gpu::GpuContext;
+use crate::learn::{LearnerSnapshot, new_learner, restore_learner};
 use crate::scene::Scene;
-use crate::train::{CurvePoint, Progress, TrainOptions};
 
 /// What a run leaves in its folder besides the table and the curve.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct RunInfo {
-    /// The learner's name ([`crate::learn::LEARNERS`]); `paper` where a
+    /// The learner's name ([`crate::learn::LearnerKind`]); `paper` where a
     /// `run.json` lacks the key.
     #[serde(default = "paper")]
     pub learner: String,
@@ -64,7 +68,7 @@ pub const CURVE_PNG: &str = "learning_curve.png";
 pub const RUN_JSON: &str = "run.json";
 
 /// Writes a learning curve as CSV (atomically).
-pub fn write_curve_csv(path: &Path, curve: &[CurvePoint]) -> Result<(), AppError> {
+pub fn write_curve_csv(path: &Path, curve: &[CurvePoint]) -> Result<(), RunError> {
     let mut s = String::from("trial,success_rate,goal_rate,out_rate,epsilon,steps\n");
     for p in curve {
         s += &format!(
@@ -93,6 +97,29 @@ pub enum RunError {
     /// `--resume` on a folder without a checkpoint.
     #[error("cannot resume {dir}: it holds no {CHECKPOINT_FILE}")]
     NoCheckpoint { dir: String },
+    /// `--resume` and `--force` together.
+    #[error("--resume and --force together: continue the run or replace it, not both")]
+    ResumeAndForce,
+    /// Stopped by the user; the checkpoint stands.
+    #[error("interrupted: the checkpoint of trial {trial} is in {dir}; continue with --resume")]
+    Interrupted { trial: u64, dir: String },
+    /// The folder cannot be made.
+    #[error("cannot create {dir}: {source}")]
+    CreateDir { dir: String, source: std::io::Error },
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    #[error(transparent)]
+    Scene(#[from] crate::scene::SceneError),
+    #[error(transparent)]
+    Env(#[from] crate::env::EnvError),
+    #[error(transparent)]
+    Train(#[from] TrainError),
+    #[error(transparent)]
+    Learn(#[from] crate::learn::LearnError),
+    #[error(transparent)]
+    Io(#[from] crate::io::IoError),
+    #[error(transparent)]
+    Plot(#[from] crate::plot::PlotError),
 }
 
 /// What a run must share with the checkpoint it resumes.
@@ -144,7 +171,7 @@ pub fn write_checkpoint(
     progress: &Progress,
     state: &LearnerSnapshot,
     wall_s: f64,
-) -> Result<(), AppError> {
+) -> Result<(), RunError> {
     let header = Header {
         settings: settings.clone(),
         progress: progress.clone(),
@@ -163,7 +190,7 @@ pub fn write_checkpoint(
 
 /// Reads `dir`'s checkpoint; `None` when there is none. Verifies magic and
 /// checksum, so a damaged file is refused, never half-used.
-pub fn read_checkpoint(dir: &Path) -> Result<Option<SavedRun>, AppError> {
+pub fn read_checkpoint(dir: &Path) -> Result<Option<SavedRun>, RunError> {
     let path = dir.join(CHECKPOINT_FILE);
     let bytes = match std::fs::read(&path) {
         Ok(b) => b,
@@ -194,19 +221,17 @@ pub fn read_checkpoint(dir: &Path) -> Result<Option<SavedRun>, AppError> {
     }))
 }
 
-fn damaged(path: &Path, message: String) -> AppError {
-    RunError::Damaged { path: path.display().to_string(), message }.into()
+fn damaged(path: &Path, message: String) -> RunError {
+    RunError::Damaged { path: path.display().to_string(), message }
 }
 
 /// Refuses to resume `saved` with settings `now` unless every setting is
 /// the same, naming the first that differs and both values.
-pub fn check_same_run(dir: &Path, saved: &RunSettings, now: &RunSettings) -> Result<(), AppError> {
+pub fn check_same_run(dir: &Path, saved: &RunSettings, now: &RunSettings) -> Result<(), RunError> {
     let to = |s: &RunSettings| serde_json::to_value(s).expect("settings serialise");
     match first_difference(String::new(), &to(saved), &to(now)) {
         None => Ok(()),
-        Some((field, saved, now)) => {
-            Err(RunError::Mismatch { dir: dir.display().to_string(), field, saved, now }.into())
-        }
+        Some((field, saved, now)) => Err(RunError::Mismatch { dir: dir.display().to_string(), field, saved, now }),
     }
 }
 
@@ -257,7 +282,7 @@ pub fn write_views(
     state: &LearnerSnapshot,
     curve: &[CurvePoint],
     config: &crate::learn::LearnConfig,
-) -> Result<(), AppError> {
+) -> Result<(), RunError> {
     if state.name == crate::learn::paper::NAME {
         let agent = crate::learn::QLearner::restore(state, config.clone())?;
         let meta = crate::learn::QMeta { attention: info.attention, trials: info.trials_done, config: config.clone() };
@@ -265,4 +290,166 @@ pub fn write_views(
     }
     write_curve_csv(&dir.join(CURVE_CSV), curve)?;
     Ok(crate::io::save_json(&dir.join(RUN_JSON), info)?)
+}
+
+/// What to do with a folder that already holds a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Existing {
+    /// Refuse it (neither `--resume` nor `--force`).
+    Refuse,
+    /// Continue it from its checkpoint, same settings only (`--resume`).
+    Resume,
+    /// Start over, replacing it (`--force`).
+    Replace,
+}
+
+impl Existing {
+    /// From the `--resume` and `--force` flags; both together are refused.
+    pub fn from_flags(resume: bool, force: bool) -> Result<Self, RunError> {
+        match (resume, force) {
+            (true, true) => Err(RunError::ResumeAndForce),
+            (true, false) => Ok(Existing::Resume),
+            (false, true) => Ok(Existing::Replace),
+            (false, false) => Ok(Existing::Refuse),
+        }
+    }
+}
+
+/// The result of [`train_in_folder`].
+pub struct TrainOutcome {
+    pub curve: Vec<CurvePoint>,
+    pub info: RunInfo,
+}
+
+struct Checkpointer<'a> {
+    dir: &'a Path,
+    settings: RunSettings,
+    /// Wall time of this run's earlier invocations, before a resume (s).
+    wall_before: f64,
+    started: Instant,
+    info: RunInfo,
+    stop: &'a AtomicBool,
+    bar: indicatif::ProgressBar,
+}
+
+impl TrainMonitor for Checkpointer<'_> {
+    fn trial_done(&mut self, trials: u64, _total: u64) {
+        self.bar.set_position(trials);
+    }
+
+    fn evaluated(&mut self, p: &CurvePoint) {
+        self.bar.set_message(format!("success {:.3}", p.success));
+    }
+
+    fn checkpoint(&mut self, c: &Checkpoint<'_>) -> Result<(), TrainError> {
+        let wall_s = self.wall_before + self.started.elapsed().as_secs_f64();
+        let io = |e: RunError| TrainError::Checkpoint(e.to_string());
+        // The learner is serialised once; the checkpoint first: it alone is
+        // the run; the views follow it.
+        let state = c.learner.snapshot();
+        write_checkpoint(self.dir, &self.settings, c.progress, &state, wall_s).map_err(io)?;
+        self.info = run_info(&self.settings, Some(c.progress), wall_s);
+        write_views(self.dir, &self.info, &state, &c.progress.curve, &self.settings.scene.learning).map_err(io)
+    }
+
+    fn should_stop(&self) -> bool {
+        self.stop.load(Ordering::Relaxed)
+    }
+}
+
+/// Trains one learner with `config` and checkpoints into `out` after every
+/// evaluation point and when stopped (the whole state, one atomic file), so
+/// an interrupt loses at most the trials since the last checkpoint and a
+/// resumed run ends with the bytes of the uninterrupted one. `stop` is
+/// polled every frame (set it from a Ctrl-C handler); `progress` draws a
+/// progress bar on stderr.
+pub fn train_in_folder(
+    ctx: Option<&GpuContext>,
+    config: &TrainConfig,
+    out: &Path,
+    existing: Existing,
+    stop: &AtomicBool,
+    progress: bool,
+) -> Result<TrainOutcome, RunError> {
+    let opts = config.options()?;
+    let scene = config.load_scene()?;
+    let attention = config.attention.is_on();
+    // Checked before anything is written.
+    config.check_envs()?;
+    let mut env = VecEnv::new(ctx, &scene, config.obs, attention, config.envs)?;
+    let mut eval_env = VecEnv::new(ctx, &scene, config.obs, attention, config.envs.min(opts.eval_trials))?;
+    let renders = ctx.filter(|_| config.obs.renders());
+    let settings = RunSettings {
+        learner: config.learner.name().to_string(),
+        attention,
+        obs: config.obs,
+        size: config.size,
+        envs: config.envs,
+        options: opts.clone(),
+        adapter: renders.map(|c| c.summary().name),
+        backend: renders.map(|c| c.summary().backend),
+        scene: scene.clone(),
+    };
+    let dir = out.display().to_string();
+    let force = existing == Existing::Replace;
+    let saved = if force { None } else { read_checkpoint(out)? };
+    let saved = match (saved, existing == Existing::Resume) {
+        (Some(s), true) => {
+            check_same_run(out, &s.settings, &settings)?;
+            Some(s)
+        }
+        (Some(s), false) => {
+            return Err(RunError::Exists { dir, done: s.progress.trials_done, total: s.settings.options.trials });
+        }
+        (None, true) => return Err(RunError::NoCheckpoint { dir }),
+        (None, false) => {
+            if !force && [QTABLE_FILE, RUN_JSON, CURVE_CSV].iter().any(|f| out.join(f).exists()) {
+                return Err(RunError::Exists { dir, done: 0, total: opts.trials });
+            }
+            None
+        }
+    };
+    std::fs::create_dir_all(out).map_err(|source| RunError::CreateDir { dir: dir.clone(), source })?;
+    let n_states = scene.state.num_states(attention);
+    let learner = match &saved {
+        Some(s) => restore_learner(&s.learner, &scene)?,
+        None => new_learner(config.learner, n_states, &scene)?,
+    };
+    let wall_before = saved.as_ref().map_or(0.0, |s| s.wall_s);
+    let info = run_info(&settings, saved.as_ref().map(|s| &s.progress), wall_before);
+    let label = format!("attention {}", config.attention);
+    let bar = if progress { indicatif::ProgressBar::new(opts.trials) } else { indicatif::ProgressBar::hidden() };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} trials {msg} ({elapsed} / ~{eta})")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    bar.set_prefix(format!("{label:<13}"));
+    bar.set_position(info.trials_done);
+    let mut monitor = Checkpointer { dir: out, settings, wall_before, started: Instant::now(), info, stop, bar };
+    let result = match saved.as_ref().map(|s| &s.progress) {
+        // A finished run only has its views redone (they may be a checkpoint behind).
+        Some(p) if p.finished => {
+            monitor.checkpoint(&Checkpoint { learner: &*learner, progress: p })?;
+            Ok(Trained { learner, curve: p.curve.clone(), trials_done: p.trials_done, steps: p.steps })
+        }
+        resume => train(&mut env, &mut eval_env, &opts, learner, resume, &mut monitor),
+    };
+    monitor.bar.finish_and_clear();
+    let trained = match result {
+        Ok(t) => t,
+        Err(TrainError::Interrupted) => {
+            return Err(RunError::Interrupted { trial: monitor.info.trials_done, dir });
+        }
+        Err(e) => return Err(e.into()),
+    };
+    let points = trained.curve.iter().map(|p| (p.trial as f64, p.success)).collect();
+    crate::plot::line_chart(
+        &out.join(CURVE_PNG),
+        &format!("Greedy success rate on {} fixed starts ({label}, seed {})", opts.eval_trials, config.seed),
+        "training trials",
+        "success rate",
+        &[crate::plot::Series::new(label, points)],
+    )?;
+    Ok(TrainOutcome { curve: trained.curve, info: monitor.info })
 }
