@@ -2,7 +2,7 @@
 //! the `Display` of its [`Report`] (or the error chain as one line) and sets
 //! the exit code.
 
-use std::io::IsTerminal;
+use std::io::{IsTerminal, Write};
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -49,7 +49,8 @@ fn gpu_for(obs: omni_keeper::env::ObsMode) -> anyhow::Result<Option<GpuContext>>
     Ok(if obs.renders() { Some(GpuContext::new()?) } else { None })
 }
 
-/// Ctrl-C sets this flag; long runs poll it and stop after a checkpoint.
+/// Ctrl-C (SIGINT), SIGTERM and SIGHUP set this flag; long runs poll it and
+/// stop after a checkpoint.
 static STOP: AtomicBool = AtomicBool::new(false);
 
 /// Runs the command and returns what it prints.
@@ -84,7 +85,11 @@ fn run(cli: Cli) -> anyhow::Result<Report> {
             Report::Compare { out: args.out, summary }
         }
         Command::Eval(args) => Report::Eval(app::train::eval_command(gpu_for(args.env.obs)?.as_ref(), &args)?),
-        Command::Bench(args) => Report::Bench(app::bench::bench(&GpuContext::new()?, &args)?),
+        Command::Bench(args) => {
+            // Settings first, then the GPU.
+            args.check()?;
+            Report::Bench(app::bench::bench(&GpuContext::new()?, &args)?)
+        }
         Command::Perceive(args) => {
             let perception = app::perceive(&args).with_context(|| format!("perceiving {}", args.image.display()))?;
             Report::Perceive { perception, json: args.json, mask: args.mask }
@@ -121,7 +126,17 @@ fn run(cli: Cli) -> anyhow::Result<Report> {
 fn main() -> ExitCode {
     match run(Cli::parse()) {
         Ok(report) => {
-            println!("{report}");
+            let mut out = std::io::stdout().lock();
+            match writeln!(out, "{report}").and_then(|()| out.flush()) {
+                Ok(()) => {}
+                // The reader left (`| head`): end quietly, as a killed `cat`
+                // would (128 + SIGPIPE).
+                Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => return ExitCode::from(141),
+                Err(e) => {
+                    eprintln!("omnikeeper: error: writing the output to stdout: {e}");
+                    return ExitCode::FAILURE;
+                }
+            }
             if let Some(note) = report.note() {
                 eprintln!("{note}");
             }
@@ -130,8 +145,9 @@ fn main() -> ExitCode {
         Err(e) => {
             let line = app::error_line(e.as_ref());
             eprintln!("omnikeeper: error: {line}");
-            // Stopped by Ctrl-C (after its checkpoint): the shell's convention,
-            // 128 + SIGINT, so scripts can tell an interrupt from a failure.
+            // Stopped by Ctrl-C or SIGTERM (after its checkpoint): the shell's
+            // convention for an interrupt, 128 + SIGINT, so scripts can tell
+            // it from a failure.
             if STOP.load(Ordering::Relaxed) { ExitCode::from(130) } else { ExitCode::FAILURE }
         }
     }

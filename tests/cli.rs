@@ -179,21 +179,31 @@ fn counts_outside_their_bounds_are_refused() {
     assert!(line.contains("--envs 10000000 outside 1..=65536"), "{line}");
 }
 
-/// Ctrl-C stops a run after its checkpoint and exits 130 (128 + SIGINT), the
-/// shell's convention, not 1.
+/// Ctrl-C, and SIGTERM (what `kill`, systemd, Slurm and Ray send) alike,
+/// stop a run after its checkpoint and exit 130 (128 + SIGINT), the shell's
+/// convention, not 1 and not a silent death.
 #[test]
 fn an_interrupted_run_exits_130_with_its_checkpoint() {
+    for signal in ["-INT", "-TERM"] {
+        interrupt_a_run(signal, "train", "--resume");
+    }
+    // compare has no --resume: it says to run the same command again.
+    interrupt_a_run("-INT", "compare", "run the same compare command again");
+}
+
+fn interrupt_a_run(signal: &str, command: &str, advice: &str) {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_omnikeeper"))
-        .args(["train", "--attention", "on", "--obs", "oracle", "--trials", "100000000", "--eval-every", "200"])
-        .args(["--eval-trials", "20", "--out", out.to_str().unwrap()])
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_omnikeeper"));
+    cmd.args([command, "--obs", "oracle", "--trials", "100000000", "--eval-every", "200", "--eval-trials", "20"]);
+    if command == "train" {
+        cmd.args(["--attention", "on"]);
+    }
+    let mut child = cmd.arg("--out").arg(&out).stderr(std::process::Stdio::piped()).spawn().unwrap();
     // Wait for the first checkpoint, then interrupt.
+    let first = if command == "train" { out.join("run.json") } else { out.join("seed0-attention-off/run.json") };
     let start = std::time::Instant::now();
-    while !out.join("run.json").exists() {
+    while !first.exists() {
         // A run that died says why at once, instead of a two-minute wait.
         if let Some(status) = child.try_wait().unwrap() {
             let mut stderr = String::new();
@@ -203,13 +213,41 @@ fn an_interrupted_run_exits_130_with_its_checkpoint() {
         assert!(start.elapsed().as_secs() < 120, "no checkpoint after 120 s");
         std::thread::sleep(std::time::Duration::from_millis(50));
     }
-    let status = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    let status = Command::new("kill").args([signal, &child.id().to_string()]).status().unwrap();
     assert!(status.success());
     let done = child.wait_with_output().unwrap();
     let stderr = String::from_utf8_lossy(&done.stderr);
-    assert_eq!(done.status.code(), Some(130), "{stderr}");
-    assert!(stderr.contains("interrupted") && stderr.contains("--resume"), "{stderr}");
-    assert!(out.join("qtable.bin").exists());
+    assert_eq!(done.status.code(), Some(130), "{signal}: {stderr}");
+    assert!(stderr.contains("interrupted") && stderr.contains(advice), "{signal}: {stderr}");
+    assert!(first.with_file_name("qtable.bin").exists());
+}
+
+/// A reader that leaves (`| head`) ends the program quietly, as it ends
+/// `cat` (128 + SIGPIPE, no panic, no message); a full disk is an error line.
+#[test]
+fn a_closed_or_full_stdout_ends_quietly_or_with_an_error_line() {
+    let image = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/ball_near.png");
+    // A pipe whose reader is gone before the program starts.
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let done = Command::new(env!("CARGO_BIN_EXE_omnikeeper"))
+        .args(["perceive", "--json"])
+        .arg(&image)
+        .stdout(writer)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&done.stderr);
+    assert_eq!(done.status.code(), Some(141), "{stderr}");
+    assert!(stderr.is_empty(), "{stderr}");
+    let full = std::fs::OpenOptions::new().write(true).open("/dev/full").unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_omnikeeper"))
+        .args(["perceive", "--json"])
+        .arg(&image)
+        .stdout(full)
+        .output()
+        .unwrap();
+    let line = fails(&out);
+    assert!(line.contains("writing the output to stdout") && line.contains("No space left"), "{line}");
 }
 
 /// run.json records the backend the frames were rendered on (Q-tables differ

@@ -225,9 +225,41 @@ fn a_damaged_checkpoint_is_refused() {
         let msg = fails(&train(&run, &resume));
         assert!(msg.contains("checkpoint.bin is damaged") && msg.contains("--force"), "{msg}");
     }
+    // eval has no --force: its advice is to train the run again.
+    let msg = fails(&omnikeeper(&["eval", "--obs", "oracle", "--run", run.to_str().unwrap(), "--trials", "5"]));
+    assert!(msg.contains("checkpoint.bin is damaged") && msg.contains("train it again"), "{msg}");
     // Without a checkpoint there is nothing to resume.
     std::fs::remove_file(run.join("checkpoint.bin")).unwrap();
     assert!(fails(&train(&run, &resume)).contains("holds no checkpoint.bin"));
+    // A file where the run's folder should be is named as such.
+    let file = dir.path().join("notes.txt");
+    std::fs::write(&file, "mine").unwrap();
+    let msg = fails(&train(&file, &args));
+    assert!(msg.contains("a file, not a folder"), "{msg}");
+    assert_eq!(std::fs::read(&file).unwrap(), b"mine");
+}
+
+/// Counts that size memory are bounded with a message, never an abort.
+#[test]
+fn counts_that_size_memory_are_bounded() {
+    let line = fails(&omnikeeper(&["bench", "--repeats", "18446744073709551615"]));
+    assert!(line.contains("--repeats 18446744073709551615 outside 1..=1000"), "{line}");
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("sv");
+    let line = fails(&omnikeeper(&[
+        "servo",
+        "--robot",
+        "0,500,90",
+        "--ball",
+        "600,1800",
+        "--frames",
+        "4294967295",
+        "--no-frames",
+        "--out",
+        out.to_str().unwrap(),
+    ]));
+    assert!(line.contains("--frames 4294967295 outside 1..=100000"), "{line}");
+    assert!(!out.exists());
 }
 
 #[test]

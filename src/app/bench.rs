@@ -35,6 +35,20 @@ pub struct BenchArgs {
     pub oracle_only: bool,
 }
 
+/// Most timed repeats per figure (`--repeats`): a median of a thousand is
+/// as steady as a measurement gets, and each repeat costs seconds.
+pub const MAX_REPEATS: usize = 1000;
+
+impl BenchArgs {
+    /// Refuses settings out of range before an adapter is looked for.
+    pub fn check(&self) -> Result<(), AppError> {
+        if !(1..=MAX_REPEATS).contains(&self.repeats) {
+            return Err(AppError::BadArgument(format!("--repeats {} outside 1..={MAX_REPEATS}", self.repeats)));
+        }
+        Ok(())
+    }
+}
+
 /// One measured figure.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct Figure {
@@ -265,6 +279,7 @@ impl std::fmt::Display for BenchReport {
 
 /// Measures everything; the caller prints the [`BenchReport`].
 pub fn bench(ctx: &GpuContext, args: &BenchArgs) -> Result<BenchReport, AppError> {
+    args.check()?;
     let base = load_scene(args.scene.as_deref())?;
     let reps = args.repeats;
     let mut out = Vec::new();

@@ -36,7 +36,7 @@ use crate::scene::Scene;
 use crate::servo::Attention;
 use crate::sim::{Action, Field, Outcome, Step};
 use crate::train::TrainConfig;
-use crate::train::folder::{RUN_JSON, RunError, RunInfo, read_checkpoint};
+use crate::train::folder::{RUN_JSON, RunInfo};
 
 /// Supersamples per axis of the omni panel.
 pub const VIEW_SPP: u32 = 2;
@@ -132,8 +132,7 @@ impl ReplayArgs {
         let Some(qtable) = &self.qtable else {
             let dir =
                 self.run.as_ref().ok_or_else(|| AppError::BadArgument("replay needs --qtable or --run".into()))?;
-            let saved =
-                read_checkpoint(dir)?.ok_or_else(|| RunError::NoCheckpoint { dir: dir.display().to_string() })?;
+            let saved = crate::app::train::read_finished_run(dir)?;
             let trained = saved.settings.attention;
             let attention = self.attention.map_or(trained, Attention::is_on);
             if attention != trained {

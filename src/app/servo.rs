@@ -90,8 +90,8 @@ impl ServoArgs {
     /// bad setting is reported before an adapter is looked for.
     pub fn setup(&self) -> Result<(Scene, AttentionCamera), AppError> {
         let scene = scene_with_camera(self.scene.as_deref(), &self.camera, self.focal)?;
-        if self.frames == 0 {
-            return Err(AppError::BadArgument("--frames must be at least 1".into()));
+        if !(1..=MAX_FRAMES).contains(&self.frames) {
+            return Err(AppError::BadArgument(format!("--frames {} outside 1..={MAX_FRAMES}", self.frames)));
         }
         if self.ball_velocity.iter().any(|v| !v.is_finite()) {
             return Err(AppError::BadArgument("--ball-velocity must be finite".into()));
@@ -108,6 +108,10 @@ impl ServoArgs {
         Pose::new(self.robot.0, self.robot.1, self.robot.2)
     }
 }
+
+/// Most frames of one servo run (`--frames`): about an hour at 30 frames/s;
+/// the log holds every frame.
+pub const MAX_FRAMES: u32 = 100_000;
 
 /// Ball positions (mm) of `frames` frames: from `start`, moving by
 /// `velocity · dt` (mm/s · s) per frame; the ball stops (and stays) where

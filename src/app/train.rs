@@ -132,6 +132,12 @@ pub fn train_command(
     stop: &AtomicBool,
     progress: bool,
 ) -> Result<TrainOutcome, AppError> {
+    if args.out.exists() && !args.out.is_dir() {
+        return Err(AppError::BadArgument(format!(
+            "--out {}: a file, not a folder; a run needs a folder of its own",
+            args.out.display()
+        )));
+    }
     let existing = Existing::from_flags(args.resume, args.force)?;
     Ok(train_in_folder(ctx, &args.config(), &args.out, existing, stop, progress)?)
 }
@@ -179,8 +185,7 @@ pub fn eval_command(ctx: Option<&GpuContext>, args: &EvalArgs) -> Result<EvalRes
             Some((Box::new(QLearner::with_table(table, meta.config)), meta.attention))
         }
         (None, Some(dir)) => {
-            let saved =
-                read_checkpoint(dir)?.ok_or_else(|| RunError::NoCheckpoint { dir: dir.display().to_string() })?;
+            let saved = read_finished_run(dir)?;
             Some((restore_learner(&saved.learner, &scene)?, saved.settings.attention))
         }
         (None, None) if args.policy == Policy::Greedy => {
@@ -211,6 +216,19 @@ pub fn eval_command(ctx: Option<&GpuContext>, args: &EvalArgs) -> Result<EvalRes
         crate::app::heatmap::write_heatmap(p, &who, env.field(), &starts, &outcomes)?;
     }
     Ok(EvalResult::of(&outcomes))
+}
+
+/// The run in `dir` for `eval --run` and `replay --run`: its checkpoint,
+/// refused when missing or damaged with advice those commands can follow.
+pub fn read_finished_run(dir: &Path) -> Result<crate::train::folder::SavedRun, AppError> {
+    match read_checkpoint(dir) {
+        Ok(Some(s)) => Ok(s),
+        Ok(None) => Err(RunError::NoCheckpoint { dir: dir.display().to_string() }.into()),
+        Err(RunError::Damaged { path, message }) => Err(AppError::BadArgument(format!(
+            "{path} is damaged ({message}): the run cannot be used; train it again (`train --force` into its folder)"
+        ))),
+        Err(e) => Err(e.into()),
+    }
 }
 
 /// Options of `omnikeeper compare`.
@@ -404,7 +422,14 @@ pub fn compare_command(
         let resume = !args.force && run.dir.join(CHECKPOINT_FILE).exists();
         let existing = Existing::from_flags(resume, args.force)?;
         let config = args.env.config(&args.schedule, run.attention, run.learner, run.seed);
-        let outcome = train_in_folder(ctx, &config, &run.dir, existing, stop, progress)?;
+        let outcome = train_in_folder(ctx, &config, &run.dir, existing, stop, progress).map_err(|e| match e {
+            // compare has no --resume: the same command continues.
+            RunError::Interrupted { trial, dir } => AppError::BadArgument(format!(
+                "interrupted: the checkpoint of trial {trial} is in {dir}; run the same compare command again to \
+                 continue"
+            )),
+            e => e.into(),
+        })?;
         let k = pairs.iter().position(|&p| p == (run.learner, run.attention)).expect("a planned pair");
         runs[k].push(outcome);
     }
