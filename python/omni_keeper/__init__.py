@@ -20,11 +20,24 @@ from __future__ import annotations
 
 import gymnasium as _gym
 
-from ._api import N_ACTIONS, Renderer, Scene, adapter, eval_starts, line_chart, load_image, perceive, train, wilson
+from ._api import (
+    N_ACTIONS,
+    TRAIN_DEFAULTS,
+    Renderer,
+    Scene,
+    adapter,
+    eval_starts,
+    line_chart,
+    load_image,
+    perceive,
+    train,
+    wilson,
+)
 from .env import OmniKeeperEnv, OmniKeeperVectorEnv, action_name
 
 __all__ = [
     "N_ACTIONS",
+    "TRAIN_DEFAULTS",
     "OmniKeeperEnv",
     "OmniKeeperVectorEnv",
     "Renderer",

@@ -212,24 +212,33 @@ def adapter() -> dict:
     return {"name": name, "backend": backend, "device_type": device_type, "driver": driver}
 
 
-def train(
-    out: str | os.PathLike,
-    attention: bool,
-    *,
-    learner: str = "paper",
-    obs: str = "image",
-    size: tuple[int, int] = (160, 120),
-    spp: int = 1,
-    envs: int = 64,
-    trials: int = 2000,
-    eval_every: int = 250,
-    eval_trials: int = 200,
-    seed: int = 0,
-    scene: str | os.PathLike | None = None,
-    resume: bool = False,
-    force: bool = False,
-) -> dict:
+#: The defaults of every ``train`` setting (``omnikeeper train``'s), read from
+#: the library: ``attention``, ``learner``, ``obs``, ``size``, ``spp``,
+#: ``envs``, ``trials``, ``eval_every``, ``eval_trials``, ``seed``, ``scene``.
+TRAIN_DEFAULTS: dict[str, Any] = json.loads(_core.train_defaults())
+
+
+def attention_on(value: Any) -> bool:
+    """Attention control as a bool: exactly ``True``/``False`` or ``"on"``/``"off"``.
+
+    Anything else (``"true"``, ``1``, ``None`` …) is a ``ValueError``, so that
+    ``"off"`` can never mean on.
+    """
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, str) and value in ("on", "off"):
+        return value == "on"
+    raise ValueError(f"attention {value!r}: expected True, False, 'on' or 'off'")
+
+
+def train(out: str | os.PathLike, attention: Any, *, resume: bool = False, force: bool = False, **settings: Any) -> dict:
     """One ``omnikeeper train`` run into folder ``out`` (the CLI's options and defaults).
+
+    ``attention`` is ``True``/``False`` or ``"on"``/``"off"``; ``settings``
+    are any of :data:`TRAIN_DEFAULTS`' keys (``learner``, ``obs``,
+    ``size=(w, h)``, ``spp``, ``envs``, ``trials``, ``eval_every``,
+    ``eval_trials``, ``seed``, ``scene``); an unknown key or a value out of
+    range is a ``ValueError`` naming it, with the CLI's message.
 
     As the CLI, it refuses a folder that already holds a run unless
     ``resume`` (continue from its ``checkpoint.bin``) or ``force`` (start over).
@@ -238,16 +247,19 @@ def train(
     "epsilon", "steps"}, ...], "info": {...}}``: the greedy learning curve and
     what ``run.json`` holds (``steps``, ``wall_s``, ``final_success`` …).
     """
-    w, h = (int(v) for v in _array(size, "size", np.int64, (2,)))
-    for name, v in (("envs", envs), ("trials", trials), ("eval_every", eval_every), ("eval_trials", eval_trials), ("spp", spp)):
-        if int(v) < 1:
-            raise ValueError(f"{name} {v}: must be at least 1")
-    if int(seed) < 0:
-        raise ValueError(f"seed {seed}: must be at least 0")
-    text = _core.train(
-        os.fspath(out), bool(attention), str(learner), str(obs), (w, h), int(spp), int(envs), int(trials),
-        int(eval_every), int(eval_trials), int(seed), None if scene is None else os.fspath(scene), bool(resume), bool(force),
-    )
+    unknown = [k for k in settings if k not in TRAIN_DEFAULTS or k == "attention"]
+    if unknown:
+        raise TypeError(f"train() got unknown settings {unknown}; expected any of {sorted(set(TRAIN_DEFAULTS) - {'attention'})}")
+    config: dict[str, Any] = {"attention": "on" if attention_on(attention) else "off"}
+    for k, v in settings.items():
+        if k == "size":
+            v = [int(x) for x in _array(v, "size", np.int64, (2,))]
+        elif k == "scene":
+            v = None if v is None else os.fspath(v)
+        elif isinstance(v, (np.integer, np.bool_)):
+            v = v.item()
+        config[k] = v
+    text = _core.train(os.fspath(out), json.dumps(config), bool(resume), bool(force))
     return json.loads(text)
 
 

@@ -26,7 +26,7 @@ Observations (``obs=``):
   quantizer (n = 3689 without attention, 425 with, not-seen states
   included; ``omni_keeper.Scene().num_states(attention)``).
 
-``attention=True`` closes the zoom servo (docs/design.md §6) on the ball's image
+``attention=True`` (or ``"on"``; ``False`` or ``"off"`` for none) closes the zoom servo (docs/design.md §6) on the ball's image
 radius: each frame sets the focal length of the next. The features come from
 the GPU colour-moment pass (``features_from="image"``, as ``train --obs
 image``); ``"oracle"`` takes them from the closed-form oracle without
@@ -62,7 +62,11 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import _core
-from ._api import _scene_arg
+from ._api import TRAIN_DEFAULTS, _scene_arg, attention_on
+
+# The training run's image size and supersampling (the library's defaults).
+_SIZE: tuple[int, int] = tuple(TRAIN_DEFAULTS["size"])
+_SPP: int = TRAIN_DEFAULTS["spp"]
 
 _OUTCOMES = _core.VecEnv.outcome_names()
 
@@ -134,7 +138,7 @@ def _setup(env, num_envs, attention, obs, size, scene, render_mode, features_fro
         raise ValueError(f"num_envs {num_envs}: must be at least 1")
     env.render_mode = render_mode
     env.obs_kind = obs
-    env._core = _core.VecEnv(_scene_arg(scene), obs, str(features_from), bool(attention), int(num_envs), (w, h), int(spp))
+    env._core = _core.VecEnv(_scene_arg(scene), obs, str(features_from), attention_on(attention), int(num_envs), (w, h), int(spp))
     env._batch = _Batch(env._core, obs)
     return _spaces(env._core, obs), gym.spaces.Discrete(_core.N_ACTIONS)
 
@@ -148,11 +152,11 @@ class OmniKeeperEnv(gym.Env):
         self,
         attention: bool = True,
         obs: str = "image",
-        size: tuple[int, int] = (160, 120),
+        size: tuple[int, int] = _SIZE,
         scene: Any = None,
         render_mode: str | None = "rgb_array",
         features_from: str = "image",
-        spp: int = 1,
+        spp: int = _SPP,
     ):
         self.observation_space, self.action_space = _setup(
             self, 1, attention, obs, size, scene, render_mode, features_from, spp
@@ -210,11 +214,11 @@ class OmniKeeperVectorEnv(VectorEnv):
         num_envs: int = 1,
         attention: bool = True,
         obs: str = "image",
-        size: tuple[int, int] = (160, 120),
+        size: tuple[int, int] = _SIZE,
         scene: Any = None,
         render_mode: str | None = "rgb_array",
         features_from: str = "image",
-        spp: int = 1,
+        spp: int = _SPP,
     ):
         self.single_observation_space, self.single_action_space = _setup(
             self, num_envs, attention, obs, size, scene, render_mode, features_from, spp

@@ -60,6 +60,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from ._api import TRAIN_DEFAULTS, attention_on
+
 try:
     import tomllib
 except ModuleNotFoundError:  # Python < 3.11
@@ -67,17 +69,9 @@ except ModuleNotFoundError:  # Python < 3.11
 
 #: The settings of one run and their defaults (``omnikeeper train``'s).
 DEFAULTS: dict[str, Any] = {
-    "attention": False,
-    "learner": "paper",
-    "obs": "image",
-    "size": (160, 120),
-    "spp": 1,
-    "envs": 64,
-    "trials": 2000,
-    "eval_every": 250,
-    "eval_trials": 200,
-    "seed": 0,
-    "scene": None,
+    **TRAIN_DEFAULTS,
+    "attention": attention_on(TRAIN_DEFAULTS["attention"]),
+    "size": tuple(TRAIN_DEFAULTS["size"]),
 }
 
 #: Columns of ``results.csv`` after the settings.
@@ -102,14 +96,14 @@ def _normal(s: dict[str, Any]) -> dict[str, Any]:
     out["size"] = tuple(int(v) for v in out["size"])
     if out["scene"] is not None:
         out["scene"] = str(Path(out["scene"]).resolve())
-    out["attention"] = bool(out["attention"])
+    out["attention"] = attention_on(out["attention"])
     return out
 
 
 def key_of(settings: dict[str, Any]) -> str:
     """A stable folder name for one set of settings."""
     text = json.dumps(_normal(settings), sort_keys=True)
-    att = "on" if settings["attention"] else "off"
+    att = "on" if attention_on(settings["attention"]) else "off"
     return f"{settings.get('learner', 'paper')}-att-{att}-seed{settings['seed']}-{hashlib.sha1(text.encode()).hexdigest()[:10]}"
 
 

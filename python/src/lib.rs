@@ -5,7 +5,7 @@
 //! - the GIL is released while Rust works ([`detached`]);
 //! - a library error becomes `ValueError` (`FileNotFoundError` when its cause
 //!   is a missing file) with the CLI's one-line message
-//!   ([`omni_keeper::app::error_line`]); a panic becomes `RuntimeError`, so
+//!   ([`omni_keeper::error_line`]); a panic becomes `RuntimeError`, so
 //!   none reaches Python;
 //! - array shapes and dtypes are checked by the pure-Python layer
 //!   (`omni_keeper/_api.py`), which hands over C-contiguous arrays.
@@ -14,15 +14,36 @@ use std::panic::AssertUnwindSafe;
 use std::path::PathBuf;
 use std::sync::OnceLock;
 
-use omni_keeper::app::{error_line, load_scene};
+use omni_keeper::error_line;
 use omni_keeper::gpu::GpuContext;
 use omni_keeper::scene::Scene;
+use omni_keeper::scene::load_scene;
 use pyo3::exceptions::{PyFileNotFoundError, PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 
 mod render;
 mod train;
 mod vecenv;
+
+/// The library errors the bindings pass on; each prints as the CLI prints it.
+#[derive(Debug, thiserror::Error)]
+pub(crate) enum CoreError {
+    #[error(transparent)]
+    Scene(#[from] omni_keeper::scene::SceneError),
+    #[error(transparent)]
+    Render(#[from] omni_keeper::render::RenderError),
+    #[error(transparent)]
+    Perception(#[from] omni_keeper::perception::PerceptionError),
+    #[error(transparent)]
+    GoalFit(#[from] omni_keeper::goal_fit::GoalFitError),
+    #[error(transparent)]
+    Env(#[from] omni_keeper::env::EnvError),
+    #[error(transparent)]
+    Train(#[from] omni_keeper::train::TrainError),
+    /// A value the library cannot take.
+    #[error("{0}")]
+    BadValue(String),
+}
 
 /// A library error as the Python exception the CLI's message goes with.
 fn py_err(e: &(dyn std::error::Error + 'static)) -> PyErr {
@@ -50,15 +71,18 @@ where
     match py.detach(|| std::panic::catch_unwind(AssertUnwindSafe(f))) {
         Ok(Ok(v)) => Ok(v),
         Ok(Err(e)) => Err(py_err(&e)),
-        Err(panic) => {
-            let msg = panic
-                .downcast_ref::<String>()
-                .map(String::as_str)
-                .or_else(|| panic.downcast_ref::<&str>().copied())
-                .unwrap_or("(no message)");
-            Err(PyRuntimeError::new_err(format!("omni-keeper internal error (a bug, please report it): {msg}")))
-        }
+        Err(panic) => Err(internal_error(&*panic)),
     }
+}
+
+/// A caught panic as the `RuntimeError` Python sees.
+fn internal_error(panic: &(dyn std::any::Any + Send)) -> PyErr {
+    let msg = panic
+        .downcast_ref::<String>()
+        .map(String::as_str)
+        .or_else(|| panic.downcast_ref::<&str>().copied())
+        .unwrap_or("(no message)");
+    PyRuntimeError::new_err(format!("omni-keeper internal error (a bug, please report it): {msg}"))
 }
 
 /// The process's one GPU context, made on first use.
@@ -176,6 +200,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(render::adapter, m)?)?;
     m.add_function(wrap_pyfunction!(render::load_image, m)?)?;
     m.add_function(wrap_pyfunction!(train::train, m)?)?;
+    m.add_function(wrap_pyfunction!(train::train_defaults, m)?)?;
     m.add_function(wrap_pyfunction!(train::line_chart, m)?)?;
     m.add_function(wrap_pyfunction!(train::eval_starts, m)?)?;
     m.add_function(wrap_pyfunction!(train::wilson, m)?)?;

@@ -3,14 +3,14 @@
 
 use numpy::ndarray::{Array3, Array4};
 use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3, PyUntypedArrayMethods};
-use omni_keeper::app::{AppError, CameraArgs, frame_spec, with_camera};
+use omni_keeper::goal_fit::perceive_image;
 use omni_keeper::labels::frame_labels;
 use omni_keeper::perception::ImageView;
 use omni_keeper::render::{FrameSpec, RenderedFrame, Renderer};
-use omni_keeper::scene::Scene;
+use omni_keeper::scene::{CameraOverrides, Scene};
 use pyo3::prelude::*;
 
-use crate::{detached, gpu, scene_of};
+use crate::{CoreError, detached, gpu, scene_of};
 
 /// The renderer on one scene at one image size and supersampling.
 #[pyclass(name = "Renderer", module = "omni_keeper._core")]
@@ -42,9 +42,9 @@ fn stack(frames: &[RenderedFrame], ids: bool) -> (Array4<u8>, Option<Array3<u8>>
 impl PyRenderer {
     /// The scene of one call: the renderer's with its noise σ overridden,
     /// and the start focal length `focal` (mm, checked) when given.
-    fn call_scene(&mut self, focal: Option<f64>, noise: Option<f64>) -> Result<Scene, AppError> {
-        let camera = CameraArgs { size: None, spp: None, noise };
-        let scene = with_camera(self.scene.clone(), &camera, focal)?;
+    fn call_scene(&mut self, focal: Option<f64>, noise: Option<f64>) -> Result<Scene, CoreError> {
+        let camera = CameraOverrides { size: None, spp: None, noise };
+        let scene = self.scene.clone().with_camera(&camera, focal)?;
         if scene.camera.noise_sigma != self.renderer.scene().camera.noise_sigma {
             self.renderer.set_scene(&scene)?;
         }
@@ -57,7 +57,7 @@ impl PyRenderer {
         scene: &Scene,
         specs: &[FrameSpec],
         labels: bool,
-    ) -> Result<(Vec<RenderedFrame>, Vec<String>), AppError> {
+    ) -> Result<(Vec<RenderedFrame>, Vec<String>), CoreError> {
         let frames = self.renderer.render(specs)?;
         let mut json = Vec::new();
         if labels {
@@ -78,10 +78,10 @@ impl PyRenderer {
         let base = scene_of(py, scene)?;
         let ctx = gpu(py)?;
         detached(py, || {
-            let camera = CameraArgs { size: Some(size), spp: Some(spp), noise: None };
-            let scene = with_camera(base, &camera, None)?;
+            let camera = CameraOverrides { size: Some(size), spp: Some(spp), noise: None };
+            let scene = base.with_camera(&camera, None)?;
             let renderer = Renderer::new(ctx, &scene)?;
-            Ok::<_, AppError>(Self { scene, renderer })
+            Ok::<_, CoreError>(Self { scene, renderer })
         })
     }
 
@@ -103,7 +103,7 @@ impl PyRenderer {
         let (frames, mut json) = detached(py, || {
             let scene = self.call_scene(focal_mm, noise)?;
             // Degrees to radians as the CLI's `--robot` parser does.
-            let spec = frame_spec(&scene, (robot.0, robot.1, robot.2.to_radians()), [ball.0, ball.1], seed)?;
+            let spec = FrameSpec::checked(&scene, (robot.0, robot.1, robot.2.to_radians()), [ball.0, ball.1], seed)?;
             self.draw(&scene, &[spec], labels)
         })?;
         let (rgb, id) = stack(&frames, ids);
@@ -136,7 +136,7 @@ impl PyRenderer {
             let mut specs = Vec::with_capacity(robots.nrows());
             for k in 0..robots.nrows() {
                 let r = (robots[[k, 0]], robots[[k, 1]], robots[[k, 2]].to_radians());
-                let mut s = frame_spec(&scene, r, [balls[[k, 0]], balls[[k, 1]]], seeds[k])?;
+                let mut s = FrameSpec::checked(&scene, r, [balls[[k, 0]], balls[[k, 1]]], seeds[k])?;
                 scene.check_focal(focal[k])?;
                 s.focal_mm = focal[k];
                 specs.push(s);
@@ -178,11 +178,11 @@ pub fn perceive(
         let (h, w, c) = (shape[0], shape[1], shape[2]);
         let too_big = |n: usize| {
             u32::try_from(n)
-                .map_err(|_| AppError::BadArgument(format!("image is {w}×{h} px; at most 4294967295 px a side")))
+                .map_err(|_| CoreError::BadValue(format!("image is {w}×{h} px; at most 4294967295 px a side")))
         };
-        let view = ImageView::new(data, too_big(w)?, too_big(h)?, c).map_err(AppError::from)?;
-        let p = omni_keeper::app::perceive::perceive_image(&scene, view, centre, focal_mm, None)?;
-        Ok::<_, AppError>(serde_json::to_string(&p).expect("features serialise"))
+        let view = ImageView::new(data, too_big(w)?, too_big(h)?, c).map_err(CoreError::from)?;
+        let p = perceive_image(&scene, view, centre, focal_mm, None)?;
+        Ok::<_, CoreError>(serde_json::to_string(&p).expect("features serialise"))
     })
 }
 

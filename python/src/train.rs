@@ -1,67 +1,62 @@
-//! `train` (one `omnikeeper train` run, for the Ray sweep), `line_chart`
+//! `train` (one `omnikeeper train` run, for the Ray sweep) with its
+//! defaults, `line_chart`
 //! (the crate's plot, for the sweep's Fig. 9), and the evaluation's fixed
 //! starts and interval (for learners trained in Python).
 
 use std::path::PathBuf;
-use std::sync::atomic::AtomicBool;
+use std::sync::atomic::{AtomicBool, Ordering};
 
-use omni_keeper::app::AppError;
-use omni_keeper::app::train::{Attention, EnvArgs, ScheduleArgs, TrainArgs, train_command};
 use omni_keeper::plot::{Series, line_chart as chart};
+use omni_keeper::train::TrainConfig;
+use omni_keeper::train::folder::{Existing, RunError, train_in_folder};
 use pyo3::prelude::*;
 
-use crate::{detached, gpu};
+use crate::{detached, gpu, internal_error};
 
-/// `omnikeeper train` with these options (the CLI's names and defaults are
-/// in `omni_keeper/_api.py`); returns `{"curve": [...], "info": {...}}` as
-/// JSON: the learning curve points and the run info (`run.json`).
+/// The training defaults ([`TrainConfig::default`]) as JSON: the one place
+/// the Python package reads them from.
 #[pyfunction]
-#[pyo3(signature = (out, attention, learner, obs, size, spp, envs, trials, eval_every, eval_trials, seed, scene, resume, force))]
-#[allow(clippy::too_many_arguments)]
-pub fn train(
-    py: Python<'_>,
-    out: PathBuf,
-    attention: bool,
-    learner: String,
-    obs: &str,
-    size: (u32, u32),
-    spp: u32,
-    envs: usize,
-    trials: u64,
-    eval_every: u64,
-    eval_trials: usize,
-    seed: u64,
-    scene: Option<PathBuf>,
-    resume: bool,
-    force: bool,
-) -> PyResult<String> {
-    if !omni_keeper::learn::LEARNERS.contains(&learner.as_str()) {
-        return Err(pyo3::exceptions::PyValueError::new_err(format!(
-            "learner `{learner}`: expected one of {}",
-            omni_keeper::learn::LEARNERS.join(", ")
-        )));
+pub fn train_defaults() -> String {
+    serde_json::to_string(&TrainConfig::default()).expect("the config serialises")
+}
+
+/// One training run into folder `out`, as `omnikeeper train`: `config` is a
+/// [`TrainConfig`] as JSON (missing keys take the defaults, an unknown key
+/// or value is a `ValueError` naming it). Returns `{"curve": [...], "info":
+/// {...}}` as JSON: the learning curve points and the run info (`run.json`).
+#[pyfunction]
+#[pyo3(signature = (out, config, resume, force))]
+pub fn train(py: Python<'_>, out: PathBuf, config: &str, resume: bool, force: bool) -> PyResult<String> {
+    let config: TrainConfig = serde_json::from_str(config)
+        .map_err(|e| pyo3::exceptions::PyValueError::new_err(format!("train settings: {e}")))?;
+    let existing = Existing::from_flags(resume, force).map_err(|e| crate::py_err(&e))?;
+    let ctx = if config.obs.renders() { Some(gpu(py)?) } else { None };
+    // The run works in its own thread; this one waits without the GIL and
+    // looks for signals every 50 ms with it. Ctrl-C (KeyboardInterrupt) or a
+    // signal handler's exception stops the run after its checkpoint, as
+    // Ctrl-C stops `omnikeeper train`, and is raised once the run has stopped.
+    let stop = AtomicBool::new(false);
+    let (result, signal) = std::thread::scope(|s| {
+        let run = s.spawn(|| train_in_folder(ctx, &config, &out, existing, &stop, false));
+        let mut signal: Option<PyErr> = None;
+        while !run.is_finished() {
+            py.detach(|| std::thread::sleep(std::time::Duration::from_millis(50)));
+            if signal.is_none()
+                && let Err(e) = py.check_signals()
+            {
+                stop.store(true, Ordering::Relaxed);
+                signal = Some(e);
+            }
+        }
+        (run.join(), signal)
+    });
+    match (result, signal) {
+        (Err(panic), _) => Err(internal_error(&*panic)),
+        (Ok(Err(RunError::Interrupted { .. })), Some(e)) => Err(e),
+        (Ok(Err(e)), _) => Err(crate::py_err(&e)),
+        (Ok(Ok(_)), Some(e)) => Err(e),
+        (Ok(Ok(outcome)), None) => Ok(serde_json::json!({ "curve": outcome.curve, "info": outcome.info }).to_string()),
     }
-    let obs = omni_keeper::env::ObsMode::ALL.into_iter().find(|m| m.name() == obs).ok_or_else(|| {
-        pyo3::exceptions::PyValueError::new_err(format!(
-            "obs `{obs}`: expected image, image-cpu, oracle or oracle-mask"
-        ))
-    })?;
-    let ctx = if obs.renders() { Some(gpu(py)?) } else { None };
-    let args = TrainArgs {
-        env: EnvArgs { scene, obs, size, spp, envs },
-        attention: if attention { Attention::On } else { Attention::Off },
-        learner,
-        schedule: ScheduleArgs { trials, eval_every, eval_trials },
-        seed,
-        out,
-        resume,
-        force,
-    };
-    detached(py, || {
-        let outcome = train_command(ctx, &args, &AtomicBool::new(false), false)?;
-        let v = serde_json::json!({ "curve": outcome.curve, "info": outcome.info });
-        Ok::<_, AppError>(v.to_string())
-    })
 }
 
 /// The crate's line chart (PNG at `path`): `series` is a list of
@@ -94,8 +89,12 @@ pub fn line_chart(
 /// (`omni_keeper::train::eval_starts`): environment reset with seed
 /// `eval_starts(n)[k]` starts exactly as the crate's evaluation start `k`.
 #[pyfunction]
-pub fn eval_starts(n: usize) -> Vec<u64> {
-    omni_keeper::train::eval_starts(n)
+pub fn eval_starts(n: usize) -> PyResult<Vec<u64>> {
+    let most = omni_keeper::train::MAX_EVAL_TRIALS;
+    if n > most {
+        return Err(pyo3::exceptions::PyValueError::new_err(format!("n {n} outside 0..={most}")));
+    }
+    Ok(omni_keeper::train::eval_starts(n))
 }
 
 /// 95 % Wilson interval `(low, high)` of `k` successes in `n` trials, as `eval` reports it.

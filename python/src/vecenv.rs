@@ -5,19 +5,18 @@
 use std::time::Instant;
 
 use numpy::{PyReadonlyArray1, PyReadwriteArray1, PyReadwriteArray2, PyReadwriteArray4};
-use omni_keeper::app::{AppError, CameraArgs, with_camera};
 use omni_keeper::env::{EnvError, ObsMode, Observation, VecEnv};
 use omni_keeper::episode::{EpisodeRunner, Episodes, Next};
 use omni_keeper::quantize::{ImageFeatures, Quantizer};
 use omni_keeper::render::{FrameSpec, Renderer};
-use omni_keeper::scene::Scene;
+use omni_keeper::scene::{CameraOverrides, Scene};
 use omni_keeper::sim::{Action, Outcome, Step};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 
-use crate::{detached, gpu, scene_of};
+use crate::{CoreError, detached, gpu, scene_of};
 
 /// Length of the `features` observation (see [`write_features`]).
 pub const N_FEATURES: usize = 7;
@@ -48,14 +47,13 @@ fn write_features(o: &Observation, out: &mut [f32]) {
 }
 
 /// The scene of an environment: `scene` at `size` (px) and `spp`, as `train` makes it.
-fn env_scene(base: Scene, size: (u32, u32), spp: u32) -> Result<Scene, AppError> {
-    Ok(with_camera(base, &CameraArgs { size: Some(size), spp: Some(spp), noise: None }, None)?)
+fn env_scene(base: Scene, size: (u32, u32), spp: u32) -> Result<Scene, CoreError> {
+    Ok(base.with_camera(&CameraOverrides { size: Some(size), spp: Some(spp), noise: None }, None)?)
 }
 
 fn obs_mode(name: &str) -> PyResult<ObsMode> {
-    ObsMode::ALL.into_iter().find(|m| m.name() == name).ok_or_else(|| {
-        let names: Vec<&str> = ObsMode::ALL.iter().map(|m| m.name()).collect();
-        PyValueError::new_err(format!("features_from `{name}`: expected one of {}", names.join(", ")))
+    name.parse::<ObsMode>().map_err(|e| {
+        PyValueError::new_err(format!("features_from `{}`: expected one of {}", e.found, e.expected.join(", ")))
     })
 }
 
@@ -178,7 +176,7 @@ impl PyVecEnv {
             let scene = env_scene(base, size, spp)?;
             let env = VecEnv::new(ctx, &scene, mode, attention, num_envs)?;
             let quantizer = Quantizer::new(&scene.state, attention).map_err(EnvError::from)?;
-            Ok::<_, AppError>(Self {
+            Ok::<_, CoreError>(Self {
                 env,
                 obs,
                 quantizer,
@@ -276,7 +274,7 @@ impl PyVecEnv {
                 self.renderer = Some(Renderer::new(ctx, &scene)?);
             }
             let frames = self.renderer.as_mut().expect("made above").render(&specs)?;
-            Ok::<_, AppError>(frames.iter().flat_map(|f| f.rgb.as_raw().iter().copied()).collect::<Vec<u8>>())
+            Ok::<_, CoreError>(frames.iter().flat_map(|f| f.rgb.as_raw().iter().copied()).collect::<Vec<u8>>())
         })?;
         let a = numpy::ndarray::Array4::from_shape_vec((specs.len(), h, w, 3), data).expect("sizes match");
         Ok(a.into_pyarray(py).into_any())
@@ -384,7 +382,7 @@ impl Episodes for RandomPlay {
 }
 
 /// Median over `repeats` (after one warm-up) of units per second.
-fn median_rate(repeats: usize, mut work: impl FnMut() -> Result<u64, AppError>) -> Result<f64, AppError> {
+fn median_rate(repeats: usize, mut work: impl FnMut() -> Result<u64, CoreError>) -> Result<f64, CoreError> {
     work()?;
     let mut v: Vec<f64> = Vec::new();
     for _ in 0..repeats.max(1) {
