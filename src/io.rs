@@ -3,8 +3,10 @@
 //! to write.
 //!
 //! - Every file is written to a temporary sibling and renamed over its path,
-//!   keeping the old file's permissions. A temporary file left by a killed
-//!   process is removed by the next write into its folder.
+//!   keeping the old file's permissions. The sibling is named
+//!   `.omnikeeper-tmp-PID-N-RANDOM` ([`TEMP_PREFIX`]), a name of fixed
+//!   length that no user writes; one left by a killed process is removed by
+//!   the next write into its folder, and no other file ever is.
 //! - A symbolic link is written through: its target gets the new contents
 //!   and the link stays. A FIFO, a device, a folder or a read-only file is
 //!   refused, never replaced.
@@ -41,6 +43,50 @@ pub enum IoError {
     /// The output file is read-only.
     #[error("cannot write {path}: the file is read-only (make it writable, or choose another path)")]
     ReadOnly { path: String },
+    /// Another process writes into the folder.
+    #[error("{dir} is being written by {holder}: wait for it to finish, or choose another folder")]
+    Locked { dir: String, holder: String },
+}
+
+/// An exclusive lock on a folder a command writes into, held until it is
+/// dropped. It is an OS lock (`flock`) on the folder itself, so no file is
+/// added to the folder and the kernel releases it when the process dies.
+#[derive(Debug)]
+pub struct FolderLock {
+    _dir: std::fs::File,
+}
+
+/// Locks `dir` (which must exist) for this process, or names the process
+/// that holds it.
+pub fn lock_folder(dir: &Path) -> Result<FolderLock, IoError> {
+    let f = std::fs::File::open(dir).map_err(write_err(dir))?;
+    match f.try_lock() {
+        Ok(()) => Ok(FolderLock { _dir: f }),
+        Err(std::fs::TryLockError::WouldBlock) => {
+            Err(IoError::Locked { dir: dir.display().to_string(), holder: lock_holder(dir) })
+        }
+        Err(std::fs::TryLockError::Error(e)) => Err(write_err(dir)(e)),
+    }
+}
+
+/// `another omnikeeper (pid N)`, read from the kernel's lock table where
+/// there is one, else `another process`.
+fn lock_holder(dir: &Path) -> String {
+    #[cfg(target_os = "linux")]
+    {
+        use std::os::unix::fs::MetadataExt;
+        if let (Ok(meta), Ok(locks)) = (std::fs::metadata(dir), std::fs::read_to_string("/proc/locks")) {
+            let inode = format!(":{}", meta.ino());
+            // `1: FLOCK  ADVISORY  WRITE 1234 08:01:5678 0 EOF`
+            for line in locks.lines() {
+                let f: Vec<&str> = line.split_whitespace().collect();
+                if f.len() > 5 && f[1] == "FLOCK" && f[5].ends_with(&inode) {
+                    return format!("another omnikeeper (pid {})", f[4]);
+                }
+            }
+        }
+    }
+    "another process".into()
 }
 
 /// Where `path` points, for comparing paths: its folder resolved (links and
@@ -166,25 +212,40 @@ fn remove_stale_temps(dir: &Path) {
     }
 }
 
+/// The start of every temporary file this program writes, and of no other.
+pub const TEMP_PREFIX: &str = ".omnikeeper-tmp-";
+
 /// The process id in a temporary file name of [`tmp_path`]
-/// (`.NAME.PID-N.tmp`), if `name` is one.
+/// (`.omnikeeper-tmp-PID-N-RANDOM`), if `name` is exactly one.
 fn temp_owner(name: &str) -> Option<u32> {
-    let stem = name.strip_prefix('.')?.strip_suffix(".tmp")?;
-    let (rest, n) = stem.rsplit_once('-')?;
+    let mut parts = name.strip_prefix(TEMP_PREFIX)?.split('-');
+    let (pid, n, random) = (parts.next()?, parts.next()?, parts.next()?);
+    if parts.next().is_some() || random.len() != 16 || !random.bytes().all(|b| b.is_ascii_hexdigit()) {
+        return None;
+    }
     n.parse::<u64>().ok()?;
-    let (_, pid) = rest.rsplit_once('.')?;
     pid.parse().ok()
 }
 
 /// A fresh temporary sibling of `path`: the process id and a per-process
-/// counter keep two writers (threads or processes) of one file apart.
+/// counter keep two writers (threads or processes) of one file apart, a
+/// random part keeps the name from any a user chose, and its length does
+/// not grow with the file's name (a 255-byte name still has a sibling).
 fn tmp_path(path: &Path) -> Result<PathBuf, IoError> {
+    use std::hash::{BuildHasher, Hasher};
     static COUNTER: AtomicU64 = AtomicU64::new(0);
-    let name = path.file_name().ok_or_else(|| {
-        write_err(path)(std::io::Error::new(std::io::ErrorKind::InvalidInput, "the output path names no file"))
-    })?;
+    if path.file_name().is_none() {
+        return Err(write_err(path)(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "the output path names no file",
+        )));
+    }
     let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-    Ok(path.with_file_name(format!(".{}.{}-{n}.tmp", name.to_string_lossy(), std::process::id())))
+    // std's RandomState is seeded randomly per process.
+    let mut h = std::collections::hash_map::RandomState::new().build_hasher();
+    h.write_u64(n);
+    let random = h.finish();
+    Ok(path.with_file_name(format!("{TEMP_PREFIX}{}-{n}-{random:016x}", std::process::id())))
 }
 
 fn write_err(path: &Path) -> impl FnOnce(std::io::Error) -> IoError + '_ {

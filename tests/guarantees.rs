@@ -201,7 +201,7 @@ fn a_run_killed_anywhere_and_resumed_ends_with_the_same_bytes() {
         let stray: Vec<PathBuf> = std::fs::read_dir(&run)
             .unwrap()
             .map(|e| e.unwrap().path())
-            .filter(|p| p.file_name().unwrap().to_string_lossy().ends_with(".tmp"))
+            .filter(|p| p.file_name().unwrap().to_string_lossy().starts_with(omni_keeper::io::TEMP_PREFIX))
             .collect();
         assert!(stray.is_empty(), "{stray:?}");
     }
@@ -308,14 +308,48 @@ fn a_corrupt_q_table_is_named_without_echoing_its_bytes() {
 fn temp_files_of_killed_writers_are_removed_and_live_ones_kept() {
     let dir = tempfile::tempdir().unwrap();
     // A process id that is not running (above the kernel's pid_max default).
-    let dead = dir.path().join(".mask.png.4194999-0.tmp");
+    let dead = dir.path().join(".omnikeeper-tmp-4194999-0-0123456789abcdef");
     // This test process is alive.
-    let live = dir.path().join(format!(".other.png.{}-3.tmp", std::process::id()));
-    let unrelated = dir.path().join(".keep.4194999-0.txt");
-    for p in [&dead, &live, &unrelated] {
+    let live = dir.path().join(format!(".omnikeeper-tmp-{}-3-0123456789abcdef", std::process::id()));
+    // Files a user wrote, even in the shape of an older program's temp names.
+    let users = [".keep.4194999-0.txt", ".my thesis.docx.4000000-2.tmp", ".omnikeeper-tmp-4194999-0-notmine"];
+    let users: Vec<PathBuf> = users.iter().map(|n| dir.path().join(n)).collect();
+    for p in users.iter().chain([&dead, &live]) {
         std::fs::write(p, b"x").unwrap();
     }
     ok(&perceive_mask(&dir.path().join("mask.png"), &[]));
     assert!(!dead.exists(), "a dead writer's temp file is removed");
-    assert!(live.exists() && unrelated.exists());
+    assert!(live.exists());
+    for p in &users {
+        assert!(p.exists(), "{} was removed", p.display());
+    }
+    // A legal 255-byte file name is written (its temp sibling's name is short).
+    let long = dir.path().join(format!("{}.png", "m".repeat(251)));
+    ok(&perceive_mask(&long, &[]));
+    assert!(long.exists());
+}
+
+/// Two writers in one folder: the second is refused with the first's pid
+/// while the first runs, and the first's run is kept whole.
+#[test]
+fn a_second_writer_into_a_folder_is_refused_with_the_first_ones_pid() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("cc");
+    let mut first = train_cmd(&run, &["--trials", "100000000", "--eval-every", "200"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    while !run.join("run.json").exists() {
+        assert!(first.try_wait().unwrap().is_none(), "the first run ended early");
+        assert!(start.elapsed() < Duration::from_secs(120), "no checkpoint after 120 s");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let msg = fails(&train(&run, &["--trials", "40", "--eval-every", "10", "--seed", "1", "--force"]));
+    assert!(msg.contains(&format!("pid {}", first.id())) && msg.contains("being written"), "{msg}");
+    let _ = Command::new("kill").args(["-INT", &first.id().to_string()]).status();
+    let _ = first.wait();
+    // Once the first has stopped, the folder is free again.
+    ok(&train(&run, &["--trials", "40", "--eval-every", "10", "--seed", "1", "--force"]));
 }

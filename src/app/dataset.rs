@@ -500,6 +500,8 @@ pub fn dataset(
     let dir = args.out.as_path();
     std::fs::create_dir_all(dir)
         .map_err(|source| DatasetError::CreateDir { path: dir.display().to_string(), source })?;
+    // One writer per folder: a second dataset would mix its frames in.
+    let _lock = crate::io::lock_folder(dir)?;
     let specs = args.frame_specs(&field, &scene)?;
 
     let mut rows: Vec<Option<String>> = vec![None; args.n as usize];

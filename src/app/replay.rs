@@ -246,6 +246,7 @@ pub fn replay(ctx: &GpuContext, args: &ReplayArgs) -> Result<ReplayOutcome, AppE
     crate::io::check_overwrite(&args.out.join("trajectory.csv"), args.force)?;
     let folder_err = |source| ReplayError::Folder { path: args.out.display().to_string(), source };
     std::fs::create_dir_all(&args.out).map_err(folder_err)?;
+    let _lock = crate::io::lock_folder(&args.out)?;
     let field = Field::new(&setup.view_scene).map_err(crate::env::EnvError::from)?;
     let mut env = VecEnv::new(Some(ctx), &setup.obs_scene, setup.obs, setup.attention, 1)?;
     env.reset(0, &mut StdRng::seed_from_u64(args.seed))?;

@@ -214,6 +214,7 @@ pub fn servo(ctx: &GpuContext, args: &ServoArgs) -> Result<ServoOutcome, AppErro
     let path = ball_path(&scene, &pose, args.ball, args.ball_velocity, args.frames);
     std::fs::create_dir_all(&args.out)
         .map_err(|source| AppError::from(crate::io::IoError::Write { path: args.out.display().to_string(), source }))?;
+    let _lock = crate::io::lock_folder(&args.out)?;
     let mut renderer = Renderer::new(ctx, &scene)?;
     let rows = servo_loop(&mut renderer, &mut camera, &pose, &path, args.seed, |k, obs| {
         if !args.no_frames {

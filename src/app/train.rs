@@ -139,7 +139,17 @@ pub fn train_command(
         )));
     }
     let existing = Existing::from_flags(args.resume, args.force)?;
-    Ok(train_in_folder(ctx, &args.config(), &args.out, existing, stop, progress)?)
+    let config = args.config();
+    // Settings first, so that a bad one leaves no folder behind.
+    config.options()?;
+    config.check_envs()?;
+    config.load_scene()?;
+    // One writer per run folder: a second run would overwrite this one's
+    // checkpoint with its own.
+    std::fs::create_dir_all(&args.out)
+        .map_err(|e| AppError::BadArgument(format!("cannot create {}: {e}", args.out.display())))?;
+    let _lock = crate::io::lock_folder(&args.out)?;
+    Ok(train_in_folder(ctx, &config, &args.out, existing, stop, progress)?)
 }
 
 /// Options of `omnikeeper eval`.
@@ -415,6 +425,7 @@ pub fn compare_command(
     args.check()?; // before anything is written
     std::fs::create_dir_all(&args.out)
         .map_err(|e| AppError::BadArgument(format!("cannot create {}: {e}", args.out.display())))?;
+    let _lock = crate::io::lock_folder(&args.out)?;
     let pairs = args.pairs();
     let mut runs: Vec<Vec<TrainOutcome>> = pairs.iter().map(|_| Vec::new()).collect();
     for run in args.planned() {
@@ -500,6 +511,7 @@ pub fn train_jobs(exe: &Path, args: &CompareArgs, stop: &AtomicBool) -> Result<(
     args.check()?;
     std::fs::create_dir_all(&args.out)
         .map_err(|e| AppError::BadArgument(format!("cannot create {}: {e}", args.out.display())))?;
+    let _lock = crate::io::lock_folder(&args.out)?;
     let mut todo: Vec<PlannedRun> = Vec::new();
     for run in args.planned() {
         let finished = !args.force && read_checkpoint(&run.dir)?.is_some_and(|s| s.progress.finished);
