@@ -43,6 +43,9 @@ pub enum IoError {
     /// The output file is read-only.
     #[error("cannot write {path}: the file is read-only (make it writable, or choose another path)")]
     ReadOnly { path: String },
+    /// An input file lies inside a folder the command writes into.
+    #[error("{flag} {path} lies inside the output folder {dir}, where it could be overwritten: keep inputs outside it")]
+    InputInOutput { flag: String, path: String, dir: String },
     /// Another process writes into the folder.
     #[error("{dir} is being written by {holder}: wait for it to finish, or choose another folder")]
     Locked { dir: String, holder: String },
@@ -131,6 +134,41 @@ pub fn check_outputs(inputs: &[(&str, &Path)], outputs: &[(&str, &Path)], force:
         seen.push((flag, r));
     }
     Ok(())
+}
+
+/// Refuses any of `inputs` (`(flag, path)`) that lies inside the output
+/// folder `dir` (links followed): a command that writes a folder may write
+/// any file in it.
+pub fn check_inputs_outside(inputs: &[(&str, &Path)], dir: &Path) -> Result<(), IoError> {
+    let Ok(dir_resolved) = dir.canonicalize() else { return Ok(()) };
+    for (flag, p) in inputs {
+        if let Some(r) = resolved(p)
+            && r.starts_with(&dir_resolved)
+        {
+            return Err(IoError::InputInOutput {
+                flag: flag.to_string(),
+                path: p.display().to_string(),
+                dir: dir.display().to_string(),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Refuses, unless `force`, a folder `dir` that already holds a file that
+/// `is_output` names: an earlier run's outputs, which are the user's.
+pub fn check_folder_outputs(dir: &Path, is_output: impl Fn(&str) -> bool, force: bool) -> Result<(), IoError> {
+    if force {
+        return Ok(());
+    }
+    let Ok(entries) = std::fs::read_dir(dir) else { return Ok(()) };
+    let mut found: Vec<PathBuf> =
+        entries.flatten().filter(|e| e.file_name().to_str().is_some_and(&is_output)).map(|e| e.path()).collect();
+    found.sort();
+    match found.first() {
+        Some(p) => Err(IoError::Exists { path: p.display().to_string() }),
+        None => Ok(()),
+    }
 }
 
 /// The file a write to `path` replaces: `path`, or a symbolic link's

@@ -353,3 +353,70 @@ fn a_second_writer_into_a_folder_is_refused_with_the_first_ones_pid() {
     // Once the first has stopped, the folder is free again.
     ok(&train(&run, &["--trials", "40", "--eval-every", "10", "--seed", "1", "--force"]));
 }
+
+/// Every command's inputs are checked against what it may write (links
+/// followed), and an earlier run's files in an output folder are kept
+/// without `--force`, whichever of them exists.
+#[test]
+fn no_output_replaces_an_input_or_an_earlier_output_without_force() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = |p: &str| dir.path().join(p).display().to_string();
+    for sub in ["x", "r", "t", "dd", "sv", "rr"] {
+        std::fs::create_dir(d(sub)).unwrap();
+    }
+    let scene_text = omni_keeper::scene::DEFAULT_SCENE_TOML;
+    // servo and replay: any earlier output is the user's.
+    std::fs::write(d("x/servo.png"), "mine").unwrap();
+    let servo = |out: &str, extra: &[&str]| {
+        let mut a = vec!["servo", "--robot", "0,500,90", "--ball", "600,1800", "--frames", "2", "--out", out];
+        a.extend(extra);
+        omnikeeper(&a)
+    };
+    let msg = fails(&servo(&d("x"), &[]));
+    assert!(msg.contains("servo.png already exists") && msg.contains("--force"), "{msg}");
+    assert_eq!(std::fs::read(d("x/servo.png")).unwrap(), b"mine");
+    std::fs::write(d("r/frame_0003.png"), "mine").unwrap();
+    let msg = fails(&omnikeeper(&["replay", "--qtable", &d("none.bin"), "--out", &d("r")]));
+    assert!(msg.contains("frame_0003.png already exists"), "{msg}");
+    // An input inside a folder the command writes.
+    for (file, args) in [
+        ("t/run.json", vec!["train", "--attention", "on", "--obs", "oracle", "--out", &d("t"), "--force"]),
+        ("dd/index.csv", vec!["dataset", "--n", "1", "--out", &d("dd")]),
+        ("sv/frame_0000.png", vec!["servo", "--robot", "0,500,90", "--ball", "600,1800", "--out", &d("sv")]),
+        ("rr/replay.gif", vec!["replay", "--qtable", &d("none.bin"), "--out", &d("rr"), "--force"]),
+    ] {
+        std::fs::write(d(file), scene_text).unwrap();
+        let mut a = args.clone();
+        let scene = d(file);
+        a.extend(["--scene", scene.as_str()]);
+        let msg = fails(&omnikeeper(&a));
+        assert!(msg.contains("lies inside the output folder"), "{}: {msg}", args[0]);
+        assert_eq!(std::fs::read_to_string(d(file)).unwrap(), scene_text, "{}", args[0]);
+    }
+    // An output file over an input file, even with --force.
+    ok(&train(&dir.path().join("q"), &["--trials", "10", "--eval-every", "10"]));
+    let q = d("q/qtable.bin");
+    let before = std::fs::read(&q).unwrap();
+    let msg =
+        fails(&omnikeeper(&["eval", "--obs", "oracle", "--qtable", &q, "--heatmap", &q, "--force", "--trials", "5"]));
+    assert!(msg.contains("same file"), "{msg}");
+    assert_eq!(std::fs::read(&q).unwrap(), before);
+    std::fs::write(d("sc.toml"), scene_text).unwrap();
+    let msg = fails(&omnikeeper(&[
+        "calib",
+        "--focal",
+        "10",
+        "--format",
+        "opencv",
+        "-o",
+        &d("sc.toml"),
+        "--scene",
+        &d("sc.toml"),
+        "--force",
+    ]));
+    assert!(msg.contains("same file"), "{msg}");
+    let msg =
+        fails(&omnikeeper(&["perceive", &fixture(), "--scene", &d("sc.toml"), "--mask", &d("sc.toml"), "--force"]));
+    assert!(msg.contains("same file"), "{msg}");
+    assert_eq!(std::fs::read_to_string(d("sc.toml")).unwrap(), scene_text);
+}

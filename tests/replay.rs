@@ -204,7 +204,7 @@ fn oracle_replay_writes_frames_gif_and_csv_of_the_evaluated_trial() {
     args.seed = short;
     // Over an earlier replay only with --force.
     let e = replay(&ctx, &args).unwrap_err().to_string();
-    assert!(e.contains("trajectory.csv") && e.contains("--force"), "{e}");
+    assert!(e.contains("already exists") && e.contains("--force"), "{e}");
     args.force = true;
     let r2 = replay(&ctx, &args).unwrap();
     assert!(r2.rows.len() < n, "seed {short}: {} frames, first replay {n}", r2.rows.len());

@@ -335,3 +335,33 @@ fn analytic_reference_reproduces_the_spec_table() {
         assert!((f - 10.0 * 120.0 / p.r_px).abs() < 1e-9, "{dist}: {f}");
     }
 }
+
+/// `--force` over a longer earlier run leaves one run in the folder: its
+/// frames, not the earlier run's extra ones.
+#[test]
+fn servo_with_force_over_a_longer_run_leaves_only_its_own_frames() {
+    if common::gpu().is_none() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("x");
+    let servo = |frames: &str, force: bool| {
+        let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_omnikeeper"));
+        c.args(["servo", "--robot", "0,500,90", "--ball", "600,1800", "--size", "160x120", "--spp", "1"]);
+        c.args(["--frames", frames, "--out"]).arg(&out);
+        if force {
+            c.arg("--force");
+        }
+        let o = c.output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    };
+    servo("6", false);
+    servo("2", true);
+    let mut frames: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .filter(|n| n.starts_with("frame_"))
+        .collect();
+    frames.sort();
+    assert_eq!(frames, ["frame_0000.png", "frame_0001.png"]);
+}

@@ -35,6 +35,8 @@ pub fn train(py: Python<'_>, out: PathBuf, config: &str, resume: bool, force: bo
     config.options().map_err(|e| crate::py_err(&e))?;
     config.check_envs().map_err(|e| crate::py_err(&e))?;
     config.load_scene().map_err(|e| crate::py_err(&e))?;
+    let inputs: Vec<(&str, &std::path::Path)> = config.scene.as_deref().map(|s| ("scene", s)).into_iter().collect();
+    omni_keeper::io::check_inputs_outside(&inputs, &out).map_err(|e| crate::py_err(&e))?;
     std::fs::create_dir_all(&out)
         .map_err(|e| pyo3::exceptions::PyValueError::new_err(format!("cannot create {}: {e}", out.display())))?;
     let _lock = omni_keeper::io::lock_folder(&out).map_err(|e| crate::py_err(&e))?;

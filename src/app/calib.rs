@@ -32,6 +32,8 @@ pub struct CalibArgs {
 
 /// Writes the calibration file `args` asks for.
 pub fn calib(args: &CalibArgs) -> Result<CalibReport, AppError> {
+    let inputs: Vec<(&str, &std::path::Path)> = args.scene.as_deref().map(|s| ("--scene", s)).into_iter().collect();
+    crate::io::check_outputs(&inputs, &[("--output", &args.output)], args.force)?;
     let mut scene = load_scene(args.scene.as_deref())?;
     if let Some((w, h)) = args.size {
         scene = scene.resized(w, h)?;

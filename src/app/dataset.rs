@@ -498,6 +498,8 @@ pub fn dataset(
 ) -> Result<DatasetOutcome, AppError> {
     let (scene, field) = args.setup()?;
     let dir = args.out.as_path();
+    let inputs: Vec<(&str, &Path)> = args.scene.as_deref().map(|s| ("--scene", s)).into_iter().collect();
+    crate::io::check_inputs_outside(&inputs, dir)?;
     std::fs::create_dir_all(dir)
         .map_err(|source| DatasetError::CreateDir { path: dir.display().to_string(), source })?;
     // One writer per folder: a second dataset would mix its frames in.

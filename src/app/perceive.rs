@@ -50,7 +50,9 @@ pub fn parse_centre(s: &str) -> Result<(f64, f64), String> {
 pub fn perceive(args: &PerceiveArgs) -> Result<Perception, AppError> {
     crate::goal_fit::check_centre_focal(args.centre, args.focal)?;
     if let Some(mask) = &args.mask {
-        crate::io::check_outputs(&[("IMAGE", &args.image)], &[("--mask", mask)], args.force)?;
+        let mut inputs = vec![("IMAGE", args.image.as_path())];
+        inputs.extend(args.scene.as_deref().map(|s| ("--scene", s)));
+        crate::io::check_outputs(&inputs, &[("--mask", mask)], args.force)?;
     }
     let scene = load_scene(args.scene.as_deref())?;
     // Settings first, so that a bad focal length fails before the image is read.

@@ -118,7 +118,21 @@ pub struct ReplaySetup {
 impl ReplayArgs {
     /// Loads the scene and the policy (a Q-table or a run's learner) and
     /// checks that they fit together.
+    /// No input inside `--out`, and an earlier replay there (the user's) kept
+    /// unless `--force`.
+    fn check_files(&self) -> Result<(), AppError> {
+        let checkpoint = self.run.as_ref().map(|r| r.join(crate::train::folder::CHECKPOINT_FILE));
+        let mut inputs: Vec<(&str, &Path)> = Vec::new();
+        inputs.extend(self.scene.as_deref().map(|s| ("--scene", s)));
+        inputs.extend(self.qtable.as_deref().map(|q| ("--qtable", q)));
+        inputs.extend(checkpoint.as_deref().map(|c| ("--run", c)));
+        crate::io::check_inputs_outside(&inputs, &self.out)?;
+        let ours = |n: &str| n == CSV_FILE || n == GIF_FILE || frame_index(n).is_some();
+        Ok(crate::io::check_folder_outputs(&self.out, ours, self.force)?)
+    }
+
     pub fn setup(&self) -> Result<ReplaySetup, AppError> {
+        self.check_files()?;
         let base = load_scene(self.scene.as_deref())?;
         let scenes = |obs_size: (u32, u32)| -> Result<(Scene, Scene), AppError> {
             let mut obs_scene = base.resized(obs_size.0, obs_size.1)?;
@@ -232,18 +246,16 @@ pub fn frame_file(k: usize) -> String {
     format!("frame_{k:04}.png")
 }
 
-/// The frame index of a `frame_NNNN.png` name.
-fn frame_index(name: &str) -> Option<usize> {
+/// The frame index of a `frame_NNNN.png` name (four digits or more).
+pub(crate) fn frame_index(name: &str) -> Option<usize> {
     let digits = name.strip_prefix("frame_")?.strip_suffix(".png")?;
-    (digits.len() == 4 && digits.bytes().all(|b| b.is_ascii_digit())).then(|| digits.parse().ok())?
+    (digits.len() >= 4 && digits.bytes().all(|b| b.is_ascii_digit())).then(|| digits.parse().ok())?
 }
 
 /// Runs the trial and writes the frames, `replay.gif` and `trajectory.csv`
 /// into `args.out`.
 pub fn replay(ctx: &GpuContext, args: &ReplayArgs) -> Result<ReplayOutcome, AppError> {
     let setup = args.setup()?;
-    // An earlier replay in the folder is the user's: kept unless --force.
-    crate::io::check_overwrite(&args.out.join("trajectory.csv"), args.force)?;
     let folder_err = |source| ReplayError::Folder { path: args.out.display().to_string(), source };
     std::fs::create_dir_all(&args.out).map_err(folder_err)?;
     let _lock = crate::io::lock_folder(&args.out)?;
@@ -414,7 +426,7 @@ fn write_gif(path: &Path, frames: &[RgbImage], stride: usize, dt: f64) -> Result
 }
 
 /// Removes `frame_NNNN.png` files with `NNNN ≥ n` (left by a longer replay).
-fn remove_stale_frames(dir: &Path, n: usize) -> std::io::Result<()> {
+pub(crate) fn remove_stale_frames(dir: &Path, n: usize) -> std::io::Result<()> {
     for e in std::fs::read_dir(dir)? {
         let e = e?;
         if let Some(k) = e.file_name().to_str().and_then(frame_index) {

@@ -4,6 +4,7 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
+use crate::app::replay::{frame_index, remove_stale_frames};
 use crate::app::{AppError, CameraArgs, parse_ball, parse_robot, scene_with_camera};
 use crate::camera::{AttentionCamera, ObservedFrame};
 use crate::geometry::Pose;
@@ -89,6 +90,12 @@ impl ServoArgs {
     /// attention camera (which checks the servo's gain). Needs no GPU, so a
     /// bad setting is reported before an adapter is looked for.
     pub fn setup(&self) -> Result<(Scene, AttentionCamera), AppError> {
+        // No input inside --out; an earlier servo run there is the user's:
+        // kept unless --force.
+        let inputs: Vec<(&str, &Path)> = self.scene.as_deref().map(|s| ("--scene", s)).into_iter().collect();
+        crate::io::check_inputs_outside(&inputs, &self.out)?;
+        let ours = |n: &str| n == "servo.csv" || n == "servo.png" || frame_index(n).is_some();
+        crate::io::check_folder_outputs(&self.out, ours, self.force)?;
         let scene = scene_with_camera(self.scene.as_deref(), &self.camera, self.focal)?;
         if !(1..=MAX_FRAMES).contains(&self.frames) {
             return Err(AppError::BadArgument(format!("--frames {} outside 1..={MAX_FRAMES}", self.frames)));
@@ -208,13 +215,15 @@ pub fn servo_plot(path: &Path, title: &str, rows: &[ServoRow]) -> Result<(), cra
 /// `servo.csv` and `servo.png` into `--out`, all atomically.
 pub fn servo(ctx: &GpuContext, args: &ServoArgs) -> Result<ServoOutcome, AppError> {
     let (scene, mut camera) = args.setup()?;
-    // An earlier servo run in the folder is the user's: kept unless --force.
-    crate::io::check_overwrite(&args.out.join("servo.csv"), args.force)?;
     let pose = args.pose();
     let path = ball_path(&scene, &pose, args.ball, args.ball_velocity, args.frames);
     std::fs::create_dir_all(&args.out)
         .map_err(|source| AppError::from(crate::io::IoError::Write { path: args.out.display().to_string(), source }))?;
     let _lock = crate::io::lock_folder(&args.out)?;
+    // With --force, the frames of a longer earlier run go: the folder holds
+    // one run.
+    remove_stale_frames(&args.out, if args.no_frames { 0 } else { args.frames as usize })
+        .map_err(|source| crate::io::IoError::Write { path: args.out.display().to_string(), source })?;
     let mut renderer = Renderer::new(ctx, &scene)?;
     let rows = servo_loop(&mut renderer, &mut camera, &pose, &path, args.seed, |k, obs| {
         if !args.no_frames {

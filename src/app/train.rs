@@ -139,6 +139,8 @@ pub fn train_command(
         )));
     }
     let existing = Existing::from_flags(args.resume, args.force)?;
+    let inputs: Vec<(&str, &Path)> = args.env.scene.as_deref().map(|s| ("--scene", s)).into_iter().collect();
+    crate::io::check_inputs_outside(&inputs, &args.out)?;
     let config = args.config();
     // Settings first, so that a bad one leaves no folder behind.
     config.options()?;
@@ -213,7 +215,12 @@ pub fn eval_command(ctx: Option<&GpuContext>, args: &EvalArgs) -> Result<EvalRes
         )));
     }
     if let Some(p) = &args.heatmap {
-        crate::io::check_outputs(&[], &[("--heatmap", p)], args.force)?;
+        let mut inputs = vec![];
+        inputs.extend(args.env.scene.as_deref().map(|s| ("--scene", s)));
+        inputs.extend(args.qtable.as_deref().map(|q| ("--qtable", q)));
+        let checkpoint = args.run.as_ref().map(|r| r.join(CHECKPOINT_FILE));
+        inputs.extend(checkpoint.as_deref().map(|c| ("--run", c)));
+        crate::io::check_outputs(&inputs, &[("--heatmap", p)], args.force)?;
     }
     let mut env = args.env.vec_env(ctx, &scene, attention, args.env.envs.min(args.trials.max(1)))?;
     let starts = eval_starts(args.trials);
@@ -315,6 +322,8 @@ impl CompareArgs {
     }
 
     fn check(&self) -> Result<(), AppError> {
+        let inputs: Vec<(&str, &Path)> = self.env.scene.as_deref().map(|s| ("--scene", s)).into_iter().collect();
+        crate::io::check_inputs_outside(&inputs, &self.out)?;
         if self.seeds == 0 {
             return Err(AppError::BadArgument("--seeds must be at least 1".into()));
         }
