@@ -84,6 +84,20 @@ class SweepConfigError(ValueError):
     """A sweep config that cannot run; the message names the key."""
 
 
+class SweepInterrupted(RuntimeError):
+    """The sweep stopped before every trial ended; its finished trials are kept."""
+
+
+def _cause(error: BaseException) -> str:
+    """The last line of a (Ray) trial error, without terminal colour codes:
+    the exception the trial raised, not Ray's wrapper."""
+    import re
+
+    text = re.sub(r"\x1b\[[0-9;]*m", "", str(error))
+    lines = [line.strip() for line in text.splitlines() if line.strip()]
+    return lines[-1] if lines else type(error).__name__
+
+
 def _check_key(key: str, where: str) -> None:
     if key not in DEFAULTS:
         raise SweepConfigError(f"[{where}] {key}: not a train setting; expected one of {', '.join(DEFAULTS)}")
@@ -93,7 +107,10 @@ def _normal(s: dict[str, Any]) -> dict[str, Any]:
     """Settings with defaults filled in, `size` a tuple, `scene` absolute."""
     out = dict(DEFAULTS)
     out.update(s)
-    out["size"] = tuple(int(v) for v in out["size"])
+    size = out["size"]
+    if not isinstance(size, (list, tuple)) or len(size) != 2 or not all(isinstance(v, int) and v > 0 for v in size):
+        raise SweepConfigError(f"size = {size!r}: expected [W, H], two positive integers")
+    out["size"] = tuple(size)
     if out["scene"] is not None:
         out["scene"] = str(Path(out["scene"]).resolve())
     out["attention"] = attention_on(out["attention"])
@@ -101,8 +118,15 @@ def _normal(s: dict[str, Any]) -> dict[str, Any]:
 
 
 def key_of(settings: dict[str, Any]) -> str:
-    """A stable folder name for one set of settings."""
-    text = json.dumps(_normal(settings), sort_keys=True)
+    """A stable folder name for one set of settings; a scene file counts by
+    its contents, so an edited scene is a new trial."""
+    norm = _normal(settings)
+    if norm["scene"] is not None:
+        try:
+            norm["scene_sha1"] = hashlib.sha1(Path(norm["scene"]).read_bytes()).hexdigest()
+        except OSError as e:
+            raise SweepConfigError(f"scene = {settings['scene']!r}: cannot read it ({e.strerror})") from None
+    text = json.dumps(norm, sort_keys=True)
     att = "on" if attention_on(settings["attention"]) else "off"
     return f"{settings.get('learner', 'paper')}-att-{att}-seed{settings['seed']}-{hashlib.sha1(text.encode()).hexdigest()[:10]}"
 
@@ -130,6 +154,12 @@ def expand(config: dict[str, Any]) -> tuple[list[dict[str, Any]], dict[str, Any]
         opts[k] = v
     if opts["search"] not in ("grid", "random"):
         raise SweepConfigError(f"[sweep] search = {opts['search']!r}: expected \"grid\" or \"random\"")
+    for k in ("samples", "cpus_per_trial"):
+        if isinstance(opts[k], bool) or not isinstance(opts[k], (int, float)) or opts[k] < 1:
+            raise SweepConfigError(f"[sweep] {k} = {opts[k]!r}: expected a number of at least 1")
+    t = opts["threshold"]
+    if isinstance(t, bool) or not isinstance(t, (int, float)) or not 0 <= t <= 1:
+        raise SweepConfigError(f"[sweep] threshold = {t!r}: expected a success rate in [0, 1]")
     fixed = config.get("train", {})
     grid = config.get("grid", {})
     rand = config.get("random", {})
@@ -255,10 +285,14 @@ def run_sweep(config_path: str | os.PathLike, out: str | os.PathLike, cpus: int 
         config = tomllib.loads(config_path.read_text())
     except FileNotFoundError:
         raise FileNotFoundError(f"cannot read sweep config {config_path}: no such file") from None
+    except OSError as e:
+        raise SweepConfigError(f"cannot read sweep config {config_path}: {e.strerror}") from None
     except tomllib.TOMLDecodeError as e:
         raise SweepConfigError(f"sweep config {config_path}: {e}") from None
     all_settings, opts = expand(config)
     out = Path(out).resolve()
+    if out.exists() and not out.is_dir():
+        raise SweepConfigError(f"--out {out}: a file, not a folder")
     (out / "runs").mkdir(parents=True, exist_ok=True)
     done = {r["key"] for r in _results(out)}
     todo = [s for s in all_settings if key_of(s) not in done]
@@ -290,8 +324,14 @@ def run_sweep(config_path: str | os.PathLike, out: str | os.PathLike, cpus: int 
         if errors:
             # Finished trials are kept; the next run resumes the rest.
             write_table(out, _results(out))
-            raise RuntimeError(f"{len(errors)} of {len(todo)} sweep trials failed; first: {errors[0]}")
+            raise RuntimeError(f"{len(errors)} of {len(todo)} sweep trials failed; first: {_cause(errors[0])}")
     results = _results(out)
+    missing = len({key_of(s) for s in all_settings} - {r["key"] for r in results})
+    if missing:
+        # Ray stopped (Ctrl-C, SIGTERM) before every trial ended.
+        write_table(out, results)
+        raise SweepInterrupted(f"interrupted with {missing} of {len(all_settings)} trials not done; "
+                               f"run the same command again to continue {out}")
     write_table(out, results)
     write_fig9(out, results)
     return results
@@ -308,7 +348,10 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         results = sweep.run_sweep(a.config, a.out, a.cpus)
-    except (ValueError, FileNotFoundError, RuntimeError) as e:
+    except sweep.SweepInterrupted as e:
+        print(f"omni_keeper.sweep: {e}", file=sys.stderr)
+        return 130
+    except (ValueError, OSError, RuntimeError) as e:
         print(f"omni_keeper.sweep: error: {e}", file=sys.stderr)
         return 1
     print(f"wrote {Path(a.out) / RESULTS_CSV} ({len(results)} rows) and {Path(a.out) / FIG9_PNG}")

@@ -114,3 +114,40 @@ attention = [false, true]
     assert a == b and len(a) == 10
     assert all(s["envs"] in (4, 8, 16) and 10 <= s["eval_every"] <= 20 for s in a)
     assert len({sweep.key_of(s) for s in a}) == len({str(sorted(s.items())) for s in a})
+
+
+def test_a_trial_key_follows_the_scene_contents_and_attention_spellings(tmp_path):
+    scene = tmp_path / "s.toml"
+    scene.write_text("[camera]\nfocal_mm = 10.0\n")
+    s = {**sweep.DEFAULTS, "scene": str(scene)}
+    before = sweep.key_of(s)
+    scene.write_text("[camera]\nfocal_mm = 12.0\n")
+    assert sweep.key_of(s) != before, "an edited scene file is a new trial"
+    off = {**sweep.DEFAULTS, "attention": "off"}
+    on = {**sweep.DEFAULTS, "attention": "on"}
+    assert sweep.key_of(off) == sweep.key_of({**off, "attention": False}) != sweep.key_of(on)
+
+
+@pytest.mark.parametrize("text,needle", [
+    ("[sweep]\nsearch = \"random\"\nsamples = 0\n[random]\nseed = { randint = [0, 3] }\n", "samples = 0"),
+    ("[train]\nsize = 160\n", "size = 160"),
+    ("[sweep]\nthreshold = \"abc\"\n", "threshold = 'abc'"),
+    ("[grid]\nattention = [\"off\", \"maybe\"]\n", "attention 'maybe'"),
+])
+def test_bad_sweep_configs_are_named_without_a_traceback(tmp_path, capsys, text, needle):
+    cfg = tmp_path / "sweep.toml"
+    cfg.write_text(text)
+    assert sweep.main([str(cfg), "--out", str(tmp_path / "out")]) == 1
+    err = capsys.readouterr().err
+    assert needle in err and "Traceback" not in err, err
+
+
+def test_a_folder_for_the_config_or_a_file_for_out_is_named(tmp_path, capsys):
+    assert sweep.main([str(tmp_path), "--out", str(tmp_path / "out")]) == 1
+    assert "cannot read sweep config" in capsys.readouterr().err
+    cfg = tmp_path / "sweep.toml"
+    cfg.write_text(CONFIG)
+    (tmp_path / "file").write_text("mine")
+    assert sweep.main([str(cfg), "--out", str(tmp_path / "file")]) == 1
+    assert "a file, not a folder" in capsys.readouterr().err
+    assert (tmp_path / "file").read_text() == "mine"
