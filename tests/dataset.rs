@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 use std::time::SystemTime;
 
-use omni_keeper::app::dataset::{DatasetError, DatasetLabels, FrameFiles, INDEX_CSV, INDEX_HEADER};
+use omni_keeper::app::dataset::{DatasetError, DatasetLabels, FrameFiles, INDEX_CSV, INDEX_HEADER, SCENE_TOML};
 use omni_keeper::app::{AppError, CameraArgs, DatasetArgs, DatasetOutcome, dataset};
 use omni_keeper::gpu::GpuContext;
 use omni_keeper::render::object_id;
@@ -67,7 +67,8 @@ fn dataset_is_complete_indexed_and_resumes() {
     assert_eq!(out.skipped, 0);
     assert_eq!(out.index, dir.join(INDEX_CSV));
 
-    // Exactly the four files per frame plus the index: no temporary file left.
+    // Exactly the four files per frame plus the index and the scene: no
+    // temporary file left.
     let mut want: Vec<String> = (0..n)
         .flat_map(|k| {
             let f = FrameFiles::new(k);
@@ -75,6 +76,7 @@ fn dataset_is_complete_indexed_and_resumes() {
         })
         .collect();
     want.push(INDEX_CSV.into());
+    want.push(SCENE_TOML.into());
     want.sort();
     let before = snapshot(&dir);
     assert_eq!(before.keys().cloned().collect::<Vec<_>>(), want);
@@ -279,7 +281,8 @@ fn stop_flag_ends_between_batches_with_a_valid_index() {
     let err = dataset(&ctx, &args(&dir, 4, 1, 2), &AtomicBool::new(true), false).unwrap_err();
     assert!(matches!(err, AppError::Dataset(DatasetError::Interrupted { done: 0, total: 4, .. })), "{err}");
     assert_eq!(std::fs::read_to_string(dir.join(INDEX_CSV)).unwrap(), format!("{INDEX_HEADER}\n"));
-    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1);
+    // The index and the scene the folder is made with.
+    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 2);
     // The same command finishes the job.
     assert_eq!(run(&ctx, &args(&dir, 4, 1, 2)).rendered, vec![0, 1, 2, 3]);
 }
@@ -364,4 +367,23 @@ fn stop_in_mid_run_leaves_an_index_of_exactly_the_complete_frames() {
     let listed: Vec<u32> = lines.map(|l| l.split(',').next().unwrap().parse().unwrap()).collect();
     assert_eq!(listed, complete);
     assert_eq!(run(&ctx, &args(&dir, n, 3, 2)).rendered.len() as u32, n - done);
+}
+
+/// A folder made with one scene is not continued with another: the first
+/// differing key is named with both values, and no frame is added.
+#[test]
+fn a_folder_made_with_another_scene_is_refused_naming_the_key() {
+    let Some(ctx) = common::gpu() else { return };
+    let (_keep, dir) = tmp();
+    run(&ctx, &args(&dir, 2, 1, 2));
+    let before = contents(&dir);
+    let scene = dir.parent().unwrap().join("ambient.toml");
+    let text = omni_keeper::scene::DEFAULT_SCENE_TOML.replace("ambient = 0.45", "ambient = 0.5");
+    assert_ne!(text, omni_keeper::scene::DEFAULT_SCENE_TOML, "the default scene sets ambient = 0.45");
+    std::fs::write(&scene, text).unwrap();
+    let mut other = args(&dir, 4, 1, 2);
+    other.scene = Some(scene);
+    let e = dataset(&ctx, &other, &AtomicBool::new(false), false).unwrap_err().to_string();
+    assert!(e.contains("another scene: light.ambient = 0.45 there, 0.5 in this run"), "{e}");
+    assert_eq!(contents(&dir), before);
 }

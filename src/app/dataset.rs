@@ -60,6 +60,9 @@ pub const MAX_FRAMES: u32 = 1_000_000;
 
 /// Name of the index file in the output folder.
 pub const INDEX_CSV: &str = "index.csv";
+/// The scene a dataset folder was made with (TOML, at the dataset's size):
+/// a later run into the folder continues it only with the same scene.
+pub const SCENE_TOML: &str = "scene.toml";
 
 /// Header of `index.csv`: frame index; focal length (mm); robot pose (mm, mm,
 /// deg counter-clockwise from world +x); ball centre (mm); whether the ball's
@@ -108,6 +111,9 @@ pub enum DatasetError {
     /// A complete frame in the folder was made with other settings.
     #[error("{path} was made with {what}; write into another --out folder or delete the frame")]
     Mismatch { path: String, what: String },
+    /// The folder was made with another scene.
+    #[error("{dir} was made with {what} ({scene_file}); write into another --out folder")]
+    OtherScene { dir: String, what: String, scene_file: &'static str },
     /// A stale labels file of an incomplete frame cannot be removed.
     #[error("cannot remove the stale {path}: {source}")]
     Remove { path: String, source: std::io::Error },
@@ -299,6 +305,43 @@ impl DatasetArgs {
 }
 
 /// Why a kept frame's labels disagree with what this run would make, if they do.
+/// Records the scene in a new dataset folder, or refuses one made with
+/// another scene, naming the first key that differs and both values.
+fn check_same_scene(dir: &Path, scene: &Scene) -> Result<(), AppError> {
+    let path = dir.join(SCENE_TOML);
+    let text = toml::to_string(scene).expect("a scene serialises");
+    let saved = match std::fs::read_to_string(&path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            return Ok(crate::io::write_atomic(&path, text.as_bytes())?);
+        }
+        Err(e) => return Err(DatasetError::Read { path: path.display().to_string(), reason: e.to_string() }.into()),
+    };
+    if saved == text {
+        return Ok(());
+    }
+    let other =
+        |what: String| DatasetError::OtherScene { dir: dir.display().to_string(), what, scene_file: SCENE_TOML };
+    let (Ok(a), Ok(b)) = (toml::from_str::<toml::Table>(&saved), toml::from_str::<toml::Table>(&text)) else {
+        return Err(other("a scene this run cannot read".into()).into());
+    };
+    // The first `[section] key` whose value differs.
+    let what = a
+        .iter()
+        .chain(b.iter().filter(|(k, _)| !a.contains_key(*k)))
+        .find_map(|(section, _)| {
+            let (x, y) = (a.get(section), b.get(section));
+            let keys = |t: Option<&toml::Value>| t.and_then(toml::Value::as_table).cloned().unwrap_or_default();
+            let (kx, ky) = (keys(x), keys(y));
+            kx.keys().chain(ky.keys()).find(|k| kx.get(*k) != ky.get(*k)).map(|k| {
+                let show = |v: Option<&toml::Value>| v.map_or("nothing".into(), ToString::to_string);
+                format!("another scene: {section}.{k} = {} there, {} in this run", show(kx.get(k)), show(ky.get(k)))
+            })
+        })
+        .unwrap_or_else(|| "another scene".into());
+    Err(other(what).into())
+}
+
 fn mismatch(l: &DatasetLabels, k: u32, seed: u64, scene: &Scene, spec: &FrameSpec) -> Option<String> {
     let f = &l.labels;
     let near = |a: f64, b: f64| (a - b).abs() <= 1e-6 * (1.0 + a.abs().max(b.abs()));
@@ -504,6 +547,7 @@ pub fn dataset(
         .map_err(|source| DatasetError::CreateDir { path: dir.display().to_string(), source })?;
     // One writer per folder: a second dataset would mix its frames in.
     let _lock = crate::io::lock_folder(dir)?;
+    check_same_scene(dir, &scene)?;
     let specs = args.frame_specs(&field, &scene)?;
 
     let mut rows: Vec<Option<String>> = vec![None; args.n as usize];
