@@ -387,3 +387,20 @@ fn a_folder_made_with_another_scene_is_refused_naming_the_key() {
     assert!(e.contains("another scene: light.ambient = 0.45 there, 0.5 in this run"), "{e}");
     assert_eq!(contents(&dir), before);
 }
+
+/// A frame that cannot be written fails the command, but every frame that
+/// stands is in the index, and the error says how many were kept.
+#[test]
+fn a_failed_frame_leaves_the_others_indexed_and_says_what_was_kept() {
+    let Some(ctx) = common::gpu() else { return };
+    let (_keep, dir) = tmp();
+    std::fs::create_dir_all(&dir).unwrap();
+    // Frame 3's image path is a folder: its write fails.
+    std::fs::create_dir(dir.join(FrameFiles::new(3).image)).unwrap();
+    let e = dataset(&ctx, &args(&dir, 6, 1, 2), &AtomicBool::new(false), false).unwrap_err().to_string();
+    assert!(e.contains("5 of 6 frames are complete, listed in") && e.contains("rerun"), "{e}");
+    let csv = std::fs::read_to_string(dir.join(INDEX_CSV)).unwrap();
+    let frames: Vec<&str> = csv.lines().skip(1).map(|l| l.split(',').next().unwrap()).collect();
+    assert_eq!(frames.len(), 5, "{csv}");
+    assert!(!csv.lines().skip(1).any(|l| l.starts_with("3,")), "{csv}");
+}

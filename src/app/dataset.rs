@@ -111,6 +111,9 @@ pub enum DatasetError {
     /// A complete frame in the folder was made with other settings.
     #[error("{path} was made with {what}; write into another --out folder or delete the frame")]
     Mismatch { path: String, what: String },
+    /// A frame could not be made or written; the complete ones are kept.
+    #[error("{source}; {kept} of {total} frames are complete, {index}; rerun the same command to finish")]
+    Failed { source: Box<AppError>, kept: u32, total: u32, index: String },
     /// The folder was made with another scene.
     #[error("{dir} was made with {what} ({scene_file}); write into another --out folder")]
     OtherScene { dir: String, what: String, scene_file: &'static str },
@@ -500,7 +503,7 @@ fn write_batch(
     specs: &[FrameSpec],
     frames: &[RenderedFrame],
     workers: usize,
-) -> Result<Vec<(u32, String)>, AppError> {
+) -> (Vec<(u32, String)>, Option<AppError>) {
     let per = ks.len().div_ceil(workers.max(1)).max(1);
     std::thread::scope(|sc| {
         let parts: Vec<_> = ks
@@ -509,25 +512,34 @@ fn write_batch(
             .zip(frames.chunks(per))
             .map(|((ks, specs), frames)| {
                 sc.spawn(move || {
+                    // Every frame is tried: one that fails does not lose the
+                    // rows of those that stand.
                     let rows = ks.iter().zip(specs).zip(frames).map(|((&k, spec), frame)| {
                         let l = write_frame(dir, scene, oracle, seed, k, spec, frame)?;
                         Ok((k, index_row(k, spec, &l)))
                     });
-                    rows.collect::<Result<Vec<_>, AppError>>()
+                    rows.collect::<Vec<Result<_, AppError>>>()
                 })
             })
             .collect();
-        let mut out = Vec::with_capacity(ks.len());
+        let (mut out, mut failed) = (Vec::with_capacity(ks.len()), None);
         for p in parts {
-            out.extend(p.join().expect("dataset writer thread panicked")?);
+            for r in p.join().expect("dataset writer thread panicked") {
+                match r {
+                    Ok(row) => out.push(row),
+                    Err(e) => {
+                        failed.get_or_insert(e);
+                    }
+                }
+            }
         }
-        Ok(out)
+        (out, failed)
     })
 }
 
-/// What a batch's writer gives back: each frame's index row, and the frames
-/// (to be rendered into again).
-type Written = Result<(Vec<(u32, String)>, Vec<RenderedFrame>), AppError>;
+/// What a batch's writer gives back: the index row of each frame that
+/// stands, the frames (to be rendered into again), and the first failure.
+type Written = (Vec<(u32, String)>, Vec<RenderedFrame>, Option<AppError>);
 
 /// Builds (or completes) the dataset `args` asks for in `args.out`. Complete
 /// frames already there are checked against this run's settings and kept;
@@ -604,8 +616,13 @@ pub fn dataset(
             // Frames back from the writers, rendered into again.
             let mut spare: Vec<Vec<RenderedFrame>> = Vec::new();
             let mut chunks = todo.chunks(args.batch as usize);
+            // The first failure; after it no batch is rendered, and the
+            // writers in flight are still waited for, so that every frame
+            // they complete enters the index.
+            let mut failed: Option<AppError> = None;
             loop {
                 let next = match chunks.next() {
+                    _ if failed.is_some() => None,
                     Some(_) if stop.load(Ordering::Relaxed) => {
                         stopped = true;
                         None
@@ -613,8 +630,13 @@ pub fn dataset(
                     Some(chunk) => {
                         let batch: Vec<FrameSpec> = chunk.iter().map(|&k| specs[k as usize]).collect();
                         let mut frames = spare.pop().unwrap_or_default();
-                        renderer.render_into(&batch, &mut frames)?;
-                        Some((chunk, batch, frames))
+                        match renderer.render_into(&batch, &mut frames) {
+                            Ok(()) => Some((chunk, batch, frames)),
+                            Err(e) => {
+                                failed = Some(e.into());
+                                None
+                            }
+                        }
                     }
                     None => None,
                 };
@@ -622,28 +644,44 @@ pub fn dataset(
                 while writing.len() > keep {
                     let h: std::thread::ScopedJoinHandle<'_, Written> =
                         writing.pop_front().expect("a writer in flight");
-                    let (done, frames) = h.join().expect("dataset writer thread panicked")?;
+                    let (done, frames, err) = h.join().expect("dataset writer thread panicked");
                     spare.push(frames);
                     for (k, row) in done {
                         rows[k as usize] = Some(row);
                         rendered.push(k);
                         bar.inc(1);
                     }
-                    pace.write(dir, &rows, false)?;
+                    if let Some(e) = err {
+                        failed.get_or_insert(e);
+                    }
+                    if let Err(e) = pace.write(dir, &rows, false) {
+                        failed.get_or_insert(e);
+                    }
                 }
                 let Some((chunk, batch, frames)) = next else {
-                    return Ok(());
+                    return failed.map_or(Ok(()), Err);
                 };
                 writing.push_back(sc.spawn(move || {
-                    let done = write_batch(dir, scene, oracle, seed, chunk, &batch, &frames, workers)?;
-                    Ok((done, frames))
+                    let (done, err) = write_batch(dir, scene, oracle, seed, chunk, &batch, &frames, workers);
+                    (done, frames, err)
                 }));
             }
         });
         // The index of every frame that stands, however the run ended (a
         // failed run's error comes first; its index is written if it can be).
         let index = pace.write(dir, &rows, true);
-        run?;
+        if let Err(e) = run {
+            bar.finish_and_clear();
+            let kept = rows.iter().flatten().count() as u32;
+            let listed = if index.is_ok() { "listed in" } else { "but could not be listed in" };
+            return Err(DatasetError::Failed {
+                source: Box::new(e),
+                kept,
+                total: args.n,
+                index: format!("{listed} {}", dir.join(INDEX_CSV).display()),
+            }
+            .into());
+        }
         index?;
         if stopped {
             bar.finish_and_clear();
