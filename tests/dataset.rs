@@ -404,3 +404,22 @@ fn a_failed_frame_leaves_the_others_indexed_and_says_what_was_kept() {
     assert_eq!(frames.len(), 5, "{csv}");
     assert!(!csv.lines().skip(1).any(|l| l.starts_with("3,")), "{csv}");
 }
+
+/// A frame's file replaced by a link to another frame's is not written
+/// through: the link goes, the frame is rendered again, and the other
+/// frame's file is untouched.
+#[cfg(unix)]
+#[test]
+fn a_frame_file_that_is_a_link_is_replaced_not_written_through() {
+    let Some(ctx) = common::gpu() else { return };
+    let (_keep, dir) = tmp();
+    run(&ctx, &args(&dir, 8, 1, 4));
+    let before = contents(&dir);
+    let (six, seven) = (FrameFiles::new(6).image, FrameFiles::new(7).image);
+    std::fs::remove_file(dir.join(&six)).unwrap();
+    std::os::unix::fs::symlink(&seven, dir.join(&six)).unwrap();
+    let again = run(&ctx, &args(&dir, 8, 1, 4));
+    assert_eq!(again.rendered, vec![6]);
+    assert!(!std::fs::symlink_metadata(dir.join(&six)).unwrap().file_type().is_symlink());
+    assert_eq!(contents(&dir), before, "frame 6 as it was, frame 7 untouched");
+}

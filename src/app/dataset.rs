@@ -195,10 +195,28 @@ impl FrameFiles {
         }
     }
 
-    /// Whether all four files exist in `dir` (not whether they are intact:
-    /// see [`intact`]).
+    /// Whether all four files exist in `dir` as regular files, not links
+    /// (not whether they are intact: see [`intact`]).
     pub fn complete(&self, dir: &Path) -> bool {
-        [&self.image, &self.mask, &self.calib, &self.labels].iter().all(|f| dir.join(f).is_file())
+        self.all().iter().all(|f| std::fs::symlink_metadata(dir.join(f)).is_ok_and(|m| m.is_file()))
+    }
+
+    /// Removes those of the four that are symbolic links: a frame's files
+    /// are its own, and a write would go through a link into another file
+    /// (another frame's, say).
+    fn unlink(&self, dir: &Path) -> Result<(), DatasetError> {
+        for f in self.all() {
+            let p = dir.join(f);
+            if std::fs::symlink_metadata(&p).is_ok_and(|m| m.file_type().is_symlink()) {
+                std::fs::remove_file(&p)
+                    .map_err(|source| DatasetError::Remove { path: p.display().to_string(), source })?;
+            }
+        }
+        Ok(())
+    }
+
+    fn all(&self) -> [&str; 4] {
+        [&self.image, &self.mask, &self.calib, &self.labels]
     }
 
     /// The image, mask and calibration names, in the order of
@@ -567,6 +585,7 @@ pub fn dataset(
     for (k, spec) in (0..args.n).zip(&specs) {
         let files = FrameFiles::new(k);
         if !files.complete(dir) {
+            files.unlink(dir)?;
             todo.push(k);
             continue;
         }
