@@ -42,6 +42,18 @@ def _array(x: Any, name: str, dtype: Any, shape: Sequence[int | None]) -> np.nda
     return np.ascontiguousarray(a, dtype=dtype)
 
 
+#: The largest image side (px), as the CLI's ``--size`` allows.
+MAX_SIDE = 16384
+
+
+def _size(x: Any) -> tuple[int, int]:
+    """``(width, height)`` as two whole numbers in 1..=MAX_SIDE, or a ValueError naming the value."""
+    a = _array(x, "size", np.float64, (2,))
+    if not all(np.isfinite(a)) or any(v != int(v) or not 1 <= v <= MAX_SIDE for v in a):
+        raise ValueError(f"size {tuple(np.asarray(x).tolist())}: width and height must be integers in 1..={MAX_SIDE}")
+    return int(a[0]), int(a[1])
+
+
 def _pair(x: Any, name: str) -> tuple[float, float]:
     a = _array(x, name, np.float64, (2,))
     return float(a[0]), float(a[1])
@@ -65,9 +77,7 @@ class Renderer:
     """
 
     def __init__(self, scene: Any = None, size: tuple[int, int] = (640, 480), spp: int = 2):
-        w, h = (int(v) for v in _array(size, "size", np.int64, (2,)))
-        if w < 1 or h < 1:
-            raise ValueError(f"size {w}x{h}: width and height must be at least 1")
+        w, h = _size(size)
         if int(spp) < 1:
             raise ValueError(f"spp {spp}: must be at least 1")
         self._r = _core.Renderer(_scene_arg(scene), (w, h), int(spp))
@@ -253,7 +263,7 @@ def train(out: str | os.PathLike, attention: Any, *, resume: bool = False, force
     config: dict[str, Any] = {"attention": "on" if attention_on(attention) else "off"}
     for k, v in settings.items():
         if k == "size":
-            v = [int(x) for x in _array(v, "size", np.int64, (2,))]
+            v = list(_size(v))
         elif k == "scene":
             v = None if v is None else os.fspath(v)
         elif isinstance(v, (np.integer, np.bool_)):

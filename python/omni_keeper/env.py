@@ -62,7 +62,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import _core
-from ._api import TRAIN_DEFAULTS, _scene_arg, attention_on
+from ._api import TRAIN_DEFAULTS, _scene_arg, _size, attention_on
 
 # The training run's image size and supersampling (the library's defaults).
 _SIZE: tuple[int, int] = tuple(TRAIN_DEFAULTS["size"])
@@ -133,7 +133,7 @@ def _setup(env, num_envs, attention, obs, size, scene, render_mode, features_fro
         raise ValueError(f"render_mode `{render_mode}`: only rgb_array (or None)")
     if obs not in ("image", "features", "state"):
         raise ValueError(f"obs `{obs}`: expected one of image, features, state")
-    w, h = (int(v) for v in size)
+    w, h = _size(size)
     if int(num_envs) < 1:
         raise ValueError(f"num_envs {num_envs}: must be at least 1")
     env.render_mode = render_mode

@@ -115,3 +115,11 @@ def test_ctrl_c_stops_train_after_its_checkpoint(tmp_path):
     info = json.loads((run / "run.json").read_text())
     assert info["trials_done"] >= 200
     assert (run / "checkpoint.bin").exists()
+
+
+@pytest.mark.parametrize("size", [(2**40, 1), (float("nan"), 120), (160.5, 120), (0, 120)])
+def test_an_impossible_size_is_named(size):
+    with pytest.raises(ValueError, match=r"size .*integers in 1..=16384"):
+        ok.Renderer(size=size)
+    with pytest.raises(ValueError, match=r"size .*integers in 1..=16384"):
+        gym.make("OmniKeeper-v0", obs="state", features_from="oracle", size=size)
