@@ -855,6 +855,7 @@ USES = {
     "keeper-ablation": [("keeper-ablation", "oracle")],
     "heatmaps": [("keepers", "oracle"), ("heatmaps", "oracle")],
     "speed-full": [("bench", "speed")],
+    "pictures": [("fig9", "image")],
 }
 
 
