@@ -185,13 +185,15 @@ fn counts_outside_their_bounds_are_refused() {
 #[test]
 fn an_interrupted_run_exits_130_with_its_checkpoint() {
     for signal in ["-INT", "-TERM"] {
-        interrupt_a_run(signal, "train", "--resume");
+        interrupt_a_run(signal, "train", &[], "--resume");
     }
     // compare has no --resume: it says to run the same command again.
-    interrupt_a_run("-INT", "compare", "run the same compare command again");
+    interrupt_a_run("-INT", "compare", &[], "run the same compare command again");
+    // With --jobs, a SIGTERM to compare alone reaches its train processes.
+    interrupt_a_run("-TERM", "compare", &["--jobs", "2"], "run the same compare command again");
 }
 
-fn interrupt_a_run(signal: &str, command: &str, advice: &str) {
+fn interrupt_a_run(signal: &str, command: &str, extra: &[&str], advice: &str) {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_omnikeeper"));
@@ -199,6 +201,7 @@ fn interrupt_a_run(signal: &str, command: &str, advice: &str) {
     if command == "train" {
         cmd.args(["--attention", "on"]);
     }
+    cmd.args(extra);
     let mut child = cmd.arg("--out").arg(&out).stderr(std::process::Stdio::piped()).spawn().unwrap();
     // Wait for the first checkpoint, then interrupt.
     let first = if command == "train" { out.join("run.json") } else { out.join("seed0-attention-off/run.json") };

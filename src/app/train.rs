@@ -514,8 +514,8 @@ pub fn compare_command(
 /// each as `exe train …` (the `omnikeeper` binary) in its own process, so
 /// that [`compare_command`] afterwards finds them finished and only
 /// summarises. A run's output goes to `RUN.log` beside its folder. `stop`
-/// (Ctrl-C) stops starting runs; those running checkpoint on their own
-/// Ctrl-C and are waited for.
+/// (Ctrl-C, SIGTERM) stops starting runs and is passed on to those running
+/// as SIGTERM: each stops after its checkpoint, and they are waited for.
 pub fn train_jobs(exe: &Path, args: &CompareArgs, stop: &AtomicBool) -> Result<(), AppError> {
     args.check()?;
     std::fs::create_dir_all(&args.out)
@@ -531,7 +531,16 @@ pub fn train_jobs(exe: &Path, args: &CompareArgs, stop: &AtomicBool) -> Result<(
     todo.reverse();
     let mut running: Vec<(PathBuf, std::process::Child)> = Vec::new();
     let mut failed: Vec<String> = Vec::new();
+    let mut passed_on = false;
     loop {
+        if stop.load(Ordering::Relaxed) && !passed_on {
+            // A terminal's Ctrl-C reaches the children too; a `kill` of this
+            // process alone does not.
+            for (_, child) in &running {
+                let _ = std::process::Command::new("kill").args(["-TERM", &child.id().to_string()]).status();
+            }
+            passed_on = true;
+        }
         while running.len() < args.jobs && !stop.load(Ordering::Relaxed) {
             let Some(run) = todo.pop() else { break };
             let log_path = run.dir.with_extension("log");
@@ -567,7 +576,9 @@ pub fn train_jobs(exe: &Path, args: &CompareArgs, stop: &AtomicBool) -> Result<(
                 None => k += 1,
                 Some(s) => {
                     let (dir, _) = running.swap_remove(k);
-                    if !s.success() {
+                    // A run stopped by the interrupt (exit 130) is not a failure.
+                    let interrupted = stop.load(Ordering::Relaxed) && s.code() == Some(130);
+                    if !s.success() && !interrupted {
                         failed.push(format!("{} ({s}; see {})", dir.display(), dir.with_extension("log").display()));
                     }
                 }
@@ -577,9 +588,10 @@ pub fn train_jobs(exe: &Path, args: &CompareArgs, stop: &AtomicBool) -> Result<(
     if !failed.is_empty() {
         return Err(AppError::BadArgument(format!("runs failed: {}", failed.join(", "))));
     }
-    if stop.load(Ordering::Relaxed) && !todo.is_empty() {
+    if stop.load(Ordering::Relaxed) {
         return Err(AppError::BadArgument(format!(
-            "interrupted with {} runs not started; rerun the same command to continue {}",
+            "interrupted: the runs stopped after their checkpoints ({} not started); run the same compare \
+             command again to continue {}",
             todo.len(),
             args.out.display()
         )));
