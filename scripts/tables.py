@@ -480,7 +480,7 @@ def w_fig9_perturbed(runs, commit, names):
         for a in (False, True):
             l = c.learner("paper", a)
             last = l["curve"][-1]
-            cells.append(f"{f3(l['final_mean'])} (seeds {f3(last[2])}–{f3(last[3])})")
+            cells.append(f"{f3(l['final_mean'])}, gain {gain(l['gain'])}")
         cells.append(gain(c.s["auc_difference"]))
         rows.append(cells)
     c = Compare(runs / "fig9-perturbed")
@@ -488,7 +488,8 @@ def w_fig9_perturbed(runs, commit, names):
     cap = caption(f"Measured on commit {commit} ({what}; the default row is the Fig. 9 table's run), "
                   f"{adapter_note(adapter)}.")
     body = "\n\n".join([cap, table(
-        ["scene", "without attention: final success", "with attention: final success", "AUC on − off (95 % CI)"],
+        ["scene", "without attention: final success, gain (95 % CI)", "with attention: final success, gain",
+         "AUC on − off (95 % CI)"],
         rows)])
     return {"docs/results.md": body}, {}
 
