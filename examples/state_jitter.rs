@@ -107,24 +107,23 @@ fn main() -> anyhow::Result<()> {
                             }),
                             goal: meas.goal,
                         };
-                        if let Some((pm, pt)) = prev[i] {
-                            if let (Some(a), Some(pa), Some(t), Some(ptb)) = (meas.ball, pm.ball, truth.ball, pt.ball) {
-                                let (dr, dt) = (a.r_px - pa.r_px, wrap_pi(a.theta_rad - pa.theta_rad));
-                                let (tr, tt) = (t.r_px - ptb.r_px, wrap_pi(t.theta_rad - ptb.theta_rad));
-                                jr.add(dr - tr);
-                                sr.add(tr);
-                                // Direction as the arc the centroid moved through (px).
-                                jt.add(dt * a.r_px - tt * t.r_px);
-                                st.add(tt * t.r_px);
-                                n += 1;
-                                // The change substates as the quantizer reads them (the
-                                // one without attention has both), measured and analytic.
-                                let (sm, st_) =
-                                    (changes.classify(&meas, Some(&pm)), changes.classify(&truth, Some(&pt)));
-                                let (bm, bt) = (sm.ball.expect("seen"), st_.ball.expect("seen"));
-                                r_flick += (bm.distance.map(|d| d.1) != bt.distance.map(|d| d.1)) as usize;
-                                t_flick += (bm.turn != bt.turn) as usize;
-                            }
+                        if let Some((pm, pt)) = prev[i]
+                            && let (Some(a), Some(pa), Some(t), Some(ptb)) = (meas.ball, pm.ball, truth.ball, pt.ball)
+                        {
+                            let (dr, dt) = (a.r_px - pa.r_px, wrap_pi(a.theta_rad - pa.theta_rad));
+                            let (tr, tt) = (t.r_px - ptb.r_px, wrap_pi(t.theta_rad - ptb.theta_rad));
+                            jr.add(dr - tr);
+                            sr.add(tr);
+                            // Direction as the arc the centroid moved through (px).
+                            jt.add(dt * a.r_px - tt * t.r_px);
+                            st.add(tt * t.r_px);
+                            n += 1;
+                            // The change substates as the quantizer reads them (the
+                            // one without attention has both), measured and analytic.
+                            let (sm, st_) = (changes.classify(&meas, Some(&pm)), changes.classify(&truth, Some(&pt)));
+                            let (bm, bt) = (sm.ball.expect("seen"), st_.ball.expect("seen"));
+                            r_flick += (bm.distance.map(|d| d.1) != bt.distance.map(|d| d.1)) as usize;
+                            t_flick += (bm.turn != bt.turn) as usize;
                         }
                         let sm = q.quantize(&meas, prev[i].as_ref().map(|p| &p.0));
                         let stt = q.quantize(&truth, prev[i].as_ref().map(|p| &p.1));

@@ -251,15 +251,15 @@ fn structure_errors(root: &Path, figures: &Figures) -> Vec<String> {
         }
     }
     let set = |n: &str| figures.sets.get(n).map(|v| v.iter().map(|p| p.trim_end_matches('/')).collect::<BTreeSet<_>>());
-    if let (Some(image), Some(oracle)) = (set("image"), set("oracle")) {
-        if let Some(p) = oracle.difference(&image).next() {
-            errors.push(format!("{FIGURES}: set oracle watches {p}, which set image does not"));
-        }
+    if let (Some(image), Some(oracle)) = (set("image"), set("oracle"))
+        && let Some(p) = oracle.difference(&image).next()
+    {
+        errors.push(format!("{FIGURES}: set oracle watches {p}, which set image does not"));
     }
-    if let (Some(image), Some(speed)) = (set("image"), set("speed")) {
-        if let Some(p) = image.difference(&speed).next() {
-            errors.push(format!("{FIGURES}: set speed lacks {p} of set image"));
-        }
+    if let (Some(image), Some(speed)) = (set("image"), set("speed"))
+        && let Some(p) = image.difference(&speed).next()
+    {
+        errors.push(format!("{FIGURES}: set speed lacks {p} of set image"));
     }
     // The entries.
     for t in &figures.table {

@@ -429,10 +429,11 @@ fn write_gif(path: &Path, frames: &[RgbImage], stride: usize, dt: f64) -> Result
 pub(crate) fn remove_stale_frames(dir: &Path, n: usize) -> std::io::Result<()> {
     for e in std::fs::read_dir(dir)? {
         let e = e?;
-        if let Some(k) = e.file_name().to_str().and_then(frame_index) {
-            if k >= n && e.file_type()?.is_file() {
-                std::fs::remove_file(e.path())?;
-            }
+        if let Some(k) = e.file_name().to_str().and_then(frame_index)
+            && k >= n
+            && e.file_type()?.is_file()
+        {
+            std::fs::remove_file(e.path())?;
         }
     }
     Ok(())
