@@ -92,7 +92,7 @@ fn run(cli: Cli) -> anyhow::Result<Report> {
         }
         Command::Perceive(args) => {
             let perception = app::perceive(&args).with_context(|| format!("perceiving {}", args.image.display()))?;
-            Report::Perceive { perception, json: args.json, mask: args.mask }
+            Report::Perceive { perception, json: args.json, mask: args.mask, focal: args.focal }
         }
         Command::Servo(args) => {
             // Settings first (an unstable gain fails here), then the GPU.

@@ -338,3 +338,20 @@ fn compare_with_two_jobs_gives_the_runs_of_one() {
     let line = fails(&omnikeeper(&["compare", "--obs", "oracle", "--jobs", "0", "--out", "x"]));
     assert!(line.contains("--jobs must be at least 1"), "{line}");
 }
+
+/// `perceive --focal` at a focal length the image was not taken at says why
+/// the goal-mouth fit is missing (on stderr: the JSON on stdout stays clean).
+#[test]
+fn perceive_says_why_a_goal_fit_is_missing() {
+    let image = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/goal_near.png");
+    let run = |focal: &str| {
+        let o = omnikeeper(&["perceive", "--json", image.to_str().unwrap(), "--focal", focal]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let json: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        (json.get("goal_fit").is_some(), String::from_utf8_lossy(&o.stderr).into_owned())
+    };
+    let (fit, stderr) = run("10");
+    assert!(fit && !stderr.contains("no goal-mouth fit"), "{stderr}");
+    let (fit, stderr) = run("30");
+    assert!(!fit && stderr.contains("no goal-mouth fit at f = 30 mm"), "{stderr}");
+}

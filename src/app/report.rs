@@ -30,7 +30,8 @@ pub enum Report {
     Bench(BenchReport),
     /// `perceive`: the features as text or, with `json`, as pretty JSON;
     /// `mask` is the mask file written, noted on stderr.
-    Perceive { perception: Perception, json: bool, mask: Option<PathBuf> },
+    /// `perceive`; `focal` (mm) when the goal-mouth fit was asked for.
+    Perceive { perception: Perception, json: bool, mask: Option<PathBuf>, focal: Option<f64> },
     /// `servo`: the run; `frames` whether frame PNGs were written.
     Servo { frames: bool, outcome: ServoOutcome },
     /// `calib`: the file written.
@@ -42,10 +43,28 @@ pub enum Report {
 }
 
 impl Report {
-    /// A line for stderr beside the stdout text (the mask `perceive` wrote).
+    /// Lines for stderr beside the stdout text: the mask `perceive` wrote,
+    /// and why a goal-mouth fit it was asked for is missing.
     pub fn note(&self) -> Option<String> {
         match self {
-            Report::Perceive { mask: Some(m), .. } => Some(format!("wrote mask {}", m.display())),
+            Report::Perceive { perception, mask, focal, .. } => {
+                let mut lines = Vec::new();
+                if let Some(m) = mask {
+                    lines.push(format!("wrote mask {}", m.display()));
+                }
+                if let (Some(f), None) = (focal, &perception.goal_fit) {
+                    lines.push(format!(
+                        "no goal-mouth fit at f = {f} mm: {}",
+                        if perception.features.goal.blob.visible {
+                            "the goal's pixels do not fit the scene's camera at that focal length; was the image \
+                             taken at it?"
+                        } else {
+                            "no goal is visible"
+                        }
+                    ));
+                }
+                (!lines.is_empty()).then(|| lines.join("\n"))
+            }
             _ => None,
         }
     }
