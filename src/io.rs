@@ -46,6 +46,12 @@ pub enum IoError {
     /// An input file lies inside a folder the command writes into.
     #[error("{flag} {path} lies inside the output folder {dir}, where it could be overwritten: keep inputs outside it")]
     InputInOutput { flag: String, path: String, dir: String },
+    /// An output folder cannot be made.
+    #[error("cannot create {path}: {source}")]
+    CreateDir { path: String, source: std::io::Error },
+    /// An output folder's path names a file.
+    #[error("{path} is a file, not a folder: give the output a folder of its own")]
+    NotAFolder { path: String },
     /// Another process writes into the folder.
     #[error("{dir} is being written by {holder}: wait for it to finish, or choose another folder")]
     Locked { dir: String, holder: String },
@@ -59,9 +65,14 @@ pub struct FolderLock {
     _dir: std::fs::File,
 }
 
-/// Locks `dir` (which must exist) for this process, or names the process
-/// that holds it.
-pub fn lock_folder(dir: &Path) -> Result<FolderLock, IoError> {
+/// Makes the output folder `dir` (and its parents) where missing and locks
+/// it for this process, or names the process that holds it: every command
+/// that writes a folder starts here.
+pub fn create_locked_folder(dir: &Path) -> Result<FolderLock, IoError> {
+    if dir.exists() && !dir.is_dir() {
+        return Err(IoError::NotAFolder { path: dir.display().to_string() });
+    }
+    std::fs::create_dir_all(dir).map_err(|source| IoError::CreateDir { path: dir.display().to_string(), source })?;
     let f = std::fs::File::open(dir).map_err(write_err(dir))?;
     match f.try_lock() {
         Ok(()) => Ok(FolderLock { _dir: f }),
@@ -139,7 +150,10 @@ pub fn check_outputs(inputs: &[(&str, &Path)], outputs: &[(&str, &Path)], force:
 /// Refuses any of `inputs` (`(flag, path)`) that lies inside the output
 /// folder `dir` (links followed): a command that writes a folder may write
 /// any file in it.
-pub fn check_inputs_outside(inputs: &[(&str, &Path)], dir: &Path) -> Result<(), IoError> {
+pub fn check_inputs_outside<'a>(
+    inputs: impl IntoIterator<Item = (&'a str, &'a Path)>,
+    dir: &Path,
+) -> Result<(), IoError> {
     let Ok(dir_resolved) = dir.canonicalize() else { return Ok(()) };
     for (flag, p) in inputs {
         if let Some(r) = resolved(p)

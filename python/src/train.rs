@@ -30,16 +30,6 @@ pub fn train(py: Python<'_>, out: PathBuf, config: &str, resume: bool, force: bo
     let config: TrainConfig = serde_json::from_str(config)
         .map_err(|e| pyo3::exceptions::PyValueError::new_err(format!("train settings: {e}")))?;
     let existing = Existing::from_flags(resume, force).map_err(|e| crate::py_err(&e))?;
-    // Settings first, so that a bad one leaves no folder behind; then one
-    // writer per run folder, as `omnikeeper train`.
-    config.options().map_err(|e| crate::py_err(&e))?;
-    config.check_envs().map_err(|e| crate::py_err(&e))?;
-    config.load_scene().map_err(|e| crate::py_err(&e))?;
-    let inputs: Vec<(&str, &std::path::Path)> = config.scene.as_deref().map(|s| ("scene", s)).into_iter().collect();
-    omni_keeper::io::check_inputs_outside(&inputs, &out).map_err(|e| crate::py_err(&e))?;
-    std::fs::create_dir_all(&out)
-        .map_err(|e| pyo3::exceptions::PyValueError::new_err(format!("cannot create {}: {e}", out.display())))?;
-    let _lock = omni_keeper::io::lock_folder(&out).map_err(|e| crate::py_err(&e))?;
     let ctx = if config.obs.renders() { Some(gpu(py)?) } else { None };
     // The run works in its own thread; this one waits without the GIL and
     // looks for signals every 50 ms with it. Ctrl-C (KeyboardInterrupt) or a

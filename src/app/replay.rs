@@ -122,11 +122,12 @@ impl ReplayArgs {
     /// unless `--force`.
     fn check_files(&self) -> Result<(), AppError> {
         let checkpoint = self.run.as_ref().map(|r| r.join(crate::train::folder::CHECKPOINT_FILE));
-        let mut inputs: Vec<(&str, &Path)> = Vec::new();
-        inputs.extend(self.scene.as_deref().map(|s| ("--scene", s)));
-        inputs.extend(self.qtable.as_deref().map(|q| ("--qtable", q)));
-        inputs.extend(checkpoint.as_deref().map(|c| ("--run", c)));
-        crate::io::check_inputs_outside(&inputs, &self.out)?;
+        let inputs = [
+            ("--scene", self.scene.as_deref()),
+            ("--qtable", self.qtable.as_deref()),
+            ("--run", checkpoint.as_deref()),
+        ];
+        crate::io::check_inputs_outside(inputs.into_iter().filter_map(|(f, p)| Some((f, p?))), &self.out)?;
         let ours = |n: &str| n == CSV_FILE || n == GIF_FILE || frame_index(n).is_some();
         Ok(crate::io::check_folder_outputs(&self.out, ours, self.force)?)
     }
@@ -256,9 +257,7 @@ pub(crate) fn frame_index(name: &str) -> Option<usize> {
 /// into `args.out`.
 pub fn replay(ctx: &GpuContext, args: &ReplayArgs) -> Result<ReplayOutcome, AppError> {
     let setup = args.setup()?;
-    let folder_err = |source| ReplayError::Folder { path: args.out.display().to_string(), source };
-    std::fs::create_dir_all(&args.out).map_err(folder_err)?;
-    let _lock = crate::io::lock_folder(&args.out)?;
+    let _lock = crate::io::create_locked_folder(&args.out)?;
     let field = Field::new(&setup.view_scene).map_err(crate::env::EnvError::from)?;
     let mut env = VecEnv::new(Some(ctx), &setup.obs_scene, setup.obs, setup.attention, 1)?;
     env.reset(0, &mut StdRng::seed_from_u64(args.seed))?;
@@ -287,7 +286,8 @@ pub fn replay(ctx: &GpuContext, args: &ReplayArgs) -> Result<ReplayOutcome, AppE
     let gif_frames = write_gif(&gif_path, &frames, stride, field.dt)?;
     let csv = args.out.join(CSV_FILE);
     crate::io::write_atomic(&csv, trajectory_csv(&rows).as_bytes())?;
-    remove_stale_frames(&args.out, n).map_err(folder_err)?;
+    remove_stale_frames(&args.out, n)
+        .map_err(|source| ReplayError::Folder { path: args.out.display().to_string(), source })?;
     Ok(ReplayOutcome {
         adapter: ctx.summary(),
         outcome: rows.last().map_or(Outcome::Running, |r| r.outcome),

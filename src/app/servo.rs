@@ -92,8 +92,7 @@ impl ServoArgs {
     pub fn setup(&self) -> Result<(Scene, AttentionCamera), AppError> {
         // No input inside --out; an earlier servo run there is the user's:
         // kept unless --force.
-        let inputs: Vec<(&str, &Path)> = self.scene.as_deref().map(|s| ("--scene", s)).into_iter().collect();
-        crate::io::check_inputs_outside(&inputs, &self.out)?;
+        crate::io::check_inputs_outside(self.scene.as_deref().map(|s| ("--scene", s)), &self.out)?;
         let ours = |n: &str| n == "servo.csv" || n == "servo.png" || frame_index(n).is_some();
         crate::io::check_folder_outputs(&self.out, ours, self.force)?;
         let scene = scene_with_camera(self.scene.as_deref(), &self.camera, self.focal)?;
@@ -217,9 +216,7 @@ pub fn servo(ctx: &GpuContext, args: &ServoArgs) -> Result<ServoOutcome, AppErro
     let (scene, mut camera) = args.setup()?;
     let pose = args.pose();
     let path = ball_path(&scene, &pose, args.ball, args.ball_velocity, args.frames);
-    std::fs::create_dir_all(&args.out)
-        .map_err(|source| AppError::from(crate::io::IoError::Write { path: args.out.display().to_string(), source }))?;
-    let _lock = crate::io::lock_folder(&args.out)?;
+    let _lock = crate::io::create_locked_folder(&args.out)?;
     // With --force, the frames of a longer earlier run go: the folder holds
     // one run.
     remove_stale_frames(&args.out, if args.no_frames { 0 } else { args.frames as usize })

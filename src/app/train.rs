@@ -132,26 +132,8 @@ pub fn train_command(
     stop: &AtomicBool,
     progress: bool,
 ) -> Result<TrainOutcome, AppError> {
-    if args.out.exists() && !args.out.is_dir() {
-        return Err(AppError::BadArgument(format!(
-            "--out {}: a file, not a folder; a run needs a folder of its own",
-            args.out.display()
-        )));
-    }
     let existing = Existing::from_flags(args.resume, args.force)?;
-    let inputs: Vec<(&str, &Path)> = args.env.scene.as_deref().map(|s| ("--scene", s)).into_iter().collect();
-    crate::io::check_inputs_outside(&inputs, &args.out)?;
-    let config = args.config();
-    // Settings first, so that a bad one leaves no folder behind.
-    config.options()?;
-    config.check_envs()?;
-    config.load_scene()?;
-    // One writer per run folder: a second run would overwrite this one's
-    // checkpoint with its own.
-    std::fs::create_dir_all(&args.out)
-        .map_err(|e| AppError::BadArgument(format!("cannot create {}: {e}", args.out.display())))?;
-    let _lock = crate::io::lock_folder(&args.out)?;
-    Ok(train_in_folder(ctx, &config, &args.out, existing, stop, progress)?)
+    Ok(train_in_folder(ctx, &args.config(), &args.out, existing, stop, progress)?)
 }
 
 /// Options of `omnikeeper eval`.
@@ -322,8 +304,7 @@ impl CompareArgs {
     }
 
     fn check(&self) -> Result<(), AppError> {
-        let inputs: Vec<(&str, &Path)> = self.env.scene.as_deref().map(|s| ("--scene", s)).into_iter().collect();
-        crate::io::check_inputs_outside(&inputs, &self.out)?;
+        crate::io::check_inputs_outside(self.env.scene.as_deref().map(|s| ("--scene", s)), &self.out)?;
         if self.seeds == 0 {
             return Err(AppError::BadArgument("--seeds must be at least 1".into()));
         }
@@ -432,9 +413,7 @@ pub fn compare_command(
     progress: bool,
 ) -> Result<CompareSummary, AppError> {
     args.check()?; // before anything is written
-    std::fs::create_dir_all(&args.out)
-        .map_err(|e| AppError::BadArgument(format!("cannot create {}: {e}", args.out.display())))?;
-    let _lock = crate::io::lock_folder(&args.out)?;
+    let _lock = crate::io::create_locked_folder(&args.out)?;
     let pairs = args.pairs();
     let mut runs: Vec<Vec<TrainOutcome>> = pairs.iter().map(|_| Vec::new()).collect();
     for run in args.planned() {
@@ -518,9 +497,7 @@ pub fn compare_command(
 /// as SIGTERM: each stops after its checkpoint, and they are waited for.
 pub fn train_jobs(exe: &Path, args: &CompareArgs, stop: &AtomicBool) -> Result<(), AppError> {
     args.check()?;
-    std::fs::create_dir_all(&args.out)
-        .map_err(|e| AppError::BadArgument(format!("cannot create {}: {e}", args.out.display())))?;
-    let _lock = crate::io::lock_folder(&args.out)?;
+    let _lock = crate::io::create_locked_folder(&args.out)?;
     let mut todo: Vec<PlannedRun> = Vec::new();
     for run in args.planned() {
         let finished = !args.force && read_checkpoint(&run.dir)?.is_some_and(|s| s.progress.finished);

@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 use super::TrainOptions;
 use crate::env::ObsMode;
 use crate::learn::LearnerKind;
-use crate::scene::{Scene, SceneError, load_scene};
+use crate::scene::{CameraOverrides, Scene, SceneError, load_scene};
 use crate::servo::Attention;
 
 /// Most environments stepped together (`envs`): each holds a world, a zoom
@@ -130,10 +130,7 @@ pub fn check_envs(envs: usize) -> Result<(), ConfigError> {
 /// The scene file at `path` (the default scene when `None`) at image size
 /// `size` (px) with `spp` supersamples per axis, validated.
 pub fn training_scene(path: Option<&std::path::Path>, size: (u32, u32), spp: u32) -> Result<Scene, SceneError> {
-    let mut scene = load_scene(path)?.resized(size.0, size.1)?;
-    scene.camera.supersampling = spp;
-    scene.validate()?;
-    Ok(scene)
+    load_scene(path)?.with_camera(&CameraOverrides { size: Some(size), spp: Some(spp), noise: None }, None)
 }
 
 #[cfg(test)]

@@ -103,9 +103,6 @@ pub enum RunError {
     /// Stopped by the user; the checkpoint stands.
     #[error("interrupted: the checkpoint of trial {trial} is in {dir}; continue with --resume")]
     Interrupted { trial: u64, dir: String },
-    /// The folder cannot be made.
-    #[error("cannot create {dir}: {source}")]
-    CreateDir { dir: String, source: std::io::Error },
     #[error(transparent)]
     Config(#[from] ConfigError),
     #[error(transparent)]
@@ -371,6 +368,7 @@ pub fn train_in_folder(
     stop: &AtomicBool,
     progress: bool,
 ) -> Result<TrainOutcome, RunError> {
+    crate::io::check_inputs_outside(config.scene.as_deref().map(|s| ("--scene", s)), out)?;
     let opts = config.options()?;
     let scene = config.load_scene()?;
     let attention = config.attention.is_on();
@@ -391,6 +389,9 @@ pub fn train_in_folder(
         scene: scene.clone(),
     };
     let dir = out.display().to_string();
+    // One writer per run folder: a second run would overwrite this one's
+    // checkpoint with its own.
+    let _lock = crate::io::create_locked_folder(out)?;
     let force = existing == Existing::Replace;
     let saved = if force { None } else { read_checkpoint(out)? };
     let saved = match (saved, existing == Existing::Resume) {
@@ -409,7 +410,6 @@ pub fn train_in_folder(
             None
         }
     };
-    std::fs::create_dir_all(out).map_err(|source| RunError::CreateDir { dir: dir.clone(), source })?;
     let n_states = scene.state.num_states(attention);
     let learner = match &saved {
         Some(s) => restore_learner(&s.learner, &scene)?,

@@ -105,9 +105,6 @@ pub enum DatasetError {
     /// The scene's field admits no random start.
     #[error(transparent)]
     Sim(#[from] SimError),
-    /// The output folder cannot be created.
-    #[error("cannot create {path}: {source}")]
-    CreateDir { path: String, source: std::io::Error },
     /// A complete frame's labels file cannot be read (one that reads but does
     /// not parse is damaged: the frame is rendered again).
     #[error("cannot read {path}: {reason}; make it readable or delete it to render the frame again")]
@@ -330,12 +327,9 @@ pub fn dataset(
 ) -> Result<DatasetOutcome, AppError> {
     let (scene, field) = args.setup()?;
     let dir = args.out.as_path();
-    let inputs: Vec<(&str, &Path)> = args.scene.as_deref().map(|s| ("--scene", s)).into_iter().collect();
-    crate::io::check_inputs_outside(&inputs, dir)?;
-    std::fs::create_dir_all(dir)
-        .map_err(|source| DatasetError::CreateDir { path: dir.display().to_string(), source })?;
+    crate::io::check_inputs_outside(args.scene.as_deref().map(|s| ("--scene", s)), dir)?;
     // One writer per folder: a second dataset would mix its frames in.
-    let _lock = crate::io::lock_folder(dir)?;
+    let _lock = crate::io::create_locked_folder(dir)?;
     check_same_scene(dir, &scene)?;
     let specs = args.frame_specs(&field, &scene)?;
 
