@@ -24,11 +24,14 @@ pub enum GpuError {
     #[error("GPU read-back failed: {0}")]
     Map(String),
     /// The request exceeds what the device allows.
-    #[error(
-        "{what} needs {needed} bytes but the GPU allows at most {limit}: render fewer frames at once \
-         (`dataset --batch`, `--envs`) or smaller ones (`--size`)"
-    )]
-    TooLarge { what: &'static str, needed: u64, limit: u64 },
+    #[error("{what} of {frames} frame(s) needs {needed} bytes but the GPU allows at most {limit}: {}", too_large_advice(*frames))]
+    TooLarge { what: &'static str, frames: usize, needed: u64, limit: u64 },
+}
+
+/// What to do about a batch over the device's limit: fewer frames at once
+/// where there are several, a smaller image size where there is one.
+fn too_large_advice(frames: usize) -> &'static str {
+    if frames > 1 { "render fewer frames at once or smaller ones" } else { "render a smaller image" }
 }
 
 /// The hint to try OpenGL, only where it was not tried: by default the
@@ -155,4 +158,16 @@ pub fn read_buffer<T>(
     };
     buffer.unmap();
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_advice_on_a_batch_over_the_limit_fits_its_size() {
+        let e = |frames| GpuError::TooLarge { what: "the frame batch", frames, needed: 9, limit: 8 }.to_string();
+        assert!(e(1).ends_with("render a smaller image") && !e(1).contains("--"), "{}", e(1));
+        assert!(e(64).contains("of 64 frame(s)") && e(64).ends_with("fewer frames at once or smaller ones"));
+    }
 }

@@ -60,6 +60,20 @@ fn bad_command_line_values_are_named() {
     assert!(msg.contains("overlaps the robot"), "{msg}");
     let msg = fails(&omnikeeper(&["render", "--ball", "9000,100", "-o", &out]));
     assert!(msg.contains("9000") && msg.contains("outside the field"), "{msg}");
+    // A command's own settings are named as given, never as the scene key
+    // they override, and a number is quoted short.
+    for (args, named, not) in [
+        (vec!["--size", "1x1"], "--size 1x1: does not suit this scene", "scene key `mirror"),
+        (vec!["--size", "16384x16"], "--size 16384x16: does not suit this scene", "panicked"),
+        (vec!["--spp", "0"], "--spp 0: must be in 1..=8", "camera.supersampling"),
+        (vec!["--noise=-1"], "--noise -1: must be a finite number", "camera.noise_sigma"),
+        (vec!["--focal", "1e308"], "--focal 1e308: focal length 1e308 mm outside zoom range", "00000000"),
+    ] {
+        let mut a = vec!["render", "-o", &out];
+        a.extend(&args);
+        let msg = fails(&omnikeeper(&a));
+        assert!(msg.contains(named) && !msg.contains(not), "{args:?}: {msg}");
+    }
     // clap's own errors name the bad value too (exit code 2).
     let o = omnikeeper(&["render", "--ball", "1,x", "-o", &out]);
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("`x` is not a number"));

@@ -265,7 +265,7 @@ fn bad_settings_are_rejected_before_rendering() {
         (args(&dir, 0, 1, 1), "--n 0"),
         (args(&dir, 1_000_001, 1, 1), "--n 1000001"),
         (args(&dir, 3, 1, 0), "--batch"),
-        (with_camera(args(&dir, 3, 1, 1), Some(0), None), "supersampling"),
+        (with_camera(args(&dir, 3, 1, 1), Some(0), None), "--spp 0: must be in 1..=8"),
     ] {
         let e = a.setup().err().unwrap_or_else(|| panic!("{what} accepted"));
         assert!(e.to_string().contains(what), "{e}");

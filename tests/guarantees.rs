@@ -273,6 +273,10 @@ fn the_whole_scene_is_checked_by_every_command() {
         ("height_mm = 250.0", "height_mm = 30.0 #", "mirror.height_mm"),
         ("radius_mm = 100.0", "radius_mm = 5000.0 #", "ball.radius_mm"),
         ("gain_mm_per_px = ", "gain_mm_per_px = 5.0 #", "servo.gain_mm_per_px"),
+        // A mirror 100 m up images the whole field into a fraction of a pixel.
+        ("height_mm = 250.0", "height_mm = 100000.0 #", "`mirror.height_mm` = 100000: the floor"),
+        // Its focus (637 mm) above the goal's roof (600 mm).
+        ("height_mm = 250.0", "height_mm = 600.0 #", "`mirror.height_mm` = 600: puts the mirror focus"),
     ];
     let text = omni_keeper::scene::DEFAULT_SCENE_TOML;
     let image = fixture();
@@ -286,6 +290,9 @@ fn the_whole_scene_is_checked_by_every_command() {
             vec!["calib", "--focal", "10", "--format", "opencv", "-o", out.to_str().unwrap(), "--scene", scene],
             vec!["perceive", &image, "--scene", scene],
             vec!["eval", "--policy", "random", "--obs", "oracle", "--trials", "2", "--scene", scene],
+            vec!["render", "-o", out.to_str().unwrap(), "--scene", scene],
+            vec!["dataset", "--n", "1", "--out", out.to_str().unwrap(), "--scene", scene],
+            vec!["servo", "--robot", "0,500,90", "--ball", "0,1500", "--frames", "1", "--out", out.to_str().unwrap(), "--scene", scene],
         ] {
             let msg = fails(&omnikeeper(&args));
             assert!(msg.contains(key), "`{to}` in `{}`: {msg}", args[0]);

@@ -7,7 +7,7 @@ use omni_keeper::goal_fit::perceive_image;
 use omni_keeper::labels::frame_labels;
 use omni_keeper::perception::ImageView;
 use omni_keeper::render::{FrameSpec, RenderedFrame, Renderer};
-use omni_keeper::scene::{CameraOverrides, Scene};
+use omni_keeper::scene::{CameraOverrides, Scene, Spelling};
 use pyo3::prelude::*;
 
 use crate::{CoreError, detached, gpu, scene_of};
@@ -43,7 +43,7 @@ impl PyRenderer {
     /// The scene of one call: the renderer's with its noise σ overridden,
     /// and the start focal length `focal` (mm, checked) when given.
     fn call_scene(&mut self, focal: Option<f64>, noise: Option<f64>) -> Result<Scene, CoreError> {
-        let camera = CameraOverrides { size: None, spp: None, noise };
+        let camera = CameraOverrides { size: None, spp: None, noise, spelling: Spelling::Keyword };
         let scene = self.scene.clone().with_camera(&camera, focal)?;
         if scene.camera.noise_sigma != self.renderer.scene().camera.noise_sigma {
             self.renderer.set_scene(&scene)?;
@@ -78,7 +78,7 @@ impl PyRenderer {
         let base = scene_of(py, scene)?;
         let ctx = gpu(py)?;
         detached(py, || {
-            let camera = CameraOverrides { size: Some(size), spp: Some(spp), noise: None };
+            let camera = CameraOverrides { size: Some(size), spp: Some(spp), noise: None, spelling: Spelling::Keyword };
             let scene = base.with_camera(&camera, None)?;
             let renderer = Renderer::new(ctx, &scene)?;
             Ok::<_, CoreError>(Self { scene, renderer })

@@ -9,7 +9,7 @@ use omni_keeper::env::{EnvError, ObsMode, Observation, VecEnv};
 use omni_keeper::episode::{EpisodeRunner, Episodes, Next};
 use omni_keeper::quantize::{ImageFeatures, Quantizer};
 use omni_keeper::render::{FrameSpec, Renderer};
-use omni_keeper::scene::{CameraOverrides, Scene};
+use omni_keeper::scene::{CameraOverrides, Scene, Spelling};
 use omni_keeper::sim::{Action, Outcome, Step};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -48,7 +48,7 @@ fn write_features(o: &Observation, out: &mut [f32]) {
 
 /// The scene of an environment: `scene` at `size` (px) and `spp`, as `train` makes it.
 fn env_scene(base: Scene, size: (u32, u32), spp: u32) -> Result<Scene, CoreError> {
-    Ok(base.with_camera(&CameraOverrides { size: Some(size), spp: Some(spp), noise: None }, None)?)
+    Ok(base.with_camera(&CameraOverrides { size: Some(size), spp: Some(spp), noise: None, spelling: Spelling::Keyword }, None)?)
 }
 
 fn obs_mode(name: &str) -> PyResult<ObsMode> {

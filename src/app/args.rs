@@ -21,7 +21,7 @@ pub struct CameraArgs {
 impl CameraArgs {
     /// The library's form of these overrides.
     pub fn overrides(&self) -> crate::scene::CameraOverrides {
-        crate::scene::CameraOverrides { size: self.size, spp: self.spp, noise: self.noise }
+        crate::scene::CameraOverrides { size: self.size, spp: self.spp, noise: self.noise, ..Default::default() }
     }
 }
 

@@ -394,9 +394,11 @@ impl Renderer {
         };
         let out_size = (self.pixels() * 4 * frames as u64).max(4);
         let rows_size = self.params.height as u64 * ROW_SUMS_SIZE * envs as u64;
-        for (what, needed) in [("the frame batch", out_size), ("the row sums of the batch", rows_size)] {
+        for (what, count, needed) in
+            [("the frame batch", frames, out_size), ("the row sums of the batch", envs, rows_size)]
+        {
             if needed > self.max_binding {
-                return Err(GpuError::TooLarge { what, needed, limit: self.max_binding }.into());
+                return Err(GpuError::TooLarge { what, frames: count, needed, limit: self.max_binding }.into());
             }
         }
         let env_size = (size_of::<EnvGpu>() * envs) as u64;

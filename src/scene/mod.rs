@@ -7,15 +7,18 @@
 
 use std::path::Path;
 
+use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 mod learn;
+mod overrides;
 mod perception;
 mod servo;
 mod sim;
 mod state;
 
 pub use learn::{DecisionMode, LearnConfig};
+pub use overrides::{CameraOverrides, Spelling};
 pub use perception::{Channel, ColourRule, PerceptionConfig};
 pub use servo::ServoConfig;
 pub use sim::SimConfig;
@@ -38,7 +41,7 @@ pub enum SceneError {
     Invalid { key: &'static str, value: String, reason: String },
     /// A per-frame focal length outside the zoom range (or not finite): the
     /// one message for every command that takes a focal length.
-    #[error("focal length {focal_mm} mm outside zoom range [{min_mm}, {max_mm}] mm")]
+    #[error("focal length {} mm outside zoom range [{}, {}] mm", num(*focal_mm), num(*min_mm), num(*max_mm))]
     FocalOutOfRange {
         /// The focal length asked for (mm).
         focal_mm: f64,
@@ -47,11 +50,32 @@ pub enum SceneError {
         /// `camera.zoom_max_mm` (mm).
         max_mm: f64,
     },
+    /// A setting of one command (a command-line flag, a Python argument)
+    /// that the scene cannot take: named as the user gave it.
+    #[error("{setting}: {reason}")]
+    Override {
+        /// The setting as written: `--size 1x1`, `size=(1, 1)`.
+        setting: String,
+        reason: String,
+    },
+}
+
+/// A number for a message: as Rust prints it, but in exponent form where
+/// that would run past 16 digits (`1e308`, not 309 digits).
+pub fn num(v: f64) -> String {
+    let plain = v.to_string();
+    if plain.trim_start_matches('-').len() > 16 { format!("{v:e}") } else { plain }
 }
 
 /// The one constructor of [`SceneError::Invalid`], for every section.
 pub(crate) fn invalid(key: &'static str, value: impl std::fmt::Display, reason: impl Into<String>) -> SceneError {
-    SceneError::Invalid { key, value: value.to_string(), reason: reason.into() }
+    let value = value.to_string();
+    // A float's full decimal expansion reads as its exponent form.
+    let value = match value.parse::<f64>() {
+        Ok(v) if value.len() > 16 => num(v),
+        _ => value,
+    };
+    SceneError::Invalid { key, value, reason: reason.into() }
 }
 
 /// An sRGB colour, 0–255 per channel.
@@ -264,42 +288,7 @@ pub fn load_scene(path: Option<&Path>) -> Result<Scene, SceneError> {
     }
 }
 
-/// Camera settings that override a scene's for one command (`render`,
-/// `servo`, `dataset`, the Python renderer); `None` keeps the scene's value.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct CameraOverrides {
-    /// Image size (width, height) in px; the sensor keeps its physical size
-    /// and the pixel-valued settings scale ([`Scene::resized`]).
-    pub size: Option<(u32, u32)>,
-    /// Supersamples per pixel along each axis.
-    pub spp: Option<u32>,
-    /// Gaussian sensor noise σ (8-bit levels).
-    pub noise: Option<f64>,
-}
-
 impl Scene {
-    /// This scene with the camera overrides applied and, when given, the
-    /// start focal length `focal` (mm, checked against the zoom range),
-    /// validated.
-    pub fn with_camera(mut self, camera: &CameraOverrides, focal: Option<f64>) -> Result<Scene, SceneError> {
-        if let Some((w, h)) = camera.size {
-            self = self.resized(w, h)?;
-        }
-        if let Some(n) = camera.spp {
-            self.camera.supersampling = n;
-        }
-        if let Some(s) = camera.noise {
-            self.camera.noise_sigma = s;
-        }
-        if let Some(f) = focal {
-            // A focal length from the command line gets the per-frame message.
-            self.check_focal(f)?;
-            self.camera.focal_mm = f;
-        }
-        self.validate()?;
-        Ok(self)
-    }
-
     /// Loads and validates a scene file.
     pub fn load(path: &Path) -> Result<Self, SceneError> {
         let text = std::fs::read_to_string(path)
@@ -553,8 +542,49 @@ impl Scene {
                 "mirror.a2_mm2",
                 self.mirror.a2_mm2,
                 format!(
-                    "with mirror.b2_mm2 = {} the horizon images at {horizon:.3} px from the centre at f = {} mm: the field would fill under 2 px; check the mirror constants",
-                    self.mirror.b2_mm2, self.camera.focal_mm
+                    "with mirror.b2_mm2 = {} the horizon images at {horizon:.3} px from the centre ({} px wide at \
+                     f = {} mm): the field would fill under 2 px",
+                    self.mirror.b2_mm2, self.camera.width_px, self.camera.focal_mm
+                ),
+            ));
+        }
+        // The floor from the body's edge out to the field's length must image
+        // onto a ring of a couple of pixels and a twentieth of the horizon's
+        // radius at least, else frames show next to no carpet and the ball a
+        // dot of a pixel (a mirror raised far up). A ratio of radii, so that
+        // it holds at every image size.
+        let cam = self.camera_at(self.camera.focal_mm)?;
+        let home = Pose::new(0.0, 0.0, 0.0);
+        let radius = |p: Vector3<f64>| cam.project_world(&home, p).map_or(0.0, |q| q.r_px);
+        let edge = radius(Vector3::new(0.0, self.robot.radius_mm, self.robot.height_mm));
+        let far = radius(Vector3::new(0.0, self.field.length_mm, 0.0));
+        let least = (horizon / 20.0).max(2.0);
+        if !(far - edge >= least) {
+            return Err(invalid(
+                "mirror.height_mm",
+                self.mirror.height_mm,
+                format!(
+                    "the floor from the robot's edge to {} mm away (field.length_mm) images onto a ring {:.2} px \
+                     wide (r = {edge:.2} to {far:.2} px, under {least:.2} px: 1/20 of the horizon's {horizon:.1} px), \
+                     so frames would show next to no field; lower the mirror",
+                    self.field.length_mm,
+                    far - edge,
+                ),
+            ));
+        }
+        // docs/design.md §4: the camera sees the goal from under its roof
+        // (only the mouth shows the inside); the oracle's closed form and the
+        // goal features rest on it.
+        let focus = cam.focus_world(&home).z;
+        if focus >= self.goal.height_mm {
+            return Err(invalid(
+                "mirror.height_mm",
+                self.mirror.height_mm,
+                format!(
+                    "puts the mirror focus at {focus:.1} mm, not below the goal's roof (goal.height_mm = {}): \
+                     lower the mirror below {:.1} mm or raise the goal",
+                    self.goal.height_mm,
+                    self.goal.height_mm - m.c()
                 ),
             ));
         }
@@ -594,6 +624,28 @@ mod tests {
     fn default_file_equals_builtin_defaults() {
         let s = Scene::from_toml(DEFAULT_SCENE_TOML, "default.toml").unwrap();
         assert_eq!(s, Scene::default());
+    }
+
+    #[test]
+    fn numbers_in_messages_are_short() {
+        assert_eq!(num(1e308), "1e308");
+        assert_eq!(num(-2.5e-300), "-2.5e-300");
+        assert_eq!(num(55.0), "55");
+        assert_eq!(num(0.0075), "0.0075");
+        let text = DEFAULT_SCENE_TOML.replace("focal_mm = 10.0 ", "focal_mm = 1e308 ");
+        let e = Scene::from_toml(&text, "t.toml").unwrap_err().to_string();
+        assert!(e.starts_with("scene key `camera.focal_mm` = 1e308: focal length 1e308 mm"), "{e}");
+    }
+
+    #[test]
+    fn a_field_imaged_onto_nothing_or_a_mirror_above_the_roof_is_refused() {
+        let at = |h: &str| DEFAULT_SCENE_TOML.replace("height_mm = 250.0 ", &format!("height_mm = {h} "));
+        let e = Scene::from_toml(&at("100000.0"), "t.toml").unwrap_err().to_string();
+        assert!(e.contains("`mirror.height_mm` = 100000") && e.contains("frames would show next to no field"), "{e}");
+        // Focus at 600 + 37 mm, the roof at 600 mm; 560 mm puts it 3 mm under.
+        let e = Scene::from_toml(&at("600.0"), "t.toml").unwrap_err().to_string();
+        assert!(e.contains("not below the goal's roof (goal.height_mm = 600)"), "{e}");
+        assert!(Scene::from_toml(&at("560.0"), "t.toml").is_ok());
     }
 
     /// Each stage section is checked once, when the scene
