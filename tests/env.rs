@@ -190,16 +190,19 @@ fn a_run_resumed_from_any_checkpoint_ends_exactly_as_the_uninterrupted_one() {
         let envs = |n| VecEnv::new(None, &scene, ObsMode::Oracle, attention, n).unwrap();
         let mut keep = Keep::default();
         let whole = train(&mut envs(7), &mut envs(7), &opts, paper_agent(&scene, attention), None, &mut keep).unwrap();
-        assert_eq!(keep.0.len(), 5, "a checkpoint after each of the evaluations at 40 … 200");
-        for (k, (progress, learner)) in keep.0.iter().enumerate().take(4) {
-            assert!(!progress.finished && progress.trials_done >= 40 * (k as u64 + 1));
+        assert_eq!(keep.0.len(), 6, "a checkpoint after the first round and the evaluations at 40 … 200");
+        for (k, (progress, learner)) in keep.0.iter().enumerate().take(5) {
+            // The first round's checkpoint comes before any trial could end.
+            let first = if k == 0 { 0 } else { 40 * k as u64 };
+            assert!(!progress.finished && progress.trials_done >= first, "checkpoint {k}");
+            assert!(k > 0 || progress.curve.len() == 1, "the first checkpoint holds the trial-0 evaluation");
             let learner = restore_learner(learner, &scene).unwrap();
             let resumed = train(&mut envs(7), &mut envs(7), &opts, learner, Some(progress), &mut Silent).unwrap();
             assert_eq!(resumed.curve, whole.curve, "attention {attention}, resumed at checkpoint {k}");
             assert_eq!(resumed.steps, whole.steps, "attention {attention}, resumed at checkpoint {k}");
             assert_eq!(resumed.learner.snapshot(), whole.learner.snapshot(), "resumed at checkpoint {k}");
         }
-        assert!(keep.0[4].0.finished);
+        assert!(keep.0[5].0.finished);
     }
 }
 

@@ -207,6 +207,31 @@ fn a_run_killed_anywhere_and_resumed_ends_with_the_same_bytes() {
     }
 }
 
+/// With evaluation points far apart a checkpoint still comes every
+/// `--checkpoint-every` seconds: a SIGKILL loses at most that, and the
+/// resumed run ends with the uninterrupted run's bytes.
+#[test]
+fn a_run_checkpoints_by_wall_time_between_evaluation_points() {
+    let args = ["--obs", "oracle-mask", "--trials", "300", "--eval-every", "300", "--seed", "4", "--checkpoint-every", "0.25"];
+    let dir = tempfile::tempdir().unwrap();
+    let whole = dir.path().join("whole");
+    ok(&train(&whole, &args));
+    let run = dir.path().join("run");
+    // The first checkpoint follows the trial-0 evaluation; the next ones
+    // can only be the clock's.
+    start_and_kill(&run, &args, 3, 0, "-KILL");
+    let bytes = std::fs::read(run.join("checkpoint.bin")).unwrap();
+    let header: serde_json::Value = serde_json::from_slice(bytes.split(|&b| b == b'\n').nth(2).unwrap()).unwrap();
+    let done = header["progress"]["trials_done"].as_u64().unwrap();
+    assert!(done > 0 && header["progress"]["curve"].as_array().unwrap().len() == 1, "{}", header["progress"]);
+    let mut resume = args.to_vec();
+    resume.push("--resume");
+    ok(&train(&run, &resume));
+    for ((name, want), (_, got)) in results(&whole).iter().zip(results(&run)) {
+        assert!(*want == got, "killed at trial {done}: {name} differs from the uninterrupted run's");
+    }
+}
+
 #[test]
 fn a_damaged_checkpoint_is_refused() {
     let dir = tempfile::tempdir().unwrap();

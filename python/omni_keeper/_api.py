@@ -224,7 +224,8 @@ def adapter() -> dict:
 
 #: The defaults of every ``train`` setting (``omnikeeper train``'s), read from
 #: the library: ``attention``, ``learner``, ``obs``, ``size``, ``spp``,
-#: ``envs``, ``trials``, ``eval_every``, ``eval_trials``, ``seed``, ``scene``.
+#: ``envs``, ``trials``, ``eval_every``, ``eval_trials``, ``seed``,
+#: ``checkpoint_every_s``, ``scene``.
 TRAIN_DEFAULTS: dict[str, Any] = json.loads(_core.train_defaults())
 
 
@@ -247,8 +248,9 @@ def train(out: str | os.PathLike, attention: Any, *, resume: bool = False, force
     ``attention`` is ``True``/``False`` or ``"on"``/``"off"``; ``settings``
     are any of :data:`TRAIN_DEFAULTS`' keys (``learner``, ``obs``,
     ``size=(w, h)``, ``spp``, ``envs``, ``trials``, ``eval_every``,
-    ``eval_trials``, ``seed``, ``scene``); an unknown key or a value out of
-    range is a ``ValueError`` naming it, with the CLI's message.
+    ``eval_trials``, ``seed``, ``checkpoint_every_s``, ``scene``); an
+    unknown key or a value out of range is a ``ValueError`` naming it, with
+    the CLI's message.
 
     As the CLI, it refuses a folder that already holds a run unless
     ``resume`` (continue from its ``checkpoint.bin``) or ``force`` (start over).

@@ -22,6 +22,7 @@ FLAGS = {
     "eval_every": "--eval-every",
     "eval_trials": "--eval-trials",
     "seed": "--seed",
+    "checkpoint_every_s": "--checkpoint-every",
 }
 
 
@@ -39,8 +40,12 @@ def test_the_package_the_sweep_and_the_cli_share_one_set_of_defaults(cli):
     d = ok.TRAIN_DEFAULTS
     assert set(FLAGS) | {"attention", "scene"} == set(d)
     for key, flag in FLAGS.items():
+        shown = cli_default(help_text, flag)
+        if isinstance(d[key], float):
+            assert float(shown) == d[key], key
+            continue
         want = f"{d[key][0]}x{d[key][1]}" if key == "size" else str(d[key])
-        assert cli_default(help_text, flag) == want, key
+        assert shown == want, key
     assert list(sweep.DEFAULTS) == list(d)
     assert sweep.DEFAULTS["attention"] is (d["attention"] == "on")
     assert sweep.DEFAULTS["size"] == tuple(d["size"])
@@ -105,7 +110,13 @@ def test_ctrl_c_stops_train_after_its_checkpoint(tmp_path):
     )
     p = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     start = time.monotonic()
-    while not (run / "run.json").exists():
+    # The first checkpoint follows the first round; wait for one past an
+    # evaluation point.
+    def trials_done() -> int:
+        path = run / "run.json"
+        return json.loads(path.read_text())["trials_done"] if path.exists() else -1
+
+    while trials_done() < 200:
         assert p.poll() is None, p.communicate()
         assert time.monotonic() - start < 120, "no checkpoint after 120 s"
         time.sleep(0.05)

@@ -259,6 +259,64 @@ pub fn oracle_figures(
     Ok(())
 }
 
+/// What a run folder's checkpoints cost: an oracle-mode run of `trials`
+/// trials evaluated after every trial (on one start, so that the curve and
+/// the checkpoint grow as fast as they can), into a folder and bare (no
+/// folder, no checkpoint), timed in alternation; the median ratio of their
+/// times is the folder's overhead.
+pub fn checkpoint_figures(
+    scene: Option<&std::path::Path>,
+    quick: bool,
+    repeats: usize,
+    mut report: impl FnMut(String, f64, &'static str),
+) -> Result<(), AppError> {
+    use crate::train::folder::{Existing, train_in_folder};
+    use crate::train::{Silent, TrainConfig, train};
+    let trials = if quick { 500 } else { 2000 };
+    let config = TrainConfig {
+        obs: ObsMode::Oracle,
+        trials,
+        eval_every: 1,
+        eval_trials: 1,
+        envs: 1,
+        scene: scene.map(Into::into),
+        ..TrainConfig::default()
+    };
+    let dir = std::env::temp_dir().join(format!("omnikeeper-bench-run-{}", std::process::id()));
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    let folder = || -> Result<f64, AppError> {
+        let t = Instant::now();
+        train_in_folder(None, &config, &dir, Existing::Replace, &stop, false)?;
+        Ok(t.elapsed().as_secs_f64())
+    };
+    let bare = || -> Result<f64, AppError> {
+        let t = Instant::now();
+        let (scene, opts) = (config.load_scene()?, config.options()?);
+        let mut env = VecEnv::new(None, &scene, config.obs, false, 1)?;
+        let mut eval_env = VecEnv::new(None, &scene, config.obs, false, 1)?;
+        let learner = crate::learn::new_learner(config.learner, scene.state.num_states(false), &scene)?;
+        train(&mut env, &mut eval_env, &opts, learner, None, &mut Silent)?;
+        Ok(t.elapsed().as_secs_f64())
+    };
+    let measured = (|| {
+        folder()?;
+        let (mut with, mut without, mut ratios) = (vec![], vec![], vec![]);
+        for _ in 0..repeats {
+            let (a, b) = (folder()?, bare()?);
+            with.push(trials as f64 / a);
+            without.push(trials as f64 / b);
+            ratios.push(a / b);
+        }
+        Ok::<_, AppError>((median(with), median(without), median(ratios)))
+    })();
+    let _ = std::fs::remove_dir_all(&dir);
+    let (with, without, ratio) = measured?;
+    report(format!("train, oracle, {trials} trials, eval every trial, run folder (trials/s)"), with, "trials/s");
+    report("  the same bare, no folder or checkpoint (trials/s)".into(), without, "trials/s");
+    report("  run folder ÷ bare time (median of paired runs)".into(), ratio, "ratio");
+    Ok(())
+}
+
 /// What `bench` measured, on which adapter; its `Display` is the table.
 #[derive(Debug, Clone)]
 pub struct BenchReport {
@@ -286,6 +344,7 @@ pub fn bench(ctx: &GpuContext, args: &BenchArgs) -> Result<BenchReport, AppError
     let mut report = |name: String, value: f64, unit: &'static str| out.push(Figure { name, value, unit });
     if args.oracle_only {
         oracle_figures(&base, args.quick, reps, &mut report)?;
+        checkpoint_figures(args.scene.as_deref(), args.quick, reps, &mut report)?;
         return Ok(BenchReport { adapter: ctx.summary(), figures: out });
     }
     let work = if args.quick { 1 } else { 4 };
@@ -420,5 +479,6 @@ pub fn bench(ctx: &GpuContext, args: &BenchArgs) -> Result<BenchReport, AppError
         }
     }
     oracle_figures(&base, args.quick, reps, &mut report)?;
+    checkpoint_figures(args.scene.as_deref(), args.quick, reps, &mut report)?;
     Ok(BenchReport { adapter: ctx.summary(), figures: out })
 }

@@ -69,6 +69,10 @@ pub struct ScheduleArgs {
     /// Number of fixed evaluation starts.
     #[arg(long, default_value_t = defaults().eval_trials)]
     pub eval_trials: usize,
+    /// Checkpoint at least every this many seconds of wall time (also after
+    /// evaluation points, where that is cheap): a kill loses no more.
+    #[arg(long, value_name = "SECONDS", default_value_t = defaults().checkpoint_every_s)]
+    pub checkpoint_every: f64,
 }
 
 impl EnvArgs {
@@ -85,6 +89,7 @@ impl EnvArgs {
             trials: schedule.trials,
             eval_every: schedule.eval_every,
             eval_trials: schedule.eval_trials,
+            checkpoint_every_s: schedule.checkpoint_every,
             seed,
             scene: self.scene.clone(),
         }
@@ -586,6 +591,7 @@ fn train_flags(args: &CompareArgs, run: &PlannedRun) -> Vec<std::ffi::OsString> 
         ("--trials", args.schedule.trials.to_string()),
         ("--eval-every", args.schedule.eval_every.to_string()),
         ("--eval-trials", args.schedule.eval_trials.to_string()),
+        ("--checkpoint-every", args.schedule.checkpoint_every.to_string()),
         ("--obs", e.obs.to_string()),
         ("--size", e.size.to_string()),
         ("--spp", e.spp.to_string()),

@@ -49,6 +49,11 @@ pub struct TrainConfig {
     pub eval_trials: usize,
     /// Seed of the run.
     pub seed: u64,
+    /// Wall time between two checkpoints at most (s): a kill loses no more
+    /// than this. Checkpoints also follow evaluation points, where they
+    /// cost little ([`crate::train::folder`]). Not a setting of the run:
+    /// a run may resume with another.
+    pub checkpoint_every_s: f64,
     /// Scene file (TOML); the built-in default scene when `None`.
     pub scene: Option<PathBuf>,
 }
@@ -66,6 +71,7 @@ impl Default for TrainConfig {
             eval_every: 250,
             eval_trials: 200,
             seed: 0,
+            checkpoint_every_s: 60.0,
             scene: None,
         }
     }
@@ -87,6 +93,13 @@ impl TrainConfig {
             return Err(ConfigError(format!(
                 "--trials ({}), --eval-every ({}) and --eval-trials ({}) must be at least 1",
                 self.trials, self.eval_every, self.eval_trials
+            )));
+        }
+        let every = self.checkpoint_every_s;
+        if !(every.is_finite() && every > 0.0) {
+            return Err(ConfigError(format!(
+                "--checkpoint-every {} must be a finite number of seconds > 0",
+                crate::scene::num(every)
             )));
         }
         Ok(TrainOptions {
@@ -157,6 +170,8 @@ mod tests {
         assert!(c.options().unwrap_err().0.contains("--eval-trials 1000001 outside"));
         let c = TrainConfig { envs: 0, ..TrainConfig::default() };
         assert_eq!(c.check_envs().unwrap_err().0, "--envs 0 outside 1..=65536");
+        let c = TrainConfig { checkpoint_every_s: 0.0, ..TrainConfig::default() };
+        assert!(c.options().unwrap_err().0.contains("--checkpoint-every 0 must be"));
         assert!(TrainConfig::default().options().is_ok());
     }
 }

@@ -20,7 +20,7 @@
 
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
@@ -327,7 +327,17 @@ struct Checkpointer<'a> {
     info: RunInfo,
     stop: &'a AtomicBool,
     bar: indicatif::ProgressBar,
+    /// Checkpoint at least this often ([`TrainConfig::checkpoint_every_s`]).
+    every: Duration,
+    /// When the last checkpoint was written, and how long it took.
+    last: Instant,
+    last_cost: Duration,
 }
+
+/// A checkpoint after an evaluation point waits until this many times the
+/// last one's cost has passed: checkpoints then take at most about 1/20 of
+/// the run however often it evaluates, while their size grows with the curve.
+const CHECKPOINT_COST_SHARE: u32 = 20;
 
 impl TrainMonitor for Checkpointer<'_> {
     fn trial_done(&mut self, trials: u64, _total: u64) {
@@ -338,7 +348,25 @@ impl TrainMonitor for Checkpointer<'_> {
         self.bar.set_message(format!("success {:.3}", p.success));
     }
 
+    fn checkpoint_due(&mut self, evaluated: bool) -> bool {
+        let since = self.last.elapsed();
+        since >= self.every || (evaluated && since >= self.last_cost * CHECKPOINT_COST_SHARE)
+    }
+
     fn checkpoint(&mut self, c: &Checkpoint<'_>) -> Result<(), TrainError> {
+        let begun = Instant::now();
+        let written = self.write(c);
+        (self.last, self.last_cost) = (Instant::now(), begun.elapsed());
+        written
+    }
+
+    fn should_stop(&self) -> bool {
+        self.stop.load(Ordering::Relaxed)
+    }
+}
+
+impl Checkpointer<'_> {
+    fn write(&mut self, c: &Checkpoint<'_>) -> Result<(), TrainError> {
         let wall_s = self.wall_before + self.started.elapsed().as_secs_f64();
         let io = |e: RunError| TrainError::Checkpoint(e.to_string());
         // The learner is serialised once; the checkpoint first: it alone is
@@ -348,16 +376,13 @@ impl TrainMonitor for Checkpointer<'_> {
         self.info = run_info(&self.settings, Some(c.progress), wall_s);
         write_views(self.dir, &self.info, &state, &c.progress.curve, &self.settings.scene.learning).map_err(io)
     }
-
-    fn should_stop(&self) -> bool {
-        self.stop.load(Ordering::Relaxed)
-    }
 }
 
-/// Trains one learner with `config` and checkpoints into `out` after every
-/// evaluation point and when stopped (the whole state, one atomic file), so
-/// an interrupt loses at most the trials since the last checkpoint and a
-/// resumed run ends with the bytes of the uninterrupted one. `stop` is
+/// Trains one learner with `config` and checkpoints into `out` (the whole
+/// state, one atomic file) at least every `config.checkpoint_every_s`, after
+/// evaluation points where that costs under 1/20 of the time, when stopped
+/// and at the end, so an interrupt loses at most the checkpoint interval and
+/// a resumed run ends with the bytes of the uninterrupted one. `stop` is
 /// polled every frame (set it from a Ctrl-C handler); `progress` draws a
 /// progress bar on stderr.
 pub fn train_in_folder(
@@ -426,7 +451,18 @@ pub fn train_in_folder(
     );
     bar.set_prefix(format!("{label:<13}"));
     bar.set_position(info.trials_done);
-    let mut monitor = Checkpointer { dir: out, settings, wall_before, started: Instant::now(), info, stop, bar };
+    let mut monitor = Checkpointer {
+        dir: out,
+        settings,
+        wall_before,
+        started: Instant::now(),
+        info,
+        stop,
+        bar,
+        every: Duration::try_from_secs_f64(config.checkpoint_every_s).unwrap_or(Duration::MAX),
+        last: Instant::now(),
+        last_cost: Duration::ZERO,
+    };
     let result = match saved.as_ref().map(|s| &s.progress) {
         // A finished run only has its views redone (they may be a checkpoint behind).
         Some(p) if p.finished => {

@@ -345,6 +345,13 @@ pub trait TrainMonitor {
     fn should_stop(&self) -> bool {
         false
     }
+    /// Polled every round: true asks for a checkpoint now. `evaluated` says
+    /// whether an evaluation point fell since the last checkpoint; by
+    /// default every one is followed by a checkpoint. The last round is
+    /// always followed by one.
+    fn checkpoint_due(&mut self, evaluated: bool) -> bool {
+        evaluated
+    }
 }
 
 /// No hooks.
@@ -420,6 +427,9 @@ pub fn train(
         }
         None => {
             t.eval_point()?;
+            // A first checkpoint soon after the start: a run killed early
+            // can be resumed.
+            t.eval_due = true;
             for i in 0..env.len() {
                 env.reset(i, &mut t.rng)?;
             }
@@ -431,7 +441,7 @@ pub fn train(
             return Err(TrainError::Interrupted);
         }
         runner.round(env, &mut t)?;
-        if t.eval_due {
+        if t.trials_done >= opts.trials || t.monitor.checkpoint_due(t.eval_due) {
             t.eval_due = false;
             t.checkpoint(env, &runner)?;
         }
@@ -446,7 +456,7 @@ struct Training<'a> {
     curve: Vec<CurvePoint>,
     trials_done: u64,
     steps: u64,
-    /// An evaluation point fell in this round: checkpoint after it.
+    /// An evaluation point fell since the last checkpoint.
     eval_due: bool,
     /// The scene's learning settings, for the ε schedule.
     schedule: crate::learn::LearnConfig,
