@@ -54,6 +54,8 @@ environment has rendered, not on the seed.
 
 from __future__ import annotations
 
+import functools
+import threading
 from typing import Any
 
 import gymnasium as gym
@@ -89,6 +91,18 @@ def _spaces(core: Any, obs: str) -> gym.Space:
         high = np.array([1, np.pi, r_max, 1, np.pi, r_max, hi_f], dtype=np.float32)
         return gym.spaces.Box(low, high, dtype=np.float32)
     return gym.spaces.Discrete(core.num_states)
+
+
+def _one_at_a_time(method):
+    """Runs ``method`` under its env's lock: an env used from several threads
+    takes one call at a time (each call fills and reads the shared arrays)."""
+
+    @functools.wraps(method)
+    def locked(self, *args, **kwargs):
+        with self._lock:
+            return method(self, *args, **kwargs)
+
+    return locked
 
 
 class _Batch:
@@ -140,6 +154,7 @@ def _setup(env, num_envs, attention, obs, size, scene, render_mode, features_fro
     env.obs_kind = obs
     env._core = _core.VecEnv(_scene_arg(scene), obs, str(features_from), attention_on(attention), int(num_envs), (w, h), int(spp))
     env._batch = _Batch(env._core, obs)
+    env._lock = threading.RLock()
     return _spaces(env._core, obs), gym.spaces.Discrete(_core.N_ACTIONS)
 
 
@@ -170,6 +185,7 @@ class OmniKeeperEnv(gym.Env):
     def _info(self) -> dict:
         return {"outcome": _OUTCOMES[int(self._batch.outcome[0])], "focal_mm": float(self._batch.focal[0])}
 
+    @_one_at_a_time
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         # Without a seed the next trial comes from this env's own generator
@@ -179,6 +195,7 @@ class OmniKeeperEnv(gym.Env):
         self._ended = False
         return self._obs(), self._info()
 
+    @_one_at_a_time
     def step(self, action: Any):
         if self._ended:
             raise RuntimeError("step() after the trial ended: call reset() first")
@@ -188,6 +205,7 @@ class OmniKeeperEnv(gym.Env):
         self._ended = terminated or truncated
         return self._obs(), float(self._batch.reward[0]), terminated, truncated, self._info()
 
+    @_one_at_a_time
     def render(self) -> np.ndarray | None:
         """The frame last observed, ``(H, W, 3)`` uint8 (at the env's size)."""
         if self.render_mode is None:
@@ -196,6 +214,7 @@ class OmniKeeperEnv(gym.Env):
             return self._batch.obs[0].copy()
         return self._core.render()[0]
 
+    @_one_at_a_time
     def world(self) -> dict:
         """Ground truth: robot ``(x mm, y mm, heading rad)``, ball ``(x, y)`` mm,
         ball velocity (mm/s), steps into the trial."""
@@ -231,6 +250,7 @@ class OmniKeeperVectorEnv(VectorEnv):
         names = np.array(_OUTCOMES, dtype=object)[self._batch.outcome]
         return {"outcome": names, "focal_mm": self._batch.focal}
 
+    @_one_at_a_time
     def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
         """Resets every environment: env ``i`` from seed ``seed + i`` (or ``seed[i]``)."""
         if seed is None:
@@ -249,11 +269,13 @@ class OmniKeeperVectorEnv(VectorEnv):
         self._batch.reset(self._core, seeds)
         return self._batch.obs, self._info()
 
+    @_one_at_a_time
     def step(self, actions: Any):
         self._batch.step(self._core, _actions(actions, self.num_envs))
         b = self._batch
         return b.obs, b.reward, b.terminated, b.truncated, self._info()
 
+    @_one_at_a_time
     def render(self) -> tuple[np.ndarray, ...] | None:
         """The frames last observed, one ``(H, W, 3)`` uint8 per environment."""
         if self.render_mode is None:
@@ -261,6 +283,7 @@ class OmniKeeperVectorEnv(VectorEnv):
         frames = self._batch.obs if self.obs_kind == "image" else self._core.render()
         return tuple(f.copy() for f in frames)
 
+    @_one_at_a_time
     def world(self, i: int) -> dict:
         """Ground truth of environment ``i`` (as :meth:`OmniKeeperEnv.world`)."""
         robot, ball, velocity, steps = self._core.world(int(i))

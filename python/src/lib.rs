@@ -75,6 +75,12 @@ where
     }
 }
 
+/// The state behind an object's lock. A call that panicked (reported as a
+/// `RuntimeError`) leaves it as it was at the panic; the next call goes on.
+fn lock<T>(m: &std::sync::Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
 /// A caught panic as the `RuntimeError` Python sees.
 fn internal_error(panic: &(dyn std::any::Any + Send)) -> PyErr {
     let msg = panic

@@ -1,6 +1,8 @@
 //! `Renderer` (single frames and batches, exactly `omnikeeper render`'s
 //! pixels) and `perceive` (exactly `omnikeeper perceive --json`).
 
+use std::sync::Mutex;
+
 use numpy::ndarray::{Array3, Array4};
 use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3, PyUntypedArrayMethods};
 use omni_keeper::goal_fit::perceive_image;
@@ -10,14 +12,16 @@ use omni_keeper::render::{FrameSpec, RenderedFrame, Renderer};
 use omni_keeper::scene::{CameraOverrides, Scene, Spelling};
 use pyo3::prelude::*;
 
-use crate::{CoreError, detached, gpu, scene_of};
+use crate::{CoreError, detached, gpu, lock, scene_of};
 
 /// The renderer on one scene at one image size and supersampling.
-#[pyclass(name = "Renderer", module = "omni_keeper._core")]
+/// Shareable between Python threads: calls on one object take turns (each
+/// waits, without the GIL, for the one before to end).
+#[pyclass(name = "Renderer", module = "omni_keeper._core", frozen)]
 pub struct PyRenderer {
     /// The scene with the size and supersampling applied.
     scene: Scene,
-    renderer: Renderer,
+    renderer: Mutex<Renderer>,
 }
 
 /// Frames as `(B, H, W, 3)` RGB and `(B, H, W)` ids, copied out of the library's frames.
@@ -42,23 +46,26 @@ fn stack(frames: &[RenderedFrame], ids: bool) -> (Array4<u8>, Option<Array3<u8>>
 impl PyRenderer {
     /// The scene of one call: the renderer's with its noise σ overridden,
     /// and the start focal length `focal` (mm, checked) when given.
-    fn call_scene(&mut self, focal: Option<f64>, noise: Option<f64>) -> Result<Scene, CoreError> {
+    fn call_scene(&self, focal: Option<f64>, noise: Option<f64>) -> Result<Scene, CoreError> {
         let camera = CameraOverrides { size: None, spp: None, noise, spelling: Spelling::Keyword };
-        let scene = self.scene.clone().with_camera(&camera, focal)?;
-        if scene.camera.noise_sigma != self.renderer.scene().camera.noise_sigma {
-            self.renderer.set_scene(&scene)?;
-        }
-        Ok(scene)
+        Ok(self.scene.clone().with_camera(&camera, focal)?)
     }
 
-    /// Renders `specs` in one dispatch, with the labels (JSON) when asked.
+    /// Renders `specs` of `scene` in one dispatch, with the labels (JSON)
+    /// when asked.
     fn draw(
-        &mut self,
+        &self,
         scene: &Scene,
         specs: &[FrameSpec],
         labels: bool,
     ) -> Result<(Vec<RenderedFrame>, Vec<String>), CoreError> {
-        let frames = self.renderer.render(specs)?;
+        let frames = {
+            let mut renderer = lock(&self.renderer);
+            if scene.camera.noise_sigma != renderer.scene().camera.noise_sigma {
+                renderer.set_scene(scene)?;
+            }
+            renderer.render(specs)?
+        };
         let mut json = Vec::new();
         if labels {
             for s in specs {
@@ -81,7 +88,7 @@ impl PyRenderer {
             let camera = CameraOverrides { size: Some(size), spp: Some(spp), noise: None, spelling: Spelling::Keyword };
             let scene = base.with_camera(&camera, None)?;
             let renderer = Renderer::new(ctx, &scene)?;
-            Ok::<_, CoreError>(Self { scene, renderer })
+            Ok::<_, CoreError>(Self { scene, renderer: Mutex::new(renderer) })
         })
     }
 
@@ -90,7 +97,7 @@ impl PyRenderer {
     #[pyo3(signature = (robot, ball, focal_mm, noise, seed, ids, labels))]
     #[allow(clippy::too_many_arguments, clippy::type_complexity)]
     fn render<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         robot: (f64, f64, f64),
         ball: (f64, f64),
@@ -118,7 +125,7 @@ impl PyRenderer {
     #[pyo3(signature = (robots, balls, focal_mm, seeds, noise, ids, labels))]
     #[allow(clippy::too_many_arguments, clippy::type_complexity)]
     fn render_batch<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         robots: PyReadonlyArray2<'py, f64>,
         balls: PyReadonlyArray2<'py, f64>,

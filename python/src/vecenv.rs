@@ -2,6 +2,7 @@
 //! (`omni_keeper/env.py`), one simulation frame per step, next-step
 //! autoreset; and the Rust-side reference rates of the speed benchmark.
 
+use std::sync::Mutex;
 use std::time::Instant;
 
 use numpy::{PyReadonlyArray1, PyReadwriteArray1, PyReadwriteArray2, PyReadwriteArray4};
@@ -16,7 +17,7 @@ use pyo3::prelude::*;
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 
-use crate::{CoreError, detached, gpu, scene_of};
+use crate::{CoreError, detached, gpu, lock, scene_of};
 
 /// Length of the `features` observation (see [`write_features`]).
 pub const N_FEATURES: usize = 7;
@@ -73,11 +74,21 @@ enum ObsOut<'a> {
     State(&'a mut [i64]),
 }
 
-/// N environments.
-#[pyclass(name = "VecEnv", module = "omni_keeper._core")]
+/// N environments. Shareable between Python threads: calls on one object
+/// take turns (each waits, without the GIL, for the one before to end).
+#[pyclass(name = "VecEnv", module = "omni_keeper._core", frozen)]
 pub struct PyVecEnv {
-    env: VecEnv,
+    state: Mutex<EnvState>,
     obs: Obs,
+    num_envs: usize,
+    num_states: usize,
+    /// The environments' scene (size and supersampling applied).
+    scene: Scene,
+}
+
+/// What the calls of one [`PyVecEnv`] change, behind its lock.
+struct EnvState {
+    env: VecEnv,
     quantizer: Quantizer,
     rngs: Vec<StdRng>,
     /// Each environment's features of the previous frame (the change substates).
@@ -88,7 +99,7 @@ pub struct PyVecEnv {
     renderer: Option<Renderer>,
 }
 
-impl PyVecEnv {
+impl EnvState {
     /// Observes every environment (one dispatch) and writes the observations.
     fn observe_into(&mut self, out: &mut Out<'_>) -> Result<(), EnvError> {
         let obs: &[Observation] = match &mut out.obs {
@@ -176,15 +187,16 @@ impl PyVecEnv {
             let scene = env_scene(base, size, spp)?;
             let env = VecEnv::new(ctx, &scene, mode, attention, num_envs)?;
             let quantizer = Quantizer::new(&scene.state, attention).map_err(EnvError::from)?;
-            Ok::<_, CoreError>(Self {
+            let num_states = quantizer.num_states();
+            let state = EnvState {
                 env,
-                obs,
                 quantizer,
                 rngs: (0..num_envs as u64).map(StdRng::seed_from_u64).collect(),
                 prev: vec![None; num_envs],
                 ended: vec![false; num_envs],
                 renderer: None,
-            })
+            };
+            Ok::<_, CoreError>(Self { state: Mutex::new(state), obs, num_envs, num_states, scene })
         })
     }
 
@@ -192,16 +204,16 @@ impl PyVecEnv {
     /// seeded `seeds[i]`, and writes the first observations.
     #[allow(clippy::too_many_arguments)]
     fn reset(
-        &mut self,
+        &self,
         py: Python<'_>,
         seeds: Vec<u64>,
         obs_out: &Bound<'_, PyAny>,
         focal_out: PyReadwriteArray1<'_, f64>,
     ) -> PyResult<()> {
-        if seeds.len() != self.env.len() {
-            return Err(PyValueError::new_err(format!("{} seeds for {} environments", seeds.len(), self.env.len())));
+        let n = self.num_envs;
+        if seeds.len() != n {
+            return Err(PyValueError::new_err(format!("{} seeds for {n} environments", seeds.len())));
         }
-        let n = self.env.len();
         let (mut r, mut t, mut u, mut o) = (vec![0.0; n], vec![false; n], vec![false; n], vec![0u8; n]);
         let mut obs_guard = ObsGuard::new(self.obs, obs_out)?;
         let focal = focal_out;
@@ -215,11 +227,12 @@ impl PyVecEnv {
             focal,
         };
         detached(py, || {
+            let mut state = lock(&self.state);
             for (i, s) in seeds.iter().enumerate() {
-                self.rngs[i] = StdRng::seed_from_u64(*s);
-                self.reset_env(i)?;
+                state.rngs[i] = StdRng::seed_from_u64(*s);
+                state.reset_env(i)?;
             }
-            self.observe_into(&mut out)
+            state.observe_into(&mut out)
         })
     }
 
@@ -227,7 +240,7 @@ impl PyVecEnv {
     /// below 9), then one observation of all; writes every output array.
     #[allow(clippy::too_many_arguments)]
     fn step(
-        &mut self,
+        &self,
         py: Python<'_>,
         actions: PyReadonlyArray1<'_, i64>,
         obs_out: &Bound<'_, PyAny>,
@@ -238,12 +251,8 @@ impl PyVecEnv {
         focal: PyReadwriteArray1<'_, f64>,
     ) -> PyResult<()> {
         let actions = actions.as_slice().map_err(|e| PyValueError::new_err(e.to_string()))?;
-        if actions.len() != self.env.len() {
-            return Err(PyValueError::new_err(format!(
-                "{} actions for {} environments",
-                actions.len(),
-                self.env.len()
-            )));
+        if actions.len() != self.num_envs {
+            return Err(PyValueError::new_err(format!("{} actions for {} environments", actions.len(), self.num_envs)));
         }
         let actions: Vec<Action> = actions
             .iter()
@@ -256,63 +265,64 @@ impl PyVecEnv {
         let mut obs_guard = ObsGuard::new(self.obs, obs_out)?;
         slices!(reward, terminated, truncated, outcome, focal);
         let mut out = Out { obs: obs_guard.slice()?, reward, terminated, truncated, outcome, focal };
-        detached(py, || self.step_all(&actions, &mut out))
+        detached(py, || lock(&self.state).step_all(&actions, &mut out))
     }
 
     /// The current frame of every environment, `(N, H, W, 3)`, as last observed.
-    fn render<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+    fn render<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         use numpy::IntoPyArray;
         let ctx = gpu(py)?;
-        let specs: Vec<FrameSpec> = self.env.last_frames().to_vec();
-        if specs.is_empty() {
-            return Err(PyValueError::new_err("render() before reset(): nothing observed yet"));
-        }
-        let scene = self.env.scene().clone();
+        let scene = &self.scene;
         let (w, h) = (scene.camera.width_px as usize, scene.camera.height_px as usize);
-        let data = detached(py, || {
-            if self.renderer.is_none() {
-                self.renderer = Some(Renderer::new(ctx, &scene)?);
+        let (n, data) = detached(py, || {
+            let mut state = lock(&self.state);
+            let specs: Vec<FrameSpec> = state.env.last_frames().to_vec();
+            if specs.is_empty() {
+                return Err(CoreError::BadValue("render() before reset(): nothing observed yet".into()));
             }
-            let frames = self.renderer.as_mut().expect("made above").render(&specs)?;
-            Ok::<_, CoreError>(frames.iter().flat_map(|f| f.rgb.as_raw().iter().copied()).collect::<Vec<u8>>())
+            if state.renderer.is_none() {
+                state.renderer = Some(Renderer::new(ctx, scene)?);
+            }
+            let frames = state.renderer.as_mut().expect("made above").render(&specs)?;
+            Ok((specs.len(), frames.iter().flat_map(|f| f.rgb.as_raw().iter().copied()).collect::<Vec<u8>>()))
         })?;
-        let a = numpy::ndarray::Array4::from_shape_vec((specs.len(), h, w, 3), data).expect("sizes match");
+        let a = numpy::ndarray::Array4::from_shape_vec((n, h, w, 3), data).expect("sizes match");
         Ok(a.into_pyarray(py).into_any())
     }
 
     /// Number of environments.
     #[getter]
     fn num_envs(&self) -> usize {
-        self.env.len()
+        self.num_envs
     }
 
     /// Number of quantized states (the `state` observation's range).
     #[getter]
     fn num_states(&self) -> usize {
-        self.quantizer.num_states()
+        self.num_states
     }
 
     /// `(width, height)` of the frames (px).
     #[getter]
     fn size(&self) -> (u32, u32) {
-        let c = &self.env.scene().camera;
+        let c = &self.scene.camera;
         (c.width_px, c.height_px)
     }
 
     /// Zoom range `(min, max)` (mm).
     #[getter]
     fn zoom_range_mm(&self) -> (f64, f64) {
-        let c = &self.env.scene().camera;
+        let c = &self.scene.camera;
         (c.zoom_min_mm, c.zoom_max_mm)
     }
 
     /// Ground truth of environment `i`: robot `(x mm, y mm, heading rad)`,
     /// ball `(x, y)` mm, ball velocity (mm/s), steps into the trial.
     fn world(&self, i: usize) -> PyResult<((f64, f64, f64), (f64, f64), (f64, f64), u32)> {
-        if i >= self.env.len() {
-            return Err(PyValueError::new_err(format!("environment {i} of {}", self.env.len())));
+        if i >= self.num_envs {
+            return Err(PyValueError::new_err(format!("environment {i} of {}", self.num_envs)));
         }
-        let w = self.env.world(i);
+        let w = lock(&self.state).env.world(i).clone();
         Ok((
             (w.robot.x, w.robot.y, w.robot.heading),
             (w.ball.x, w.ball.y),

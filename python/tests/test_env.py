@@ -248,3 +248,31 @@ def test_eval_starts_are_the_clis(cli):
     assert ok.wilson(178, 1000) == pytest.approx((0.156, 0.203), abs=5e-4)  # README's table, from `eval`
     with pytest.raises(ValueError, match="5 successes in 3"):
         ok.wilson(5, 3)
+
+
+def test_one_env_stepped_from_two_threads_takes_turns():
+    """The core environment is shared safely: steps from two threads wait for
+    each other instead of failing."""
+    import threading
+
+    # The vector env resets by itself, so neither thread meets an ended trial.
+    venv = gym.make_vec("OmniKeeper-v0", num_envs=3, vectorization_mode="vector_entry_point", obs="state",
+                        features_from="oracle")
+    venv.reset(seed=3)
+    errors: list[BaseException] = []
+    start = threading.Barrier(2)
+
+    def work() -> None:
+        try:
+            start.wait()
+            for _ in range(300):
+                venv.step(np.array([0, 4, 8]))
+        except BaseException as e:  # noqa: BLE001 - reported below
+            errors.append(e)
+
+    threads = [threading.Thread(target=work) for _ in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert not errors, errors

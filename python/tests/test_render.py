@@ -91,3 +91,33 @@ def test_scene_object_and_path_agree(gpu):
     b = ok.Renderer(scene=str(path), size=(160, 120), spp=1).render()
     c = ok.Renderer(size=(160, 120), spp=1).render()
     assert np.array_equal(a, b) and np.array_equal(a, c)
+
+
+def test_one_renderer_serves_two_threads(gpu):
+    """Calls on one Renderer from two threads take turns: each thread gets
+    its own frames (its own noise), never an error."""
+    import threading
+
+    r = ok.Renderer(size=(80, 60), spp=1)
+    calls = [dict(robot=(0, 500, 90), ball=(600, 1800), focal_mm=8.0, noise=3.0, seed=1),
+             dict(robot=(-300, 800, 10), ball=(0, 2000), focal_mm=12.0)]
+    want = [r.render(**c) for c in calls]
+    got: dict[int, list] = {}
+    errors: list[BaseException] = []
+    start = threading.Barrier(2)
+
+    def work(k: int) -> None:
+        try:
+            start.wait()
+            got[k] = [r.render(**calls[k]) for _ in range(15)]
+        except BaseException as e:  # noqa: BLE001 - reported below
+            errors.append(e)
+
+    threads = [threading.Thread(target=work, args=(k,)) for k in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert not errors, errors
+    for k in range(2):
+        assert all(np.array_equal(a, want[k]) for a in got[k]), f"thread {k} got another frame"
