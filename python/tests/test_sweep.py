@@ -77,6 +77,18 @@ def test_tiny_sweep_matches_train_and_resumes(tmp_path):
         for p, t in stamps.items():
             if p != lost:
                 assert p.stat().st_mtime_ns == t
+
+        # A trial that fails inside Ray is reported by its own error's last
+        # line, not Ray's wrapper, and without colour codes.
+        bad_scene = tmp_path / "bad.toml"
+        bad_scene.write_text("[camera]\nfocal_mm = 100.0\n")
+        bad = tmp_path / "bad-sweep.toml"
+        bad.write_text(CONFIG.replace("[grid]", f"scene = {str(bad_scene)!r}\n\n[grid]"))
+        with pytest.raises(RuntimeError) as e:
+            sweep.run_sweep(bad, tmp_path / "bad-out", cpus=2)
+        msg = str(e.value)
+        assert "4 of 4 sweep trials failed" in msg and "scene key `camera.focal_mm` = 100" in msg, msg
+        assert "\x1b" not in msg and "ImplicitFunc" not in msg, msg
     finally:
         if ray.is_initialized():
             ray.shutdown()
