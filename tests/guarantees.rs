@@ -175,7 +175,9 @@ fn start_and_kill(out: &Path, args: &[&str], checkpoints: usize, extra_ms: u64, 
 
 #[test]
 fn a_run_killed_anywhere_and_resumed_ends_with_the_same_bytes() {
-    let args = ["--trials", "600", "--eval-every", "50", "--seed", "7"];
+    // Long enough for several checkpoints before the end: one after an
+    // evaluation point waits for 20 times the last one's cost.
+    let args = ["--trials", "1500", "--eval-every", "50", "--seed", "7"];
     let dir = tempfile::tempdir().unwrap();
     let whole = dir.path().join("whole");
     ok(&train(&whole, &args));
@@ -212,7 +214,8 @@ fn a_run_killed_anywhere_and_resumed_ends_with_the_same_bytes() {
 /// resumed run ends with the uninterrupted run's bytes.
 #[test]
 fn a_run_checkpoints_by_wall_time_between_evaluation_points() {
-    let args = ["--obs", "oracle-mask", "--trials", "300", "--eval-every", "300", "--seed", "4", "--checkpoint-every", "0.25"];
+    let args =
+        ["--obs", "oracle-mask", "--trials", "300", "--eval-every", "300", "--seed", "4", "--checkpoint-every", "0.25"];
     let dir = tempfile::tempdir().unwrap();
     let whole = dir.path().join("whole");
     ok(&train(&whole, &args));
@@ -317,7 +320,19 @@ fn the_whole_scene_is_checked_by_every_command() {
             vec!["eval", "--policy", "random", "--obs", "oracle", "--trials", "2", "--scene", scene],
             vec!["render", "-o", out.to_str().unwrap(), "--scene", scene],
             vec!["dataset", "--n", "1", "--out", out.to_str().unwrap(), "--scene", scene],
-            vec!["servo", "--robot", "0,500,90", "--ball", "0,1500", "--frames", "1", "--out", out.to_str().unwrap(), "--scene", scene],
+            vec![
+                "servo",
+                "--robot",
+                "0,500,90",
+                "--ball",
+                "0,1500",
+                "--frames",
+                "1",
+                "--out",
+                out.to_str().unwrap(),
+                "--scene",
+                scene,
+            ],
         ] {
             let msg = fails(&omnikeeper(&args));
             assert!(msg.contains(key), "`{to}` in `{}`: {msg}", args[0]);

@@ -143,7 +143,8 @@ pub fn check_envs(envs: usize) -> Result<(), ConfigError> {
 /// The scene file at `path` (the default scene when `None`) at image size
 /// `size` (px) with `spp` supersamples per axis, validated.
 pub fn training_scene(path: Option<&std::path::Path>, size: (u32, u32), spp: u32) -> Result<Scene, SceneError> {
-    load_scene(path)?.with_camera(&CameraOverrides { size: Some(size), spp: Some(spp), ..CameraOverrides::default() }, None)
+    load_scene(path)?
+        .with_camera(&CameraOverrides { size: Some(size), spp: Some(spp), ..CameraOverrides::default() }, None)
 }
 
 #[cfg(test)]
