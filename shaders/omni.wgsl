@@ -35,6 +35,9 @@
 override N_SUB: u32 = 2u;
 override NOISE: bool = false;
 override SHADOWS: bool = true;
+// The general optics path (docs/design.md §10): any mirror of revolution,
+// offset or tilted, perspective or telecentric (= Params.general).
+override GENERAL: bool = false;
 
 struct Params {
     a2: f32,            // mirror a² (mm²)
@@ -50,7 +53,7 @@ struct Params {
     cx: f32,            // principal point (px, continuous)
     cy: f32,
     noise_sigma: f32,   // 8-bit levels
-    _reserved: u32,     // unused (keeps the layout)
+    general: u32,       // the general optics path (the pipeline uses GENERAL)
     n_envs: u32,
     _pad0: u32,
     field_hw: f32,      // half field width (mm)
@@ -82,6 +85,14 @@ struct Params {
     // (channel, min level, min margin, min ratio · 256), as `src/perception/colour.rs`.
     red_rule: vec4<u32>,
     blue_rule: vec4<u32>,
+    // General optics path (src/optics/mod.rs): mirror x² + y² + A z² + B z = 0
+    // in its own frame (origin at the vertex), the part z_min ≤ z ≤ z_max.
+    quad: vec4<f32>,       // A, B (mm), z_min, z_max (mm)
+    cam: vec4<f32>,        // camera height (mm), telecentric k (1/mm, 0 = pinhole), rim² (mm²), unused
+    rot0: vec4<f32>,       // rows of the mirror-to-robot rotation
+    rot1: vec4<f32>,
+    rot2: vec4<f32>,
+    shift: vec4<f32>,      // mirror offset x, y and vertex height (mm), unused
 }
 
 struct Env {
@@ -367,10 +378,59 @@ fn trace_scene(o: vec3<f32>, d: vec3<f32>, v: View) -> Sample {
     return Sample(select(shaded, P.sky.xyz, id == ID_NONE), id);
 }
 
+// The general path of one sensor point (xs, ys) (mm, image right and up):
+// the twin of `MirrorCamera::pixel_ray` in src/optics/mod.rs.
+fn trace_general(xs: f32, ys: f32, v: View) -> Sample {
+    // The camera ray in the robot frame: a pinhole, or parallel rays.
+    let tele = P.cam.y > 0.0;
+    let m = v.f * P.cam.y;
+    let o = select(vec3<f32>(0.0, 0.0, P.cam.x), vec3<f32>(ys / m, -xs / m, P.cam.x), tele);
+    let d = select(vec3<f32>(ys, -xs, v.f), vec3<f32>(0.0, 0.0, 1.0), tele);
+    // Into the mirror's frame: Rᵀ (o − shift), Rᵀ d.
+    let w = o - P.shift.xyz;
+    let ol = P.rot0.xyz * w.x + P.rot1.xyz * w.y + P.rot2.xyz * w.z;
+    let dl = P.rot0.xyz * d.x + P.rot1.xyz * d.y + P.rot2.xyz * d.z;
+    // x² + y² + A z² + B z = 0 along ol + t dl: the first root on the sheet.
+    let qa = dl.x * dl.x + dl.y * dl.y + P.quad.x * dl.z * dl.z;
+    let qb = 2.0 * (ol.x * dl.x + ol.y * dl.y + P.quad.x * ol.z * dl.z) + P.quad.y * dl.z;
+    let qc = ol.x * ol.x + ol.y * ol.y + P.quad.x * ol.z * ol.z + P.quad.y * ol.z;
+    let disc = qb * qb - 4.0 * qa * qc;
+    let sq = sqrt(max(disc, 0.0));
+    let q = -0.5 * (qb + select(-sq, sq, qb >= 0.0));
+    let linear = abs(qa) <= 1e-6 * dot(dl, dl);
+    let t1 = select(q / qa, -qc / qb, linear);
+    let t2 = select(qc / q, -qc / qb, linear);
+    let lo = min(t1, t2);
+    let hi = max(t1, t2);
+    let z_lo = ol.z + lo * dl.z;
+    let z_hi = ol.z + hi * dl.z;
+    let ok_lo = lo > 0.0 && z_lo >= P.quad.z && z_lo <= P.quad.w;
+    let ok_hi = hi > 0.0 && z_hi >= P.quad.z && z_hi <= P.quad.w;
+    let t = select(hi, lo, ok_lo);
+    let pl = ol + t * dl;
+    let n = vec3<f32>(2.0 * pl.x, 2.0 * pl.y, 2.0 * P.quad.x * pl.z + P.quad.y);
+    let nn = dot(n, n);
+    let rl = (dl * nn - (2.0 * dot(dl, n)) * n) * (1.0 / (sqrt(dot(dl, dl)) * nn));
+    // Back to the robot frame, then to the world (heading, robot position).
+    let pm = vec3<f32>(dot(P.rot0.xyz, pl), dot(P.rot1.xyz, pl), dot(P.rot2.xyz, pl)) + P.shift.xyz;
+    let rn = vec3<f32>(dot(P.rot0.xyz, rl), dot(P.rot1.xyz, rl), dot(P.rot2.xyz, rl));
+    let ch = v.rot.x;
+    let sh = v.rot.y;
+    let ow = vec3<f32>(v.robot.x + ch * pm.x - sh * pm.y, v.robot.y + sh * pm.x + ch * pm.y, pm.z);
+    let dw = vec3<f32>(ch * rn.x - sh * rn.y, sh * rn.x + ch * rn.y, rn.z);
+    let s = trace_scene(ow, dw, v);
+    let hit = (ok_lo || ok_hi) && (linear || disc >= 0.0);
+    let holder = !hit || pl.x * pl.x + pl.y * pl.y > P.cam.z;
+    return Sample(select(s.rgb, vec3<f32>(0.0), holder), select(s.id, ID_HOLDER, holder));
+}
+
 // Traces one sensor point (px, continuous).
 fn trace_sample(sx: f32, sy: f32, v: View) -> Sample {
     let xs = (sx - P.cx) * P.pitch;   // image right (mm)
     let ys = (P.cy - sy) * P.pitch;   // image up (mm)
+    if GENERAL {
+        return trace_general(xs, ys, v);
+    }
     // Camera ray from F_c in the mirror frame: image-up is the heading (+X),
     // image-left is +Y (docs/design.md §3 orientation). Not normalised: the reflected
     // ray has the same length, normalised with the reflection's own scale.

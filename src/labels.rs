@@ -8,7 +8,8 @@
 use nalgebra::{Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::geometry::{OmniCamera, Pose, image_polar, ray_cylinder, ray_sphere, wrap_pi};
+use crate::geometry::{Pose, image_polar, ray_cylinder, ray_sphere, wrap_pi};
+use crate::optics::Optics;
 use crate::scene::Scene;
 
 /// Projection of one scene point.
@@ -79,10 +80,9 @@ fn wrap_deg(t: f64) -> f64 {
     wrap_pi(t).to_degrees()
 }
 
-/// Whether the straight line from the mirror focus to `p` (world mm) passes
-/// through the robot body first.
-fn hidden_by_robot(scene: &Scene, cam: &OmniCamera, pose: &Pose, p: Vector3<f64>) -> bool {
-    let o = cam.focus_world(pose);
+/// Whether the straight line from `o` (the mirror focus, or the mirror
+/// point that sees `p`; world mm) to `p` passes through the robot body first.
+fn hidden_by_robot(scene: &Scene, o: Vector3<f64>, pose: &Pose, p: Vector3<f64>) -> bool {
     let d = p - o;
     let dist = d.norm();
     let d = d / dist;
@@ -91,10 +91,11 @@ fn hidden_by_robot(scene: &Scene, cam: &OmniCamera, pose: &Pose, p: Vector3<f64>
 }
 
 /// Label of a world point (mm).
-pub fn point_label(scene: &Scene, cam: &OmniCamera, pose: &Pose, p: Vector3<f64>) -> Option<PointLabel> {
-    let ip = cam.project_world(pose, p)?;
-    let in_frame = ip.within_rim && ip.in_frame(cam.sensor.width, cam.sensor.height);
-    let hidden = hidden_by_robot(scene, cam, pose, p);
+pub fn point_label(scene: &Scene, cam: &impl Optics, pose: &Pose, p: Vector3<f64>) -> Option<PointLabel> {
+    let (ip, from) = cam.project_world(pose, p)?;
+    let (w, h) = cam.size();
+    let in_frame = ip.within_rim && ip.in_frame(w, h);
+    let hidden = hidden_by_robot(scene, from, pose, p);
     Some(PointLabel {
         u: ip.u,
         v: ip.v,
@@ -107,23 +108,20 @@ pub fn point_label(scene: &Scene, cam: &OmniCamera, pose: &Pose, p: Vector3<f64>
 }
 
 /// Calls `f(i, j, o, d)` for every pixel centre of the box `[i0, i1) × [j0, j1)`
-/// inside the mirror rim, with the world-frame ray (origin the mirror focus,
-/// unit direction) that the inverse of eq. 1 gives for it.
+/// that sees the mirror, with its world-frame ray (origin, unit direction):
+/// from the mirror focus along the inverse of eq. 1 where eq. 1 holds.
 fn for_each_ray(
-    cam: &OmniCamera,
+    cam: &impl Optics,
     pose: &Pose,
     bbox: (u32, u32, u32, u32),
     mut f: impl FnMut(u32, u32, Vector3<f64>, Vector3<f64>),
 ) {
-    let o = cam.focus_world(pose);
-    let (s, c) = pose.heading.sin_cos();
     let (i0, i1, j0, j1) = bbox;
     for j in j0..j1 {
         for i in i0..i1 {
-            let Some(d) = cam.back_project(i as f64 + 0.5, j as f64 + 0.5) else {
-                continue;
-            };
-            f(i, j, o, Vector3::new(c * d.x - s * d.y, s * d.x + c * d.y, d.z));
+            if let Some((o, d)) = cam.world_ray(pose, i as f64 + 0.5, j as f64 + 0.5) {
+                f(i, j, o, d);
+            }
         }
     }
 }
@@ -205,12 +203,12 @@ pub struct MaskMoments {
 }
 
 fn moments(
-    cam: &OmniCamera,
+    cam: &impl Optics,
     pose: &Pose,
     bbox: (u32, u32, u32, u32),
     mut hit: impl FnMut(Vector3<f64>, Vector3<f64>) -> bool,
 ) -> MaskMoments {
-    let (cx, cy) = cam.sensor.centre();
+    let (cx, cy) = cam.centre();
     let (mut n, mut su, mut sv, mut rmin) = (0u32, 0.0, 0.0, f64::INFINITY);
     for_each_ray(cam, pose, bbox, |i, j, o, d| {
         if hit(o, d) {
@@ -228,9 +226,9 @@ fn moments(
 }
 
 /// Moments of the analytic ball mask (see [`ball_mask`]).
-pub fn ball_moments(scene: &Scene, cam: &OmniCamera, pose: &Pose, ball: [f64; 2]) -> MaskMoments {
+pub fn ball_moments(scene: &Scene, cam: &impl Optics, pose: &Pose, ball: [f64; 2]) -> MaskMoments {
     let centre = Vector3::new(ball[0], ball[1], scene.ball.radius_mm);
-    let (w, h) = (cam.sensor.width, cam.sensor.height);
+    let (w, h) = cam.size();
     let bbox = ball_bbox(cam, pose, centre, scene.ball.radius_mm).unwrap_or((0, w, 0, h));
     moments(cam, pose, bbox, |o, d| ball_first(scene, pose, o, d, centre))
 }
@@ -238,9 +236,9 @@ pub fn ball_moments(scene: &Scene, cam: &OmniCamera, pose: &Pose, ball: [f64; 2]
 /// Moments of the analytic goal mask: pixels whose centre ray first meets a
 /// painted inside face of the goal (the floor, ball, robot and the goal's
 /// outside faces occlude).
-pub fn goal_moments(scene: &Scene, cam: &OmniCamera, pose: &Pose, ball: [f64; 2]) -> MaskMoments {
+pub fn goal_moments(scene: &Scene, cam: &impl Optics, pose: &Pose, ball: [f64; 2]) -> MaskMoments {
     let centre = Vector3::new(ball[0], ball[1], scene.ball.radius_mm);
-    let (w, h) = (cam.sensor.width, cam.sensor.height);
+    let (w, h) = cam.size();
     let bbox = goal_bbox(scene, cam, pose).unwrap_or((0, w, 0, h));
     moments(cam, pose, bbox, |o, d| goal_inside_first(scene, pose, o, d, Some(centre)))
 }
@@ -248,8 +246,8 @@ pub fn goal_moments(scene: &Scene, cam: &OmniCamera, pose: &Pose, ball: [f64; 2]
 /// The analytic goal mask: `mask[j * W + i]` is true where pixel `(i, j)`'s
 /// centre ray first meets a painted inside face of the goal (see
 /// [`goal_moments`]); the ball occludes when given.
-pub fn goal_mask(scene: &Scene, cam: &OmniCamera, pose: &Pose, ball: Option<[f64; 2]>) -> Vec<bool> {
-    let (w, h) = (cam.sensor.width, cam.sensor.height);
+pub fn goal_mask(scene: &Scene, cam: &impl Optics, pose: &Pose, ball: Option<[f64; 2]>) -> Vec<bool> {
+    let (w, h) = cam.size();
     let ball = ball.map(|b| Vector3::new(b[0], b[1], scene.ball.radius_mm));
     let bbox = goal_bbox(scene, cam, pose).unwrap_or((0, w, 0, h));
     mask(cam, pose, bbox, |o, d| goal_inside_first(scene, pose, o, d, ball))
@@ -257,8 +255,8 @@ pub fn goal_mask(scene: &Scene, cam: &OmniCamera, pose: &Pose, ball: Option<[f64
 
 /// The analytic ball mask: `mask[j * W + i]` is true where pixel `(i, j)`'s
 /// centre ray hits the ball before the robot body.
-pub fn ball_mask(scene: &Scene, cam: &OmniCamera, pose: &Pose, ball: [f64; 2]) -> Vec<bool> {
-    let (w, h) = (cam.sensor.width, cam.sensor.height);
+pub fn ball_mask(scene: &Scene, cam: &impl Optics, pose: &Pose, ball: [f64; 2]) -> Vec<bool> {
+    let (w, h) = cam.size();
     let centre = Vector3::new(ball[0], ball[1], scene.ball.radius_mm);
     let bbox = ball_bbox(cam, pose, centre, scene.ball.radius_mm).unwrap_or((0, w, 0, h));
     mask(cam, pose, bbox, |o, d| ball_first(scene, pose, o, d, centre))
@@ -267,13 +265,13 @@ pub fn ball_mask(scene: &Scene, cam: &OmniCamera, pose: &Pose, ball: [f64; 2]) -
 /// The full-image mask (`[j * W + i]`) of the pixels in `bbox` whose centre
 /// ray `hit` accepts; the sibling of [`moments`].
 fn mask(
-    cam: &OmniCamera,
+    cam: &impl Optics,
     pose: &Pose,
     bbox: (u32, u32, u32, u32),
     mut hit: impl FnMut(Vector3<f64>, Vector3<f64>) -> bool,
 ) -> Vec<bool> {
-    let w = cam.sensor.width;
-    let mut mask = vec![false; (w * cam.sensor.height) as usize];
+    let (w, h) = cam.size();
+    let mut mask = vec![false; (w * h) as usize];
     for_each_ray(cam, pose, bbox, |i, j, o, d| mask[(j * w + i) as usize] = hit(o, d));
     mask
 }
@@ -281,7 +279,7 @@ fn mask(
 /// Image bounding box of the goal box: projections of points along its 12
 /// edges (its silhouette is made of them), grown by 2 px. `None` when a point
 /// has no image.
-fn goal_bbox(scene: &Scene, cam: &OmniCamera, pose: &Pose) -> Option<(u32, u32, u32, u32)> {
+fn goal_bbox(scene: &Scene, cam: &impl Optics, pose: &Pose) -> Option<(u32, u32, u32, u32)> {
     let (gw, gd, gh) = (scene.goal.width_mm / 2.0, scene.goal.depth_mm, scene.goal.height_mm);
     let corner = |k: u32| {
         Vector3::new(
@@ -304,16 +302,17 @@ fn goal_bbox(scene: &Scene, cam: &OmniCamera, pose: &Pose) -> Option<(u32, u32, 
 /// Pixel box `[i0, i1) × [j0, j1)` around the projections of `points`
 /// (world mm), grown by 2 px and clipped to the image; `None` when a point
 /// has no image.
-fn bbox_of(cam: &OmniCamera, pose: &Pose, points: impl Iterator<Item = Vector3<f64>>) -> Option<(u32, u32, u32, u32)> {
+fn bbox_of(cam: &impl Optics, pose: &Pose, points: impl Iterator<Item = Vector3<f64>>) -> Option<(u32, u32, u32, u32)> {
     let (mut u0, mut u1, mut v0, mut v1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
     for p in points {
-        let ip = cam.project_world(pose, p)?;
+        let (ip, _) = cam.project_world(pose, p)?;
         u0 = u0.min(ip.u);
         u1 = u1.max(ip.u);
         v0 = v0.min(ip.v);
         v1 = v1.max(ip.v);
     }
-    let (w, h) = (cam.sensor.width as f64, cam.sensor.height as f64);
+    let (w, h) = cam.size();
+    let (w, h) = (w as f64, h as f64);
     let clamp = |x: f64, hi: f64| x.clamp(0.0, hi) as u32;
     Some((clamp(u0 - 2.0, w), clamp(u1 + 3.0, w), clamp(v0 - 2.0, h), clamp(v1 + 3.0, h)))
 }
@@ -322,7 +321,7 @@ fn bbox_of(cam: &OmniCamera, pose: &Pose, points: impl Iterator<Item = Vector3<f
 /// the projections of a dense set of points on the sphere, grown by 2 px
 /// (the largest gap between neighbouring projected samples is well under
 /// that at any focal length in range). `None` when a point has no image.
-fn ball_bbox(cam: &OmniCamera, pose: &Pose, centre: Vector3<f64>, radius: f64) -> Option<(u32, u32, u32, u32)> {
+fn ball_bbox(cam: &impl Optics, pose: &Pose, centre: Vector3<f64>, radius: f64) -> Option<(u32, u32, u32, u32)> {
     const N: usize = 12;
     let points = (0..=N).flat_map(move |a| {
         let polar = std::f64::consts::PI * a as f64 / N as f64;
@@ -370,7 +369,7 @@ pub fn frame_labels(
     ball: [f64; 2],
     focal: f64,
 ) -> Result<FrameLabels, crate::scene::SceneError> {
-    let cam = scene.camera_at(focal)?;
+    let cam = scene.optics(focal)?;
     let masks = (ball_moments(scene, &cam, pose, ball), goal_moments(scene, &cam, pose, ball));
     frame_labels_with(scene, pose, ball, focal, &masks)
 }
@@ -385,7 +384,7 @@ pub fn frame_labels_with(
     focal: f64,
     masks: &(MaskMoments, MaskMoments),
 ) -> Result<FrameLabels, crate::scene::SceneError> {
-    let cam = scene.camera_at(focal)?;
+    let cam = scene.optics(focal)?;
     let ball_p = Vector3::new(ball[0], ball[1], scene.ball.radius_mm);
     let goal_p = Vector3::new(0.0, 0.0, scene.goal.height_mm / 2.0);
     let off = PointLabel {
@@ -397,7 +396,7 @@ pub fn frame_labels_with(
         hidden_by_robot: false,
         visible: false,
     };
-    let (w, h) = (cam.sensor.width, cam.sensor.height);
+    let (w, h) = cam.size();
     Ok(FrameLabels {
         width_px: w,
         height_px: h,

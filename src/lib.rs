@@ -28,6 +28,7 @@ pub mod labels;
 pub mod learn;
 pub mod moments;
 pub mod names;
+pub mod optics;
 pub mod oracle;
 pub mod perception;
 pub mod plot;

@@ -47,7 +47,7 @@ fn contents(dir: &Path) -> BTreeMap<String, Vec<u8>> {
 }
 
 fn labels(dir: &Path, k: u32) -> DatasetLabels {
-    serde_json::from_str(&std::fs::read_to_string(dir.join(FrameFiles::new(k).labels)).unwrap()).unwrap()
+    serde_json::from_str(&std::fs::read_to_string(dir.join(FrameFiles::new(k, true).labels)).unwrap()).unwrap()
 }
 
 fn tmp() -> (tempfile::TempDir, PathBuf) {
@@ -71,8 +71,8 @@ fn dataset_is_complete_indexed_and_resumes() {
     // temporary file left.
     let mut want: Vec<String> = (0..n)
         .flat_map(|k| {
-            let f = FrameFiles::new(k);
-            [f.image, f.mask, f.labels, f.calib]
+            let f = FrameFiles::new(k, true);
+            [f.image, f.mask, f.labels, f.calib.unwrap()]
         })
         .collect();
     want.push(INDEX_CSV.into());
@@ -88,10 +88,10 @@ fn dataset_is_complete_indexed_and_resumes() {
     assert_eq!(rows.len(), n as usize, "{csv}");
     for (k, row) in (0..n).zip(&rows) {
         let l = labels(&dir, k);
-        let f = FrameFiles::new(k);
+        let f = FrameFiles::new(k, true);
         assert_eq!(row.len(), INDEX_HEADER.split(',').count());
         assert_eq!(row[0], k.to_string());
-        assert_eq!(&row[10..], [f.image.as_str(), &f.mask, &f.labels, &f.calib]);
+        assert_eq!(&row[10..], [f.image.as_str(), &f.mask, &f.labels, f.calib.as_deref().unwrap()]);
         // The index repeats the labels (both print the same f64; serde_json's
         // default parser may be 1 ulp off, hence 1e-12 relative).
         let num = |i: usize| row[i].parse::<f64>().unwrap();
@@ -109,13 +109,16 @@ fn dataset_is_complete_indexed_and_resumes() {
         // and a docs/design.md §7 start (robot inside the 2287.5 mm start circle, ball on it).
         assert_eq!((l.frame, l.seed, l.labels.width_px, l.labels.height_px), (k, 11, 160, 120));
         assert_eq!(l.object_ids, object_id::NAMES);
-        assert_eq!((l.image.as_str(), l.mask.as_str(), l.calib.as_str()), (f.image.as_str(), &*f.mask, &*f.calib));
+        assert_eq!(
+            (l.image.as_str(), l.mask.as_str(), l.calib.as_deref()),
+            (f.image.as_str(), &*f.mask, f.calib.as_deref())
+        );
         assert!((5.0..=40.0).contains(&l.labels.focal_mm));
         let [bx, by] = l.labels.ball_world_mm;
         assert!((bx.hypot(by) - 2287.5).abs() < 1e-6 && by > 0.0, "ball ({bx}, {by})");
         assert!(l.labels.robot.x_mm.hypot(l.labels.robot.y_mm) <= 2287.5);
         // The calibration is the one of this frame's focal length and size.
-        let calib = String::from_utf8(before[&f.calib].0.clone()).unwrap();
+        let calib = String::from_utf8(before[f.calib.as_ref().unwrap()].0.clone()).unwrap();
         assert!(calib.contains(&format!("focal length f = {} mm", row[1])), "{calib}");
         assert!(calib.contains("image_width: 160\nimage_height: 120\n"));
         let mask = image::load_from_memory(&before[&f.mask].0).unwrap();
@@ -141,16 +144,16 @@ fn dataset_is_complete_indexed_and_resumes() {
 
     // Without frame 3's labels, frame 3 (only) is rendered again, byte for byte,
     // whatever the batch size.
-    std::fs::remove_file(dir.join(FrameFiles::new(3).labels)).unwrap();
+    std::fs::remove_file(dir.join(FrameFiles::new(3, true).labels)).unwrap();
     let again = run(&ctx, &args(&dir, n, 11, 1));
     assert_eq!(again.rendered, vec![3]);
     assert_eq!(again.skipped, n - 1);
     let after = snapshot(&dir);
     assert_eq!(after.keys().collect::<Vec<_>>(), before.keys().collect::<Vec<_>>());
-    let f3 = FrameFiles::new(3);
+    let f3 = FrameFiles::new(3, true);
     for (name, (bytes, mtime)) in &before {
         assert_eq!(&after[name].0, bytes, "{name} differs after recreating frame 3");
-        let of_frame_3 = [&f3.image, &f3.mask, &f3.labels, &f3.calib].contains(&name);
+        let of_frame_3 = [&f3.image, &f3.mask, &f3.labels, f3.calib.as_ref().unwrap()].contains(&name);
         if !of_frame_3 && name != INDEX_CSV {
             assert_eq!(after[name].1, *mtime, "{name} was rewritten");
         }
@@ -298,7 +301,7 @@ fn damaged_frames_are_rendered_again_on_resume() {
     let a = args(&dir, n, 9, 5);
     run(&ctx, &a);
     let before = snapshot(&dir);
-    let f = |k: u32| FrameFiles::new(k);
+    let f = |k: u32| FrameFiles::new(k, true);
     let path = |name: &str| dir.join(name);
     // 0: the image cut to half its length (a full disk, a copy stopped short).
     let img = std::fs::read(path(&f(0).image)).unwrap();
@@ -312,7 +315,7 @@ fn damaged_frames_are_rendered_again_on_resume() {
     let json = std::fs::read(path(&f(3).labels)).unwrap();
     std::fs::write(path(&f(3).labels), &json[..json.len() / 3]).unwrap();
     // 4: the calibration emptied.
-    std::fs::write(path(&f(4).calib), b"").unwrap();
+    std::fs::write(path(f(4).calib.as_deref().unwrap()), b"").unwrap();
     let again = run(&ctx, &args(&dir, n, 9, 2));
     assert_eq!(again.damaged, vec![0, 1, 3, 4]);
     assert_eq!(again.rendered, vec![0, 1, 3, 4]);
@@ -331,7 +334,7 @@ fn damaged_frames_are_rendered_again_on_resume() {
     // The labels record each file's length and CRC-32 as it stands.
     let l = labels(&dir, 2);
     let names: Vec<&str> = l.files.iter().map(|d| d.name.as_str()).collect();
-    assert_eq!(names, [f(2).image.as_str(), &f(2).mask, &f(2).calib]);
+    assert_eq!(names, [f(2).image.as_str(), &f(2).mask, f(2).calib.as_deref().unwrap()]);
     for d in &l.files {
         assert_eq!(d.bytes, before[&d.name].0.len() as u64, "{}", d.name);
     }
@@ -346,7 +349,7 @@ fn stop_in_mid_run_leaves_an_index_of_exactly_the_complete_frames() {
     let (_keep, dir) = tmp();
     let n = 400;
     let stop = AtomicBool::new(false);
-    let first = dir.join(FrameFiles::new(0).labels);
+    let first = dir.join(FrameFiles::new(0, true).labels);
     let err = std::thread::scope(|sc| {
         sc.spawn(|| {
             while !first.exists() {
@@ -359,7 +362,7 @@ fn stop_in_mid_run_leaves_an_index_of_exactly_the_complete_frames() {
     let AppError::Dataset(DatasetError::Interrupted { done, total, .. }) = err else { panic!("{err}") };
     assert_eq!(total, n);
     assert!(done > 0 && done < n, "stopped after {done} of {n} frames");
-    let complete: Vec<u32> = (0..n).filter(|&k| FrameFiles::new(k).complete(&dir)).collect();
+    let complete: Vec<u32> = (0..n).filter(|&k| FrameFiles::new(k, true).complete(&dir)).collect();
     assert_eq!(complete.len() as u32, done);
     let csv = std::fs::read_to_string(dir.join(INDEX_CSV)).unwrap();
     let mut lines = csv.lines();
@@ -396,7 +399,7 @@ fn a_failed_frame_leaves_the_others_indexed_and_says_what_was_kept() {
     let (_keep, dir) = tmp();
     std::fs::create_dir_all(&dir).unwrap();
     // Frame 3's image path is a folder: its write fails.
-    std::fs::create_dir(dir.join(FrameFiles::new(3).image)).unwrap();
+    std::fs::create_dir(dir.join(FrameFiles::new(3, true).image)).unwrap();
     let e = dataset(&ctx, &args(&dir, 6, 1, 2), &AtomicBool::new(false), false).unwrap_err().to_string();
     assert!(e.contains("5 of 6 frames are complete, listed in") && e.contains("rerun"), "{e}");
     let csv = std::fs::read_to_string(dir.join(INDEX_CSV)).unwrap();
@@ -415,7 +418,7 @@ fn a_frame_file_that_is_a_link_is_replaced_not_written_through() {
     let (_keep, dir) = tmp();
     run(&ctx, &args(&dir, 8, 1, 4));
     let before = contents(&dir);
-    let (six, seven) = (FrameFiles::new(6).image, FrameFiles::new(7).image);
+    let (six, seven) = (FrameFiles::new(6, true).image, FrameFiles::new(7, true).image);
     std::fs::remove_file(dir.join(&six)).unwrap();
     std::os::unix::fs::symlink(&seven, dir.join(&six)).unwrap();
     let again = run(&ctx, &args(&dir, 8, 1, 4));

@@ -25,7 +25,7 @@ fn gpu_moments_equal_the_rust_twin_on_random_frames() {
         let mut scene = Scene::default().resized(size.0, size.1).unwrap();
         scene.camera.supersampling = 1;
         scene.camera.noise_sigma = noise;
-        let params = Params::from_scene(&scene);
+        let params = Params::from_scene(&scene).unwrap();
         let mut r = Renderer::new(&ctx, &scene).unwrap();
         let frames = common::random_frames(&scene, 64, seed, scene.camera.zoom_max_mm);
         let images = r.render(&frames).unwrap();

@@ -87,12 +87,14 @@ def directions(width: int, height: int, f: float, heading: float, sub: int = 1):
     return np.stack([cos_a * np.cos(az), cos_a * np.sin(az), tan_a * cos_a], -1), seen
 
 
-def trace(d: np.ndarray, robot, ball):
+def trace(d: np.ndarray, robot, ball, o: np.ndarray | None = None):
     """Nearest hit of every direction from the focus of a robot at `robot`
-    (x, y mm, heading rad) with the ball centre at `ball` (x, y mm): the
-    class, the unit normal and the hit point."""
+    (x, y mm, heading rad) with the ball centre at `ball` (x, y mm), or from
+    the world points `o` (one per direction): the class, the unit normal and
+    the hit point."""
     c = np.sqrt(A2 + B2)
-    o = np.array([robot[0], robot[1], MIRROR_H + c])
+    if o is None:
+        o = np.array([robot[0], robot[1], MIRROR_H + c])
     far = 1e18
     t = np.full(d.shape[:-1], far)
     cls = np.full(d.shape[:-1], SKY)
@@ -107,10 +109,10 @@ def trace(d: np.ndarray, robot, ball):
 
     with np.errstate(divide="ignore", invalid="ignore"):
         dz = d[..., 2]
-        take(np.where(dz < 0, -o[2] / dz, far), FLOOR, np.array([0.0, 0.0, 1.0]))
+        take(np.where(dz < 0, -o[..., 2] / dz, far), FLOOR, np.array([0.0, 0.0, 1.0]))
         cc = np.array([ball[0], ball[1], BALL_R]) - o
-        bq = d @ cc
-        disc = bq * bq - (cc @ cc - BALL_R**2)
+        bq = (d * cc).sum(-1)
+        disc = bq * bq - ((cc * cc).sum(-1) - BALL_R**2)
         tb = np.where(disc >= 0, bq - np.sqrt(np.maximum(disc, 0)), far)
         take(tb, BALL, (o + tb[..., None] * d - (cc + o)) / BALL_R)
         for face, inner in GOAL_FACES:
@@ -118,7 +120,7 @@ def trace(d: np.ndarray, robot, ball):
             take(face_t(o, d, face), np.where(inside, GOAL_INSIDE, GOAL_OUTSIDE),
                  np.where(inside[..., None], inner, -inner))
         # The body seen from the focus on its axis: only its top disc.
-        tt = (ROBOT_H - o[2]) / dz
+        tt = (ROBOT_H - o[..., 2]) / dz
         p = o + tt[..., None] * d
         on = (np.hypot(p[..., 0] - robot[0], p[..., 1] - robot[1]) <= ROBOT_R) & (dz < 0)
         take(np.where(on, tt, far), ROBOT, np.array([0.0, 0.0, 1.0]))
@@ -245,3 +247,97 @@ def scene_frame(width, height, f, robot, ball):
     cls = np.where(seen, cls, HOLDER)
     judge = ~outlines(cls) & ~(floor & line_edge)
     return np.clip(np.round(rgb), 0, 255).astype(np.uint8), cls, judge, shadow & seen
+
+
+# Any mirror of revolution (docs/design.md §10), traced by its own method:
+# the mirror's profile z(ρ) from its scene keys, the camera ray marched to
+# its first crossing of the profile and bisected there, the normal from
+# dz/dρ. Nothing of it is the renderer's quadric.
+
+
+def profile(m: dict):
+    """`z(ρ)` (mm above the floor) and `dz/dρ` of the `[mirror]` section `m`."""
+    shape = m.get("shape", "hyperbolic")
+    if shape == "spherical":
+        r, zc = m["radius_mm"], m["centre_height_mm"]
+        return (lambda q: zc - np.sqrt(r * r - q * q)), (lambda q: q / np.sqrt(r * r - q * q))
+    if shape == "conic":
+        t = np.tan(np.radians(m["half_angle_deg"]))
+        return (lambda q: m["apex_height_mm"] + q / t), (lambda q: np.full_like(q, 1 / t))
+    if shape == "parabolic":
+        h, zf = m["param_mm"], m["focus_height_mm"]
+        return (lambda q: zf + (q * q - h * h) / (2 * h)), (lambda q: q / h)
+    a2, b2, h = m.get("a2_mm2", A2), m.get("b2_mm2", B2), m.get("height_mm", MIRROR_H)
+    z = lambda q: h + np.sqrt(b2 * (1 + q * q / a2))  # noqa: E731
+    return z, (lambda q: b2 * q / (a2 * (z(q) - h)))
+
+
+def _turn(tilt_deg) -> np.ndarray:
+    """The mirror's rotation: about x by tilt[0], then about y by tilt[1]."""
+    ax, ay = np.radians(tilt_deg[0]), np.radians(tilt_deg[1])
+    about_x = np.array([[1, 0, 0], [0, np.cos(ax), -np.sin(ax)], [0, np.sin(ax), np.cos(ax)]])
+    about_y = np.array([[np.cos(ay), 0, np.sin(ay)], [0, 1, 0], [-np.sin(ay), 0, np.cos(ay)]])
+    return about_y @ about_x
+
+
+def mirror_classes(scene: dict, width: int, height: int, f: float, robot, ball) -> np.ndarray:
+    """The class of every pixel-centre ray (H, W) through the scene's mirror
+    and lens (a scene file's tables), HOLDER where the camera sees no mirror."""
+    m, cam = scene["mirror"], scene.get("camera", {})
+    z_of, dz_of = profile(m)
+    rim = m["rim_radius_mm"]
+    c = np.sqrt(m.get("a2_mm2", A2) + m.get("b2_mm2", B2))
+    zc = m.get("camera_height_mm", m.get("height_mm", MIRROR_H) - c)
+    pitch = cam.get("pixel_pitch_mm", 0.0075) * cam.get("width_px", 640) / width
+    u = np.arange(width)[None, :] + 0.5 + 0 * np.arange(height)[:, None]
+    v = np.arange(height)[:, None] + 0.5 + 0 * u
+    xs, ys = (u - width / 2) * pitch, (height / 2 - v) * pitch
+    if cam.get("lens", "perspective") == "telecentric":
+        k = f * cam["telecentric_magnification_per_mm"]
+        o = np.stack([ys / k, -xs / k, np.full_like(xs, zc)], -1)
+        d = np.broadcast_to(np.array([0.0, 0.0, 1.0]), o.shape).copy()
+    else:
+        o = np.broadcast_to(np.array([0.0, 0.0, zc]), xs.shape + (3,)).copy()
+        d = np.stack([ys, -xs, np.full_like(xs, f)], -1)
+    d = d / np.linalg.norm(d, axis=-1, keepdims=True)
+    # Into the mirror's own frame: undo its offset and its tilt about the vertex.
+    turn = _turn(m.get("tilt_deg", [0.0, 0.0]))
+    vertex = np.array([*m.get("offset_mm", [0.0, 0.0]), z_of(np.zeros(1))[0]])
+    ol = (o - vertex) @ turn + np.array([0.0, 0.0, vertex[2]])
+    dl = d @ turn
+    # March to the first point over the profile within the rim, then bisect.
+    def gap(t):
+        p = ol + t[..., None] * dl
+        q = np.hypot(p[..., 0], p[..., 1])
+        return p[..., 2] - z_of(np.minimum(q, rim)), q
+    t_far = (z_of(np.array([rim]))[0] + 10.0 - ol[..., 2]) / np.maximum(dl[..., 2], 1e-9)
+    lo, hi = np.zeros(xs.shape), np.full(xs.shape, np.nan)
+    steps = 600
+    for k in range(1, steps + 1):
+        t = t_far * k / steps
+        g, q = gap(t)
+        fresh = np.isnan(hi) & (q <= rim) & (g >= 0)
+        hi = np.where(fresh, t, hi)
+        lo = np.where(np.isnan(hi) & (q <= rim), t, lo)
+    seen = ~np.isnan(hi)
+    hi = np.where(seen, hi, 0.0)
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        g, _ = gap(mid)
+        lo, hi = np.where(g < 0, mid, lo), np.where(g < 0, hi, mid)
+    p = ol + hi[..., None] * dl
+    q = np.hypot(p[..., 0], p[..., 1])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        slope = dz_of(q)
+        n = np.stack([-slope * p[..., 0] / q, -slope * p[..., 1] / q, np.ones_like(q)], -1)
+    n = np.where(q[..., None] > 0, n, np.array([0.0, 0.0, 1.0]))
+    n = n / np.linalg.norm(n, axis=-1, keepdims=True)
+    r = dl - 2 * (dl * n).sum(-1, keepdims=True) * n
+    # Back to the robot frame, then the world.
+    p = (p - np.array([0.0, 0.0, vertex[2]])) @ turn.T + vertex
+    r = r @ turn.T
+    ch, sh = np.cos(robot[2]), np.sin(robot[2])
+    rot = np.array([[ch, -sh, 0], [sh, ch, 0], [0, 0, 1]])
+    ow = p @ rot.T + np.array([robot[0], robot[1], 0.0])
+    dw = r @ rot.T
+    return np.where(seen, trace(dw, robot, ball, ow)[0], HOLDER)

@@ -171,7 +171,10 @@ crate::names::named_setting!(LearnerKind, "learner");
 pub fn new_learner(kind: LearnerKind, n_states: usize, scene: &Scene) -> Result<Box<dyn Learner>, LearnError> {
     match kind {
         LearnerKind::Paper => Ok(Box::new(QLearner::new(n_states, scene.learning.clone())?)),
-        LearnerKind::Tiles => Ok(Box::new(tiles::TileKeeper::new(tiles::TileConfig::default(), scene)?)),
+        LearnerKind::Tiles => {
+            scene.require_eq1("the tiles learner's ground-distance cues")?;
+            Ok(Box::new(tiles::TileKeeper::new(tiles::TileConfig::default(), scene)?))
+        }
     }
 }
 
@@ -180,7 +183,10 @@ pub fn new_learner(kind: LearnerKind, n_states: usize, scene: &Scene) -> Result<
 pub fn restore_learner(state: &LearnerSnapshot, scene: &Scene) -> Result<Box<dyn Learner>, LearnError> {
     match state.name.parse::<LearnerKind>() {
         Ok(LearnerKind::Paper) => Ok(Box::new(QLearner::restore(state, scene.learning.clone())?)),
-        Ok(LearnerKind::Tiles) => Ok(Box::new(tiles::TileKeeper::restore(state, scene)?)),
+        Ok(LearnerKind::Tiles) => {
+            scene.require_eq1("the tiles learner's ground-distance cues")?;
+            Ok(Box::new(tiles::TileKeeper::restore(state, scene)?))
+        }
         Err(_) => Err(LearnError::UnknownLearner { name: state.name.clone() }),
     }
 }

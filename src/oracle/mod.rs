@@ -228,6 +228,7 @@ impl Oracle {
     /// The oracle of `scene`, which must be valid ([`Scene::validate`]).
     pub fn new(scene: &Scene) -> Result<Self, OracleError> {
         scene.validate()?;
+        scene.require_eq1("the closed-form oracle (--obs oracle; --obs oracle-mask and image serve every camera)")?;
         let mirror = scene.mirror();
         let (b2, c) = (mirror.b2, mirror.c());
         let (b, den) = (mirror.b(), mirror.b2 - c * c);
@@ -567,10 +568,11 @@ pub fn mask_features(
     ball: Vector2<f64>,
     focal_mm: f64,
 ) -> Result<ImageFeatures, OracleError> {
-    let cam = scene.camera_at(focal_mm)?;
+    // Every camera: eq. 1 where it holds, the traced mirror elsewhere.
+    let cam = scene.optics(focal_mm)?;
     let b = crate::labels::ball_moments(scene, &cam, pose, [ball.x, ball.y]);
     let g = crate::labels::goal_moments(scene, &cam, pose, [ball.x, ball.y]);
-    Ok(features_of(cam.sensor.centre(), scene.perception.min_area_px, &b, &g))
+    Ok(features_of(crate::optics::Optics::centre(&cam), scene.perception.min_area_px, &b, &g))
 }
 
 /// The features of a ball and a goal mask (docs/design.md §5): the ball at its

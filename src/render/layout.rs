@@ -5,7 +5,8 @@
 
 use bytemuck::{Pod, Zeroable};
 
-use crate::scene::{Rgb, Scene};
+use crate::optics::Lens;
+use crate::scene::{Rgb, Scene, SceneError};
 
 use super::BlobMoments;
 
@@ -27,8 +28,9 @@ pub struct Params {
     pub cx: f32,
     pub cy: f32,
     pub noise_sigma: f32,
-    /// Unused; keeps the WGSL layout.
-    pub _reserved: u32,
+    /// 1 where eq. 1 does not describe the camera: the shader's general
+    /// optics path ([`crate::optics`]), with `quad` … `shift` below.
+    pub general: u32,
     pub n_envs: u32,
     pub _pad0: u32,
     pub field_hw: f32,
@@ -58,6 +60,15 @@ pub struct Params {
     pub robot: [f32; 4],
     pub red_rule: [u32; 4],
     pub blue_rule: [u32; 4],
+    /// General path: the quadric's `A`, `B` (mm), its sheet `z_min`, `z_max` (mm above the vertex).
+    pub quad: [f32; 4],
+    /// General path: camera height (mm, above the floor), telecentric
+    /// magnification per mm of focal length (0: perspective), rim² (mm²).
+    pub cam: [f32; 4],
+    /// General path: rows of the mirror-to-robot rotation.
+    pub rot: [[f32; 4]; 3],
+    /// General path: the mirror's offset (mm) and vertex height (mm).
+    pub shift: [f32; 4],
 }
 
 /// Per-environment input; keep in sync with `struct Env` in the shader.
@@ -145,7 +156,32 @@ fn albedo(c: Rgb) -> [f32; 4] {
 
 impl Params {
     /// The uniforms of a scene.
-    pub fn from_scene(scene: &Scene) -> Self {
+    pub fn from_scene(scene: &Scene) -> Result<Self, SceneError> {
+        let mut p = Self::eq1_part(scene);
+        if scene.is_eq1() {
+            return Ok(p);
+        }
+        let cam = scene.mirror_camera(scene.camera.focal_mm)?;
+        let q = cam.surface;
+        let k = match cam.lens {
+            Lens::Perspective => 0.0,
+            Lens::Telecentric { magnification_per_mm } => magnification_per_mm,
+        };
+        let big = |z: f64| z.clamp(-1e30, 1e30) as f32;
+        p.general = 1;
+        p.quad = [q.a as f32, q.b as f32, big(q.z_min), big(q.z_max)];
+        p.cam = [cam.camera_height as f32, k as f32, (q.rim * q.rim) as f32, 0.0];
+        p.rot = std::array::from_fn(|i| [cam.rot[(i, 0)] as f32, cam.rot[(i, 1)] as f32, cam.rot[(i, 2)] as f32, 0.0]);
+        p.shift = [cam.shift.x as f32, cam.shift.y as f32, cam.shift.z as f32, 0.0];
+        // The rows' culling takes the rim's image radius as f / tan γ_rim
+        // (sensor mm): a bound here, at every focal length.
+        let rim_mm = cam.rim_radius_px() * cam.pitch;
+        p.tan_g_rim = if rim_mm.is_finite() && rim_mm > 0.0 { (cam.focal / rim_mm) as f32 } else { 1e-6 };
+        Ok(p)
+    }
+
+    /// The uniforms that eq. 1's path reads (the general ones zero).
+    fn eq1_part(scene: &Scene) -> Self {
         let m = scene.mirror();
         let s = scene.sensor();
         let (cx, cy) = s.centre();
@@ -165,7 +201,7 @@ impl Params {
             cx: cx as f32,
             cy: cy as f32,
             noise_sigma: scene.camera.noise_sigma as f32,
-            _reserved: 0,
+            general: 0,
             n_envs: 0,
             _pad0: 0,
             field_hw: scene.half_width() as f32,
@@ -195,6 +231,10 @@ impl Params {
             robot: albedo(scene.robot.color),
             red_rule: scene.perception.ball.gpu_words(),
             blue_rule: scene.perception.goal.gpu_words(),
+            quad: [0.0; 4],
+            cam: [0.0; 4],
+            rot: [[0.0; 4]; 3],
+            shift: [0.0; 4],
         }
     }
 }

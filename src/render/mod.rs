@@ -122,11 +122,17 @@ struct PipelineKey {
     n_sub: u32,
     noise: bool,
     shadows: bool,
+    general: bool,
 }
 
 impl PipelineKey {
     fn of(params: &Params) -> Self {
-        Self { n_sub: params.n_sub, noise: params.noise_sigma > 0.0, shadows: params.shadows != 0 }
+        Self {
+            n_sub: params.n_sub,
+            noise: params.noise_sigma > 0.0,
+            shadows: params.shadows != 0,
+            general: params.general != 0,
+        }
     }
 }
 
@@ -292,7 +298,7 @@ impl Renderer {
             pipelines: Vec::new(),
             layout,
             params_buf,
-            params: Params::from_scene(scene),
+            params: Params::from_scene(scene)?,
             scene: scene.clone(),
             buffers: None,
             max_binding: limits.max_storage_buffer_binding_size.min(limits.max_buffer_size),
@@ -328,6 +334,7 @@ impl Renderer {
                 ("N_SUB", key.n_sub as f64),
                 ("NOISE", if key.noise { 1.0 } else { 0.0 }),
                 ("SHADOWS", if key.shadows { 1.0 } else { 0.0 }),
+                ("GENERAL", if key.general { 1.0 } else { 0.0 }),
             ];
             device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
                 label: Some(entry.name()),
@@ -369,7 +376,7 @@ impl Renderer {
         {
             self.buffers = None;
         }
-        self.params = Params::from_scene(scene);
+        self.params = Params::from_scene(scene)?;
         self.scene = scene.clone();
         self.ensure_pipelines();
         Ok(())

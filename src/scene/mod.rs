@@ -7,17 +7,19 @@
 
 use std::path::Path;
 
-use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 mod learn;
+mod mirror;
 mod overrides;
 mod perception;
+mod sense;
 mod servo;
 mod sim;
 mod state;
 
 pub use learn::{DecisionMode, LearnConfig};
+pub use mirror::{EXAMPLE_SCENES, LensKind, MirrorConfig, MirrorShape};
 pub use overrides::{CameraOverrides, Spelling};
 pub use perception::{Channel, ColourRule, PerceptionConfig};
 pub use servo::ServoConfig;
@@ -50,6 +52,12 @@ pub enum SceneError {
         /// `camera.zoom_max_mm` (mm).
         max_mm: f64,
     },
+    /// A stage that rests on eq. 1 asked of a camera it does not describe.
+    #[error(
+        "{what} rests on eq. 1, which describes a hyperbolic mirror coaxial with a perspective pinhole at its \
+         lower focus; this scene's camera is {camera} (docs/design.md §10 lists what serves it)"
+    )]
+    NeedsEq1 { what: &'static str, camera: String },
     /// A setting of one command (a command-line flag, a Python argument)
     /// that the scene cannot take: named as the user gave it.
     #[error("{setting}: {reason}")]
@@ -81,26 +89,6 @@ pub(crate) fn invalid(key: &'static str, value: impl std::fmt::Display, reason: 
 /// An sRGB colour, 0–255 per channel.
 pub type Rgb = [u8; 3];
 
-/// docs/design.md §2: the hyperbolic mirror.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields, default)]
-pub struct MirrorConfig {
-    /// a² of the hyperboloid (mm²).
-    pub a2_mm2: f64,
-    /// b² of the hyperboloid (mm²).
-    pub b2_mm2: f64,
-    /// Height of the hyperboloid centre above the floor (mm).
-    pub height_mm: f64,
-    /// Rim radius of the mirror (mm); beyond it the black holder is seen.
-    pub rim_radius_mm: f64,
-}
-
-impl Default for MirrorConfig {
-    fn default() -> Self {
-        Self { a2_mm2: 233.3, b2_mm2: 1135.7, height_mm: 250.0, rim_radius_mm: 9.0 }
-    }
-}
-
 /// docs/design.md §3: the camera under the mirror.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
@@ -123,6 +111,13 @@ pub struct CameraConfig {
     pub noise_sigma: f64,
     /// Seed of the sensor noise.
     pub noise_seed: u64,
+    /// The lens: a perspective pinhole, or a telecentric (orthographic) lens.
+    #[serde(skip_serializing_if = "LensKind::is_perspective")]
+    pub lens: LensKind,
+    /// A telecentric lens's magnification per mm of focal length (1/mm):
+    /// the sensor sees the mirror `focal_mm · this` times its size.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub telecentric_magnification_per_mm: Option<f64>,
 }
 
 impl Default for CameraConfig {
@@ -137,6 +132,8 @@ impl Default for CameraConfig {
             supersampling: 2,
             noise_sigma: 0.0,
             noise_seed: 0,
+            lens: LensKind::Perspective,
+            telecentric_magnification_per_mm: None,
         }
     }
 }
@@ -323,6 +320,7 @@ impl Scene {
 
     /// The omni camera at focal length `focal` (mm), checked against the zoom range.
     pub fn camera_at(&self, focal: f64) -> Result<OmniCamera, SceneError> {
+        self.require_eq1("eq. 1's projection (labels, masks, the goal-mouth fit, calib)")?;
         self.check_focal(focal)?;
         Ok(OmniCamera { mirror: self.mirror(), sensor: self.sensor(), focal })
     }
@@ -417,14 +415,19 @@ impl Scene {
             if v.is_finite() && (0.0..=1.0).contains(&v) { Ok(()) } else { Err(invalid(key, v, "must be in [0, 1]")) }
         }
         let m = &self.mirror;
-        pos("mirror.a2_mm2", m.a2_mm2)?;
-        pos("mirror.b2_mm2", m.b2_mm2)?;
-        pos("mirror.height_mm", m.height_mm)?;
+        let hyperbolic = m.shape == MirrorShape::Hyperbolic;
+        if hyperbolic {
+            pos("mirror.a2_mm2", m.a2_mm2)?;
+            pos("mirror.b2_mm2", m.b2_mm2)?;
+            pos("mirror.height_mm", m.height_mm)?;
+        }
         pos("mirror.rim_radius_mm", m.rim_radius_mm)?;
+        // Every shape's keys, the camera below the mirror (docs/design.md §10).
+        let geometry = m.geometry()?;
         // The rim must leave the horizon in view, else the mirror sees no field edge
         // and eq. 1 is undefined above the rim.
         let mirror = self.mirror();
-        if mirror.max_elevation() <= 0.0 {
+        if self.is_eq1() && mirror.max_elevation() <= 0.0 {
             return Err(invalid(
                 "mirror.rim_radius_mm",
                 m.rim_radius_mm,
@@ -490,11 +493,18 @@ impl Scene {
         if !r.wheel_speed_mm_s.is_finite() || r.wheel_speed_mm_s < 0.0 {
             return Err(invalid("robot.wheel_speed_mm_s", r.wheel_speed_mm_s, "must be a finite number ≥ 0"));
         }
-        if r.height_mm >= m.height_mm {
+        if hyperbolic && r.height_mm >= m.height_mm {
             return Err(invalid(
                 "robot.height_mm",
                 r.height_mm,
                 format!("the body must stay below the mirror (mirror.height_mm = {})", m.height_mm),
+            ));
+        }
+        if !hyperbolic && r.height_mm >= geometry.camera_height {
+            return Err(invalid(
+                "robot.height_mm",
+                r.height_mm,
+                format!("the body must stay below the camera (at {:.1} mm)", geometry.camera_height),
             ));
         }
         let l = &self.light;
@@ -512,99 +522,6 @@ impl Scene {
         self.perception.validate()?;
         self.state.validate()?;
         self.learning.validate()
-    }
-}
-
-impl Scene {
-    /// The checks that need several sections: a camera that sees the field
-    /// and a ball and robot that fit on it. Each failure would otherwise
-    /// give black or one-colour frames, or starts that cannot be placed.
-    fn check_physical_sense(&self) -> Result<(), SceneError> {
-        let (m, c) = (self.mirror(), self.mirror.height_mm);
-        // docs/design.md §2: the pinhole sits at the lower focus, c below the mirror centre.
-        if c - m.c() <= 0.0 {
-            return Err(invalid(
-                "mirror.height_mm",
-                c,
-                format!(
-                    "puts the camera pinhole {:.1} mm under the floor (it sits c = {:.1} mm below the mirror centre); raise the mirror above {:.1} mm",
-                    m.c() - c,
-                    m.c(),
-                    m.c()
-                ),
-            ));
-        }
-        // A mirror so flat or so pointed that the whole horizon images into a
-        // couple of pixels at the start focal length renders one-colour frames.
-        let horizon = self.camera_at(self.camera.focal_mm)?.horizon_radius_px();
-        if !(horizon.is_finite() && horizon >= 2.0) {
-            return Err(invalid(
-                "mirror.a2_mm2",
-                self.mirror.a2_mm2,
-                format!(
-                    "with mirror.b2_mm2 = {} the horizon images at {horizon:.3} px from the centre ({} px wide at \
-                     f = {} mm): the field would fill under 2 px",
-                    self.mirror.b2_mm2, self.camera.width_px, self.camera.focal_mm
-                ),
-            ));
-        }
-        // The floor from the body's edge out to the field's length must image
-        // onto a ring of a couple of pixels and a twentieth of the horizon's
-        // radius at least, else frames show next to no carpet and the ball a
-        // dot of a pixel (a mirror raised far up). A ratio of radii, so that
-        // it holds at every image size.
-        let cam = self.camera_at(self.camera.focal_mm)?;
-        let home = Pose::new(0.0, 0.0, 0.0);
-        let radius = |p: Vector3<f64>| cam.project_world(&home, p).map_or(0.0, |q| q.r_px);
-        let edge = radius(Vector3::new(0.0, self.robot.radius_mm, self.robot.height_mm));
-        let far = radius(Vector3::new(0.0, self.field.length_mm, 0.0));
-        let least = (horizon / 20.0).max(2.0);
-        if !(far - edge >= least) {
-            return Err(invalid(
-                "mirror.height_mm",
-                self.mirror.height_mm,
-                format!(
-                    "the floor from the robot's edge to {} mm away (field.length_mm) images onto a ring {:.2} px \
-                     wide (r = {edge:.2} to {far:.2} px, under {least:.2} px: 1/20 of the horizon's {horizon:.1} px), \
-                     so frames would show next to no field; lower the mirror",
-                    self.field.length_mm,
-                    far - edge,
-                ),
-            ));
-        }
-        // docs/design.md §4: the camera sees the goal from under its roof
-        // (only the mouth shows the inside); the oracle's closed form and the
-        // goal features rest on it.
-        let focus = cam.focus_world(&home).z;
-        if focus >= self.goal.height_mm {
-            return Err(invalid(
-                "mirror.height_mm",
-                self.mirror.height_mm,
-                format!(
-                    "puts the mirror focus at {focus:.1} mm, not below the goal's roof (goal.height_mm = {}): \
-                     lower the mirror below {:.1} mm or raise the goal",
-                    self.goal.height_mm,
-                    self.goal.height_mm - m.c()
-                ),
-            ));
-        }
-        let f = &self.field;
-        let fits = |d: f64| d < f.width_mm.min(f.length_mm);
-        if !fits(2.0 * self.ball.radius_mm) {
-            return Err(invalid(
-                "ball.radius_mm",
-                self.ball.radius_mm,
-                format!("the ball does not fit on the field ({} × {} mm)", f.width_mm, f.length_mm),
-            ));
-        }
-        if !fits(2.0 * self.robot.radius_mm) {
-            return Err(invalid(
-                "robot.radius_mm",
-                self.robot.radius_mm,
-                format!("the robot does not fit on the field ({} × {} mm)", f.width_mm, f.length_mm),
-            ));
-        }
-        Ok(())
     }
 }
 

@@ -28,7 +28,14 @@ impl ServoConfig {
     /// Largest image-radius-per-focal-length gain `g_max` (px/mm) of the
     /// scene's camera: that of the horizon.
     pub fn plant_gain_max(scene: &Scene) -> f64 {
-        1.0 / (scene.camera.pixel_pitch_mm * scene.mirror().tan_gamma_from_alpha(0.0))
+        if scene.is_eq1() {
+            1.0 / (scene.camera.pixel_pitch_mm * scene.mirror().tan_gamma_from_alpha(0.0))
+        } else {
+            // Every lens here images at radii proportional to f; nothing
+            // images beyond the rim.
+            let f = scene.camera.focal_mm;
+            scene.mirror_camera(f).map_or(f64::INFINITY, |c| c.rim_radius_px() / f)
+        }
     }
 
     /// Rejects gains that make the loop unstable with the one-frame delay,

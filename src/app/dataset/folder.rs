@@ -30,8 +30,10 @@ pub struct DatasetLabels {
     pub image: String,
     /// Object-id mask (file name in the folder).
     pub mask: String,
-    /// OpenCV calibration at `focal_mm` (file name in the folder).
-    pub calib: String,
+    /// OpenCV calibration at `focal_mm` (file name in the folder); none for
+    /// a camera that eq. 1 does not describe (docs/design.md §10).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub calib: Option<String>,
     /// Name of each mask value: pixel value `v` is object `object_ids[v]`.
     pub object_ids: Vec<String>,
     /// Length and CRC-32 of the image, mask and calibration files, as
@@ -68,21 +70,23 @@ pub struct FrameFiles {
     pub image: String,
     pub mask: String,
     pub labels: String,
-    pub calib: String,
+    /// The calibration file, where the camera has one (eq. 1's).
+    pub calib: Option<String>,
 }
 
 impl FrameFiles {
-    pub fn new(k: u32) -> Self {
+    /// The names of frame `k`, with a calibration file when `calib`.
+    pub fn new(k: u32, calib: bool) -> Self {
         let stem = format!("frame_{k:06}");
         Self {
             image: format!("{stem}.png"),
             mask: format!("{stem}_mask.png"),
             labels: format!("{stem}.json"),
-            calib: format!("{stem}_calib.yaml"),
+            calib: calib.then(|| format!("{stem}_calib.yaml")),
         }
     }
 
-    /// Whether all four files exist in `dir` as regular files, not links
+    /// Whether all its files exist in `dir` as regular files, not links
     /// (not whether they are intact: see [`intact`]).
     pub fn complete(&self, dir: &Path) -> bool {
         self.all().iter().all(|f| std::fs::symlink_metadata(dir.join(f)).is_ok_and(|m| m.is_file()))
@@ -102,14 +106,18 @@ impl FrameFiles {
         Ok(())
     }
 
-    fn all(&self) -> [&str; 4] {
-        [&self.image, &self.mask, &self.calib, &self.labels]
+    fn all(&self) -> Vec<&str> {
+        let mut v = self.data();
+        v.push(&self.labels);
+        v
     }
 
     /// The image, mask and calibration names, in the order of
     /// [`DatasetLabels::files`].
-    pub(super) fn data(&self) -> [&str; 3] {
-        [&self.image, &self.mask, &self.calib]
+    pub(super) fn data(&self) -> Vec<&str> {
+        let mut v = vec![self.image.as_str(), self.mask.as_str()];
+        v.extend(self.calib.as_deref());
+        v
     }
 }
 
@@ -117,7 +125,7 @@ impl FrameFiles {
 /// its labels `l` recorded: same names, lengths and CRC-32s. A file that
 /// cannot be read counts as damaged.
 pub fn intact(dir: &Path, k: u32, l: &DatasetLabels) -> bool {
-    let names = FrameFiles::new(k);
+    let names = FrameFiles::new(k, l.calib.is_some());
     let names = names.data();
     l.files.len() == names.len()
         && l.files

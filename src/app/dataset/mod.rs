@@ -17,7 +17,8 @@
 //! - `frame_NNNNNN_mask.png`: 8-bit object ids of the pixel-centre rays
 //!   ([`crate::render::object_id`]; names in the JSON's `object_ids`);
 //! - `frame_NNNNNN_calib.yaml`: the camera at this frame's focal length,
-//!   OpenCV `cv::omnidir` YAML ([`crate::calib`]);
+//!   OpenCV `cv::omnidir` YAML ([`crate::calib`]); none for a camera that
+//!   eq. 1 does not describe (docs/design.md §10), whose `calib` column is empty;
 //! - `frame_NNNNNN.json`: [`DatasetLabels`]: the analytic labels
 //!   ([`frame_labels`]) plus the frame's seeds, settings, file names and the
 //!   id table, and the length and CRC-32 of the other three files
@@ -153,7 +154,7 @@ pub fn frame_spec(field: &Field, scene: &Scene, seed: u64, k: u32) -> Result<Fra
 /// as an uninterrupted one; they print as in the labels (shortest round-trip
 /// decimals of the same `f64`).
 fn index_row(k: u32, spec: &FrameSpec, l: &DatasetLabels) -> String {
-    let f = FrameFiles::new(k);
+    let f = FrameFiles::new(k, l.calib.is_some());
     format!(
         "{k},{},{},{},{},{},{},{},{},{},{},{},{},{}",
         spec.focal_mm,
@@ -168,7 +169,7 @@ fn index_row(k: u32, spec: &FrameSpec, l: &DatasetLabels) -> String {
         f.image,
         f.mask,
         f.labels,
-        f.calib
+        f.calib.unwrap_or_default()
     )
 }
 
@@ -222,7 +223,7 @@ fn write_frame(
     spec: &FrameSpec,
     frame: &RenderedFrame,
 ) -> Result<DatasetLabels, AppError> {
-    let files = FrameFiles::new(k);
+    let files = FrameFiles::new(k, scene.is_eq1());
     let json = dir.join(&files.labels);
     // A labels file must never stand beside half-replaced images.
     match std::fs::remove_file(&json) {
@@ -241,7 +242,9 @@ fn write_frame(
     };
     crate::io::save_png(&dir.join(&files.image), &frame.rgb)?;
     crate::io::save_png(&dir.join(&files.mask), &frame.ids)?;
-    write_calibration(scene, spec.focal_mm, CalibFormat::OpenCv, &dir.join(&files.calib), true)?;
+    if let Some(calib) = &files.calib {
+        write_calibration(scene, spec.focal_mm, CalibFormat::OpenCv, &dir.join(calib), true)?;
+    }
     // Digests of the files as they stand on disk (read back from the cache).
     let digests = files.data().into_iter().map(|name| {
         FileDigest::of(dir, name)
@@ -336,7 +339,7 @@ pub fn dataset(
     let mut rows: Vec<Option<String>> = vec![None; args.n as usize];
     let (mut todo, mut damaged) = (Vec::new(), Vec::new());
     for (k, spec) in (0..args.n).zip(&specs) {
-        let files = FrameFiles::new(k);
+        let files = FrameFiles::new(k, scene.is_eq1());
         if !files.complete(dir) {
             files.unlink(dir)?;
             todo.push(k);

@@ -1,0 +1,161 @@
+//! The traced camera of any mirror (docs/design.md §10) against closed forms
+//! and by round trips: pixel → scene ray → point → pixel for every shipped
+//! shape; the default hyperboloid's traced rays are eq. 1's (they pass
+//! through the focus F_m along its directions); the paraboloid seen by a
+//! telecentric lens is the central para-catadioptric camera; every camera
+//! a mirror cannot serve is refused by name.
+
+use nalgebra::Vector3;
+use omni_keeper::geometry::Pose;
+use omni_keeper::optics::MirrorCamera;
+use omni_keeper::scene::{DEFAULT_SCENE_TOML, Scene, SceneError};
+
+fn shipped(name: &str) -> Scene {
+    let path = format!("{}/assets/scenes/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+    Scene::load(std::path::Path::new(&path)).unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
+/// Pixel centres on a grid, those whose ray meets the mirror.
+fn pixels(cam: &MirrorCamera, step: usize) -> Vec<(f64, f64)> {
+    let mut v = Vec::new();
+    for j in (0..cam.height as usize).step_by(step) {
+        for i in (0..cam.width as usize).step_by(step) {
+            let (u, w) = (i as f64 + 0.5, j as f64 + 0.5);
+            if cam.pixel_ray(u, w).is_some() {
+                v.push((u, w));
+            }
+        }
+    }
+    v
+}
+
+#[test]
+fn every_shape_projects_its_rays_back_to_their_pixels() {
+    for name in ["spherical", "conic", "parabolic", "hyperbolic-tilted"] {
+        let scene = shipped(name);
+        assert!(!scene.is_eq1(), "{name} takes the traced path");
+        for f in [scene.camera.zoom_min_mm, scene.camera.focal_mm, 17.0] {
+            let cam = scene.mirror_camera(f).unwrap();
+            let px = pixels(&cam, 11);
+            assert!(px.len() > 100, "{name}: {} pixels see the mirror", px.len());
+            let mut worst: f64 = 0.0;
+            for &(u, v) in &px {
+                let ray = cam.pixel_ray(u, v).unwrap();
+                let p = ray.origin + 2500.0 * ray.dir;
+                let (pu, pv) = cam.project(p).unwrap_or_else(|| panic!("{name} f {f}: ({u}, {v}) not projected"));
+                worst = worst.max((pu - u).hypot(pv - v));
+            }
+            assert!(worst < 1e-5, "{name} at f = {f} mm: round trip off by {worst} px");
+        }
+    }
+}
+
+#[test]
+fn the_default_hyperboloid_traced_is_eq_1() {
+    let scene = Scene::from_toml(DEFAULT_SCENE_TOML, "default").unwrap();
+    assert!(scene.is_eq1());
+    let eq1 = scene.camera_at(12.0).unwrap();
+    let traced = scene.mirror.camera(&scene.camera, 12.0).unwrap();
+    // F_m in the robot frame: the mirror centre plus c.
+    let focus = Vector3::new(0.0, 0.0, scene.mirror.height_mm + eq1.mirror.c());
+    let px = pixels(&traced, 17);
+    assert!(px.len() > 300);
+    for (u, v) in px {
+        let ray = traced.pixel_ray(u, v).unwrap();
+        let d = eq1.back_project(u, v).expect("inside the rim for both");
+        // The ray's line passes through F_m, along eq. 1's direction.
+        let off = (ray.origin - focus).cross(&ray.dir).norm();
+        assert!(off < 1e-9, "({u}, {v}): the reflected ray misses F_m by {off} mm");
+        assert!((ray.dir - d).norm() < 1e-12, "({u}, {v}): {:?} against eq. 1's {d:?}", ray.dir);
+        // And the forward maps agree.
+        let p = ray.origin + 3000.0 * ray.dir;
+        let q = eq1.project_world(&Pose::new(0.0, 0.0, 0.0), p).unwrap();
+        let (pu, pv) = traced.project(p).unwrap();
+        assert!((q.u - pu).abs() < 1e-6 && (q.v - pv).abs() < 1e-6, "({u}, {v}): {pu}, {pv} against {q:?}");
+    }
+}
+
+#[test]
+fn the_paraboloid_with_a_telecentric_lens_is_central() {
+    let scene = shipped("parabolic");
+    let (h, zf) = (scene.mirror.param_mm.unwrap(), scene.mirror.focus_height_mm.unwrap());
+    let k = scene.camera.telecentric_magnification_per_mm.unwrap();
+    let cam = scene.mirror_camera(10.0).unwrap();
+    let focus = Vector3::new(0.0, 0.0, zf);
+    let (cx, cy) = cam.centre();
+    for (u, v) in pixels(&cam, 13) {
+        let ray = cam.pixel_ray(u, v).unwrap();
+        let off = (ray.origin - focus).cross(&ray.dir).norm();
+        assert!(off < 1e-9, "({u}, {v}): the reflected ray misses the focus by {off} mm");
+    }
+    // Closed form: a direction of elevation α from the focus is seen at
+    // mirror radius ρ = h (tan α + sec α), image radius f k ρ.
+    for alpha_deg in [-70.0f64, -30.0, -5.0, 0.0, 8.0] {
+        let a = alpha_deg.to_radians();
+        let rho = h * (a.tan() + 1.0 / a.cos());
+        let p = focus + 3000.0 * Vector3::new(a.cos() * 0.6, a.cos() * 0.8, a.sin());
+        let (u, v) = cam.project(p).unwrap();
+        let r_px = (u - cx).hypot(v - cy);
+        let want = 10.0 * k * rho / scene.camera.pixel_pitch_mm;
+        assert!((r_px - want).abs() < 1e-6, "α = {alpha_deg}°: r = {r_px} px, closed form {want}");
+    }
+}
+
+fn refused(text: &str, key: &str, reason: &str) {
+    match Scene::from_toml(text, "t.toml") {
+        Err(SceneError::Invalid { key: k, reason: r, .. }) => {
+            assert!(k == key && r.contains(reason), "`{k}`: {r}; wanted `{key}`: …{reason}…")
+        }
+        other => panic!("{key}: {other:?}"),
+    }
+}
+
+#[test]
+fn a_camera_that_cannot_see_its_mirror_is_refused_by_key() {
+    let conic = std::fs::read_to_string(format!("{}/assets/scenes/conic.toml", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    let sphere =
+        std::fs::read_to_string(format!("{}/assets/scenes/spherical.toml", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    let with = |text: &str, from: &str, to: &str| {
+        assert!(text.contains(from), "{from}");
+        text.replacen(from, to, 1)
+    };
+    refused(&with(&conic, "half_angle_deg = 55.0", "half_angle_deg = 90.0"), "mirror.half_angle_deg", "below 90");
+    refused(&with(&conic, "camera_height_mm = 211.0", "camera_height_mm = 310.0"), "mirror.camera_height_mm", "below");
+    refused(&with(&sphere, "rim_radius_mm = 21.0", "rim_radius_mm = 31.0"), "mirror.rim_radius_mm", "smaller");
+    refused(&with(&sphere, "radius_mm = 30.0", "half_angle_deg = 30.0"), "mirror.half_angle_deg", "shape conic");
+    refused(&with(&sphere, "camera_height_mm = 160.0", "#"), "mirror.camera_height_mm", "needs");
+    refused(&with(&sphere, "radius_mm = 30.0", "#"), "mirror.radius_mm", "needs it");
+    refused(
+        &with(&sphere, "camera_height_mm = 160.0", "camera_height_mm = 160.0\na2_mm2 = 100.0"),
+        "mirror.a2_mm2",
+        "hyperbolic",
+    );
+    refused(
+        &with(&sphere, "camera_height_mm = 160.0", "camera_height_mm = 160.0\ntilt_deg = [0.0, 40.0]"),
+        "mirror.tilt_deg",
+        "under 30",
+    );
+    let para = std::fs::read_to_string(format!("{}/assets/scenes/parabolic.toml", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    refused(
+        &with(&para, "telecentric_magnification_per_mm = 0.0049", "#"),
+        "camera.telecentric_magnification_per_mm",
+        "needs it",
+    );
+    // A cone so flat that the field images onto a sliver.
+    let far = with(&conic, "apex_height_mm = 300.0", "apex_height_mm = 90000.0");
+    refused(&far, "mirror.apex_height_mm", "next to no field");
+}
+
+#[test]
+fn stages_that_rest_on_eq_1_refuse_other_cameras_by_name() {
+    let scene = shipped("spherical");
+    let e = scene.camera_at(10.0).unwrap_err().to_string();
+    assert!(e.contains("rests on eq. 1") && e.contains("a spherical mirror"), "{e}");
+    let e = omni_keeper::oracle::Oracle::new(&scene).unwrap_err().to_string();
+    assert!(e.contains("closed-form oracle") && e.contains("oracle-mask and image"), "{e}");
+    let e = omni_keeper::learn::new_learner(omni_keeper::learn::LearnerKind::Tiles, 1, &scene).err().unwrap();
+    assert!(e.to_string().contains("tiles learner"), "{e}");
+    let tilted = shipped("hyperbolic-tilted");
+    let e = tilted.camera_at(10.0).unwrap_err().to_string();
+    assert!(e.contains("offset or tilted"), "{e}");
+}
