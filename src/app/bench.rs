@@ -91,6 +91,15 @@ fn frames(scene: &Scene, n: usize) -> Vec<FrameSpec> {
         .collect()
 }
 
+/// Frames per second of `per_run` moments dispatches of `batch`, timed once.
+fn moments_fps(r: &mut Renderer, batch: &[FrameSpec], per_run: usize) -> Result<f64, AppError> {
+    let t = Instant::now();
+    for _ in 0..per_run {
+        r.render_moments(batch)?;
+    }
+    Ok((per_run * batch.len()) as f64 / t.elapsed().as_secs_f64())
+}
+
 /// Environment speed with B environments, medians over the repeats.
 struct EnvRate {
     /// Steps per second: render + perception + quantize + ε-greedy Q-update
@@ -449,6 +458,48 @@ pub fn bench(ctx: &GpuContext, args: &BenchArgs) -> Result<BenchReport, AppError
         report("render + GPU features 160x120, B = 256, shadows on (frames/s)".into(), median(with), "fps");
         report("  the same, shadows off (frames/s)".into(), median(without), "fps");
         report("  shadows on ÷ off (median of paired runs)".into(), median(ratios), "ratio");
+    }
+    // Every mirror of docs/design.md §10 at the training set-up, B = 256,
+    // timed in alternation with the default scene so that load changes
+    // cancel in the ratio.
+    // Each at its own start focal length: the frames the scene trains on.
+    // The mirrors' images differ in size, so the rate per pixel that sees
+    // the mirror is given too.
+    {
+        let at_start = |scene: &Scene| {
+            let mut b = frames(scene, 256);
+            b.iter_mut().for_each(|s| s.focal_mm = scene.camera.focal_mm);
+            b
+        };
+        let mirror_px = |r: &mut Renderer, spec: &FrameSpec| -> Result<f64, AppError> {
+            let ids = r.render_one(spec)?.ids;
+            Ok(ids.pixels().filter(|p| p.0[0] != 1).count().max(1) as f64)
+        };
+        let batch = at_start(&small);
+        let px = mirror_px(&mut r, &batch[0])?;
+        let per_run = (8 * work).max(2);
+        for (name, text) in crate::scene::EXAMPLE_SCENES {
+            let mut shaped = Scene::from_toml(text, name)?.resized(160, 120)?;
+            shaped.camera.supersampling = 1;
+            let mut other = Renderer::new(ctx, &shaped)?;
+            let other_batch = at_start(&shaped);
+            let other_px = mirror_px(&mut other, &other_batch[0])?;
+            moments_fps(&mut other, &other_batch, per_run)?;
+            let (mut fps, mut ratios) = (vec![], vec![]);
+            for _ in 0..reps.max(1) {
+                let (a, b) = (moments_fps(&mut other, &other_batch, per_run)?, moments_fps(&mut r, &batch, per_run)?);
+                fps.push(a);
+                ratios.push(a / b);
+            }
+            let ratio = median(ratios);
+            report(format!("render + GPU features 160x120, B = 256, {name} (frames/s)"), median(fps), "fps");
+            report(format!("  {name} ÷ the default mirror (median of paired runs)"), ratio, "ratio");
+            report(
+                format!("  the same per mirror pixel ({other_px:.0} against {px:.0} px)"),
+                ratio * other_px / px,
+                "ratio",
+            );
+        }
     }
     let pose = Pose::new(0.0, 900.0, 1.0);
     let (_, fps_256) = render_alone.iter().copied().find(|(b, _)| *b == 256).unwrap_or(render_alone[0]);
