@@ -14,7 +14,9 @@
 //!   `[perception]` settings (the reference; its outline refinement, on by
 //!   default, is one thing the GPU pass does not do);
 //! - `oracle`: features from the closed-form image regions, no rendering
-//!   ([`crate::oracle::Oracle`]);
+//!   ([`crate::oracle::Oracle`]); for a camera that eq. 1 does not describe
+//!   (docs/design.md §10), from the ray-traced masks, as `oracle-mask`
+//!   (the same features, slower);
 //! - `oracle-mask`: the same features from ray-traced analytic pixel masks
 //!   (the oracle's reference, much slower).
 
@@ -179,7 +181,8 @@ impl VecEnv {
         let field = Field::new(scene)?;
         let renderer =
             if mode.renders() { Some(Renderer::new(ctx.ok_or(EnvError::NeedsGpu(mode))?, scene)?) } else { None };
-        let oracle = (mode == ObsMode::Oracle).then(|| Oracle::new(scene)).transpose()?;
+        // The closed form exists for eq. 1's camera only; the masks equal it.
+        let oracle = (mode == ObsMode::Oracle && scene.is_eq1()).then(|| Oracle::new(scene)).transpose()?;
         let segmenter = match mode {
             ObsMode::ImageCpu => Some(Segmenter::new(&scene.perception)?),
             _ => None,

@@ -32,7 +32,7 @@ fn obs(ball: Option<(f64, f64)>, goal: Option<(f64, f64)>, focal_mm: f64) -> Obs
 #[test]
 fn ball_distance_inverts_the_design_reference_table() {
     let scene = Scene::default();
-    let cues = CueReader::new(&scene);
+    let cues = CueReader::new(&scene).unwrap();
     for (r_mm, r_px, f_mm) in BALL_RADIUS_TABLE {
         // The table rounds to 0.05 px and 0.05 mm; the tolerance is what that
         // rounding moves the distance by (the slope from a 0.1 px / 0.1 mm step).
@@ -47,7 +47,7 @@ fn ball_distance_inverts_the_design_reference_table() {
         assert!((zoomed - r_mm).abs() <= 0.05 * slope.abs() + 1.0, "R {r_mm}: read {zoomed:.1} mm at f {f_mm}");
     }
     // Resolution does not matter: the same ray at 160×120 has a quarter of the radius.
-    let small = CueReader::new(&scene.resized(160, 120).unwrap());
+    let small = CueReader::new(&scene.resized(160, 120).unwrap()).unwrap();
     assert!((small.ground_distance(103.5 / 4.0, 10.0, 100.0) - cues.ground_distance(103.5, 10.0, 100.0)).abs() < 1e-6);
     // At and above the horizon (124.7 px at f = 10) the distance is capped, never negative.
     let far = cues.ground_distance(130.0, 10.0, 100.0);
@@ -58,7 +58,7 @@ fn ball_distance_inverts_the_design_reference_table() {
 #[test]
 fn rates_come_from_the_oldest_kept_sighting() {
     let scene = Scene::default();
-    let cues = CueReader::new(&scene);
+    let cues = CueReader::new(&scene).unwrap();
     let dt = cues.dt_s();
     let mut h = History::default();
     // Ball straight ahead at 1 m and then 2 px nearer each frame, goal behind; the

@@ -153,9 +153,44 @@ fn stages_that_rest_on_eq_1_refuse_other_cameras_by_name() {
     assert!(e.contains("rests on eq. 1") && e.contains("a spherical mirror"), "{e}");
     let e = omni_keeper::oracle::Oracle::new(&scene).unwrap_err().to_string();
     assert!(e.contains("closed-form oracle") && e.contains("oracle-mask and image"), "{e}");
-    let e = omni_keeper::learn::new_learner(omni_keeper::learn::LearnerKind::Tiles, 1, &scene).err().unwrap();
-    assert!(e.to_string().contains("tiles learner"), "{e}");
+    // An environment asked for the oracle takes the masks, the same features.
+    use omni_keeper::env::{ObsMode, VecEnv};
+    let mut rng = <rand::rngs::StdRng as rand::SeedableRng>::seed_from_u64(4);
+    let small = scene.resized(80, 60).unwrap();
+    let mut a = VecEnv::new(None, &small, ObsMode::Oracle, true, 1).unwrap();
+    let mut b = VecEnv::new(None, &small, ObsMode::OracleMask, true, 1).unwrap();
+    a.reset(0, &mut rng.clone()).unwrap();
+    b.reset(0, &mut rng).unwrap();
+    assert_eq!(a.observe().unwrap()[0], b.observe().unwrap()[0]);
+    // The tiles cues read any coaxial mirror; a tilted one is refused.
+    assert!(omni_keeper::learn::new_learner(omni_keeper::learn::LearnerKind::Tiles, 1, &scene).is_ok());
     let tilted = shipped("hyperbolic-tilted");
+    let e = omni_keeper::learn::new_learner(omni_keeper::learn::LearnerKind::Tiles, 1, &tilted).err().unwrap();
+    assert!(e.to_string().contains("tiles learner") && e.to_string().contains("coaxial"), "{e}");
     let e = tilted.camera_at(10.0).unwrap_err().to_string();
     assert!(e.contains("offset or tilted"), "{e}");
+}
+
+#[test]
+fn the_tiles_cues_read_ground_distances_through_every_coaxial_mirror() {
+    use omni_keeper::learn::tiles::cues::CueReader;
+    for name in ["spherical", "conic", "parabolic"] {
+        let scene = shipped(name).resized(160, 120).unwrap();
+        let cues = CueReader::new(&scene).unwrap();
+        let z = scene.ball.radius_mm;
+        let mut checked = 0;
+        for f in [scene.camera.focal_mm, 2.0 * scene.camera.focal_mm] {
+            let cam = scene.mirror_camera(f).unwrap();
+            let (cx, cy) = cam.centre();
+            for d in [400.0, 900.0, 1500.0, 2500.0, 3500.0] {
+                // A ball centre straight ahead: seen at what radius, read back at what distance.
+                let Some((u, v)) = cam.project(Vector3::new(d, 0.0, z)) else { continue };
+                let r = (u - cx).hypot(v - cy);
+                let read = cues.ground_distance(r, f, z);
+                assert!((read - d).abs() < 0.002 * d, "{name} f {f}: {d} mm read as {read} mm (r = {r:.2} px)");
+                checked += 1;
+            }
+        }
+        assert!(checked >= 4, "{name}: {checked} distances in view");
+    }
 }

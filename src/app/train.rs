@@ -138,6 +138,12 @@ pub fn train_command(
     progress: bool,
 ) -> Result<TrainOutcome, AppError> {
     let existing = Existing::from_flags(args.resume, args.force)?;
+    if args.env.obs == ObsMode::Oracle && !args.env.scene()?.is_eq1() {
+        eprintln!(
+            "omnikeeper: note: the closed-form oracle needs eq. 1's camera (docs/design.md §10); this run's \
+             features come from the ray-traced masks, as with --obs oracle-mask (the same features, slower)"
+        );
+    }
     Ok(train_in_folder(ctx, &args.config(), &args.out, existing, stop, progress)?)
 }
 

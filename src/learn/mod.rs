@@ -172,10 +172,19 @@ pub fn new_learner(kind: LearnerKind, n_states: usize, scene: &Scene) -> Result<
     match kind {
         LearnerKind::Paper => Ok(Box::new(QLearner::new(n_states, scene.learning.clone())?)),
         LearnerKind::Tiles => {
-            scene.require_eq1("the tiles learner's ground-distance cues")?;
+            tiles_camera(scene)?;
             Ok(Box::new(tiles::TileKeeper::new(tiles::TileConfig::default(), scene)?))
         }
     }
+}
+
+/// Refuses a camera the tiles learner's cues cannot read: a misaligned
+/// mirror (their radial table needs a coaxial one).
+fn tiles_camera(scene: &Scene) -> Result<(), crate::scene::SceneError> {
+    if scene.mirror.offset_mm == [0.0; 2] && scene.mirror.tilt_deg == [0.0; 2] {
+        return Ok(());
+    }
+    scene.require_eq1("the tiles learner's ground-distance cues (a coaxial mirror)")
 }
 
 /// A learner continuing from `state` (written by [`Learner::snapshot`])
@@ -184,7 +193,7 @@ pub fn restore_learner(state: &LearnerSnapshot, scene: &Scene) -> Result<Box<dyn
     match state.name.parse::<LearnerKind>() {
         Ok(LearnerKind::Paper) => Ok(Box::new(QLearner::restore(state, scene.learning.clone())?)),
         Ok(LearnerKind::Tiles) => {
-            scene.require_eq1("the tiles learner's ground-distance cues")?;
+            tiles_camera(scene)?;
             Ok(Box::new(tiles::TileKeeper::restore(state, scene)?))
         }
         Err(_) => Err(LearnError::UnknownLearner { name: state.name.clone() }),

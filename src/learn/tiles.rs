@@ -214,7 +214,7 @@ impl TileKeeper {
     pub fn new(config: TileConfig, scene: &Scene) -> Result<Self, TileError> {
         let coder = config.validate()?;
         let weights = vec![0.0; coder.tiles() * N_ACTIONS];
-        let cues = CueReader::new(scene);
+        let cues = CueReader::new(scene).map_err(|e| TileError::Config(e.to_string()))?;
         Ok(Self {
             config,
             coder,

@@ -12,14 +12,22 @@
 //! carried by `f`; the same formula reads it either way. No world state is
 //! used: only a frame's [`ImageFeatures`], its focal length and camera
 //! constants of the scene.
+//!
+//! For a mirror that eq. 1 does not describe (docs/design.md §10; coaxial
+//! only) the same reading comes from a radial table of the traced camera:
+//! the scene ray of the image radius `r` at focal length `f` depends on
+//! `r / f` alone (the pinhole's ray scales with `f`, a telecentric lens's
+//! magnification too), so one table of rays over `r / f`, interpolated
+//! linearly, meets the height `z` wherever the ray leaves the mirror.
 
 use std::collections::VecDeque;
 
 use serde::{Deserialize, Serialize};
 
 use crate::geometry::{Mirror, wrap_pi};
+use crate::optics::Optics;
 use crate::quantize::ImageFeatures;
-use crate::scene::Scene;
+use crate::scene::{Scene, SceneError};
 
 /// Number of continuous inputs of the tile coder ([`Inputs`]).
 pub const N_INPUTS: usize = 6;
@@ -67,6 +75,8 @@ pub struct Cue {
 #[derive(Debug, Clone, PartialEq)]
 pub struct CueReader {
     mirror: Mirror,
+    /// The traced camera's rays where eq. 1 does not hold.
+    table: Option<RadialTable>,
     /// Pixel pitch at the training resolution (mm).
     pitch_mm: f64,
     /// Height of the ball's centre (mm): the ball radius.
@@ -78,15 +88,55 @@ pub struct CueReader {
     dt_s: f64,
 }
 
+/// Scene rays of a coaxial traced camera by image radius per mm of focal
+/// length: entry `k` is the ray at `r / f = k · step` (px/mm), as (origin's
+/// distance from the axis, origin's height, direction's outward and up
+/// components; mm and unit), `None` past the mirror.
+#[derive(Debug, Clone, PartialEq)]
+struct RadialTable {
+    step: f64,
+    rays: Vec<Option<[f64; 4]>>,
+}
+
+impl RadialTable {
+    const ENTRIES: usize = 2048;
+
+    fn of(scene: &Scene) -> Result<Self, SceneError> {
+        let f = scene.camera.focal_mm;
+        let cam = scene.mirror_camera(f)?;
+        let (cx, cy) = Optics::centre(&cam);
+        let r_max = cam.rim_radius_px().min(4.0 * f64::from(cam.width + cam.height));
+        let step = r_max / f / (Self::ENTRIES - 1) as f64;
+        // Image-up is the heading: these rays lie in the robot's x–z plane.
+        let rays = (0..Self::ENTRIES)
+            .map(|k| cam.pixel_ray(cx, cy - k as f64 * step * f).map(|r| [r.origin.x, r.origin.z, r.dir.x, r.dir.z]))
+            .collect();
+        Ok(Self { step, rays })
+    }
+
+    /// Ground distance (mm) of a point at height `z` seen at `r / f = q`.
+    fn ground_distance(&self, q: f64, z: f64) -> Option<f64> {
+        let x = q / self.step;
+        let k = x.floor() as usize;
+        let (a, b) = (self.rays.get(k).copied().flatten()?, self.rays.get(k + 1).copied().flatten()?);
+        let w = x - k as f64;
+        let [o_r, o_z, d_r, d_z]: [f64; 4] = std::array::from_fn(|i| a[i] + w * (b[i] - a[i]));
+        (d_z < 0.0 && z < o_z).then(|| o_r + (z - o_z) / d_z * d_r)
+    }
+}
+
 impl CueReader {
-    pub fn new(scene: &Scene) -> Self {
-        Self {
+    /// The reader of `scene`'s camera; a coaxial mirror where eq. 1 does not hold.
+    pub fn new(scene: &Scene) -> Result<Self, SceneError> {
+        let table = if scene.is_eq1() { None } else { Some(RadialTable::of(scene)?) };
+        Ok(Self {
+            table,
             mirror: scene.mirror(),
             pitch_mm: scene.camera.pixel_pitch_mm,
             ball_z_mm: scene.ball.radius_mm,
             max_mm: scene.field.width_mm.hypot(scene.field.length_mm),
             dt_s: scene.sim.dt_s,
-        }
+        })
     }
 
     /// Seconds per frame (for rates).
@@ -99,6 +149,10 @@ impl CueReader {
     pub fn ground_distance(&self, r_px: f64, focal_mm: f64, z_mm: f64) -> f64 {
         if r_px.is_nan() || r_px <= 0.0 {
             return 0.0;
+        }
+        if let Some(t) = &self.table {
+            let d = t.ground_distance(r_px / focal_mm, z_mm).unwrap_or(self.max_mm);
+            return d.clamp(0.0, self.max_mm);
         }
         let tan_g = focal_mm / (r_px * self.pitch_mm);
         let tan_a = self.mirror.tan_alpha_from_tan_gamma(tan_g);
