@@ -96,8 +96,8 @@ class Renderer:
         self,
         robot: Sequence[float] = (0.0, 500.0, 90.0),
         ball: Sequence[float] = (600.0, 1800.0),
-        focal_mm: float | None = 10.0,
-        noise: float | None = 0.0,
+        focal_mm: float | None = None,
+        noise: float | None = None,
         seed: int = 0,
         *,
         ids: bool = False,
@@ -132,8 +132,8 @@ class Renderer:
         self,
         robots: Any,
         balls: Any,
-        focal_mm: Any = 10.0,
-        noise: float | None = 0.0,
+        focal_mm: Any = None,
+        noise: float | None = None,
         seeds: Any = 0,
         *,
         ids: bool = False,
@@ -142,8 +142,8 @@ class Renderer:
         """``B`` frames in one GPU dispatch: ``(B, H, W, 3)`` uint8.
 
         ``robots`` ``(B, 3)`` (x mm, y mm, heading deg), ``balls`` ``(B, 2)``
-        mm, ``focal_mm`` ``(B,)`` or one number (mm), ``seeds`` ``(B,)`` or
-        one number. Frame ``k`` equals ``render(robots[k], balls[k],
+        mm, ``focal_mm`` ``(B,)`` or one number (mm; ``None``: the scene's
+        start value), ``seeds`` ``(B,)`` or one number. Frame ``k`` equals ``render(robots[k], balls[k],
         focal_mm[k], noise, seeds[k])``. ``ids``/``labels`` as in
         :meth:`render` (``ids`` ``(B, H, W)``, ``labels`` a list of dicts).
         """
@@ -152,6 +152,8 @@ class Renderer:
         if n == 0:
             raise ValueError("robots: an empty batch (B = 0)")
         bl = _array(balls, "balls", np.float64, (n, 2))
+        if focal_mm is None:
+            focal_mm = self.scene.focal_mm
         f = _array(np.broadcast_to(np.asarray(focal_mm, dtype=np.float64), (n,)) if np.ndim(focal_mm) == 0 else focal_mm, "focal_mm", np.float64, (n,))
         s = np.asarray(seeds)
         if s.ndim == 0:

@@ -121,3 +121,15 @@ def test_one_renderer_serves_two_threads(gpu):
     assert not errors, errors
     for k in range(2):
         assert all(np.array_equal(a, want[k]) for a in got[k]), f"thread {k} got another frame"
+
+
+@pytest.mark.parametrize("name", ["spherical", "conic", "parabolic", "hyperbolic-tilted"])
+def test_every_camera_renders_as_the_cli_does(gpu, cli, tmp_path, name):
+    from conftest import REPO
+
+    path = REPO / "assets" / "scenes" / f"{name}.toml"
+    png, labels = tmp_path / "f.png", tmp_path / "l.json"
+    cli.ok("render", "--scene", path, "--size", "160x120", "--spp", "1", "-o", png, "--labels", labels)
+    rgb, lab = ok.Renderer(scene=path, size=(160, 120), spp=1).render(labels=True)
+    assert np.array_equal(rgb, ok.load_image(png))
+    assert lab == json.loads(labels.read_text())
