@@ -5,6 +5,8 @@
 //! telecentric lens is the central para-catadioptric camera; every camera
 //! a mirror cannot serve is refused by name.
 
+mod common;
+
 use nalgebra::Vector3;
 use omni_keeper::geometry::Pose;
 use omni_keeper::optics::MirrorCamera;
@@ -192,5 +194,39 @@ fn the_tiles_cues_read_ground_distances_through_every_coaxial_mirror() {
             }
         }
         assert!(checked >= 4, "{name}: {checked} distances in view");
+    }
+}
+
+#[test]
+fn a_dataset_of_every_camera_has_labels_and_a_calibration_where_one_is_exact() {
+    if common::gpu().is_none() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    for (name, calib) in [("spherical", false), ("parabolic", true)] {
+        let scene = format!("{}/assets/scenes/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+        let out = dir.path().join(name);
+        let o = common::omnikeeper(&[
+            "dataset",
+            "--scene",
+            &scene,
+            "--n",
+            "2",
+            "--size",
+            "80x60",
+            "--spp",
+            "1",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{name}: {}", String::from_utf8_lossy(&o.stderr));
+        assert_eq!(out.join("frame_000001_calib.yaml").exists(), calib, "{name}");
+        let index = std::fs::read_to_string(out.join("index.csv")).unwrap();
+        let last = index.lines().nth(1).unwrap().rsplit(',').next().unwrap().to_string();
+        assert_eq!(last.is_empty(), !calib, "{name}: {index}");
+        let labels: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("frame_000000.json")).unwrap()).unwrap();
+        assert!(labels["ball"]["r_px"].as_f64().unwrap() > 0.0, "{name}: {labels}");
+        assert_eq!(labels["files"].as_array().unwrap().len(), if calib { 3 } else { 2 });
     }
 }

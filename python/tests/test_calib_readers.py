@@ -163,3 +163,39 @@ def test_ocamcalib_toolbox_functions_read_the_ocamcalib_file(cli, tmp_path, m, f
     want = Q / np.linalg.norm(Q, axis=1, keepdims=True)
     ang = np.degrees(np.arccos(np.clip((ray * want).sum(1), -1.0, 1.0)))
     assert ang.max() < 1e-3, f"cam2world vs eq. 1: max {ang.max():.2e} deg"
+
+
+@pytest.mark.parametrize("f", [5.0, 10.0, 24.0])
+def test_opencv_omnidir_reads_the_para_catadioptric_file(cli, tmp_path, f):
+    """The paraboloid seen by a telecentric lens (docs/design.md §10) is
+    central: `calib` writes it as the unified model with ξ = 1, and OpenCV
+    projects it as the closed form does: a direction of elevation α from
+    the focus images at r = f k h (tan α + sec α) / pitch."""
+    import tomllib
+
+    from conftest import REPO
+
+    path = REPO / "assets" / "scenes" / "parabolic.toml"
+    s = tomllib.loads(path.read_text())
+    h, zf, rim = s["mirror"]["param_mm"], s["mirror"]["focus_height_mm"], s["mirror"]["rim_radius_mm"]
+    k, pitch = s["camera"]["telecentric_magnification_per_mm"], 0.0075
+    out = tmp_path / "para.yaml"
+    cli.ok("calib", "--scene", path, "--focal", f, "--format", "opencv", "-o", out)
+    fs = cv2.FileStorage(str(out), cv2.FILE_STORAGE_READ)
+    K, D, xi = fs.getNode("camera_matrix").mat(), fs.getNode("distortion_coefficients").mat(), fs.getNode("xi").real()
+    rng = np.random.default_rng(3)
+    n = 20000
+    R, psi, z = rng.uniform(5.0, 6000.0, n), rng.uniform(-np.pi, np.pi, n), rng.uniform(0.0, 900.0, n)
+    alpha = np.arctan2(z - zf, R)
+    rho = h * (np.tan(alpha) + 1 / np.cos(alpha))
+    keep = rho <= rim
+    r = f * k * rho / pitch
+    u, v = 320 - r * np.sin(psi), 240 - r * np.cos(psi)
+    P = np.stack([R * np.cos(psi), R * np.sin(psi), z - zf], 1)[keep]
+    cam = np.stack([-P[:, 1], -P[:, 0], -P[:, 2]], 1).reshape(-1, 1, 3)
+    img, _ = cv2.omnidir.projectPoints(cam, np.zeros(3), np.zeros(3), K, xi, D)
+    img = img.reshape(-1, 2)
+    err = np.hypot(img[:, 0] - (u[keep] - 0.5), img[:, 1] - (v[keep] - 0.5))
+    assert keep.sum() > 1000 and err.max() < 1e-6, f"cv2.omnidir vs the para closed form: max {err.max():.2e} px"
+    with pytest.raises(AssertionError, match="OCamCalib"):
+        cli.ok("calib", "--scene", path, "--focal", f, "--format", "ocamcalib", "-o", tmp_path / "o.txt")

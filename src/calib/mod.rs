@@ -78,7 +78,7 @@ pub use mei::MeiModel;
 pub use ocam::{
     OCAM_INVPOL_MAX_DEGREE, OCAM_INVPOL_TARGET_PX, OCAM_MAX_ERROR_PX, OCAM_POL_DEGREE, OcamFit, OcamModel, fit_ocam,
 };
-pub use writer::{CalibReport, write_calibration};
+pub use writer::{CalibReport, has_central_model, write_calibration};
 
 use crate::scene::SceneError;
 

@@ -2,10 +2,12 @@
 
 use std::path::{Path, PathBuf};
 
+use super::spec_to_file_px;
 use super::{
     CalibError, CalibFormat, MeiModel, OcamFit, fit_ocam, kalibr_yaml, ocamcalib_txt, opencv_yaml, source_description,
 };
-use crate::scene::Scene;
+use crate::optics::Lens;
+use crate::scene::{LensKind, MirrorShape, Scene};
 
 /// What [`write_calibration`] wrote.
 #[derive(Debug, Clone, PartialEq)]
@@ -36,18 +38,79 @@ pub fn write_calibration(
 ) -> Result<CalibReport, CalibError> {
     scene.validate()?;
     scene.check_focal(focal_mm)?;
-    let cam = scene.camera_at(focal_mm)?;
+    let (mei, source) = central_model(scene, focal_mm)?;
+    if format == CalibFormat::OcamCalib {
+        scene.require_eq1("OCamCalib's polynomial fit (calib --format ocamcalib)")?;
+    }
     crate::io::check_overwrite(out, force)?;
-    let mei = MeiModel::from_camera(&cam);
-    let source = source_description(&cam);
     let (text, ocam) = match format {
         CalibFormat::OpenCv => (opencv_yaml(&mei, &source), None),
         CalibFormat::Kalibr => (kalibr_yaml(&mei, &source), None),
         CalibFormat::OcamCalib => {
-            let fit = fit_ocam(&cam)?;
+            let fit = fit_ocam(&scene.camera_at(focal_mm)?)?;
             (ocamcalib_txt(&fit, &source), Some(fit))
         }
     };
     crate::io::write_atomic(out, text.as_bytes())?;
     Ok(CalibReport { format, path: out.to_path_buf(), focal_mm, mei, ocam })
+}
+
+/// Whether `scene`'s camera is central with a unified (Mei) model that
+/// [`write_calibration`] writes exactly: eq. 1's, or a coaxial paraboloid
+/// seen by a telecentric lens.
+pub fn has_central_model(scene: &Scene) -> bool {
+    scene.is_eq1() || is_para_catadioptric(scene)
+}
+
+fn is_para_catadioptric(scene: &Scene) -> bool {
+    let m = &scene.mirror;
+    m.shape == MirrorShape::Parabolic
+        && scene.camera.lens == LensKind::Telecentric
+        && m.offset_mm == [0.0; 2]
+        && m.tilt_deg == [0.0; 2]
+}
+
+/// The exact unified model of `scene`'s camera at focal length `focal`
+/// (mm) and the file header's description of it. The paraboloid
+/// `z − z_f = (ρ² − h²)/(2h)` under a telecentric lens of magnification
+/// `m = f k` sees a direction of elevation `α` from its focus at image
+/// radius `m h (1 + sin α) / cos α`: the unified model with `ξ = 1` and
+/// `γ = m h / pitch` (docs/calibration.md).
+fn central_model(scene: &Scene, focal: f64) -> Result<(MeiModel, String), CalibError> {
+    if scene.is_eq1() {
+        let cam = scene.camera_at(focal)?;
+        return Ok((MeiModel::from_camera(&cam), source_description(&cam)));
+    }
+    if !is_para_catadioptric(scene) {
+        scene.require_eq1("calib's exact unified model (of eq. 1's camera or the para-catadioptric one)")?;
+    }
+    let cam = scene.mirror_camera(focal)?;
+    // Both present: the scene validated them for this shape and lens.
+    let k = match cam.lens {
+        Lens::Telecentric { magnification_per_mm } => magnification_per_mm,
+        Lens::Perspective => 0.0,
+    };
+    let h = scene.mirror.param_mm.unwrap_or_default();
+    let gamma = focal * k * h / cam.pitch;
+    let (cx, cy) = spec_to_file_px(cam.width as f64 / 2.0, cam.height as f64 / 2.0);
+    let mei = MeiModel {
+        xi: 1.0,
+        fx: gamma,
+        fy: gamma,
+        cx,
+        cy,
+        skew: 0.0,
+        k1: 0.0,
+        k2: 0.0,
+        p1: 0.0,
+        p2: 0.0,
+        width: cam.width,
+        height: cam.height,
+    };
+    let source = format!(
+        "omni-keeper scene: parabolic mirror h = {h} mm, rim {} mm, telecentric lens {k} per mm of focal length; \
+         sensor {}x{} px, pitch {} mm; focal length f = {focal} mm",
+        scene.mirror.rim_radius_mm, cam.width, cam.height, cam.pitch
+    );
+    Ok((mei, source))
 }

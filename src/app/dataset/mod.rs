@@ -223,7 +223,7 @@ fn write_frame(
     spec: &FrameSpec,
     frame: &RenderedFrame,
 ) -> Result<DatasetLabels, AppError> {
-    let files = FrameFiles::new(k, scene.is_eq1());
+    let files = FrameFiles::new(k, crate::calib::has_central_model(scene));
     let json = dir.join(&files.labels);
     // A labels file must never stand beside half-replaced images.
     match std::fs::remove_file(&json) {
@@ -339,7 +339,7 @@ pub fn dataset(
     let mut rows: Vec<Option<String>> = vec![None; args.n as usize];
     let (mut todo, mut damaged) = (Vec::new(), Vec::new());
     for (k, spec) in (0..args.n).zip(&specs) {
-        let files = FrameFiles::new(k, scene.is_eq1());
+        let files = FrameFiles::new(k, crate::calib::has_central_model(&scene));
         if !files.complete(dir) {
             files.unlink(dir)?;
             todo.push(k);
