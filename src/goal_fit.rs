@@ -30,8 +30,9 @@ use std::path::Path;
 use nalgebra::Vector3;
 use serde::Serialize;
 
-use crate::geometry::{OmniCamera, Pose, image_polar, wrap_pi as wrap};
+use crate::geometry::{Pose, image_polar, wrap_pi as wrap};
 use crate::labels::goal_inside_first;
+use crate::optics::Optics;
 use crate::perception::{Colour, Features, ImageView, PerceptionError, Segmenter};
 use crate::scene::Scene;
 
@@ -140,18 +141,18 @@ fn pose_at(gw: f64, p: Params) -> Option<Pose> {
 /// no pose explains them (misfit above [`MAX_MISFIT`]).
 pub fn fit_goal(
     scene: &Scene,
-    cam: &OmniCamera,
+    cam: &impl Optics,
     blue: &[bool],
     ignore: &[bool],
 ) -> Result<Option<GoalFit>, GoalFitError> {
-    let (w, h) = (cam.sensor.width, cam.sensor.height);
+    let (w, h) = cam.size();
     let n = (w * h) as usize;
     for m in [blue, ignore] {
         if m.len() != n {
             return Err(GoalFitError::MaskSize { got: m.len(), width: w, height: h });
         }
     }
-    let (cx, cy) = cam.sensor.centre();
+    let (cx, cy) = cam.centre();
 
     // The blue pixel centres: (θ, r), those on the image border, and their
     // bounding box.
@@ -181,8 +182,10 @@ pub fn fit_goal(
     // a wrong pose's goal would spill over.
     let (gu, gv) = ((u1 - u0) / 3 + 4, (v1 - v0) / 3 + 4);
     let (i0, i1, j0, j1) = (u0.saturating_sub(gu), (u1 + gu + 1).min(w), v0.saturating_sub(gv), (v1 + gv + 1).min(h));
-    // Rays of the window's pixel centres in the robot frame, with whether
-    // the pixel is blue; ignored pixels are left out.
+    // Rays of the window's pixel centres in the robot frame (origin on the
+    // mirror, or its focus; direction), with whether the pixel is blue;
+    // ignored pixels are left out.
+    let home = Pose::new(0.0, 0.0, 0.0);
     let mut rays = Vec::new();
     for j in j0..j1 {
         for i in i0..i1 {
@@ -190,21 +193,20 @@ pub fn fit_goal(
             if ignore[k] {
                 continue;
             }
-            let d = cam.back_project(f64::from(i) + 0.5, f64::from(j) + 0.5);
-            rays.push((d, blue[k]));
+            let ray = cam.world_ray(&home, f64::from(i) + 0.5, f64::from(j) + 0.5);
+            rays.push((ray, blue[k]));
         }
     }
 
     let gw = scene.goal.width_mm / 2.0;
-    let focus_z = cam.mirror.height + cam.mirror.c();
     let misfit = |pose: &Pose| -> usize {
-        let o = Vector3::new(pose.x, pose.y, focus_z);
         let (s, c) = pose.heading.sin_cos();
         rays.iter()
-            .filter(|(d, is_blue)| {
-                let hit = d.is_some_and(|d| {
+            .filter(|(ray, is_blue)| {
+                let hit = ray.is_some_and(|(o, d)| {
+                    let ow = Vector3::new(pose.x + (c * o.x - s * o.y), pose.y + (s * o.x + c * o.y), o.z);
                     let dw = Vector3::new(c * d.x - s * d.y, s * d.x + c * d.y, d.z);
-                    goal_inside_first(scene, pose, o, dw, None)
+                    goal_inside_first(scene, pose, ow, dw, None)
                 });
                 hit != *is_blue
             })
@@ -275,7 +277,7 @@ pub fn fit_goal(
 /// left out. `Ok(None)` also when no goal is visible.
 pub fn fit_segmented(
     scene: &Scene,
-    cam: &OmniCamera,
+    cam: &impl Optics,
     seg: &Segmenter,
     f: &Features,
 ) -> Result<Option<GoalFit>, GoalFitError> {
@@ -361,7 +363,12 @@ pub fn perceive_image(
     }
     let goal_fit = match camera {
         Some(f) => {
-            let cam = scene.resized(features.width_px, features.height_px)?.camera_at(f)?;
+            // The fit's first guesses take image angles for world bearings,
+            // as a coaxial mirror keeps them.
+            if scene.mirror.offset_mm != [0.0; 2] || scene.mirror.tilt_deg != [0.0; 2] {
+                scene.require_eq1("the goal-mouth fit (a coaxial mirror)")?;
+            }
+            let cam = scene.resized(features.width_px, features.height_px)?.optics(f)?;
             fit_segmented(scene, &cam, &seg, &features)?
         }
         None => None,
@@ -382,7 +389,7 @@ mod tests {
     use super::*;
     use crate::labels::{goal_mask, point_label};
 
-    fn label_theta(scene: &Scene, cam: &OmniCamera, pose: &Pose) -> f64 {
+    fn label_theta(scene: &Scene, cam: &crate::geometry::OmniCamera, pose: &Pose) -> f64 {
         point_label(scene, cam, pose, Vector3::new(0.0, 0.0, scene.goal.height_mm / 2.0)).unwrap().theta_deg
     }
 

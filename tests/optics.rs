@@ -230,3 +230,32 @@ fn a_dataset_of_every_camera_has_labels_and_a_calibration_where_one_is_exact() {
         assert_eq!(labels["files"].as_array().unwrap().len(), if calib { 3 } else { 2 });
     }
 }
+
+#[test]
+fn the_goal_mouth_fit_finds_the_pose_through_every_coaxial_mirror() {
+    let Some(ctx) = common::gpu() else { return };
+    use omni_keeper::goal_fit::perceive_image;
+    use omni_keeper::render::{FrameSpec, Renderer};
+    let pose = Pose::new(300.0, 900.0, 100f64.to_radians());
+    for name in ["spherical", "conic", "parabolic"] {
+        let scene = shipped(name);
+        let f = scene.camera.focal_mm;
+        let spec = FrameSpec { pose, ball: [600.0, 1800.0], focal_mm: f, noise_seed: 0 };
+        let frame = Renderer::new(&ctx, &scene).unwrap().render_one(&spec).unwrap();
+        let p = perceive_image(&scene, (&frame.rgb).into(), None, Some(f), None).unwrap();
+        let fit = p.goal_fit.unwrap_or_else(|| panic!("{name}: no fit"));
+        let [x, y, heading] = fit.robot;
+        let off = (x - pose.x).hypot(y - pose.y);
+        assert!(off < 60.0 && (heading - 100.0).abs() < 2.5, "{name}: fit {:?}, off by {off:.0} mm", fit.robot);
+        // The mouth's centre, 948.7 mm away.
+        let want = pose.x.hypot(pose.y);
+        assert!((fit.centre_distance_mm - want).abs() < 0.02 * want, "{name}: {} mm", fit.centre_distance_mm);
+    }
+    let tilted = shipped("hyperbolic-tilted").resized(320, 240).unwrap();
+    let frame = Renderer::new(&ctx, &tilted)
+        .unwrap()
+        .render_one(&FrameSpec { pose, ball: [600.0, 1800.0], focal_mm: 10.0, noise_seed: 0 })
+        .unwrap();
+    let e = perceive_image(&tilted, (&frame.rgb).into(), None, Some(10.0), None).err().unwrap();
+    assert!(e.to_string().contains("coaxial"), "{e}");
+}

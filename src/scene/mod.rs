@@ -320,7 +320,7 @@ impl Scene {
 
     /// The omni camera at focal length `focal` (mm), checked against the zoom range.
     pub fn camera_at(&self, focal: f64) -> Result<OmniCamera, SceneError> {
-        self.require_eq1("eq. 1's projection (labels, masks, the goal-mouth fit, calib)")?;
+        self.require_eq1("eq. 1's closed-form projection")?;
         self.check_focal(focal)?;
         Ok(OmniCamera { mirror: self.mirror(), sensor: self.sensor(), focal })
     }
