@@ -805,6 +805,31 @@ def w_speed(runs, commit, names):
              "README.md": "\n\n".join([cap_short, table(["what", "figure"], short)])}, {})
 
 
+MIRRORS = [("default", "hyperbolic (default)", "yes"), ("spherical", "spherical", "no"),
+           ("conic", "conic", "no"), ("parabolic", "parabolic, telecentric lens", "yes")]
+
+
+def w_mirrors(runs, commit, names):
+    rows, adapter, trials = [], None, None
+    for key, label, central in MIRRORS:
+        c = Compare(runs / "mirrors" / key)
+        k, trials = c.s["seeds"], c.s["trials"]
+        rates = [c.run_json("tiles", True, s)["final_success"] for s in range(k)]
+        adapter = adapter or c.adapter()
+        far = read_json(runs / "mirrors" / f"far-{key}.json")
+        rows.append([label, central, f"**{f3(statistics.fmean(rates))}**", f"{f3(min(rates))}–{f3(max(rates))}",
+                     f"{far['ball']['r_px']:.1f} px", f"{far['ball_mask']['area_px']} px",
+                     f"[`{key}.toml`](../assets/scenes/{key}.toml)"])
+    cap = caption(f"Measured on commit {commit}: the tiles keeper with attention control, image mode (160×120, "
+                  f"1 sample per pixel), {seeds_text(k)} × {grouped(trials)} trials per camera, greedy success on "
+                  f"the 500 fixed starts at the end; the ball 3.5 m ahead (robot at (0, 500) mm facing it, ball "
+                  f"at (0, 4000) mm) at the scene's start focal length, from the labels; "
+                  f"{adapter_note(adapter)}.")
+    return ({"docs/results.md": "\n\n".join([cap, table(
+        ["camera", "central", "success (mean)", "seeds' range", "ball at 3.5 m: image radius",
+         "its mask", "scene"], rows)])}, {})
+
+
 WRITERS = {
     "fig9": w_fig9,
     "fig9-perturbed": w_fig9_perturbed,
@@ -814,6 +839,7 @@ WRITERS = {
     "keeper-ablation": w_keeper_ablation,
     "heatmaps": w_heatmaps,
     "speed-full": w_speed,
+    "mirrors": w_mirrors,
 }
 
 
@@ -857,6 +883,7 @@ USES = {
     "heatmaps": [("keepers", "oracle"), ("heatmaps", "oracle")],
     "speed-full": [("bench", "speed")],
     "pictures": [("fig9", "image")],
+    "mirrors": [("mirrors", "mirrors")],
 }
 
 
