@@ -817,8 +817,10 @@ def w_mirrors(runs, commit, names):
         rates = [c.run_json("tiles", True, s)["final_success"] for s in range(k)]
         adapter = adapter or c.adapter()
         far = read_json(runs / "mirrors" / f"far-{key}.json")
+        seen = far["ball"]["in_frame"]
         rows.append([label, central, f"**{f3(statistics.fmean(rates))}**", f"{f3(min(rates))}–{f3(max(rates))}",
-                     f"{far['ball']['r_px']:.1f} px", f"{far['ball_mask']['area_px']} px",
+                     f"{far['ball']['r_px']:.1f} px" if seen else "out of view",
+                     f"{far['ball_mask']['area_px']} px" if seen else "—",
                      f"[`{key}.toml`](../assets/scenes/{key}.toml)"])
     cap = caption(f"Measured on commit {commit}: the tiles keeper with attention control, image mode (160×120, "
                   f"1 sample per pixel), {seeds_text(k)} × {grouped(trials)} trials per camera, greedy success on "
