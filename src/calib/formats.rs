@@ -77,17 +77,26 @@ const FRAME_COMMENT: &str = "# Camera frame: origin at the mirror focus F_m = (0
 /// 1×1 `Mat` that `omnidir` functions take with `Mat(1, 1, CV_64F, Scalar(xi))`),
 /// plus `image_width`, `image_height`. Pixel centres at integers.
 pub fn opencv_yaml(m: &MeiModel, source: &str) -> String {
+    opencv_yaml_of(m, source, HYPERBOLIC, FRAME_COMMENT)
+}
+
+/// The camera the default headers name, and their frame.
+const HYPERBOLIC: &str = "a central hyperbolic mirror";
+
+/// [`opencv_yaml`] of another central camera: `camera` names it in the
+/// header ("exact for …"), `frame` is its `#` lines on the camera frame.
+pub fn opencv_yaml_of(m: &MeiModel, source: &str, camera: &str, frame: &str) -> String {
     let k = m.camera_matrix();
     let kflat: Vec<f64> = k.iter().flatten().copied().collect();
     format!(
         "%YAML:1.0\n---\n\
-# cv::omnidir unified (Mei) camera model, exact for a central hyperbolic mirror.\n\
+# cv::omnidir unified (Mei) camera model, exact for {camera}.\n\
 # Source: {source}\n\
 # Units: camera_matrix [fx, s, cx; 0, fy, cy; 0, 0, 1] in px; xi unitless;\n\
 # distortion_coefficients [k1, k2, p1, p2] unitless (zero: the model is exact);\n\
 # image_width, image_height in px. Pixel centres at integer coordinates (OpenCV):\n\
 # cx = width/2 - 0.5, cy = height/2 - 0.5.\n\
-{FRAME_COMMENT}\
+{frame}\
 image_width: {w}\n\
 image_height: {h}\n\
 camera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [ {kd} ]\n\
@@ -106,16 +115,21 @@ xi: {xi}\n",
 /// r2]`, `resolution: [W, H]`). Kalibr (aslam_cv) uses OpenCV's integer pixel
 /// centres. `rostopic` is a placeholder that Kalibr's bag tools need.
 pub fn kalibr_yaml(m: &MeiModel, source: &str) -> String {
+    kalibr_yaml_of(m, source, HYPERBOLIC, FRAME_COMMENT)
+}
+
+/// [`kalibr_yaml`] of another central camera (as [`opencv_yaml_of`]).
+pub fn kalibr_yaml_of(m: &MeiModel, source: &str, camera: &str, frame: &str) -> String {
     // Built line by line: a `\` continuation in a string literal would eat the
     // indentation that makes these keys children of `cam0`.
     let lines = [
-        "# Kalibr camchain: unified (Mei) camera model, exact for a central hyperbolic mirror.".to_string(),
+        format!("# Kalibr camchain: unified (Mei) camera model, exact for {camera}."),
         format!("# Source: {source}"),
         "# Units: intrinsics [xi (unitless), fu (px), fv (px), pu (px), pv (px)];".into(),
         "# distortion_coeffs [k1, k2, r1, r2] unitless (zero: the model is exact);".into(),
         "# resolution [width, height] in px. Pixel centres at integer coordinates:".into(),
         "# pu = width/2 - 0.5, pv = height/2 - 0.5.".into(),
-        FRAME_COMMENT.trim_end().into(),
+        frame.trim_end().into(),
         "cam0:".into(),
         "  camera_model: omni".into(),
         format!("  intrinsics: [{}]", join(&[m.xi, m.fx, m.fy, m.cx, m.cy])),

@@ -69,7 +69,9 @@ mod mei;
 mod ocam;
 mod writer;
 
-pub use formats::{CalibFormat, kalibr_yaml, ocamcalib_txt, opencv_yaml, source_description};
+pub use formats::{
+    CalibFormat, kalibr_yaml, kalibr_yaml_of, ocamcalib_txt, opencv_yaml, opencv_yaml_of, source_description,
+};
 pub use frames::{
     PIXEL_CENTRE_OFFSET_PX, camera_to_mirror, file_to_spec_px, mirror_to_camera, mirror_to_ocam, ocam_to_mirror,
     spec_to_file_px,

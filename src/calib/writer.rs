@@ -4,7 +4,8 @@ use std::path::{Path, PathBuf};
 
 use super::spec_to_file_px;
 use super::{
-    CalibError, CalibFormat, MeiModel, OcamFit, fit_ocam, kalibr_yaml, ocamcalib_txt, opencv_yaml, source_description,
+    CalibError, CalibFormat, MeiModel, OcamFit, fit_ocam, kalibr_yaml, kalibr_yaml_of, ocamcalib_txt, opencv_yaml,
+    opencv_yaml_of, source_description,
 };
 use crate::optics::Lens;
 use crate::scene::{LensKind, MirrorShape, Scene};
@@ -43,7 +44,10 @@ pub fn write_calibration(
         scene.require_eq1("OCamCalib's polynomial fit (calib --format ocamcalib)")?;
     }
     crate::io::check_overwrite(out, force)?;
+    let para = !scene.is_eq1();
     let (text, ocam) = match format {
+        CalibFormat::OpenCv if para => (opencv_yaml_of(&mei, &source, PARA, PARA_FRAME), None),
+        CalibFormat::Kalibr if para => (kalibr_yaml_of(&mei, &source, PARA, PARA_FRAME), None),
         CalibFormat::OpenCv => (opencv_yaml(&mei, &source), None),
         CalibFormat::Kalibr => (kalibr_yaml(&mei, &source), None),
         CalibFormat::OcamCalib => {
@@ -54,6 +58,12 @@ pub fn write_calibration(
     crate::io::write_atomic(out, text.as_bytes())?;
     Ok(CalibReport { format, path: out.to_path_buf(), focal_mm, mei, ocam })
 }
+
+/// The para-catadioptric camera as the files' headers name it, and its frame.
+const PARA: &str = "the para-catadioptric camera (a paraboloid under a telecentric lens)";
+const PARA_FRAME: &str = "# Camera frame: origin at the paraboloid's focus on the mirror axis (robot frame X forward,\n\
+# Y left, Z up); x = -Y, y = -X, z = -(Z - z_focus): x image right, y image down,\n\
+# z towards the image centre (straight down).\n";
 
 /// Whether `scene`'s camera is central with a unified (Mei) model that
 /// [`write_calibration`] writes exactly: eq. 1's, or a coaxial paraboloid
