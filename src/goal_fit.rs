@@ -365,9 +365,7 @@ pub fn perceive_image(
         Some(f) => {
             // The fit's first guesses take image angles for world bearings,
             // as a coaxial mirror keeps them.
-            if scene.mirror.offset_mm != [0.0; 2] || scene.mirror.tilt_deg != [0.0; 2] {
-                scene.require_eq1("the goal-mouth fit (a coaxial mirror)")?;
-            }
+            scene.require_coaxial("the goal-mouth fit")?;
             let cam = scene.resized(features.width_px, features.height_px)?.optics(f)?;
             fit_segmented(scene, &cam, &seg, &features)?
         }

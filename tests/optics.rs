@@ -259,3 +259,25 @@ fn the_goal_mouth_fit_finds_the_pose_through_every_coaxial_mirror() {
     let e = perceive_image(&tilted, (&frame.rgb).into(), None, Some(10.0), None).err().unwrap();
     assert!(e.to_string().contains("coaxial"), "{e}");
 }
+
+#[test]
+fn the_central_fit_recovers_a_central_camera_and_measures_a_non_central_one() {
+    use omni_keeper::calib::{MeiModel, fit_central};
+    // The default hyperboloid, traced: the fit must find F_m and eq. 1's unified model.
+    let scene = Scene::from_toml(DEFAULT_SCENE_TOML, "default").unwrap();
+    let traced = scene.mirror.camera(&scene.camera, 10.0).unwrap();
+    let fit = fit_central(&traced).unwrap();
+    let exact = MeiModel::from_camera(&scene.camera_at(10.0).unwrap());
+    let focus = scene.mirror.height_mm + (scene.mirror.a2_mm2 + scene.mirror.b2_mm2).sqrt();
+    assert!((fit.viewpoint_height_mm - focus).abs() < 0.05, "{fit:?} against F_m at {focus} mm");
+    assert!((fit.xi - exact.xi).abs() < 1e-4 && (fit.gamma_px - exact.fx).abs() < 1e-2, "{fit:?} against {exact:?}");
+    assert!(fit.max_px < 1e-3, "{fit:?}");
+    // The paraboloid under its telecentric lens: ξ = 1 at its focus.
+    let para = shipped("parabolic");
+    let fit = fit_central(&para.mirror_camera(10.0).unwrap()).unwrap();
+    assert!((fit.viewpoint_height_mm - para.mirror.focus_height_mm.unwrap()).abs() < 0.05, "{fit:?}");
+    assert!((fit.xi - 1.0).abs() < 1e-4 && fit.max_px < 1e-3, "{fit:?}");
+    // The sphere has no single viewpoint: a residual, reported.
+    let fit = fit_central(&shipped("spherical").mirror_camera(8.5).unwrap()).unwrap();
+    assert!(fit.rms_px > 1e-3 && fit.rms_px < 5.0 && fit.points > 200, "{fit:?}");
+}

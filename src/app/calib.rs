@@ -46,6 +46,13 @@ pub fn calib(args: &CalibArgs) -> Result<CalibReport, AppError> {
 pub fn summary(r: &CalibReport) -> String {
     let m = &r.mei;
     let head = format!("wrote {} ({}, f = {} mm, {}x{} px)", r.path.display(), r.format, r.focal_mm, m.width, m.height);
+    if let Some(c) = &r.central_fit {
+        return format!(
+            "{head}: unified (Mei) model, best central fit to a non-central camera: xi = {:.6}, fx = fy = {:.4} px, \
+             viewpoint {:.2} mm above the floor; image-radius residual RMS {:.3} px, max {:.3} px over {} points",
+            m.xi, m.fx, c.viewpoint_height_mm, c.rms_px, c.max_px, c.points
+        );
+    }
     match &r.ocam {
         None => format!(
             "{head}: unified (Mei) model, exact: xi = {:.6}, fx = fy = {:.4} px, cx = {} px, cy = {} px",

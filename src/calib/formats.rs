@@ -80,20 +80,21 @@ pub fn opencv_yaml(m: &MeiModel, source: &str) -> String {
     opencv_yaml_of(m, source, HYPERBOLIC, FRAME_COMMENT)
 }
 
-/// The camera the default headers name, and their frame.
-const HYPERBOLIC: &str = "a central hyperbolic mirror";
+/// What the default headers say of the model, and their frame.
+const HYPERBOLIC: &str = "exact for a central hyperbolic mirror";
 
-/// [`opencv_yaml`] of another central camera: `camera` names it in the
-/// header ("exact for …"), `frame` is its `#` lines on the camera frame.
-pub fn opencv_yaml_of(m: &MeiModel, source: &str, camera: &str, frame: &str) -> String {
+/// [`opencv_yaml`] of another camera: `what` says what the model is of it
+/// ("exact for …", or a fit and its residual), `frame` is its `#` lines on
+/// the camera frame.
+pub fn opencv_yaml_of(m: &MeiModel, source: &str, what: &str, frame: &str) -> String {
     let k = m.camera_matrix();
     let kflat: Vec<f64> = k.iter().flatten().copied().collect();
     format!(
         "%YAML:1.0\n---\n\
-# cv::omnidir unified (Mei) camera model, exact for {camera}.\n\
+# cv::omnidir unified (Mei) camera model, {what}.\n\
 # Source: {source}\n\
 # Units: camera_matrix [fx, s, cx; 0, fy, cy; 0, 0, 1] in px; xi unitless;\n\
-# distortion_coefficients [k1, k2, p1, p2] unitless (zero: the model is exact);\n\
+# distortion_coefficients [k1, k2, p1, p2] unitless ({zero});\n\
 # image_width, image_height in px. Pixel centres at integer coordinates (OpenCV):\n\
 # cx = width/2 - 0.5, cy = height/2 - 0.5.\n\
 {frame}\
@@ -107,7 +108,13 @@ xi: {xi}\n",
         kd = join(&kflat),
         dd = join(&m.distortion()),
         xi = real(m.xi),
+        zero = zero_note(what),
     )
+}
+
+/// Why the distortion terms are zero, as the header says it.
+fn zero_note(what: &str) -> &'static str {
+    if what.starts_with("exact") { "zero: the model is exact" } else { "zero: not fitted" }
 }
 
 /// Kalibr camchain YAML (`cam0`, `camera_model: omni`, `intrinsics: [xi, fu,
@@ -119,14 +126,14 @@ pub fn kalibr_yaml(m: &MeiModel, source: &str) -> String {
 }
 
 /// [`kalibr_yaml`] of another central camera (as [`opencv_yaml_of`]).
-pub fn kalibr_yaml_of(m: &MeiModel, source: &str, camera: &str, frame: &str) -> String {
+pub fn kalibr_yaml_of(m: &MeiModel, source: &str, what: &str, frame: &str) -> String {
     // Built line by line: a `\` continuation in a string literal would eat the
     // indentation that makes these keys children of `cam0`.
     let lines = [
-        format!("# Kalibr camchain: unified (Mei) camera model, exact for {camera}."),
+        format!("# Kalibr camchain: unified (Mei) camera model, {what}."),
         format!("# Source: {source}"),
         "# Units: intrinsics [xi (unitless), fu (px), fv (px), pu (px), pv (px)];".into(),
-        "# distortion_coeffs [k1, k2, r1, r2] unitless (zero: the model is exact);".into(),
+        format!("# distortion_coeffs [k1, k2, r1, r2] unitless ({});", zero_note(what)),
         "# resolution [width, height] in px. Pixel centres at integer coordinates:".into(),
         "# pu = width/2 - 0.5, pv = height/2 - 0.5.".into(),
         frame.trim_end().into(),

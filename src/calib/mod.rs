@@ -63,12 +63,14 @@
 //! The Mei model has no mirror rim: it also projects directions the holder hides
 //! (beyond [`OmniCamera::rim_radius_px`](crate::geometry::OmniCamera::rim_radius_px)).
 
+mod fit;
 mod formats;
 mod frames;
 mod mei;
 mod ocam;
 mod writer;
 
+pub use fit::{CentralFit, fit_central};
 pub use formats::{
     CalibFormat, kalibr_yaml, kalibr_yaml_of, ocamcalib_txt, opencv_yaml, opencv_yaml_of, source_description,
 };

@@ -2,11 +2,11 @@
 
 use std::path::{Path, PathBuf};
 
-use super::spec_to_file_px;
 use super::{
     CalibError, CalibFormat, MeiModel, OcamFit, fit_ocam, kalibr_yaml, kalibr_yaml_of, ocamcalib_txt, opencv_yaml,
     opencv_yaml_of, source_description,
 };
+use super::{CentralFit, fit_central, spec_to_file_px};
 use crate::optics::Lens;
 use crate::scene::{LensKind, MirrorShape, Scene};
 
@@ -22,6 +22,9 @@ pub struct CalibReport {
     pub mei: MeiModel,
     /// The OCamCalib fit and its residuals (for `ocamcalib` only).
     pub ocam: Option<OcamFit>,
+    /// For a camera with no exact unified model: the best central fit
+    /// written, with its residuals.
+    pub central_fit: Option<CentralFit>,
 }
 
 /// Exports `scene`'s camera at focal length `focal_mm` (mm) to `out` in `format`.
@@ -39,28 +42,44 @@ pub fn write_calibration(
 ) -> Result<CalibReport, CalibError> {
     scene.validate()?;
     scene.check_focal(focal_mm)?;
-    let (mei, source) = central_model(scene, focal_mm)?;
+    let (mei, source, central_fit) = central_model(scene, focal_mm)?;
     if format == CalibFormat::OcamCalib {
         scene.require_eq1("OCamCalib's polynomial fit (calib --format ocamcalib)")?;
     }
     crate::io::check_overwrite(out, force)?;
-    let para = !scene.is_eq1();
-    let (text, ocam) = match format {
-        CalibFormat::OpenCv if para => (opencv_yaml_of(&mei, &source, PARA, PARA_FRAME), None),
-        CalibFormat::Kalibr if para => (kalibr_yaml_of(&mei, &source, PARA, PARA_FRAME), None),
-        CalibFormat::OpenCv => (opencv_yaml(&mei, &source), None),
-        CalibFormat::Kalibr => (kalibr_yaml(&mei, &source), None),
-        CalibFormat::OcamCalib => {
+    let fitted = central_fit.map(|f| {
+        let frame = format!(
+            "# Camera frame: origin at the fitted viewpoint on the mirror axis, {:.3} mm above the floor\n\
+             # (robot frame X forward, Y left, Z up); x = -Y, y = -X, z = -(Z - z_view): x image right,\n\
+             # y image down, z towards the image centre (straight down).\n",
+            f.viewpoint_height_mm
+        );
+        let what = format!(
+            "the best central fit to a non-central camera (image-radius residual RMS {:.3} px, max {:.3} px over \
+             {} points 0.3-6 m away, 0-0.9 m high)",
+            f.rms_px, f.max_px, f.points
+        );
+        (what, frame)
+    });
+    let para = !scene.is_eq1() && fitted.is_none();
+    let (text, ocam) = match (format, &fitted) {
+        (CalibFormat::OpenCv, Some((what, frame))) => (opencv_yaml_of(&mei, &source, what, frame), None),
+        (CalibFormat::Kalibr, Some((what, frame))) => (kalibr_yaml_of(&mei, &source, what, frame), None),
+        (CalibFormat::OpenCv, None) if para => (opencv_yaml_of(&mei, &source, PARA, PARA_FRAME), None),
+        (CalibFormat::Kalibr, None) if para => (kalibr_yaml_of(&mei, &source, PARA, PARA_FRAME), None),
+        (CalibFormat::OpenCv, _) => (opencv_yaml(&mei, &source), None),
+        (CalibFormat::Kalibr, _) => (kalibr_yaml(&mei, &source), None),
+        (CalibFormat::OcamCalib, _) => {
             let fit = fit_ocam(&scene.camera_at(focal_mm)?)?;
             (ocamcalib_txt(&fit, &source), Some(fit))
         }
     };
     crate::io::write_atomic(out, text.as_bytes())?;
-    Ok(CalibReport { format, path: out.to_path_buf(), focal_mm, mei, ocam })
+    Ok(CalibReport { format, path: out.to_path_buf(), focal_mm, mei, ocam, central_fit })
 }
 
 /// The para-catadioptric camera as the files' headers name it, and its frame.
-const PARA: &str = "the para-catadioptric camera (a paraboloid under a telecentric lens)";
+const PARA: &str = "exact for the para-catadioptric camera (a paraboloid under a telecentric lens)";
 const PARA_FRAME: &str = "# Camera frame: origin at the paraboloid's focus on the mirror axis (robot frame X forward,\n\
 # Y left, Z up); x = -Y, y = -X, z = -(Z - z_focus): x image right, y image down,\n\
 # z towards the image centre (straight down).\n";
@@ -86,29 +105,19 @@ fn is_para_catadioptric(scene: &Scene) -> bool {
 /// `m = f k` sees a direction of elevation `α` from its focus at image
 /// radius `m h (1 + sin α) / cos α`: the unified model with `ξ = 1` and
 /// `γ = m h / pitch` (docs/calibration.md).
-fn central_model(scene: &Scene, focal: f64) -> Result<(MeiModel, String), CalibError> {
+fn central_model(scene: &Scene, focal: f64) -> Result<(MeiModel, String, Option<CentralFit>), CalibError> {
     if scene.is_eq1() {
         let cam = scene.camera_at(focal)?;
-        return Ok((MeiModel::from_camera(&cam), source_description(&cam)));
-    }
-    if !is_para_catadioptric(scene) {
-        scene.require_eq1("calib's exact unified model (of eq. 1's camera or the para-catadioptric one)")?;
+        return Ok((MeiModel::from_camera(&cam), source_description(&cam), None));
     }
     let cam = scene.mirror_camera(focal)?;
-    // Both present: the scene validated them for this shape and lens.
-    let k = match cam.lens {
-        Lens::Telecentric { magnification_per_mm } => magnification_per_mm,
-        Lens::Perspective => 0.0,
-    };
-    let h = scene.mirror.param_mm.unwrap_or_default();
-    let gamma = focal * k * h / cam.pitch;
-    let (cx, cy) = spec_to_file_px(cam.width as f64 / 2.0, cam.height as f64 / 2.0);
-    let mei = MeiModel {
-        xi: 1.0,
+    let (cu, cv) = spec_to_file_px(cam.width as f64 / 2.0, cam.height as f64 / 2.0);
+    let model = |xi: f64, gamma: f64| MeiModel {
+        xi,
         fx: gamma,
         fy: gamma,
-        cx,
-        cy,
+        cx: cu,
+        cy: cv,
         skew: 0.0,
         k1: 0.0,
         k2: 0.0,
@@ -117,10 +126,36 @@ fn central_model(scene: &Scene, focal: f64) -> Result<(MeiModel, String), CalibE
         width: cam.width,
         height: cam.height,
     };
+    if !is_para_catadioptric(scene) {
+        scene.require_coaxial("calib's central fit")?;
+        let Some(fit) = fit_central(&cam) else {
+            return Err(CalibError::Scene(crate::scene::SceneError::NeedsEq1 {
+                what: "calib's central fit (the camera sees too few points 0.3-6 m away)",
+                camera: format!("a {} mirror", scene.mirror.shape.name()),
+            }));
+        };
+        let source = format!(
+            "omni-keeper scene: {} mirror (non-central), best central fit; sensor {}x{} px, pitch {} mm; \
+             focal length f = {focal} mm",
+            scene.mirror.shape.name(),
+            cam.width,
+            cam.height,
+            cam.pitch
+        );
+        return Ok((model(fit.xi, fit.gamma_px), source, Some(fit)));
+    }
+    // Both present: the scene validated them for this shape and lens.
+    let k = match cam.lens {
+        Lens::Telecentric { magnification_per_mm } => magnification_per_mm,
+        Lens::Perspective => 0.0,
+    };
+    let h = scene.mirror.param_mm.unwrap_or_default();
+    let gamma = focal * k * h / cam.pitch;
+    let mei = model(1.0, gamma);
     let source = format!(
         "omni-keeper scene: parabolic mirror h = {h} mm, rim {} mm, telecentric lens {k} per mm of focal length; \
          sensor {}x{} px, pitch {} mm; focal length f = {focal} mm",
         scene.mirror.rim_radius_mm, cam.width, cam.height, cam.pitch
     );
-    Ok((mei, source))
+    Ok((mei, source, None))
 }

@@ -181,10 +181,7 @@ pub fn new_learner(kind: LearnerKind, n_states: usize, scene: &Scene) -> Result<
 /// Refuses a camera the tiles learner's cues cannot read: a misaligned
 /// mirror (their radial table needs a coaxial one).
 fn tiles_camera(scene: &Scene) -> Result<(), crate::scene::SceneError> {
-    if scene.mirror.offset_mm == [0.0; 2] && scene.mirror.tilt_deg == [0.0; 2] {
-        return Ok(());
-    }
-    scene.require_eq1("the tiles learner's ground-distance cues (a coaxial mirror)")
+    scene.require_coaxial("the tiles learner's ground-distance cues")
 }
 
 /// A learner continuing from `state` (written by [`Learner::snapshot`])
