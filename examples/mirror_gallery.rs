@@ -1,6 +1,6 @@
 //! The same pose through every camera of docs/design.md §10, side by side:
 //! the default hyperboloid, the same mirror offset and tilted, the sphere,
-//! the cone and the paraboloid with its telecentric lens (the scene files
+//! the cone, the paraboloid with its telecentric lens and a turned profile (the scene files
 //! of `assets/scenes/`), each at its own start focal length, with the
 //! ball's analytic image size from the labels printed per camera.
 //!
@@ -18,7 +18,7 @@ fn main() -> anyhow::Result<()> {
     let ctx = GpuContext::new()?;
     let (w, h) = (320u32, 240u32);
     let cameras = std::iter::once(("default", DEFAULT_SCENE_TOML)).chain(EXAMPLE_SCENES);
-    let order = ["default", "hyperbolic-tilted", "spherical", "conic", "parabolic"];
+    let order = ["default", "hyperbolic-tilted", "spherical", "conic", "parabolic", "profile"];
     let mut cameras: Vec<_> = cameras.collect();
     cameras.sort_by_key(|(name, _)| order.iter().position(|o| o == name));
     // Each panel the square about the image centre that holds the mirror.

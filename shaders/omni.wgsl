@@ -38,6 +38,10 @@ override SHADOWS: bool = true;
 // The general optics path (docs/design.md §10): any mirror of revolution,
 // offset or tilted, perspective or telecentric (= Params.general).
 override GENERAL: bool = false;
+// The radial path: a coaxial turned profile, its scene rays from a table
+// over r_sensor / f (= Params.general == 2).
+override RADIAL: bool = false;
+const RADIAL_ENTRIES: u32 = 512u;
 
 struct Params {
     a2: f32,            // mirror a² (mm²)
@@ -53,7 +57,7 @@ struct Params {
     cx: f32,            // principal point (px, continuous)
     cy: f32,
     noise_sigma: f32,   // 8-bit levels
-    general: u32,       // the general optics path (the pipeline uses GENERAL)
+    general: u32,       // the optics path: 1 general, 2 radial (the pipeline uses GENERAL, RADIAL)
     n_envs: u32,
     _pad0: u32,
     field_hw: f32,      // half field width (mm)
@@ -93,6 +97,14 @@ struct Params {
     rot1: vec4<f32>,
     rot2: vec4<f32>,
     shift: vec4<f32>,      // mirror offset x, y and vertex height (mm), unused
+}
+
+// Radial path (a binding of its own, read in place, not copied per
+// invocation): the scene ray at r_sensor / f = k · cam.w: origin's distance
+// from the axis and height (mm), direction's outward and up parts; −1 past
+// the mirror. Keep in sync with `RadialTable` in src/render/layout.rs.
+struct RadialTable {
+    entries: array<vec4<f32>, RADIAL_ENTRIES>,
 }
 
 struct Env {
@@ -188,6 +200,7 @@ fn derive() {
 @group(0) @binding(2) var<storage, read_write> out_px: array<u32>;
 @group(0) @binding(3) var<storage, read_write> feats: array<Feature>;
 @group(0) @binding(4) var<storage, read_write> rows: array<RowSums>;
+@group(0) @binding(5) var<uniform> TABLE: RadialTable;
 
 const ID_NONE: u32 = 0u;
 const ID_HOLDER: u32 = 1u;
@@ -424,12 +437,39 @@ fn trace_general(xs: f32, ys: f32, v: View) -> Sample {
     return Sample(select(s.rgb, vec3<f32>(0.0), holder), select(s.id, ID_HOLDER, holder));
 }
 
+// The radial path of one sensor point (xs, ys) (mm): the scene ray
+// interpolated from the table, turned to the point's azimuth; the twin of
+// `Params::from_scene`'s table and `MirrorCamera::pixel_ray`.
+fn trace_radial(xs: f32, ys: f32, v: View) -> Sample {
+    let rs = sqrt(xs * xs + ys * ys);
+    let x = rs / (v.f * P.cam.w);
+    let k = min(u32(x), RADIAL_ENTRIES - 2u);
+    let w = x - f32(k);
+    let a = TABLE.entries[k];
+    let b = TABLE.entries[k + 1u];
+    let e = a + w * (b - a);
+    // Image-up is the heading: (y_s, −x_s) / r_s is the azimuth's direction.
+    let az = select(vec2<f32>(ys, -xs) / rs, vec2<f32>(1.0, 0.0), rs <= 0.0);
+    let pm = vec3<f32>(e.x * az.x, e.x * az.y, e.y);
+    let rn = vec3<f32>(e.z * az.x, e.z * az.y, e.w);
+    let ch = v.rot.x;
+    let sh = v.rot.y;
+    let ow = vec3<f32>(v.robot.x + ch * pm.x - sh * pm.y, v.robot.y + sh * pm.x + ch * pm.y, pm.z);
+    let dw = vec3<f32>(ch * rn.x - sh * rn.y, sh * rn.x + ch * rn.y, rn.z);
+    let s = trace_scene(ow, dw, v);
+    let holder = x >= f32(RADIAL_ENTRIES - 1u) || a.x < 0.0 || b.x < 0.0;
+    return Sample(select(s.rgb, vec3<f32>(0.0), holder), select(s.id, ID_HOLDER, holder));
+}
+
 // Traces one sensor point (px, continuous).
 fn trace_sample(sx: f32, sy: f32, v: View) -> Sample {
     let xs = (sx - P.cx) * P.pitch;   // image right (mm)
     let ys = (P.cy - sy) * P.pitch;   // image up (mm)
     if GENERAL {
         return trace_general(xs, ys, v);
+    }
+    if RADIAL {
+        return trace_radial(xs, ys, v);
     }
     // Camera ray from F_c in the mirror frame: image-up is the heading (+X),
     // image-left is +Y (docs/design.md §3 orientation). Not normalised: the reflected

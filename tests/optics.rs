@@ -33,7 +33,7 @@ fn pixels(cam: &MirrorCamera, step: usize) -> Vec<(f64, f64)> {
 
 #[test]
 fn every_shape_projects_its_rays_back_to_their_pixels() {
-    for name in ["spherical", "conic", "parabolic", "hyperbolic-tilted"] {
+    for name in ["spherical", "conic", "parabolic", "profile", "hyperbolic-tilted"] {
         let scene = shipped(name);
         assert!(!scene.is_eq1(), "{name} takes the traced path");
         for f in [scene.camera.zoom_min_mm, scene.camera.focal_mm, 17.0] {
@@ -45,7 +45,19 @@ fn every_shape_projects_its_rays_back_to_their_pixels() {
                 let ray = cam.pixel_ray(u, v).unwrap();
                 let p = ray.origin + 2500.0 * ray.dir;
                 let (pu, pv) = cam.project(p).unwrap_or_else(|| panic!("{name} f {f}: ({u}, {v}) not projected"));
-                worst = worst.max((pu - u).hypot(pv - v));
+                // A mirror with an inflection (a turned profile) may image a
+                // point twice: then the pixel found must see it too.
+                let off = (pu - u).hypot(pv - v);
+                if off > 1e-5 {
+                    let seen = cam.pixel_ray(pu, pv).unwrap();
+                    let miss = ((p - seen.origin).normalize() - seen.dir).norm();
+                    assert!(
+                        name == "profile" && miss < 1e-7,
+                        "{name} f {f}: ({u}, {v}) back at ({pu}, {pv}), miss {miss}"
+                    );
+                    continue;
+                }
+                worst = worst.max(off);
             }
             assert!(worst < 1e-5, "{name} at f = {f} mm: round trip off by {worst} px");
         }
@@ -176,7 +188,7 @@ fn stages_that_rest_on_eq_1_refuse_other_cameras_by_name() {
 #[test]
 fn the_tiles_cues_read_ground_distances_through_every_coaxial_mirror() {
     use omni_keeper::learn::tiles::cues::CueReader;
-    for name in ["spherical", "conic", "parabolic"] {
+    for name in ["spherical", "conic", "parabolic", "profile"] {
         let scene = shipped(name).resized(160, 120).unwrap();
         let cues = CueReader::new(&scene).unwrap();
         let z = scene.ball.radius_mm;
@@ -280,4 +292,36 @@ fn the_central_fit_recovers_a_central_camera_and_measures_a_non_central_one() {
     // The sphere has no single viewpoint: a residual, reported.
     let fit = fit_central(&shipped("spherical").mirror_camera(8.5).unwrap()).unwrap();
     assert!(fit.rms_px > 1e-3 && fit.rms_px < 5.0 && fit.points > 200, "{fit:?}");
+}
+
+#[test]
+fn a_profile_sampled_from_a_sphere_traces_as_the_sphere() {
+    // The shipped sphere, and the same mirror as 43 points of its profile.
+    let sphere = shipped("spherical");
+    let (r, zc) = (sphere.mirror.radius_mm.unwrap(), sphere.mirror.centre_height_mm.unwrap());
+    let points: Vec<String> = (0..=42)
+        .map(|k| {
+            let rho = 21.0 * k as f64 / 42.0;
+            format!("[{rho}, {}]", zc - (r * r - rho * rho).sqrt())
+        })
+        .collect();
+    let text = std::fs::read_to_string(format!("{}/assets/scenes/spherical.toml", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    let text = text
+        .replace("shape = \"spherical\"", &format!("shape = \"profile\"\nprofile_mm = [{}]", points.join(", ")))
+        .lines()
+        .filter(|l| !l.starts_with("radius_mm") && !l.starts_with("centre_height_mm"))
+        .collect::<Vec<_>>()
+        .join("\n");
+    let turned = Scene::from_toml(&text, "profile of the sphere").unwrap();
+    let (a, b) = (sphere.mirror_camera(8.5).unwrap(), turned.mirror_camera(8.5).unwrap());
+    let mut worst: f64 = 0.0;
+    for (u, v) in pixels(&a, 9) {
+        let (Some(p), Some(q)) = (a.pixel_ray(u, v), b.pixel_ray(u, v)) else { continue };
+        worst = worst.max((p.dir - q.dir).norm()).max((p.origin - q.origin).norm() / 10.0);
+    }
+    // Fritsch–Butland slopes are second order: 43 points give 0.14° here.
+    assert!(worst < 4e-3, "profile of the sphere against the sphere: {worst}");
+    // A profile that is not single-valued is refused by name.
+    let bad = text.replacen("[0.5, ", "[0.0, ", 1);
+    refused(&bad, "mirror.profile_mm", "single-valued");
 }

@@ -258,6 +258,8 @@ def scene_frame(width, height, f, robot, ball):
 def profile(m: dict):
     """`z(ρ)` (mm above the floor) and `dz/dρ` of the `[mirror]` section `m`."""
     shape = m.get("shape", "hyperbolic")
+    if shape == "profile":
+        return _monotone_cubic(np.array(m["profile_mm"], dtype=np.float64))
     if shape == "spherical":
         r, zc = m["radius_mm"], m["centre_height_mm"]
         return (lambda q: zc - np.sqrt(r * r - q * q)), (lambda q: q / np.sqrt(r * r - q * q))
@@ -270,6 +272,39 @@ def profile(m: dict):
     a2, b2, h = m.get("a2_mm2", A2), m.get("b2_mm2", B2), m.get("height_mm", MIRROR_H)
     z = lambda q: h + np.sqrt(b2 * (1 + q * q / a2))  # noqa: E731
     return z, (lambda q: b2 * q / (a2 * (z(q) - h)))
+
+
+def _monotone_cubic(p: np.ndarray):
+    """z(ρ) and dz/dρ through the points `p` ((n, 2): ρ, z): Hermite cubics
+    with Fritsch–Butland slopes (the harmonic mean of the neighbouring
+    secants where they agree in sign, else 0), slope 0 on the axis and the
+    last secant's at the end."""
+    x, y = p[:, 0], p[:, 1]
+    h, d = np.diff(x), np.diff(y) / np.diff(x)
+    m = np.zeros_like(x)
+    # The three-point end slope, kept monotone.
+    end = ((2 * h[-1] + h[-2]) * d[-1] - h[-1] * d[-2]) / (h[-1] + h[-2])
+    m[-1] = 0.0 if end * d[-1] <= 0 else (3 * d[-1] if d[-2] * d[-1] <= 0 and abs(end) > 3 * abs(d[-1]) else end)
+    for k in range(1, len(x) - 1):
+        if d[k - 1] * d[k] > 0:
+            m[k] = 3 * (h[k - 1] + h[k]) / ((2 * h[k] + h[k - 1]) / d[k - 1] + (h[k] + 2 * h[k - 1]) / d[k])
+
+    def seg(q):
+        i = np.clip(np.searchsorted(x, q, side="right") - 1, 0, len(x) - 2)
+        t = (q - x[i]) / h[i]
+        return i, t
+
+    def z(q):
+        i, t = seg(q)
+        return ((2 * t**3 - 3 * t**2 + 1) * y[i] + (t**3 - 2 * t**2 + t) * h[i] * m[i]
+                + (-2 * t**3 + 3 * t**2) * y[i + 1] + (t**3 - t**2) * h[i] * m[i + 1])
+
+    def dz(q):
+        i, t = seg(q)
+        return ((6 * t**2 - 6 * t) * y[i] + (3 * t**2 - 4 * t + 1) * h[i] * m[i]
+                + (-6 * t**2 + 6 * t) * y[i + 1] + (3 * t**2 - 2 * t) * h[i] * m[i + 1]) / h[i]
+
+    return z, dz
 
 
 def _turn(tilt_deg) -> np.ndarray:

@@ -76,7 +76,7 @@ fn best_xi(s: &[(f64, f64, f64)], z0: f64) -> Option<(f64, f64, f64, f64)> {
         cost(x(a)).total_cmp(&cost(x(b)))
     })?;
     let step = (hi - lo) / n as f64;
-    let xi = golden(|x| cost(x), (lo + step * (k as f64 - 1.0)).max(lo), (lo + step * (k as f64 + 1.0)).min(hi));
+    let xi = golden(cost, (lo + step * (k as f64 - 1.0)).max(lo), (lo + step * (k as f64 + 1.0)).min(hi));
     let (gamma, sse, worst) = solve(s, z0, xi)?;
     Some((xi, gamma, sse, worst))
 }
@@ -103,12 +103,12 @@ pub fn fit_central(cam: &MirrorCamera) -> Option<CentralFit> {
         return None;
     }
     // The viewpoint between the camera and well above the mirror.
-    let (lo, hi) = (cam.camera_height, cam.vertex_height + 10.0 * cam.surface.rim.max(10.0));
+    let (lo, hi) = (cam.camera_height, cam.vertex_height + 10.0 * cam.surface.rim().max(10.0));
     let cost = |z0: f64| best_xi(&s, z0).map_or(f64::INFINITY, |b| b.2);
     let n = 60;
     let at = |i: usize| lo + (hi - lo) * i as f64 / n as f64;
     let k = (0..=n).min_by(|&a, &b| cost(at(a)).total_cmp(&cost(at(b))))?;
-    let z0 = golden(&cost, at(k.saturating_sub(1)), at((k + 1).min(n)));
+    let z0 = golden(cost, at(k.saturating_sub(1)), at((k + 1).min(n)));
     let (xi, gamma, sse, max_px) = best_xi(&s, z0)?;
     Some(CentralFit {
         viewpoint_height_mm: z0,

@@ -120,6 +120,173 @@ impl Quadric {
     }
 }
 
+/// Most points of a turned profile (`[mirror] profile_mm`).
+pub const MAX_PROFILE_POINTS: usize = 64;
+
+/// A turned mirror given as points `(ρ, z)` of its profile, the vertex at
+/// `ρ = 0`, `z` above it: a monotone cubic (Fritsch–Butland slopes, slope 0
+/// on the axis, where the surface of revolution is smooth), heights never
+/// falling outwards.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Profile {
+    /// `(ρ, z, dz/dρ)` at each knot (mm, mm, unitless); `n` of them used.
+    knots: [[f64; 3]; MAX_PROFILE_POINTS],
+    n: usize,
+    /// Rim radius (mm), at most the last knot's ρ.
+    pub rim: f64,
+}
+
+impl Profile {
+    /// The profile through `points` (`(ρ, z)`, mm, ρ strictly increasing from
+    /// 0, z not decreasing; checked by the scene), cut at `rim`.
+    pub fn new(points: &[[f64; 2]], rim: f64) -> Self {
+        let n = points.len().min(MAX_PROFILE_POINTS);
+        let p = &points[..n];
+        let z0 = p[0][1];
+        let delta: Vec<f64> = p.windows(2).map(|w| (w[1][1] - w[0][1]) / (w[1][0] - w[0][0])).collect();
+        let mut knots = [[0.0; 3]; MAX_PROFILE_POINTS];
+        for k in 0..n {
+            let slope = if k == 0 {
+                0.0
+            } else if k == n - 1 {
+                // The three-point end slope, kept monotone.
+                let (h1, h0) = (p[k][0] - p[k - 1][0], p[k - 1][0] - p[k - 2][0]);
+                let (d1, d0) = (delta[k - 1], delta[k - 2]);
+                let m = ((2.0 * h1 + h0) * d1 - h1 * d0) / (h1 + h0);
+                if m * d1 <= 0.0 {
+                    0.0
+                } else if d0 * d1 <= 0.0 && m.abs() > 3.0 * d1.abs() {
+                    3.0 * d1
+                } else {
+                    m
+                }
+            } else {
+                let (h0, h1) = (p[k][0] - p[k - 1][0], p[k + 1][0] - p[k][0]);
+                let (d0, d1) = (delta[k - 1], delta[k]);
+                if d0 * d1 <= 0.0 { 0.0 } else { 3.0 * (h0 + h1) / ((2.0 * h1 + h0) / d0 + (h1 + 2.0 * h0) / d1) }
+            };
+            knots[k] = [p[k][0], p[k][1] - z0, slope];
+        }
+        Profile { knots, n, rim }
+    }
+
+    /// Height above the vertex (mm) and slope at radius `rho` (mm, within the profile).
+    pub fn eval(&self, rho: f64) -> (f64, f64) {
+        let k = &self.knots[..self.n];
+        let i = k.partition_point(|q| q[0] <= rho).clamp(1, self.n - 1) - 1;
+        let ([x0, y0, m0], [x1, y1, m1]) = (k[i], k[i + 1]);
+        let h = x1 - x0;
+        let t = (rho - x0) / h;
+        let (t2, t3) = (t * t, t * t * t);
+        let z = (2.0 * t3 - 3.0 * t2 + 1.0) * y0
+            + (t3 - 2.0 * t2 + t) * h * m0
+            + (-2.0 * t3 + 3.0 * t2) * y1
+            + (t3 - t2) * h * m1;
+        let dz = ((6.0 * t2 - 6.0 * t) * y0
+            + (3.0 * t2 - 4.0 * t + 1.0) * h * m0
+            + (-6.0 * t2 + 6.0 * t) * y1
+            + (3.0 * t2 - 2.0 * t) * h * m1)
+            / h;
+        (z, dz)
+    }
+
+    /// The first point of the profile's surface hit by `o + t d`, `t > 0`
+    /// (vertex frame), within the rim: marched, then bisected.
+    pub fn hit(&self, o: Vector3<f64>, d: Vector3<f64>) -> Option<f64> {
+        let gap = |t: f64| -> Option<f64> {
+            let p = o + t * d;
+            let rho = p.x.hypot(p.y);
+            (rho <= self.rim).then(|| p.z - self.eval(rho).0)
+        };
+        // Far enough to pass the rim's height or leave its cylinder.
+        let top = self.eval(self.rim).0 + 1.0;
+        let t_end = if d.z > 0.0 { (top - o.z) / d.z } else { return None };
+        let steps = 512;
+        let (mut lo, mut hi) = (0.0, None);
+        for k in 1..=steps {
+            let t = t_end * k as f64 / steps as f64;
+            match gap(t) {
+                Some(g) if g >= 0.0 => {
+                    hi = Some(t);
+                    break;
+                }
+                Some(_) => lo = t,
+                None => {
+                    // Past the rim: the surface may still be met before the
+                    // ray leaves the rim's cylinder.
+                    let (mut a, mut b) = (lo, t);
+                    for _ in 0..80 {
+                        let mid = 0.5 * (a + b);
+                        if gap(mid).is_some() { a = mid } else { b = mid }
+                    }
+                    if gap(a).is_some_and(|g| g >= 0.0) {
+                        hi = Some(a);
+                        break;
+                    }
+                    return None;
+                }
+            }
+        }
+        let mut hi = hi?;
+        for _ in 0..80 {
+            let mid = 0.5 * (lo + hi);
+            if gap(mid).is_some_and(|g| g >= 0.0) { hi = mid } else { lo = mid }
+        }
+        Some(hi)
+    }
+}
+
+/// A mirror's surface: a quadric of revolution, or a turned profile.
+/// (The profile's knots stay inline, so that a camera is `Copy`; it is made
+/// per frame at most.)
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Surface {
+    Quadric(Quadric),
+    Profile(Profile),
+}
+
+impl Surface {
+    /// Rim radius (mm).
+    pub fn rim(&self) -> f64 {
+        match self {
+            Surface::Quadric(q) => q.rim,
+            Surface::Profile(p) => p.rim,
+        }
+    }
+
+    /// Height above the vertex (mm) at radius `rho` (mm).
+    pub fn height_at(&self, rho: f64) -> f64 {
+        match self {
+            Surface::Quadric(q) => q.height_at(rho),
+            Surface::Profile(p) => p.eval(rho).0,
+        }
+    }
+
+    /// The first hit of `o + t d` (vertex frame), `t > 0`.
+    pub fn hit(&self, o: Vector3<f64>, d: Vector3<f64>) -> Option<f64> {
+        match self {
+            Surface::Quadric(q) => q.hit(o, d),
+            Surface::Profile(p) => p.hit(o, d),
+        }
+    }
+
+    /// A normal at surface point `p` (not normalised).
+    pub fn normal(&self, p: Vector3<f64>) -> Vector3<f64> {
+        match self {
+            Surface::Quadric(q) => q.normal(p),
+            Surface::Profile(pr) => {
+                let rho = p.x.hypot(p.y);
+                if rho <= 0.0 {
+                    return Vector3::new(0.0, 0.0, -1.0);
+                }
+                let s = pr.eval(rho).1;
+                Vector3::new(s * p.x / rho, s * p.y / rho, -1.0)
+            }
+        }
+    }
+}
+
 /// A scene ray leaving the mirror, in the robot frame (mm; `z` above the floor).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SceneRay {
@@ -132,7 +299,7 @@ pub struct SceneRay {
 /// A complete mirror camera at one focal length.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MirrorCamera {
-    pub surface: Quadric,
+    pub surface: Surface,
     /// Height of the mirror's vertex above the floor (mm), aligned.
     pub vertex_height: f64,
     /// Mirror frame to robot frame: `p = rot · p_mirror + shift`.
@@ -194,7 +361,7 @@ impl MirrorCamera {
         let (ol, dl) = (rt * (o - self.shift), rt * d);
         let t = self.surface.hit(ol, dl)?;
         let p = ol + t * dl;
-        if p.x * p.x + p.y * p.y > self.surface.rim * self.surface.rim {
+        if p.x * p.x + p.y * p.y > self.surface.rim() * self.surface.rim() {
             return None;
         }
         let n = self.surface.normal(p);
@@ -332,7 +499,7 @@ impl MirrorCamera {
 
     /// An upper bound of the rim's image radius (px) about the image centre.
     pub fn rim_radius_px(&self) -> f64 {
-        let rim = self.surface.rim;
+        let rim = self.surface.rim();
         let r_off = (self.shift.x.powi(2) + self.shift.y.powi(2)).sqrt();
         match self.lens {
             Lens::Perspective => {
@@ -439,6 +606,7 @@ impl Optics for MirrorCamera {
 
 /// A scene's camera at one focal length: eq. 1 where it holds, the traced
 /// mirror elsewhere ([`crate::scene::Scene::optics`]).
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum SceneCamera {
     Eq1(OmniCamera),

@@ -5,7 +5,7 @@
 
 use bytemuck::{Pod, Zeroable};
 
-use crate::optics::Lens;
+use crate::optics::{Lens, Surface};
 use crate::scene::{Rgb, Scene, SceneError};
 
 use super::BlobMoments;
@@ -28,8 +28,9 @@ pub struct Params {
     pub cx: f32,
     pub cy: f32,
     pub noise_sigma: f32,
-    /// 1 where eq. 1 does not describe the camera: the shader's general
-    /// optics path ([`crate::optics`]), with `quad` … `shift` below.
+    /// Which optics path the shader takes: 0 eq. 1's, 1 the general
+    /// quadric ([`crate::optics`], `quad` … `shift` below), 2 the radial
+    /// table of a turned profile (`table`).
     pub general: u32,
     pub n_envs: u32,
     pub _pad0: u32,
@@ -69,6 +70,21 @@ pub struct Params {
     pub rot: [[f32; 4]; 3],
     /// General path: the mirror's offset (mm) and vertex height (mm).
     pub shift: [f32; 4],
+}
+
+/// Entries of the radial path's table ([`RadialTable`]).
+pub const RADIAL_ENTRIES: usize = 512;
+
+/// The radial path's uniforms (`general = 2`, a turned profile), a binding
+/// of their own so that the shader's per-invocation copy of [`Params`] stays
+/// small: entry `k` is the scene ray at `r_sensor / f = k · cam[3]`: the
+/// origin's distance from the axis and height (mm), the direction's outward
+/// and up components; distance −1 past the mirror. Keep in sync with
+/// `struct RadialTable` in the shader.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+pub struct RadialTable {
+    pub entries: [[f32; 4]; RADIAL_ENTRIES],
 }
 
 /// Per-environment input; keep in sync with `struct Env` in the shader.
@@ -157,27 +173,54 @@ fn albedo(c: Rgb) -> [f32; 4] {
 impl Params {
     /// The uniforms of a scene.
     pub fn from_scene(scene: &Scene) -> Result<Self, SceneError> {
+        Ok(Self::with_table(scene)?.0)
+    }
+
+    /// The uniforms of a scene and the radial path's table (zero unless
+    /// the mirror is a turned profile).
+    pub fn with_table(scene: &Scene) -> Result<(Self, RadialTable), SceneError> {
         let mut p = Self::eq1_part(scene);
+        let mut table = RadialTable::zeroed();
         if scene.is_eq1() {
-            return Ok(p);
+            return Ok((p, table));
         }
         let cam = scene.mirror_camera(scene.camera.focal_mm)?;
-        let q = cam.surface;
         let k = match cam.lens {
             Lens::Perspective => 0.0,
             Lens::Telecentric { magnification_per_mm } => magnification_per_mm,
         };
         let big = |z: f64| z.clamp(-1e30, 1e30) as f32;
-        p.general = 1;
-        p.quad = [q.a as f32, q.b as f32, big(q.z_min), big(q.z_max)];
-        p.cam = [cam.camera_height as f32, k as f32, (q.rim * q.rim) as f32, 0.0];
+        let rim = cam.surface.rim();
+        p.cam = [cam.camera_height as f32, k as f32, (rim * rim) as f32, 0.0];
+        match cam.surface {
+            Surface::Quadric(q) => {
+                p.general = 1;
+                p.quad = [q.a as f32, q.b as f32, big(q.z_min), big(q.z_max)];
+            }
+            Surface::Profile(_) => {
+                // The scene ray depends on r_sensor / f alone (the mirror is
+                // coaxial): one table from the traced camera.
+                p.general = 2;
+                let (cx, cy) = cam.centre();
+                let q_max = cam.rim_radius_px() * cam.pitch / cam.focal;
+                let step = q_max / (RADIAL_ENTRIES - 1) as f64;
+                p.cam[3] = step as f32;
+                for (k, e) in table.entries.iter_mut().enumerate() {
+                    let r_px = k as f64 * step * cam.focal / cam.pitch;
+                    *e = match cam.pixel_ray(cx, cy - r_px) {
+                        Some(r) => [r.origin.x as f32, r.origin.z as f32, r.dir.x as f32, r.dir.z as f32],
+                        None => [-1.0, 0.0, 0.0, 0.0],
+                    };
+                }
+            }
+        }
         p.rot = std::array::from_fn(|i| [cam.rot[(i, 0)] as f32, cam.rot[(i, 1)] as f32, cam.rot[(i, 2)] as f32, 0.0]);
         p.shift = [cam.shift.x as f32, cam.shift.y as f32, cam.shift.z as f32, 0.0];
         // The rows' culling takes the rim's image radius as f / tan γ_rim
         // (sensor mm): a bound here, at every focal length.
         let rim_mm = cam.rim_radius_px() * cam.pitch;
         p.tan_g_rim = if rim_mm.is_finite() && rim_mm > 0.0 { (cam.focal / rim_mm) as f32 } else { 1e-6 };
-        Ok(p)
+        Ok((p, table))
     }
 
     /// The uniforms that eq. 1's path reads (the general ones zero).

@@ -18,8 +18,8 @@ use crate::scene::{Scene, SceneError};
 mod layout;
 mod readback;
 
-use layout::ROW_SUMS_SIZE;
 pub use layout::{EnvGpu, FeatureGpu, Params, RowSums, WORKGROUP};
+use layout::{ROW_SUMS_SIZE, RadialTable};
 use readback::split_rgba_id;
 
 /// WGSL source of the renderer.
@@ -122,7 +122,8 @@ struct PipelineKey {
     n_sub: u32,
     noise: bool,
     shadows: bool,
-    general: bool,
+    /// The optics path (`Params::general`).
+    general: u32,
 }
 
 impl PipelineKey {
@@ -131,7 +132,7 @@ impl PipelineKey {
             n_sub: params.n_sub,
             noise: params.noise_sigma > 0.0,
             shadows: params.shadows != 0,
-            general: params.general != 0,
+            general: params.general,
         }
     }
 }
@@ -226,6 +227,8 @@ pub struct Renderer {
     pipelines: Vec<Pipelines>,
     layout: wgpu::BindGroupLayout,
     params_buf: wgpu::Buffer,
+    /// The radial path's table ([`RadialTable`]), written with each scene.
+    table_buf: wgpu::Buffer,
     params: Params,
     scene: Scene,
     buffers: Option<Buffers>,
@@ -241,7 +244,7 @@ impl Renderer {
     pub fn new(ctx: &GpuContext, scene: &Scene) -> Result<Self, RenderError> {
         scene.validate()?;
         let device = ctx.device.clone();
-        let (module, layout, pipeline_layout, params_buf) =
+        let (module, layout, pipeline_layout, params_buf, table_buf) =
             crate::gpu::scoped(&device, "creating the render shader", || {
                 let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
                     label: Some("omni.wgsl"),
@@ -274,6 +277,16 @@ impl Renderer {
                         storage(2, false),
                         storage(3, false),
                         storage(4, false),
+                        wgpu::BindGroupLayoutEntry {
+                            binding: 5,
+                            visibility: wgpu::ShaderStages::COMPUTE,
+                            ty: wgpu::BindingType::Buffer {
+                                ty: wgpu::BufferBindingType::Uniform,
+                                has_dynamic_offset: false,
+                                min_binding_size: wgpu::BufferSize::new(size_of::<RadialTable>() as u64),
+                            },
+                            count: None,
+                        },
                     ],
                 });
                 let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -287,9 +300,17 @@ impl Renderer {
                     usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
                     mapped_at_creation: false,
                 });
-                (module, layout, pipeline_layout, params_buf)
+                let table_buf = device.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some("omni radial table"),
+                    size: size_of::<RadialTable>() as u64,
+                    usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+                    mapped_at_creation: false,
+                });
+                (module, layout, pipeline_layout, params_buf, table_buf)
             })?;
         let limits = device.limits();
+        let (params, table) = Params::with_table(scene)?;
+        ctx.queue.write_buffer(&table_buf, 0, bytemuck::bytes_of(&table));
         let mut r = Self {
             device,
             queue: ctx.queue.clone(),
@@ -298,7 +319,8 @@ impl Renderer {
             pipelines: Vec::new(),
             layout,
             params_buf,
-            params: Params::from_scene(scene)?,
+            table_buf,
+            params,
             scene: scene.clone(),
             buffers: None,
             max_binding: limits.max_storage_buffer_binding_size.min(limits.max_buffer_size),
@@ -334,7 +356,8 @@ impl Renderer {
                 ("N_SUB", key.n_sub as f64),
                 ("NOISE", if key.noise { 1.0 } else { 0.0 }),
                 ("SHADOWS", if key.shadows { 1.0 } else { 0.0 }),
-                ("GENERAL", if key.general { 1.0 } else { 0.0 }),
+                ("GENERAL", if key.general == 1 { 1.0 } else { 0.0 }),
+                ("RADIAL", if key.general == 2 { 1.0 } else { 0.0 }),
             ];
             device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
                 label: Some(entry.name()),
@@ -376,7 +399,9 @@ impl Renderer {
         {
             self.buffers = None;
         }
-        self.params = Params::from_scene(scene)?;
+        let (params, table) = Params::with_table(scene)?;
+        self.queue.write_buffer(&self.table_buf, 0, bytemuck::bytes_of(&table));
+        self.params = params;
         self.scene = scene.clone();
         self.ensure_pipelines();
         Ok(())
@@ -430,6 +455,7 @@ impl Renderer {
                 wgpu::BindGroupEntry { binding: 2, resource: out_buf.as_entire_binding() },
                 wgpu::BindGroupEntry { binding: 3, resource: feat_buf.as_entire_binding() },
                 wgpu::BindGroupEntry { binding: 4, resource: rows_buf.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 5, resource: self.table_buf.as_entire_binding() },
             ],
         });
         self.buffers =

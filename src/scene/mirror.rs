@@ -8,14 +8,15 @@ use nalgebra::Vector3;
 
 use super::{CameraConfig, Scene, SceneError, invalid};
 use crate::geometry::Pose;
-use crate::optics::{Lens, MirrorCamera, Quadric, SceneCamera};
+use crate::optics::{Lens, MAX_PROFILE_POINTS, MirrorCamera, Profile, Quadric, SceneCamera, Surface};
 
 /// The scene files of every other camera (`assets/scenes/`), by name:
 /// one per mirror shape and a misaligned mirror.
-pub const EXAMPLE_SCENES: [(&str, &str); 4] = [
+pub const EXAMPLE_SCENES: [(&str, &str); 5] = [
     ("spherical", include_str!("../../assets/scenes/spherical.toml")),
     ("conic", include_str!("../../assets/scenes/conic.toml")),
     ("parabolic", include_str!("../../assets/scenes/parabolic.toml")),
+    ("profile", include_str!("../../assets/scenes/profile.toml")),
     ("hyperbolic-tilted", include_str!("../../assets/scenes/hyperbolic-tilted.toml")),
 ];
 
@@ -32,6 +33,8 @@ pub enum MirrorShape {
     Conic,
     /// `param_mm` h, `focus_height_mm`: `z − z_f = (ρ² − h²)/(2h)`, vertex down.
     Parabolic,
+    /// `profile_mm`: points `[ρ, z]` of any turned mirror (z above the floor).
+    Profile,
 }
 
 impl MirrorShape {
@@ -42,6 +45,7 @@ impl MirrorShape {
             MirrorShape::Spherical => "spherical",
             MirrorShape::Conic => "conic",
             MirrorShape::Parabolic => "parabolic",
+            MirrorShape::Profile => "profile",
         }
     }
 
@@ -99,6 +103,11 @@ pub struct MirrorConfig {
     /// Parabolic: the focus's height above the floor (mm).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub focus_height_mm: Option<f64>,
+    /// Profile: points `[ρ, z]` (mm; `z` above the floor) from the axis
+    /// (`ρ = 0`, the vertex) outwards, ρ strictly increasing, z never
+    /// falling; a monotone cubic through them.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub profile_mm: Option<Vec<[f64; 2]>>,
     /// Height of the camera (pinhole or lens) above the floor (mm); for the
     /// hyperbolic mirror its lower focus when not given (a central camera),
     /// needed for the others.
@@ -131,6 +140,7 @@ impl Default for MirrorConfig {
             apex_height_mm: None,
             param_mm: None,
             focus_height_mm: None,
+            profile_mm: None,
             camera_height_mm: None,
             offset_mm: [0.0; 2],
             tilt_deg: [0.0; 2],
@@ -142,7 +152,7 @@ impl Default for MirrorConfig {
 /// camera height (mm).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MirrorGeometry {
-    pub surface: Quadric,
+    pub surface: Surface,
     pub vertex_height: f64,
     pub camera_height: f64,
 }
@@ -213,11 +223,30 @@ impl MirrorConfig {
         if !(rim.is_finite() && rim > 0.0) {
             return Err(invalid("mirror.rim_radius_mm", rim, "must be a finite number > 0"));
         }
+        if self.profile_mm.is_some() && self.shape != MirrorShape::Profile {
+            return Err(invalid(
+                "mirror.profile_mm",
+                "[…]",
+                format!("a key of shape profile, not of shape {}", self.shape.name()),
+            ));
+        }
         let (surface, vertex_height, central_camera) = match self.shape {
             MirrorShape::Hyperbolic => {
                 let (a2, b2) = (self.a2_mm2, self.b2_mm2);
                 let q = Quadric::hyperbolic(a2, b2, rim);
                 (q, self.height_mm + b2.sqrt(), Some(self.height_mm - (a2 + b2).sqrt()))
+            }
+            MirrorShape::Profile => {
+                let (profile, vertex) = self.profile(rim)?;
+                let g = self.placed(Surface::Profile(profile), vertex, None)?;
+                if self.offset_mm != [0.0; 2] || self.tilt_deg != [0.0; 2] {
+                    return Err(invalid(
+                        "mirror.tilt_deg",
+                        format!("{:?}", self.tilt_deg),
+                        "a profile mirror is coaxial: no offset_mm, no tilt_deg",
+                    ));
+                }
+                return Ok(g);
             }
             MirrorShape::Spherical => {
                 let r = self.need("mirror.radius_mm", self.radius_mm)?;
@@ -245,6 +274,62 @@ impl MirrorConfig {
                 (Quadric::parabolic(h, rim), zf - h / 2.0, None)
             }
         };
+        self.placed(Surface::Quadric(surface), vertex_height, central_camera)
+    }
+
+    /// The profile of shape `profile`, checked, and its vertex height (mm).
+    fn profile(&self, rim: f64) -> Result<(Profile, f64), SceneError> {
+        let key = "mirror.profile_mm";
+        let Some(p) = &self.profile_mm else {
+            return Err(invalid(key, "(missing)", "shape profile needs it"));
+        };
+        let bad = |reason: String| Err(invalid(key, format!("{} points", p.len()), reason));
+        if p.len() < 3 || p.len() > MAX_PROFILE_POINTS {
+            return bad(format!("needs 3 to {MAX_PROFILE_POINTS} points [ρ, z]"));
+        }
+        if p.iter().flatten().any(|v| !v.is_finite()) {
+            return bad("every value must be finite".into());
+        }
+        if p[0][0] != 0.0 {
+            return bad(format!("must start on the axis (ρ = 0, not {})", p[0][0]));
+        }
+        for (k, w) in p.windows(2).enumerate() {
+            if w[1][0] <= w[0][0] {
+                return bad(format!(
+                    "ρ must increase strictly (point {} at {} after {}): the profile must be single-valued",
+                    k + 1,
+                    w[1][0],
+                    w[0][0]
+                ));
+            }
+            if w[1][1] < w[0][1] {
+                return bad(format!(
+                    "z must not fall outwards (point {} at {} mm after {} mm)",
+                    k + 1,
+                    w[1][1],
+                    w[0][1]
+                ));
+            }
+        }
+        let last = p[p.len() - 1][0];
+        if rim > last {
+            return Err(invalid(
+                "mirror.rim_radius_mm",
+                rim,
+                format!("lies beyond the profile's last point (ρ = {last} mm)"),
+            ));
+        }
+        Ok((Profile::new(p, rim), p[0][1]))
+    }
+
+    /// The checks every shape shares: the camera below the vertex, offset and tilt bounds.
+    fn placed(
+        &self,
+        surface: Surface,
+        vertex_height: f64,
+        central_camera: Option<f64>,
+    ) -> Result<MirrorGeometry, SceneError> {
+        let rim = self.rim_radius_mm;
         let camera_height = match (self.camera_height_mm, central_camera) {
             (Some(h), _) => h,
             (None, Some(h)) => h,

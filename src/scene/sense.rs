@@ -75,6 +75,7 @@ impl Scene {
                 MirrorShape::Spherical => ("mirror.centre_height_mm", self.mirror.centre_height_mm),
                 MirrorShape::Conic => ("mirror.apex_height_mm", self.mirror.apex_height_mm),
                 MirrorShape::Parabolic => ("mirror.focus_height_mm", self.mirror.focus_height_mm),
+                MirrorShape::Profile => ("mirror.profile_mm", None),
             };
             return Err(invalid(
                 key,
