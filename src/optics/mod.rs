@@ -201,7 +201,9 @@ impl Profile {
         // Far enough to pass the rim's height or leave its cylinder.
         let top = self.eval(self.rim).0 + 1.0;
         let t_end = if d.z > 0.0 { (top - o.z) / d.z } else { return None };
-        let steps = 512;
+        // Steps of about 2 mm for the shipped profile: the gap changes sign
+        // once per crossing, and a crossing past the rim is caught below.
+        let steps = 64;
         let (mut lo, mut hi) = (0.0, None);
         for k in 1..=steps {
             let t = t_end * k as f64 / steps as f64;
@@ -228,7 +230,7 @@ impl Profile {
             }
         }
         let mut hi = hi?;
-        for _ in 0..80 {
+        for _ in 0..60 {
             let mid = 0.5 * (lo + hi);
             if gap(mid).is_some_and(|g| g >= 0.0) { hi = mid } else { lo = mid }
         }
@@ -418,7 +420,8 @@ impl MirrorCamera {
             .into_iter()
             .filter_map(|k| side(k * r_max).map(|s| (k * r_max, s)))
             .find(|(_, s)| s.signum() != s_hi.signum())?;
-        for _ in 0..80 {
+        // To the last bits of the radius, no further.
+        while hi - lo > 1e-13 * r_max {
             let mid = 0.5 * (lo + hi);
             let s = side(mid)?;
             if s.signum() == s_lo.signum() {
