@@ -27,12 +27,11 @@
 use std::f64::consts::{PI, TAU};
 use std::path::Path;
 
-use nalgebra::Vector3;
 use serde::Serialize;
 
 use crate::geometry::{Pose, image_polar, wrap_pi as wrap};
 use crate::labels::goal_inside_first;
-use crate::optics::Optics;
+use crate::optics::{Optics, ray_to_world};
 use crate::perception::{Colour, Features, ImageView, PerceptionError, Segmenter};
 use crate::scene::Scene;
 
@@ -185,7 +184,6 @@ pub fn fit_goal(
     // Rays of the window's pixel centres in the robot frame (origin on the
     // mirror, or its focus; direction), with whether the pixel is blue;
     // ignored pixels are left out.
-    let home = Pose::new(0.0, 0.0, 0.0);
     let mut rays = Vec::new();
     for j in j0..j1 {
         for i in i0..i1 {
@@ -193,20 +191,19 @@ pub fn fit_goal(
             if ignore[k] {
                 continue;
             }
-            let ray = cam.world_ray(&home, f64::from(i) + 0.5, f64::from(j) + 0.5);
+            let ray = cam.robot_ray(f64::from(i) + 0.5, f64::from(j) + 0.5);
             rays.push((ray, blue[k]));
         }
     }
 
     let gw = scene.goal.width_mm / 2.0;
     let misfit = |pose: &Pose| -> usize {
-        let (s, c) = pose.heading.sin_cos();
+        let sc = pose.heading.sin_cos();
         rays.iter()
             .filter(|(ray, is_blue)| {
-                let hit = ray.is_some_and(|(o, d)| {
-                    let ow = Vector3::new(pose.x + (c * o.x - s * o.y), pose.y + (s * o.x + c * o.y), o.z);
-                    let dw = Vector3::new(c * d.x - s * d.y, s * d.x + c * d.y, d.z);
-                    goal_inside_first(scene, pose, ow, dw, None)
+                let hit = ray.is_some_and(|ray| {
+                    let (o, d) = ray_to_world(pose, sc, ray);
+                    goal_inside_first(scene, pose, o, d, None)
                 });
                 hit != *is_blue
             })
@@ -385,6 +382,8 @@ pub fn check_centre_focal(centre: Option<(f64, f64)>, focal: Option<f64>) -> Res
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::Vector3;
+
     use crate::labels::{goal_mask, point_label};
 
     fn label_theta(scene: &Scene, cam: &crate::geometry::OmniCamera, pose: &Pose) -> f64 {

@@ -9,7 +9,7 @@ use nalgebra::{Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::geometry::{Pose, image_polar, ray_cylinder, ray_sphere, wrap_pi};
-use crate::optics::Optics;
+use crate::optics::{Optics, ray_to_world};
 use crate::scene::Scene;
 
 /// Projection of one scene point.
@@ -117,9 +117,11 @@ fn for_each_ray(
     mut f: impl FnMut(u32, u32, Vector3<f64>, Vector3<f64>),
 ) {
     let (i0, i1, j0, j1) = bbox;
+    let sc = pose.heading.sin_cos();
     for j in j0..j1 {
         for i in i0..i1 {
-            if let Some((o, d)) = cam.world_ray(pose, i as f64 + 0.5, j as f64 + 0.5) {
+            if let Some(ray) = cam.robot_ray(i as f64 + 0.5, j as f64 + 0.5) {
+                let (o, d) = ray_to_world(pose, sc, ray);
                 f(i, j, o, d);
             }
         }

@@ -40,25 +40,23 @@ fn samples(cam: &MirrorCamera) -> Vec<(f64, f64, f64)> {
     v
 }
 
-/// `γ` by least squares for a viewpoint height `z0` and `ξ`, and the
-/// residuals' sum of squares and largest; `None` where the model cannot
-/// image a sample (`ξ ≤ sin α`).
-fn solve(s: &[(f64, f64, f64)], z0: f64, xi: f64) -> Option<(f64, f64, f64)> {
-    let g = |(d, z, _): (f64, f64, f64)| {
-        let a = (z - z0).atan2(d);
-        let den = xi - a.sin();
-        (den > 1e-9).then(|| a.cos() / den)
-    };
+/// `γ` by least squares for `ξ` over the samples seen from one viewpoint
+/// (`(cos α, sin α, r)` each), and the residuals' sum of squares and
+/// largest; `None` where the model cannot image a sample (`ξ ≤ sin α`).
+fn solve(seen: &[(f64, f64, f64)], xi: f64) -> Option<(f64, f64, f64)> {
     let (mut num, mut den) = (0.0, 0.0);
-    for &p in s {
-        let gi = g(p)?;
-        num += p.2 * gi;
-        den += gi * gi;
+    for &(cos_a, sin_a, r) in seen {
+        if xi - sin_a <= 1e-9 {
+            return None;
+        }
+        let g = cos_a / (xi - sin_a);
+        num += r * g;
+        den += g * g;
     }
     let gamma = num / den;
     let (mut sse, mut worst): (f64, f64) = (0.0, 0.0);
-    for &p in s {
-        let e = gamma * g(p)? - p.2;
+    for &(cos_a, sin_a, r) in seen {
+        let e = gamma * cos_a / (xi - sin_a) - r;
         sse += e * e;
         worst = worst.max(e.abs());
     }
@@ -66,9 +64,18 @@ fn solve(s: &[(f64, f64, f64)], z0: f64, xi: f64) -> Option<(f64, f64, f64)> {
 }
 
 /// The best `(ξ, γ, SSE, max)` at viewpoint height `z0`: a grid over `ξ`,
-/// then golden-section refinement.
+/// then golden-section refinement. The samples' elevations from the
+/// viewpoint are taken once here, not per `ξ` tried.
 fn best_xi(s: &[(f64, f64, f64)], z0: f64) -> Option<(f64, f64, f64, f64)> {
-    let cost = |xi: f64| solve(s, z0, xi).map_or(f64::INFINITY, |(_, sse, _)| sse);
+    let seen: Vec<(f64, f64, f64)> = s
+        .iter()
+        .map(|&(d, z, r)| {
+            let (sin_a, cos_a) = (z - z0).atan2(d).sin_cos();
+            (cos_a, sin_a, r)
+        })
+        .collect();
+    let s = &seen;
+    let cost = |xi: f64| solve(s, xi).map_or(f64::INFINITY, |(_, sse, _)| sse);
     let (lo, hi) = (0.0, 4.0);
     let n = 80;
     let k = (0..=n).min_by(|&a, &b| {
@@ -77,7 +84,7 @@ fn best_xi(s: &[(f64, f64, f64)], z0: f64) -> Option<(f64, f64, f64, f64)> {
     })?;
     let step = (hi - lo) / n as f64;
     let xi = golden(cost, (lo + step * (k as f64 - 1.0)).max(lo), (lo + step * (k as f64 + 1.0)).min(hi));
-    let (gamma, sse, worst) = solve(s, z0, xi)?;
+    let (gamma, sse, worst) = solve(s, xi)?;
     Some((xi, gamma, sse, worst))
 }
 
@@ -103,7 +110,7 @@ pub fn fit_central(cam: &MirrorCamera) -> Option<CentralFit> {
         return None;
     }
     // The viewpoint between the camera and well above the mirror.
-    let (lo, hi) = (cam.camera_height, cam.vertex_height + 10.0 * cam.surface.rim().max(10.0));
+    let (lo, hi) = (cam.camera_height, cam.shift.z + 10.0 * cam.surface.rim().max(10.0));
     let cost = |z0: f64| best_xi(&s, z0).map_or(f64::INFINITY, |b| b.2);
     let n = 60;
     let at = |i: usize| lo + (hi - lo) * i as f64 / n as f64;

@@ -5,8 +5,9 @@
 //! (`trace_general` in `shaders/omni.wgsl`), and the forward map (world point
 //! → pixel) that the scene's checks take.
 //!
-//! Every mirror here is a quadric of revolution through its vertex `V` (the
-//! lowest point of the aligned mirror, on the axis):
+//! Every mirror here but a turned profile ([`Profile`]) is a quadric of
+//! revolution through its vertex `V` (the lowest point of the aligned
+//! mirror, on the axis):
 //! `x² + y² + A z² + B z = 0`, with `z` the height above `V` and `x, y` in
 //! the robot frame (docs/design.md §1: `x` along the heading, `y` to its
 //! left), plus the sheet that is the mirror (`z` between `z_min` and `z_max`)
@@ -302,9 +303,8 @@ pub struct SceneRay {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MirrorCamera {
     pub surface: Surface,
-    /// Height of the mirror's vertex above the floor (mm), aligned.
-    pub vertex_height: f64,
-    /// Mirror frame to robot frame: `p = rot · p_mirror + shift`.
+    /// Mirror frame to robot frame: `p = rot · p_mirror + shift`; the
+    /// vertex sits at `shift` (its height above the floor, mm, is `shift.z`).
     pub rot: Matrix3<f64>,
     pub shift: Vector3<f64>,
     pub lens: Lens,
@@ -328,12 +328,6 @@ pub fn tilt_matrix(tilt: [f64; 2]) -> Matrix3<f64> {
 }
 
 impl MirrorCamera {
-    /// The mirror placed with its vertex at `vertex_height` (mm), shifted by
-    /// `offset` (mm) and tilted by `tilt` (rad) about its vertex.
-    pub fn placement(vertex_height: f64, offset: [f64; 2], tilt: [f64; 2]) -> (Matrix3<f64>, Vector3<f64>) {
-        (tilt_matrix(tilt), Vector3::new(offset[0], offset[1], vertex_height))
-    }
-
     /// Principal point (px): the image centre.
     pub fn centre(&self) -> (f64, f64) {
         (self.width as f64 / 2.0, self.height as f64 / 2.0)
@@ -376,19 +370,21 @@ impl MirrorCamera {
         self.rot == Matrix3::identity() && self.shift.x == 0.0 && self.shift.y == 0.0
     }
 
-    /// The image radius (px) at which a robot-frame point `p` (mm) is seen,
-    /// with its image point `(u, v)`; `None` where no mirror point reflects
-    /// it into the camera. Aligned mirrors: bisection on the radius along the
+    /// The image point `(u, v)` (px) at which a robot-frame point `p` (mm)
+    /// is seen; `None` where no mirror point reflects it into the camera. Aligned mirrors: bisection on the radius along the
     /// point's azimuth (the reflected ray turns monotonically across the
     /// mirror); misaligned: Gauss–Newton from the aligned solution.
     pub fn project(&self, p: Vector3<f64>) -> Option<(f64, f64)> {
         if !self.aligned() {
             let aligned =
                 MirrorCamera { rot: Matrix3::identity(), shift: Vector3::new(0.0, 0.0, self.shift.z), ..*self };
-            // Near the rim the aligned mirror may not see the point: then
-            // the best pixel of a coarse grid over the rim's image.
-            let guess = aligned.project(p).or_else(|| self.coarse(p))?;
-            return self.refine(p, guess).or_else(|| self.refine(p, self.coarse(p)?));
+            // Near the rim the aligned mirror may not see the point, or its
+            // pixel may not lead there: then the best pixel of a coarse grid
+            // over the rim's image.
+            if let Some(px) = aligned.project(p).and_then(|g| self.refine(p, g)) {
+                return Some(px);
+            }
+            return self.refine(p, self.coarse(p)?);
         }
         let (cx, cy) = self.centre();
         let psi = p.y.atan2(p.x);
@@ -546,6 +542,20 @@ mod tests {
     }
 }
 
+/// A robot-frame ray `(o, d)` of a robot at `pose` in the world: turned by
+/// the heading, whose `(sin, cos)` is `sc` (taken once per frame, out of the
+/// per-pixel loops), and moved to the robot's place.
+pub fn ray_to_world(
+    pose: &Pose,
+    (s, c): (f64, f64),
+    (o, d): (Vector3<f64>, Vector3<f64>),
+) -> (Vector3<f64>, Vector3<f64>) {
+    (
+        Vector3::new(pose.x + (c * o.x - s * o.y), pose.y + (s * o.x + c * o.y), o.z),
+        Vector3::new(c * d.x - s * d.y, s * d.x + c * d.y, d.z),
+    )
+}
+
 /// What the analytic labels and masks ([`crate::labels`]) need of a camera,
 /// whichever it is: eq. 1's closed form ([`OmniCamera`]) or the traced
 /// mirror ([`MirrorCamera`]), through [`SceneCamera`].
@@ -554,9 +564,10 @@ pub trait Optics {
     fn size(&self) -> (u32, u32);
     /// Principal point (px).
     fn centre(&self) -> (f64, f64);
-    /// The world ray (origin, unit direction; mm) of image point `(u, v)`
-    /// (px) of a robot at `pose`; `None` where the holder is seen.
-    fn world_ray(&self, pose: &Pose, u: f64, v: f64) -> Option<(Vector3<f64>, Vector3<f64>)>;
+    /// The robot-frame ray (origin, unit direction; mm) of image point
+    /// `(u, v)` (px); `None` where the holder is seen. [`ray_to_world`]
+    /// places it.
+    fn robot_ray(&self, u: f64, v: f64) -> Option<(Vector3<f64>, Vector3<f64>)>;
     /// Where world point `p` (mm) is seen by a robot at `pose`, and from
     /// which point of the mirror (world mm) its line of sight leaves.
     fn project_world(&self, pose: &Pose, p: Vector3<f64>) -> Option<(ImagePoint, Vector3<f64>)>;
@@ -571,10 +582,8 @@ impl Optics for OmniCamera {
         self.sensor.centre()
     }
 
-    fn world_ray(&self, pose: &Pose, u: f64, v: f64) -> Option<(Vector3<f64>, Vector3<f64>)> {
-        let d = self.back_project(u, v)?;
-        let (s, c) = pose.heading.sin_cos();
-        Some((self.focus_world(pose), Vector3::new(c * d.x - s * d.y, s * d.x + c * d.y, d.z)))
+    fn robot_ray(&self, u: f64, v: f64) -> Option<(Vector3<f64>, Vector3<f64>)> {
+        Some((self.focus_world(&Pose::new(0.0, 0.0, 0.0)), self.back_project(u, v)?))
     }
 
     fn project_world(&self, pose: &Pose, p: Vector3<f64>) -> Option<(ImagePoint, Vector3<f64>)> {
@@ -591,11 +600,8 @@ impl Optics for MirrorCamera {
         MirrorCamera::centre(self)
     }
 
-    fn world_ray(&self, pose: &Pose, u: f64, v: f64) -> Option<(Vector3<f64>, Vector3<f64>)> {
-        let ray = self.pixel_ray(u, v)?;
-        let (s, c) = pose.heading.sin_cos();
-        let d = ray.dir;
-        Some((pose.robot_to_world(ray.origin), Vector3::new(c * d.x - s * d.y, s * d.x + c * d.y, d.z)))
+    fn robot_ray(&self, u: f64, v: f64) -> Option<(Vector3<f64>, Vector3<f64>)> {
+        self.pixel_ray(u, v).map(|r| (r.origin, r.dir))
     }
 
     fn project_world(&self, pose: &Pose, p: Vector3<f64>) -> Option<(ImagePoint, Vector3<f64>)> {
@@ -631,10 +637,10 @@ impl Optics for SceneCamera {
         }
     }
 
-    fn world_ray(&self, pose: &Pose, u: f64, v: f64) -> Option<(Vector3<f64>, Vector3<f64>)> {
+    fn robot_ray(&self, u: f64, v: f64) -> Option<(Vector3<f64>, Vector3<f64>)> {
         match self {
-            SceneCamera::Eq1(c) => c.world_ray(pose, u, v),
-            SceneCamera::Traced(c) => c.world_ray(pose, u, v),
+            SceneCamera::Eq1(c) => c.robot_ray(u, v),
+            SceneCamera::Traced(c) => c.robot_ray(u, v),
         }
     }
 

@@ -7,8 +7,7 @@ use serde::{Deserialize, Serialize};
 use nalgebra::Vector3;
 
 use super::{CameraConfig, Scene, SceneError, invalid};
-use crate::geometry::Pose;
-use crate::optics::{Lens, MAX_PROFILE_POINTS, MirrorCamera, Profile, Quadric, SceneCamera, Surface};
+use crate::optics::{Lens, MAX_PROFILE_POINTS, MirrorCamera, Profile, Quadric, SceneCamera, Surface, tilt_matrix};
 
 /// The scene files of every other camera (`assets/scenes/`), by name:
 /// one per mirror shape and a misaligned mirror.
@@ -404,12 +403,10 @@ impl MirrorConfig {
             }
         };
         let tilt = [self.tilt_deg[0].to_radians(), self.tilt_deg[1].to_radians()];
-        let (rot, shift) = MirrorCamera::placement(g.vertex_height, self.offset_mm, tilt);
         Ok(MirrorCamera {
             surface: g.surface,
-            vertex_height: g.vertex_height,
-            rot,
-            shift,
+            rot: tilt_matrix(tilt),
+            shift: Vector3::new(self.offset_mm[0], self.offset_mm[1], g.vertex_height),
             lens,
             camera_height: g.camera_height,
             focal,
@@ -473,27 +470,5 @@ impl Scene {
         } else {
             Ok(SceneCamera::Traced(self.mirror_camera(focal)?))
         }
-    }
-
-    /// The image radius (px) at which robot-frame point `p` (mm) is seen at
-    /// focal length `focal` (mm), through eq. 1 where it holds and the traced
-    /// camera elsewhere; `None` where nothing images it.
-    pub fn image_radius_px(&self, p: Vector3<f64>, focal: f64) -> Result<Option<f64>, SceneError> {
-        if self.is_eq1() {
-            return Ok(self.camera_at(focal)?.project_world(&Pose::new(0.0, 0.0, 0.0), p).map(|q| q.r_px));
-        }
-        let cam = self.mirror_camera(focal)?;
-        let (cx, cy) = cam.centre();
-        Ok(cam.project(p).map(|(u, v)| (u - cx).hypot(v - cy)))
-    }
-
-    /// Image radius (px) of the horizon at focal length `focal` (mm): of a
-    /// point 1 km away at the mirror's height where eq. 1 does not hold.
-    pub fn horizon_radius_px(&self, focal: f64) -> Result<f64, SceneError> {
-        if self.is_eq1() {
-            return Ok(self.camera_at(focal)?.horizon_radius_px());
-        }
-        let z = self.mirror.geometry()?.vertex_height;
-        Ok(self.image_radius_px(Vector3::new(1e6, 0.0, z), focal)?.unwrap_or(0.0))
     }
 }

@@ -6,6 +6,7 @@ use nalgebra::Vector3;
 
 use super::{MirrorShape, Scene, SceneError, invalid};
 use crate::geometry::Pose;
+use crate::optics::{Optics, SceneCamera};
 
 impl Scene {
     /// The checks that need several sections: a camera that sees the field
@@ -30,10 +31,10 @@ impl Scene {
         // couple of pixels at the start focal length renders one-colour frames.
         // Where eq. 1 does not hold, the mirror may not see the horizon at
         // all (a cone); the floor's ring below bounds what it must show.
-        let horizon = if self.is_eq1() {
-            self.horizon_radius_px(self.camera.focal_mm)?
-        } else {
-            self.mirror_camera(self.camera.focal_mm)?.rim_radius_px()
+        let cam = self.optics(self.camera.focal_mm)?;
+        let horizon = match &cam {
+            SceneCamera::Eq1(c) => c.horizon_radius_px(),
+            SceneCamera::Traced(c) => c.rim_radius_px(),
         };
         if self.is_eq1() && !(horizon.is_finite() && horizon >= 2.0) {
             return Err(invalid(
@@ -51,22 +52,21 @@ impl Scene {
         // radius at least, else frames show next to no carpet and the ball a
         // dot of a pixel (a mirror raised far up). A ratio of radii, so that
         // it holds at every image size.
-        let radius = |p: Vector3<f64>| -> Result<f64, SceneError> {
-            Ok(self.image_radius_px(p, self.camera.focal_mm)?.unwrap_or(0.0))
-        };
-        let (mut edge, mut far) = (
-            radius(Vector3::new(0.0, self.robot.radius_mm, self.robot.height_mm))?,
-            radius(Vector3::new(0.0, self.field.length_mm, 0.0))?,
-        );
-        if !self.is_eq1() {
+        let home = Pose::new(0.0, 0.0, 0.0);
+        let radius = |p: Vector3<f64>| cam.project_world(&home, p).map_or(0.0, |(q, _)| q.r_px);
+        let (edge, far) = if self.is_eq1() {
+            (
+                radius(Vector3::new(0.0, self.robot.radius_mm, self.robot.height_mm)),
+                radius(Vector3::new(0.0, self.field.length_mm, 0.0)),
+            )
+        } else {
             // A mirror without eq. 1 may see only a band of the floor (a
             // cone): the ring is that band's, sampled out to the field's length.
             let (r0, r1) = (self.robot.radius_mm, self.field.length_mm);
             let seen = (0..=64).map(|k| radius(Vector3::new(0.0, r0 + (r1 - r0) * k as f64 / 64.0, 0.0)));
-            let seen: Vec<f64> = seen.collect::<Result<Vec<_>, _>>()?.into_iter().filter(|r| *r > 0.0).collect();
-            (edge, far) =
-                (seen.iter().copied().fold(f64::INFINITY, f64::min), seen.iter().copied().fold(0.0, f64::max));
-        }
+            let seen: Vec<f64> = seen.filter(|r| *r > 0.0).collect();
+            (seen.iter().copied().fold(f64::INFINITY, f64::min), seen.iter().copied().fold(0.0, f64::max))
+        };
         let least = (horizon / 20.0).max(2.0);
         let ring = far - edge;
         if ring.is_nan() || ring < least {
@@ -93,11 +93,9 @@ impl Scene {
         // (only the mouth shows the inside); the oracle's closed form and the
         // goal features rest on it.
         // The highest viewpoint: the focus, or the rim of a mirror without one.
-        let focus = if self.is_eq1() {
-            self.camera_at(self.camera.focal_mm)?.focus_world(&Pose::new(0.0, 0.0, 0.0)).z
-        } else {
-            let g = self.mirror.geometry()?;
-            g.vertex_height + g.surface.height_at(self.mirror.rim_radius_mm)
+        let focus = match &cam {
+            SceneCamera::Eq1(c) => c.focus_world(&home).z,
+            SceneCamera::Traced(c) => c.shift.z + c.surface.height_at(c.surface.rim()),
         };
         if focus >= self.goal.height_mm {
             return Err(invalid(
