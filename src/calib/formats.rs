@@ -64,7 +64,7 @@ pub fn source_description(cam: &OmniCamera) -> String {
     )
 }
 
-const FRAME_COMMENT: &str = "# Camera frame: origin at the mirror focus F_m = (0, 0, c) of the mirror frame\n\
+pub(super) const FRAME_COMMENT: &str = "# Camera frame: origin at the mirror focus F_m = (0, 0, c) of the mirror frame\n\
 # (X robot forward, Y left, Z up); x = -Y, y = -X, z = -(Z - c): x image right,\n\
 # y image down, z towards the image centre (straight down).\n";
 
@@ -81,7 +81,7 @@ pub fn opencv_yaml(m: &MeiModel, source: &str) -> String {
 }
 
 /// What the default headers say of the model, and their frame.
-const HYPERBOLIC: &str = "exact for a central hyperbolic mirror";
+pub(super) const HYPERBOLIC: &str = "exact for a central hyperbolic mirror";
 
 /// [`opencv_yaml`] of another camera: `what` says what the model is of it
 /// ("exact for …", or a fit and its residual), `frame` is its `#` lines on

@@ -103,6 +103,13 @@ pub enum CalibError {
          (polynomial degree {degree})"
     )]
     FitInaccurate { which: &'static str, max_px: f64, limit_px: f64, degree: usize },
+    /// A non-central camera that sees too few of the central fit's sample
+    /// points.
+    #[error(
+        "calib's central fit: the {shape} mirror's camera sees fewer than 20 of the sample points 0.3-6 m away, \
+         0-0.9 m high; check the scene's mirror and camera"
+    )]
+    NoCentralFit { shape: &'static str },
 }
 
 #[cfg(test)]

@@ -2,9 +2,10 @@
 
 use std::path::{Path, PathBuf};
 
+use super::formats::{FRAME_COMMENT, HYPERBOLIC};
 use super::{
-    CalibError, CalibFormat, MeiModel, OcamFit, fit_ocam, kalibr_yaml, kalibr_yaml_of, ocamcalib_txt, opencv_yaml,
-    opencv_yaml_of, source_description,
+    CalibError, CalibFormat, MeiModel, OcamFit, fit_ocam, kalibr_yaml_of, ocamcalib_txt, opencv_yaml_of,
+    source_description,
 };
 use super::{CentralFit, fit_central, spec_to_file_px};
 use crate::optics::Lens;
@@ -42,34 +43,16 @@ pub fn write_calibration(
 ) -> Result<CalibReport, CalibError> {
     scene.validate()?;
     scene.check_focal(focal_mm)?;
-    let (mei, source, central_fit) = central_model(scene, focal_mm)?;
+    let model = central_model(scene, focal_mm)?;
     if format == CalibFormat::OcamCalib {
         scene.require_eq1("OCamCalib's polynomial fit (calib --format ocamcalib)")?;
     }
     crate::io::check_overwrite(out, force)?;
-    let fitted = central_fit.map(|f| {
-        let frame = format!(
-            "# Camera frame: origin at the fitted viewpoint on the mirror axis, {:.3} mm above the floor\n\
-             # (robot frame X forward, Y left, Z up); x = -Y, y = -X, z = -(Z - z_view): x image right,\n\
-             # y image down, z towards the image centre (straight down).\n",
-            f.viewpoint_height_mm
-        );
-        let what = format!(
-            "the best central fit to a non-central camera (image-radius residual RMS {:.3} px, max {:.3} px over \
-             {} points 0.3-6 m away, 0-0.9 m high)",
-            f.rms_px, f.max_px, f.points
-        );
-        (what, frame)
-    });
-    let para = !scene.is_eq1() && fitted.is_none();
-    let (text, ocam) = match (format, &fitted) {
-        (CalibFormat::OpenCv, Some((what, frame))) => (opencv_yaml_of(&mei, &source, what, frame), None),
-        (CalibFormat::Kalibr, Some((what, frame))) => (kalibr_yaml_of(&mei, &source, what, frame), None),
-        (CalibFormat::OpenCv, None) if para => (opencv_yaml_of(&mei, &source, PARA, PARA_FRAME), None),
-        (CalibFormat::Kalibr, None) if para => (kalibr_yaml_of(&mei, &source, PARA, PARA_FRAME), None),
-        (CalibFormat::OpenCv, _) => (opencv_yaml(&mei, &source), None),
-        (CalibFormat::Kalibr, _) => (kalibr_yaml(&mei, &source), None),
-        (CalibFormat::OcamCalib, _) => {
+    let Central { mei, source, what, frame, fit: central_fit } = model;
+    let (text, ocam) = match format {
+        CalibFormat::OpenCv => (opencv_yaml_of(&mei, &source, &what, &frame), None),
+        CalibFormat::Kalibr => (kalibr_yaml_of(&mei, &source, &what, &frame), None),
+        CalibFormat::OcamCalib => {
             let fit = fit_ocam(&scene.camera_at(focal_mm)?)?;
             (ocamcalib_txt(&fit, &source), Some(fit))
         }
@@ -105,10 +88,16 @@ fn is_para_catadioptric(scene: &Scene) -> bool {
 /// `m = f k` sees a direction of elevation `α` from its focus at image
 /// radius `m h (1 + sin α) / cos α`: the unified model with `ξ = 1` and
 /// `γ = m h / pitch` (docs/calibration.md).
-fn central_model(scene: &Scene, focal: f64) -> Result<(MeiModel, String, Option<CentralFit>), CalibError> {
+fn central_model(scene: &Scene, focal: f64) -> Result<Central, CalibError> {
     if scene.is_eq1() {
         let cam = scene.camera_at(focal)?;
-        return Ok((MeiModel::from_camera(&cam), source_description(&cam), None));
+        return Ok(Central {
+            mei: MeiModel::from_camera(&cam),
+            source: source_description(&cam),
+            what: HYPERBOLIC.into(),
+            frame: FRAME_COMMENT.into(),
+            fit: None,
+        });
     }
     let cam = scene.mirror_camera(focal)?;
     let (cu, cv) = spec_to_file_px(cam.width as f64 / 2.0, cam.height as f64 / 2.0);
@@ -129,10 +118,7 @@ fn central_model(scene: &Scene, focal: f64) -> Result<(MeiModel, String, Option<
     if !is_para_catadioptric(scene) {
         scene.require_coaxial("calib's central fit")?;
         let Some(fit) = fit_central(&cam) else {
-            return Err(CalibError::Scene(crate::scene::SceneError::NeedsEq1 {
-                what: "calib's central fit (the camera sees too few points 0.3-6 m away)",
-                camera: format!("a {} mirror", scene.mirror.shape.name()),
-            }));
+            return Err(CalibError::NoCentralFit { shape: scene.mirror.shape.name() });
         };
         let source = format!(
             "omni-keeper scene: {} mirror (non-central), best central fit; sensor {}x{} px, pitch {} mm; \
@@ -142,7 +128,18 @@ fn central_model(scene: &Scene, focal: f64) -> Result<(MeiModel, String, Option<
             cam.height,
             cam.pitch
         );
-        return Ok((model(fit.xi, fit.gamma_px), source, Some(fit)));
+        let frame = format!(
+            "# Camera frame: origin at the fitted viewpoint on the mirror axis, {:.3} mm above the floor\n\
+             # (robot frame X forward, Y left, Z up); x = -Y, y = -X, z = -(Z - z_view): x image right,\n\
+             # y image down, z towards the image centre (straight down).\n",
+            fit.viewpoint_height_mm
+        );
+        let what = format!(
+            "the best central fit to a non-central camera (image-radius residual RMS {:.3} px, max {:.3} px over \
+             {} points 0.3-6 m away, 0-0.9 m high)",
+            fit.rms_px, fit.max_px, fit.points
+        );
+        return Ok(Central { mei: model(fit.xi, fit.gamma_px), source, what, frame, fit: Some(fit) });
     }
     // Both present: the scene validated them for this shape and lens.
     let k = match cam.lens {
@@ -157,5 +154,16 @@ fn central_model(scene: &Scene, focal: f64) -> Result<(MeiModel, String, Option<
          sensor {}x{} px, pitch {} mm; focal length f = {focal} mm",
         scene.mirror.rim_radius_mm, cam.width, cam.height, cam.pitch
     );
-    Ok((mei, source, None))
+    Ok(Central { mei, source, what: PARA.into(), frame: PARA_FRAME.into(), fit: None })
+}
+
+/// The unified model a calibration file holds, the description its header
+/// gives of it (`what` it is of the camera, its `frame`), and the fit where
+/// it is not exact.
+struct Central {
+    mei: MeiModel,
+    source: String,
+    what: String,
+    frame: String,
+    fit: Option<CentralFit>,
 }
