@@ -424,16 +424,22 @@ fn trace_general(xs: f32, ys: f32, v: View) -> Sample {
     let n = vec3<f32>(2.0 * pl.x, 2.0 * pl.y, 2.0 * P.quad.x * pl.z + P.quad.y);
     let nn = dot(n, n);
     let rl = (dl * nn - (2.0 * dot(dl, n)) * n) * (1.0 / (sqrt(dot(dl, dl)) * nn));
-    // Back to the robot frame, then to the world (heading, robot position).
+    // Back to the robot frame.
     let pm = vec3<f32>(dot(P.rot0.xyz, pl), dot(P.rot1.xyz, pl), dot(P.rot2.xyz, pl)) + P.shift.xyz;
     let rn = vec3<f32>(dot(P.rot0.xyz, rl), dot(P.rot1.xyz, rl), dot(P.rot2.xyz, rl));
+    let hit = (ok_lo || ok_hi) && (linear || disc >= 0.0);
+    return leave_mirror(pm, rn, v, !hit || pl.x * pl.x + pl.y * pl.y > P.cam.z);
+}
+
+// The scene ray leaving the mirror at `pm` along `rn` (robot frame), traced
+// in the world (heading, robot position); the black holder where `holder`.
+// The general and radial paths end here.
+fn leave_mirror(pm: vec3<f32>, rn: vec3<f32>, v: View, holder: bool) -> Sample {
     let ch = v.rot.x;
     let sh = v.rot.y;
     let ow = vec3<f32>(v.robot.x + ch * pm.x - sh * pm.y, v.robot.y + sh * pm.x + ch * pm.y, pm.z);
     let dw = vec3<f32>(ch * rn.x - sh * rn.y, sh * rn.x + ch * rn.y, rn.z);
     let s = trace_scene(ow, dw, v);
-    let hit = (ok_lo || ok_hi) && (linear || disc >= 0.0);
-    let holder = !hit || pl.x * pl.x + pl.y * pl.y > P.cam.z;
     return Sample(select(s.rgb, vec3<f32>(0.0), holder), select(s.id, ID_HOLDER, holder));
 }
 
@@ -452,13 +458,7 @@ fn trace_radial(xs: f32, ys: f32, v: View) -> Sample {
     let az = select(vec2<f32>(ys, -xs) / rs, vec2<f32>(1.0, 0.0), rs <= 0.0);
     let pm = vec3<f32>(e.x * az.x, e.x * az.y, e.y);
     let rn = vec3<f32>(e.z * az.x, e.z * az.y, e.w);
-    let ch = v.rot.x;
-    let sh = v.rot.y;
-    let ow = vec3<f32>(v.robot.x + ch * pm.x - sh * pm.y, v.robot.y + sh * pm.x + ch * pm.y, pm.z);
-    let dw = vec3<f32>(ch * rn.x - sh * rn.y, sh * rn.x + ch * rn.y, rn.z);
-    let s = trace_scene(ow, dw, v);
-    let holder = x >= f32(RADIAL_ENTRIES - 1u) || a.x < 0.0 || b.x < 0.0;
-    return Sample(select(s.rgb, vec3<f32>(0.0), holder), select(s.id, ID_HOLDER, holder));
+    return leave_mirror(pm, rn, v, x >= f32(RADIAL_ENTRIES - 1u) || a.x < 0.0 || b.x < 0.0);
 }
 
 // Traces one sensor point (px, continuous).
