@@ -17,6 +17,14 @@ use nalgebra::{Matrix3, Vector3};
 
 use crate::geometry::{ImagePoint, OmniCamera, Pose, image_polar};
 
+mod calibrated;
+mod files;
+
+pub use calibrated::{
+    CalibratedCamera, CameraModel, FileFormat, Intrinsics, LensModel, Looking, kb_theta_d, kb_theta_max,
+};
+pub use files::{CalibrationFileError, parse_camera, read_camera_file};
+
 /// How the camera forms its image (`[camera] lens`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Lens {
@@ -614,12 +622,14 @@ impl Optics for MirrorCamera {
 }
 
 /// A scene's camera at one focal length: eq. 1 where it holds, the traced
-/// mirror elsewhere ([`crate::scene::Scene::optics`]).
+/// mirror elsewhere, or a user's calibrated camera
+/// ([`crate::scene::Scene::optics`]).
 #[allow(clippy::large_enum_variant)]
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum SceneCamera {
     Eq1(OmniCamera),
     Traced(MirrorCamera),
+    Calibrated(CalibratedCamera),
 }
 
 impl Optics for SceneCamera {
@@ -627,6 +637,7 @@ impl Optics for SceneCamera {
         match self {
             SceneCamera::Eq1(c) => c.size(),
             SceneCamera::Traced(c) => Optics::size(c),
+            SceneCamera::Calibrated(c) => Optics::size(c),
         }
     }
 
@@ -634,6 +645,7 @@ impl Optics for SceneCamera {
         match self {
             SceneCamera::Eq1(c) => Optics::centre(c),
             SceneCamera::Traced(c) => Optics::centre(c),
+            SceneCamera::Calibrated(c) => Optics::centre(c),
         }
     }
 
@@ -641,6 +653,7 @@ impl Optics for SceneCamera {
         match self {
             SceneCamera::Eq1(c) => c.robot_ray(u, v),
             SceneCamera::Traced(c) => c.robot_ray(u, v),
+            SceneCamera::Calibrated(c) => c.robot_ray(u, v),
         }
     }
 
@@ -648,6 +661,7 @@ impl Optics for SceneCamera {
         match self {
             SceneCamera::Eq1(c) => Optics::project_world(c, pose, p),
             SceneCamera::Traced(c) => Optics::project_world(c, pose, p),
+            SceneCamera::Calibrated(c) => Optics::project_world(c, pose, p),
         }
     }
 }

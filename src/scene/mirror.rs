@@ -423,7 +423,7 @@ impl Scene {
     /// coaxial, seen by a perspective pinhole at its lower focus
     /// (docs/design.md §10).
     pub fn is_eq1(&self) -> bool {
-        self.mirror.is_eq1(&self.camera)
+        !self.is_calibrated() && self.mirror.is_eq1(&self.camera)
     }
 
     /// Refuses a camera that eq. 1 does not describe, for `what` (a stage
@@ -431,6 +431,12 @@ impl Scene {
     pub fn require_eq1(&self, what: &'static str) -> Result<(), SceneError> {
         if self.is_eq1() {
             return Ok(());
+        }
+        if let Some(model) = &self.camera.model {
+            return Err(SceneError::NeedsEq1 {
+                what,
+                camera: format!("the calibrated {} camera of {}", model.name, model.path),
+            });
         }
         let m = &self.mirror;
         let mut camera = format!("a {} mirror", m.shape.name());
@@ -455,9 +461,18 @@ impl Scene {
         Err(SceneError::NeedsCoaxial { what, offset_mm: m.offset_mm, tilt_deg: m.tilt_deg })
     }
 
+    /// Refuses a calibrated camera for `what` (a stage that rests on a mirror).
+    pub fn require_mirror(&self, what: &'static str) -> Result<(), SceneError> {
+        match &self.camera.model {
+            Some(m) => Err(SceneError::NeedsMirror { what, model: m.name.clone(), path: m.path.clone() }),
+            None => Ok(()),
+        }
+    }
+
     /// The ray-traced camera of this scene at focal length `focal` (mm,
     /// checked): any mirror and lens ([`crate::optics`]).
     pub fn mirror_camera(&self, focal: f64) -> Result<MirrorCamera, SceneError> {
+        self.require_mirror("the traced mirror camera")?;
         self.check_focal(focal)?;
         self.mirror.camera(&self.camera, focal)
     }
@@ -465,7 +480,9 @@ impl Scene {
     /// The camera at focal length `focal` (mm, checked): eq. 1's closed form
     /// where it holds, the traced mirror elsewhere.
     pub fn optics(&self, focal: f64) -> Result<SceneCamera, SceneError> {
-        if self.is_eq1() {
+        if self.is_calibrated() {
+            Ok(SceneCamera::Calibrated(self.calibrated_camera(focal)?))
+        } else if self.is_eq1() {
             Ok(SceneCamera::Eq1(self.camera_at(focal)?))
         } else {
             Ok(SceneCamera::Traced(self.mirror_camera(focal)?))

@@ -6,9 +6,11 @@
 //! rejects physically impossible values, naming the key and the value.
 
 use std::path::Path;
+use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
+mod calibration;
 mod learn;
 mod mirror;
 mod overrides;
@@ -27,6 +29,7 @@ pub use sim::SimConfig;
 pub use state::StateConfig;
 
 use crate::geometry::{Mirror, OmniCamera, Pose, Sensor};
+use crate::optics::{CalibrationFileError, CameraModel, Looking};
 
 /// What can go wrong when loading or checking a scene.
 #[derive(Debug, thiserror::Error)]
@@ -64,6 +67,15 @@ pub enum SceneError {
          scene's mirror is offset by {offset_mm:?} mm and tilted by {tilt_deg:?}° (docs/design.md §10)"
     )]
     NeedsCoaxial { what: &'static str, offset_mm: [f64; 2], tilt_deg: [f64; 2] },
+    /// A stage that rests on a mirror asked of a calibrated camera.
+    #[error(
+        "{what} needs a mirror camera; this scene's camera is the calibrated {model} camera of {path} \
+         (docs/design.md §11 lists what serves it)"
+    )]
+    NeedsMirror { what: &'static str, model: String, path: String },
+    /// The calibration file (`camera.calibration`) could not be read or is refused.
+    #[error(transparent)]
+    Calibration(#[from] CalibrationFileError),
     /// A setting of one command (a command-line flag, a Python argument)
     /// that the scene cannot take: named as the user gave it.
     #[error("{setting}: {reason}")]
@@ -124,6 +136,24 @@ pub struct CameraConfig {
     /// the sensor sees the mirror `focal_mm · this` times its size.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub telecentric_magnification_per_mm: Option<f64>,
+    /// A calibration file as the camera (docs/design.md §11): Kalibr,
+    /// OpenCV or OCamCalib, relative to the scene file; held as the
+    /// absolute path once loaded.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub calibration: Option<String>,
+    /// A calibrated camera's direction: `down` (default) or `up`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub looking: Option<Looking>,
+    /// A calibrated camera's field of view (degrees, full angle about the
+    /// optical axis); rays beyond it are masked. No mask when not given.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fov_deg: Option<f64>,
+    /// A calibrated camera's viewpoint height above the floor (mm).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub camera_height_mm: Option<f64>,
+    /// The model read from `calibration`.
+    #[serde(skip)]
+    pub model: Option<Arc<CameraModel>>,
 }
 
 impl Default for CameraConfig {
@@ -140,6 +170,11 @@ impl Default for CameraConfig {
             noise_seed: 0,
             lens: LensKind::Perspective,
             telecentric_magnification_per_mm: None,
+            calibration: None,
+            looking: None,
+            fov_deg: None,
+            camera_height_mm: None,
+            model: None,
         }
     }
 }
@@ -296,15 +331,24 @@ impl Scene {
     pub fn load(path: &Path) -> Result<Self, SceneError> {
         let text = std::fs::read_to_string(path)
             .map_err(|source| SceneError::Read { path: path.display().to_string(), source })?;
-        Self::from_toml(&text, &path.display().to_string())
+        Self::from_toml_in(&text, &path.display().to_string(), path.parent())
     }
 
-    /// Parses and validates scene TOML; `origin` names the source in messages.
+    /// Parses and validates scene TOML; `origin` names the source in
+    /// messages; a calibration file's relative path is taken from the
+    /// working directory.
     pub fn from_toml(text: &str, origin: &str) -> Result<Self, SceneError> {
-        let scene: Scene = toml::from_str(text).map_err(|e| SceneError::Parse {
+        Self::from_toml_in(text, origin, None)
+    }
+
+    /// [`Scene::from_toml`] of a file in `dir`: relative paths in it
+    /// (`camera.calibration`) are taken from there.
+    pub fn from_toml_in(text: &str, origin: &str, dir: Option<&Path>) -> Result<Self, SceneError> {
+        let mut scene: Scene = toml::from_str(text).map_err(|e| SceneError::Parse {
             path: origin.to_string(),
             message: e.message().to_string() + &span_hint(text, e.span()),
         })?;
+        scene.load_calibration(dir)?;
         scene.validate()?;
         Ok(scene)
     }
@@ -499,14 +543,16 @@ impl Scene {
         if !r.wheel_speed_mm_s.is_finite() || r.wheel_speed_mm_s < 0.0 {
             return Err(invalid("robot.wheel_speed_mm_s", r.wheel_speed_mm_s, "must be a finite number ≥ 0"));
         }
-        if hyperbolic && r.height_mm >= m.height_mm {
+        self.validate_calibration()?;
+        let calibrated = self.is_calibrated();
+        if hyperbolic && !calibrated && r.height_mm >= m.height_mm {
             return Err(invalid(
                 "robot.height_mm",
                 r.height_mm,
                 format!("the body must stay below the mirror (mirror.height_mm = {})", m.height_mm),
             ));
         }
-        if !hyperbolic && r.height_mm >= geometry.camera_height {
+        if !hyperbolic && !calibrated && r.height_mm >= geometry.camera_height {
             return Err(invalid(
                 "robot.height_mm",
                 r.height_mm,

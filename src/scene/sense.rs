@@ -35,6 +35,7 @@ impl Scene {
         let horizon = match &cam {
             SceneCamera::Eq1(c) => c.horizon_radius_px(),
             SceneCamera::Traced(c) => c.rim_radius_px(),
+            SceneCamera::Calibrated(c) => c.reach_px(),
         };
         if self.is_eq1() && !(horizon.is_finite() && horizon >= 2.0) {
             return Err(invalid(
@@ -67,15 +68,25 @@ impl Scene {
             let seen: Vec<f64> = seen.filter(|r| *r > 0.0).collect();
             (seen.iter().copied().fold(f64::INFINITY, f64::min), seen.iter().copied().fold(0.0, f64::max))
         };
+        // A calibrated camera may have rays far past its image (no rim):
+        // the image's half diagonal bounds what it shows.
+        let horizon = match &cam {
+            SceneCamera::Calibrated(c) => horizon.min(0.5 * f64::from(c.width).hypot(f64::from(c.height))),
+            _ => horizon,
+        };
         let least = (horizon / 20.0).max(2.0);
         let ring = far - edge;
         if ring.is_nan() || ring < least {
-            let (key, height) = match self.mirror.shape {
-                MirrorShape::Hyperbolic => ("mirror.height_mm", Some(self.mirror.height_mm)),
-                MirrorShape::Spherical => ("mirror.centre_height_mm", self.mirror.centre_height_mm),
-                MirrorShape::Conic => ("mirror.apex_height_mm", self.mirror.apex_height_mm),
-                MirrorShape::Parabolic => ("mirror.focus_height_mm", self.mirror.focus_height_mm),
-                MirrorShape::Profile => ("mirror.profile_mm", None),
+            let (key, height) = if self.is_calibrated() {
+                ("camera.camera_height_mm", self.camera.camera_height_mm)
+            } else {
+                match self.mirror.shape {
+                    MirrorShape::Hyperbolic => ("mirror.height_mm", Some(self.mirror.height_mm)),
+                    MirrorShape::Spherical => ("mirror.centre_height_mm", self.mirror.centre_height_mm),
+                    MirrorShape::Conic => ("mirror.apex_height_mm", self.mirror.apex_height_mm),
+                    MirrorShape::Parabolic => ("mirror.focus_height_mm", self.mirror.focus_height_mm),
+                    MirrorShape::Profile => ("mirror.profile_mm", None),
+                }
             };
             return Err(invalid(
                 key,
@@ -83,9 +94,10 @@ impl Scene {
                 format!(
                     "the floor from the robot's edge to {} mm away (field.length_mm) images onto a ring {:.2} px \
                      wide (r = {edge:.2} to {far:.2} px, under {least:.2} px: 1/20 of the horizon's {horizon:.1} px), \
-                     so frames would show next to no field; lower the mirror",
+                     so frames would show next to no field; lower the {}",
                     self.field.length_mm,
                     far - edge,
+                    if self.is_calibrated() { "camera" } else { "mirror" },
                 ),
             ));
         }
@@ -96,6 +108,8 @@ impl Scene {
         let focus = match &cam {
             SceneCamera::Eq1(c) => c.focus_world(&home).z,
             SceneCamera::Traced(c) => c.shift.z + c.surface.height_at(c.surface.rim()),
+            // Checked with its own key (camera.camera_height_mm).
+            SceneCamera::Calibrated(_) => f64::NEG_INFINITY,
         };
         if focus >= self.goal.height_mm {
             return Err(invalid(

@@ -30,6 +30,23 @@ impl ServoConfig {
     pub fn plant_gain_max(scene: &Scene) -> f64 {
         if scene.is_eq1() {
             1.0 / (scene.camera.pixel_pitch_mm * scene.mirror().tan_gamma_from_alpha(0.0))
+        } else if scene.is_calibrated() {
+            // The image scales with f about the principal point: the largest
+            // r / f of the ball anywhere on the floor the camera sees.
+            let f = scene.camera.focal_mm;
+            let Ok(cam) = scene.calibrated_camera(f) else { return f64::INFINITY };
+            let (cx, cy) = cam.centre();
+            let far = scene.field.width_mm.hypot(scene.field.length_mm);
+            let z = scene.ball.radius_mm;
+            (0..=256)
+                .flat_map(|k| (0..8).map(move |a| (k, a)))
+                .filter_map(|(k, a)| {
+                    let d = scene.robot.radius_mm + (far - scene.robot.radius_mm) * k as f64 / 256.0;
+                    let (s, c) = (a as f64 * std::f64::consts::FRAC_PI_4).sin_cos();
+                    let (u, v) = cam.project_robot(nalgebra::Vector3::new(d * c, d * s, z))?;
+                    Some((u - cx).hypot(v - cy) / f)
+                })
+                .fold(0.0, f64::max)
         } else {
             // Every lens here images at radii proportional to f; nothing
             // images beyond the rim.
