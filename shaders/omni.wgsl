@@ -42,6 +42,9 @@ override GENERAL: bool = false;
 // over r_sensor / f (= Params.general == 2).
 override RADIAL: bool = false;
 const RADIAL_ENTRIES: u32 = 512u;
+// The grid path: a calibrated camera (docs/design.md §11), its rays from a
+// grid over (x_s, y_s) / f (= Params.general == 3).
+override GRID: bool = false;
 
 struct Params {
     a2: f32,            // mirror a² (mm²)
@@ -57,7 +60,7 @@ struct Params {
     cx: f32,            // principal point (px, continuous)
     cy: f32,
     noise_sigma: f32,   // 8-bit levels
-    general: u32,       // the optics path: 1 general, 2 radial (the pipeline uses GENERAL, RADIAL)
+    general: u32,       // the optics path: 1 general, 2 radial, 3 grid (the pipeline uses GENERAL, RADIAL, GRID)
     n_envs: u32,
     _pad0: u32,
     field_hw: f32,      // half field width (mm)
@@ -91,8 +94,11 @@ struct Params {
     blue_rule: vec4<u32>,
     // General optics path (src/optics/mod.rs): mirror x² + y² + A z² + B z = 0
     // in its own frame (origin at the vertex), the part z_min ≤ z ≤ z_max.
+    // Grid path: quad.x = rays per axis; cam = viewpoint height (mm), the
+    // optical axis's z (−1 down, 1 up), cos of half the field of view,
+    // the grid's half extent q_max.
     quad: vec4<f32>,       // A, B (mm), z_min, z_max (mm)
-    cam: vec4<f32>,        // camera height (mm), telecentric k (1/mm, 0 = pinhole), rim² (mm²), unused
+    cam: vec4<f32>,        // camera height (mm), telecentric k (1/mm, 0 = pinhole), rim² (mm²), radial step
     rot0: vec4<f32>,       // rows of the mirror-to-robot rotation
     rot1: vec4<f32>,
     rot2: vec4<f32>,
@@ -201,6 +207,9 @@ fn derive() {
 @group(0) @binding(3) var<storage, read_write> feats: array<Feature>;
 @group(0) @binding(4) var<storage, read_write> rows: array<RowSums>;
 @group(0) @binding(5) var<uniform> TABLE: RadialTable;
+// Grid path: unit robot-frame directions, w = −1 where the model has no
+// ray. Keep in sync with `RayGrid` in src/render/layout.rs.
+@group(0) @binding(6) var<storage, read> RAYS: array<vec4<f32>>;
 
 const ID_NONE: u32 = 0u;
 const ID_HOLDER: u32 = 1u;
@@ -433,7 +442,7 @@ fn trace_general(xs: f32, ys: f32, v: View) -> Sample {
 
 // The scene ray leaving the mirror at `pm` along `rn` (robot frame), traced
 // in the world (heading, robot position); the black holder where `holder`.
-// The general and radial paths end here.
+// The general, radial and grid paths end here.
 fn leave_mirror(pm: vec3<f32>, rn: vec3<f32>, v: View, holder: bool) -> Sample {
     let ch = v.rot.x;
     let sh = v.rot.y;
@@ -461,10 +470,33 @@ fn trace_radial(xs: f32, ys: f32, v: View) -> Sample {
     return leave_mirror(pm, rn, v, x >= f32(RADIAL_ENTRIES - 1u) || a.x < 0.0 || b.x < 0.0);
 }
 
+// The grid path of one sensor point (xs, ys) (mm): the ray interpolated
+// bilinearly from the grid at (xs, ys) / f; the twin of `RayGrid::ray`.
+fn trace_grid(xs: f32, ys: f32, v: View) -> Sample {
+    let n = u32(P.quad.x);
+    let last = f32(n - 1u);
+    let g = (vec2<f32>(xs, ys) / v.f + P.cam.w) / (2.0 * P.cam.w) * last;
+    let inside = all(g >= vec2<f32>(0.0)) && all(g <= vec2<f32>(last));
+    let ij = min(vec2<u32>(max(g, vec2<f32>(0.0))), vec2<u32>(n - 2u));
+    let w = g - vec2<f32>(ij);
+    let k = ij.y * n + ij.x;
+    let a = RAYS[k];
+    let b = RAYS[k + 1u];
+    let c = RAYS[k + n];
+    let e = RAYS[k + n + 1u];
+    let d = mix(mix(a.xyz, b.xyz, w.x), mix(c.xyz, e.xyz, w.x), w.y);
+    let len = length(d);
+    let none = !inside || min(min(a.w, b.w), min(c.w, e.w)) < 0.0 || d.z * P.cam.y < P.cam.z * len;
+    return leave_mirror(vec3<f32>(0.0, 0.0, P.cam.x), d / max(len, 1e-30), v, none);
+}
+
 // Traces one sensor point (px, continuous).
 fn trace_sample(sx: f32, sy: f32, v: View) -> Sample {
     let xs = (sx - P.cx) * P.pitch;   // image right (mm)
     let ys = (P.cy - sy) * P.pitch;   // image up (mm)
+    if GRID {
+        return trace_grid(xs, ys, v);
+    }
     if GENERAL {
         return trace_general(xs, ys, v);
     }

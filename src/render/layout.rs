@@ -5,7 +5,7 @@
 
 use bytemuck::{Pod, Zeroable};
 
-use crate::optics::{Lens, Surface};
+use crate::optics::{CalibratedCamera, Lens, Surface};
 use crate::scene::{Rgb, Scene, SceneError};
 
 use super::BlobMoments;
@@ -30,7 +30,8 @@ pub struct Params {
     pub noise_sigma: f32,
     /// Which optics path the shader takes: 0 eq. 1's, 1 the general
     /// quadric ([`crate::optics`], `quad` … `shift` below), 2 the radial
-    /// table of a turned profile (`table`).
+    /// table of a turned profile (`table`), 3 the ray grid of a calibrated
+    /// camera ([`RayGrid`]).
     pub general: u32,
     pub n_envs: u32,
     pub _pad0: u32,
@@ -85,6 +86,83 @@ pub const RADIAL_ENTRIES: usize = 512;
 #[derive(Debug, Clone, Copy, Pod, Zeroable)]
 pub struct RadialTable {
     pub entries: [[f32; 4]; RADIAL_ENTRIES],
+}
+
+/// Rays per axis of a calibrated camera's grid ([`RayGrid`]).
+pub const RAY_GRID: usize = 513;
+
+/// The calibrated path's rays (`general = 3`, docs/design.md §11): unit
+/// robot-frame directions from the viewpoint over the zoom-free sensor
+/// coordinates `q = (x_s, y_s) / f` (image right and up, sensor mm per mm
+/// of focal length), `n × n` entries on `[−q_max, q_max]²`, row `j` (up)
+/// after row `j − 1`; `w = 1` where the model has a ray, `−1` where not.
+/// The field-of-view mask is the shader's, on the interpolated ray.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RayGrid {
+    pub n: usize,
+    pub q_max: f64,
+    pub entries: Vec<[f32; 4]>,
+}
+
+impl RayGrid {
+    /// The grid of `cam` (at the scene's `focal_mm`), covering the image at
+    /// the shortest focal length `zoom_min` (mm) or the camera's rays,
+    /// whichever is less; `pitch` is the scene's pixel pitch (mm).
+    pub fn of(cam: &CalibratedCamera, pitch: f64, focal: f64, zoom_min: f64) -> Self {
+        let n = RAY_GRID;
+        let (cx, cy) = cam.centre();
+        let (w, h) = (cam.width as f64, cam.height as f64);
+        let corners = cx.max(w - cx).max(cy.max(h - cy)) + 1.0;
+        let q_image = corners * pitch / zoom_min;
+        // The rays' own reach, along eight directions, at focal_mm.
+        let reach = (0..8)
+            .map(|i| {
+                let (s, c) = (i as f64 * std::f64::consts::FRAC_PI_4).sin_cos();
+                let mut r = 0.5;
+                while r < 1e5 && cam.unmasked_ray(cx + r * c, cy + r * s).is_some() {
+                    r *= 1.01;
+                }
+                r
+            })
+            .fold(0.0, f64::max);
+        let q_max = q_image.min(reach * pitch / focal * 1.05);
+        let mut entries = Vec::with_capacity(n * n);
+        for j in 0..n {
+            let qy = -q_max + 2.0 * q_max * j as f64 / (n - 1) as f64;
+            for i in 0..n {
+                let qx = -q_max + 2.0 * q_max * i as f64 / (n - 1) as f64;
+                let (u, v) = (cx + qx * focal / pitch, cy - qy * focal / pitch);
+                entries.push(match cam.unmasked_ray(u, v) {
+                    Some(q) => {
+                        let d = cam.camera_to_robot(q);
+                        [d.x as f32, d.y as f32, d.z as f32, 1.0]
+                    }
+                    None => [0.0, 0.0, 0.0, -1.0],
+                });
+            }
+        }
+        RayGrid { n, q_max, entries }
+    }
+
+    /// The shader's reading of the grid at `q` (the twin of `grid_ray` in
+    /// `shaders/omni.wgsl`): bilinear, `None` where a corner has no ray.
+    pub fn ray(&self, qx: f64, qy: f64) -> Option<[f64; 3]> {
+        let last = (self.n - 1) as f64;
+        let gx = (qx + self.q_max) / (2.0 * self.q_max) * last;
+        let gy = (qy + self.q_max) / (2.0 * self.q_max) * last;
+        if !(gx >= 0.0 && gy >= 0.0 && gx <= last && gy <= last) {
+            return None;
+        }
+        let (i, j) = ((gx as usize).min(self.n - 2), (gy as usize).min(self.n - 2));
+        let (a, b) = (gx - i as f64, gy - j as f64);
+        let e = |i: usize, j: usize| self.entries[j * self.n + i];
+        let c = [e(i, j), e(i + 1, j), e(i, j + 1), e(i + 1, j + 1)];
+        if c.iter().any(|x| x[3] < 0.0) {
+            return None;
+        }
+        let wts = [(1.0 - a) * (1.0 - b), a * (1.0 - b), (1.0 - a) * b, a * b];
+        Some(std::array::from_fn(|k| (0..4).map(|m| wts[m] * c[m][k] as f64).sum()))
+    }
 }
 
 /// Per-environment input; keep in sync with `struct Env` in the shader.
@@ -176,14 +254,34 @@ impl Params {
         Ok(Self::with_table(scene)?.0)
     }
 
-    /// The uniforms of a scene and the radial path's table (zero unless
-    /// the mirror is a turned profile).
-    pub fn with_table(scene: &Scene) -> Result<(Self, RadialTable), SceneError> {
+    /// The uniforms of a scene, the radial path's table (zero unless
+    /// the mirror is a turned profile) and the calibrated path's ray grid
+    /// (empty unless the camera is calibrated).
+    pub fn with_table(scene: &Scene) -> Result<(Self, RadialTable, Vec<[f32; 4]>), SceneError> {
         let mut p = Self::eq1_part(scene);
-        let mut table = RadialTable::zeroed();
+        let table = RadialTable::zeroed();
         if scene.is_eq1() {
-            return Ok((p, table));
+            return Ok((p, table, Vec::new()));
         }
+        if scene.is_calibrated() {
+            let c = &scene.camera;
+            let cam = scene.calibrated_camera(c.focal_mm)?;
+            let grid = RayGrid::of(&cam, c.pixel_pitch_mm, c.focal_mm, c.zoom_min_mm);
+            let (cx, cy) = cam.centre();
+            let axis = match cam.looking {
+                crate::optics::Looking::Down => -1.0,
+                crate::optics::Looking::Up => 1.0,
+            };
+            p.general = 3;
+            p.cx = cx as f32;
+            p.cy = cy as f32;
+            p.cam = [cam.camera_height as f32, axis, cam.cos_half_fov as f32, grid.q_max as f32];
+            p.quad = [grid.n as f32, 0.0, 0.0, 0.0];
+            // No rim: every column of a row may see the scene.
+            p.tan_g_rim = 1e-6;
+            return Ok((p, table, grid.entries));
+        }
+        let mut table = table;
         let cam = scene.mirror_camera(scene.camera.focal_mm)?;
         let k = match cam.lens {
             Lens::Perspective => 0.0,
@@ -220,7 +318,7 @@ impl Params {
         // (sensor mm): a bound here, at every focal length.
         let rim_mm = cam.rim_radius_px() * cam.pitch;
         p.tan_g_rim = if rim_mm.is_finite() && rim_mm > 0.0 { (cam.focal / rim_mm) as f32 } else { 1e-6 };
-        Ok((p, table))
+        Ok((p, table, Vec::new()))
     }
 
     /// The uniforms that eq. 1's path reads (the general ones zero).

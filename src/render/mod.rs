@@ -18,7 +18,7 @@ use crate::scene::{Scene, SceneError};
 mod layout;
 mod readback;
 
-pub use layout::{EnvGpu, FeatureGpu, Params, RowSums, WORKGROUP};
+pub use layout::{EnvGpu, FeatureGpu, Params, RayGrid, RowSums, WORKGROUP};
 use layout::{ROW_SUMS_SIZE, RadialTable};
 use readback::split_rgba_id;
 
@@ -114,6 +114,21 @@ pub struct BlobMoments {
     pub blue_centroid: (f64, f64),
     /// Smallest distance (px) of a blue pixel centre from the image centre.
     pub blue_min_radius: f64,
+}
+
+/// The calibrated path's ray grid on the device (a 16-byte placeholder for
+/// the other paths, which never read it).
+fn ray_buffer(device: &wgpu::Device, queue: &wgpu::Queue, rays: &[[f32; 4]]) -> wgpu::Buffer {
+    let buf = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("omni ray grid"),
+        size: (size_of_val(rays) as u64).max(16),
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
+    if !rays.is_empty() {
+        queue.write_buffer(&buf, 0, bytemuck::cast_slice(rays));
+    }
+    buf
 }
 
 /// What the pipelines are specialised on (the shader's pipeline constants).
@@ -229,6 +244,8 @@ pub struct Renderer {
     params_buf: wgpu::Buffer,
     /// The radial path's table ([`RadialTable`]), written with each scene.
     table_buf: wgpu::Buffer,
+    /// The calibrated path's ray grid ([`layout::RayGrid`]), made with each scene.
+    rays_buf: wgpu::Buffer,
     params: Params,
     scene: Scene,
     buffers: Option<Buffers>,
@@ -279,6 +296,7 @@ impl Renderer {
                         storage(3, false),
                         storage(4, false),
                         uniform(5, size_of::<RadialTable>()),
+                        storage(6, true),
                     ],
                 });
                 let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -301,8 +319,9 @@ impl Renderer {
                 (module, layout, pipeline_layout, params_buf, table_buf)
             })?;
         let limits = device.limits();
-        let (params, table) = Params::with_table(scene)?;
+        let (params, table, rays) = Params::with_table(scene)?;
         ctx.queue.write_buffer(&table_buf, 0, bytemuck::bytes_of(&table));
+        let rays_buf = ray_buffer(&device, &ctx.queue, &rays);
         let mut r = Self {
             device,
             queue: ctx.queue.clone(),
@@ -312,6 +331,7 @@ impl Renderer {
             layout,
             params_buf,
             table_buf,
+            rays_buf,
             params,
             scene: scene.clone(),
             buffers: None,
@@ -350,6 +370,7 @@ impl Renderer {
                 ("SHADOWS", if key.shadows { 1.0 } else { 0.0 }),
                 ("GENERAL", if key.general == 1 { 1.0 } else { 0.0 }),
                 ("RADIAL", if key.general == 2 { 1.0 } else { 0.0 }),
+                ("GRID", if key.general == 3 { 1.0 } else { 0.0 }),
             ];
             device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
                 label: Some(entry.name()),
@@ -391,8 +412,14 @@ impl Renderer {
         {
             self.buffers = None;
         }
-        let (params, table) = Params::with_table(scene)?;
+        let (params, table, rays) = Params::with_table(scene)?;
         self.queue.write_buffer(&self.table_buf, 0, bytemuck::bytes_of(&table));
+        // The bind group names the grid's buffer: a new one, a new group
+        // (only where a calibrated camera comes or goes).
+        if !rays.is_empty() || self.rays_buf.size() > 16 {
+            self.rays_buf = ray_buffer(&self.device, &self.queue, &rays);
+            self.buffers = None;
+        }
         self.params = params;
         self.scene = scene.clone();
         self.ensure_pipelines();
@@ -448,6 +475,7 @@ impl Renderer {
                 wgpu::BindGroupEntry { binding: 3, resource: feat_buf.as_entire_binding() },
                 wgpu::BindGroupEntry { binding: 4, resource: rows_buf.as_entire_binding() },
                 wgpu::BindGroupEntry { binding: 5, resource: self.table_buf.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 6, resource: self.rays_buf.as_entire_binding() },
             ],
         });
         self.buffers =
