@@ -175,6 +175,51 @@ fn the_zoom_and_the_size_scale_the_image_about_the_principal_point() {
     }
 }
 
+/// `calib` of a calibrated camera: its own file byte for byte where the
+/// format, focal length and size are the file's; else its model with the
+/// image scaled, which read back projects as the scene's camera at that
+/// focal length and size; a format that cannot hold the model is refused.
+#[test]
+fn calib_writes_an_imported_camera_back_unchanged_or_rescaled() {
+    use omni_keeper::calib::{CalibError, CalibFormat, write_calibration};
+    let dir = tempfile::tempdir().unwrap();
+    for (name, file, native, other) in [
+        ("camera-kalibr-ds", "kalibr-ds.yaml", CalibFormat::Kalibr, None),
+        ("camera-kalibr-equidistant", "kalibr-equidistant.yaml", CalibFormat::Kalibr, Some(CalibFormat::OpenCv)),
+        ("camera-opencv-fisheye", "opencv-fisheye.yaml", CalibFormat::OpenCv, Some(CalibFormat::Kalibr)),
+        ("camera-opencv-omnidir", "opencv-omnidir.yaml", CalibFormat::OpenCv, Some(CalibFormat::Kalibr)),
+        ("camera-ocamcalib", "ocam_calib_results.txt", CalibFormat::OcamCalib, None),
+    ] {
+        let s = scene(name);
+        let out = dir.path().join(format!("{name}-same"));
+        write_calibration(&s, 10.0, native, &out, false).unwrap();
+        assert_eq!(std::fs::read(&out).unwrap(), std::fs::read(asset(&format!("cameras/{file}"))).unwrap(), "{name}");
+        // At 17 mm and half the size, in the file's format and another that holds the model.
+        let small = s.resized(320, 240).unwrap();
+        let cam = small.optics(17.0).unwrap();
+        for format in [Some(native), other].into_iter().flatten() {
+            let out = dir.path().join(format!("{name}-{format}"));
+            write_calibration(&small, 17.0, format, &out, false).unwrap();
+            let back = read_camera_file(&out).unwrap();
+            assert_eq!((back.width, back.height), (320, 240));
+            let home = Pose::new(0.0, 0.0, 0.0);
+            for p in [Vector3::new(900.0, 400.0, 100.0), Vector3::new(-300.0, 1700.0, 0.0), Vector3::new(0.0, 0.0, 0.0)]
+            {
+                let want = cam.project_world(&home, p).unwrap().0;
+                let SceneCamera::Calibrated(c) = &cam else { panic!() };
+                let q = c.robot_to_camera(p - c.viewpoint());
+                let (u, v) = back.lens.project(q).unwrap();
+                // Integer-centre pixels of the file, continuous ones of the scene.
+                assert!((u + 0.5 - want.u).abs() < 1e-6 && (v + 0.5 - want.v).abs() < 1e-6, "{name} {format}: {p:?}");
+            }
+        }
+        if other.is_none() && native != CalibFormat::OpenCv {
+            let e = write_calibration(&s, 10.0, CalibFormat::OpenCv, &dir.path().join("x"), false).unwrap_err();
+            assert!(matches!(e, CalibError::NotExact { .. }) && e.to_string().contains("--format"), "{e}");
+        }
+    }
+}
+
 fn refused(scene_text: &str, file: Option<(&str, &str)>, key: &str, reason: &str) {
     let dir = tempfile::tempdir().unwrap();
     if let Some((name, text)) = file {

@@ -44,7 +44,10 @@ pub fn calib(args: &CalibArgs) -> Result<CalibReport, AppError> {
 /// One line naming the model written and its key numbers; for OCamCalib the
 /// fit's RMS and max reprojection residuals (px) against the exact model.
 pub fn summary(r: &CalibReport) -> String {
-    let m = &r.mei;
+    let Some(m) = &r.mei else {
+        let what = r.imported.as_deref().unwrap_or("the camera");
+        return format!("wrote {} ({}, f = {} mm): {what}", r.path.display(), r.format, r.focal_mm);
+    };
     let head = format!("wrote {} ({}, f = {} mm, {}x{} px)", r.path.display(), r.format, r.focal_mm, m.width, m.height);
     if let Some(c) = &r.central_fit {
         return format!(

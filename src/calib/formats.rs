@@ -2,7 +2,7 @@
 
 use std::fmt;
 
-use super::{MeiModel, OcamFit};
+use super::{MeiModel, OcamFit, OcamModel};
 use crate::geometry::OmniCamera;
 
 /// Which calibration file to write.
@@ -158,7 +158,18 @@ pub fn kalibr_yaml_of(m: &MeiModel, source: &str, what: &str, frame: &str) -> St
 /// Units and the fit's residuals follow as `#` lines after the data, where
 /// readers stop.
 pub fn ocamcalib_txt(fit: &OcamFit, source: &str) -> String {
-    let m = &fit.model;
+    let footer = format!(
+        "# Frame: x = -X, y = -Y, z = Z - c (mirror frame, origin at the mirror focus F_m).\n\
+# Fit to the exact model (centre to mirror rim): cam2world RMS {:.3e} px, max {:.3e} px;\n\
+# world2cam RMS {:.3e} px, max {:.3e} px.\n",
+        fit.cam2world_rms_px, fit.cam2world_max_px, fit.world2cam_rms_px, fit.world2cam_max_px,
+    );
+    ocamcalib_txt_of(&fit.model, source, &footer)
+}
+
+/// [`ocamcalib_txt`] of any OCamCalib model: `footer` is its `#` lines
+/// after the units (its frame, where it came from).
+pub fn ocamcalib_txt_of(m: &OcamModel, source: &str, footer: &str) -> String {
     let list = |v: &[f64]| {
         let mut s = v.len().to_string();
         for &x in v {
@@ -182,9 +193,7 @@ pub fn ocamcalib_txt(fit: &OcamFit, source: &str) -> String {
 # Units: rho in px from the centre; F(rho) = sum pol[i] rho^i in px; theta in rad;\n\
 # rho(theta) = sum invpol[i] theta^i in px; centre in px (0-based, pixel centres at\n\
 # integers: xc = height/2 - 0.5, yc = width/2 - 0.5); c, d, e unitless; size in px.\n\
-# Frame: x = -X, y = -Y, z = Z - c (mirror frame, origin at the mirror focus F_m).\n\
-# Fit to the exact model (centre to mirror rim): cam2world RMS {c2wr:.3e} px, max {c2wm:.3e} px;\n\
-# world2cam RMS {w2cr:.3e} px, max {w2cm:.3e} px.\n",
+{footer}",
         pol = list(&m.pol),
         invpol = list(&m.invpol),
         xc = real(m.xc),
@@ -194,9 +203,48 @@ pub fn ocamcalib_txt(fit: &OcamFit, source: &str) -> String {
         e = real(m.e),
         h = m.height,
         w = m.width,
-        c2wr = fit.cam2world_rms_px,
-        c2wm = fit.cam2world_max_px,
-        w2cr = fit.world2cam_rms_px,
-        w2cm = fit.world2cam_max_px,
+    )
+}
+
+/// A Kalibr camchain of any camera model it names: `cam0` with
+/// `camera_model`, `intrinsics`, `distortion_model`, `distortion_coeffs`
+/// and `resolution`, after the `#` lines of `header`.
+pub fn kalibr_camchain(
+    header: &[String],
+    (camera_model, intrinsics): (&str, &[f64]),
+    (distortion_model, coeffs): (&str, &[f64]),
+    (width, height): (u32, u32),
+) -> String {
+    let mut lines: Vec<String> = header.iter().map(|l| format!("# {l}")).collect();
+    lines.extend([
+        "cam0:".into(),
+        format!("  camera_model: {camera_model}"),
+        format!("  intrinsics: [{}]", join(intrinsics)),
+        format!("  distortion_model: {distortion_model}"),
+        format!("  distortion_coeffs: [{}]", join(coeffs)),
+        format!("  resolution: [{width}, {height}]"),
+        "  # Placeholder: the image topic of your bag.".into(),
+        "  rostopic: /cam0/image_raw".into(),
+    ]);
+    lines.join("\n") + "\n"
+}
+
+/// An OpenCV `cv::fisheye` file (`model: fisheye`, docs/design.md §11):
+/// `camera_matrix` (`[fx, s, cx; 0, fy, cy; 0, 0, 1]`, px, integer pixel
+/// centres) and `distortion_coefficients` `[k1, k2, k3, k4]`.
+pub fn opencv_fisheye_yaml(
+    header: &[String],
+    k: [[f64; 3]; 3],
+    coeffs: [f64; 4],
+    (width, height): (u32, u32),
+) -> String {
+    let kflat: Vec<f64> = k.iter().flatten().copied().collect();
+    let head: String = header.iter().map(|l| format!("# {l}\n")).collect();
+    format!(
+        "%YAML:1.0\n---\n{head}model: fisheye\nimage_width: {width}\nimage_height: {height}\n\
+camera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [ {kd} ]\n\
+distortion_coefficients: !!opencv-matrix\n   rows: 1\n   cols: 4\n   dt: d\n   data: [ {dd} ]\n",
+        kd = join(&kflat),
+        dd = join(&coeffs),
     )
 }

@@ -66,6 +66,7 @@
 mod fit;
 mod formats;
 mod frames;
+mod imported;
 mod mei;
 mod ocam;
 mod writer;
@@ -78,11 +79,12 @@ pub use frames::{
     PIXEL_CENTRE_OFFSET_PX, camera_to_mirror, file_to_spec_px, mirror_to_camera, mirror_to_ocam, ocam_to_mirror,
     spec_to_file_px,
 };
+pub use imported::calib_format;
 pub use mei::MeiModel;
 pub use ocam::{
     OCAM_INVPOL_MAX_DEGREE, OCAM_INVPOL_TARGET_PX, OCAM_MAX_ERROR_PX, OCAM_POL_DEGREE, OcamFit, OcamModel, fit_ocam,
 };
-pub use writer::{CalibReport, has_central_model, write_calibration};
+pub use writer::{CalibReport, dataset_format, has_central_model, write_calibration};
 
 use crate::scene::SceneError;
 
@@ -110,6 +112,12 @@ pub enum CalibError {
          0-0.9 m high; check the scene's mirror and camera"
     )]
     NoCentralFit { shape: &'static str },
+    /// A calibrated camera's model that the format asked for cannot hold.
+    #[error(
+        "calib --format {format}: the calibrated camera's {model} model has no exact {format} form; \
+         --format {native} writes it"
+    )]
+    NotExact { model: String, format: CalibFormat, native: CalibFormat },
 }
 
 #[cfg(test)]

@@ -19,13 +19,16 @@ pub struct CalibReport {
     pub path: PathBuf,
     /// Focal length of the exported camera (mm).
     pub focal_mm: f64,
-    /// The exact unified model (written for `opencv` and `kalibr`).
-    pub mei: MeiModel,
+    /// The exact unified model (written for `opencv` and `kalibr`; none
+    /// for a calibrated camera).
+    pub mei: Option<MeiModel>,
     /// The OCamCalib fit and its residuals (for `ocamcalib` only).
     pub ocam: Option<OcamFit>,
     /// For a camera with no exact unified model: the best central fit
     /// written, with its residuals.
     pub central_fit: Option<CentralFit>,
+    /// For a calibrated camera (docs/design.md §11): what was written of its file.
+    pub imported: Option<String>,
 }
 
 /// Exports `scene`'s camera at focal length `focal_mm` (mm) to `out` in `format`.
@@ -43,6 +46,9 @@ pub fn write_calibration(
 ) -> Result<CalibReport, CalibError> {
     scene.validate()?;
     scene.check_focal(focal_mm)?;
+    if scene.is_calibrated() {
+        return super::imported::write_imported(scene, focal_mm, format, out, force);
+    }
     let model = central_model(scene, focal_mm)?;
     if format == CalibFormat::OcamCalib {
         scene.require_eq1("OCamCalib's polynomial fit (calib --format ocamcalib)")?;
@@ -58,7 +64,7 @@ pub fn write_calibration(
         }
     };
     crate::io::write_atomic(out, text.as_bytes())?;
-    Ok(CalibReport { format, path: out.to_path_buf(), focal_mm, mei, ocam, central_fit })
+    Ok(CalibReport { format, path: out.to_path_buf(), focal_mm, mei: Some(mei), ocam, central_fit, imported: None })
 }
 
 /// The para-catadioptric camera as the files' headers name it, and its frame.
@@ -71,7 +77,17 @@ const PARA_FRAME: &str = "# Camera frame: origin at the paraboloid's focus on th
 /// [`write_calibration`] writes exactly: eq. 1's, or a coaxial paraboloid
 /// seen by a telecentric lens.
 pub fn has_central_model(scene: &Scene) -> bool {
-    scene.is_eq1() || is_para_catadioptric(scene)
+    scene.is_eq1() || is_para_catadioptric(scene) || scene.is_calibrated()
+}
+
+/// The format in which `dataset` writes a frame's calibration: OpenCV's
+/// for the mirror cameras with an exact unified model, a calibrated
+/// camera's own file's; `None` where there is no exact central model.
+pub fn dataset_format(scene: &Scene) -> Option<CalibFormat> {
+    if let Some(m) = &scene.camera.model {
+        return Some(super::imported::calib_format(m.format));
+    }
+    has_central_model(scene).then_some(CalibFormat::OpenCv)
 }
 
 fn is_para_catadioptric(scene: &Scene) -> bool {

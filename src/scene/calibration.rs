@@ -23,7 +23,7 @@ impl Scene {
             Some(d) if Path::new(&given).is_relative() => d.join(&given),
             _ => Path::new(&given).to_path_buf(),
         };
-        let path = std::path::absolute(&path).unwrap_or(path);
+        let path = std::fs::canonicalize(&path).or_else(|_| std::path::absolute(&path)).unwrap_or(path);
         let mut model = read_camera_file(&path)?;
         model.focal_mm = self.camera.focal_mm;
         let c = &self.camera;
@@ -188,7 +188,8 @@ impl Scene {
                         }
                     }
                     // A Kannala–Brandt lens has rays out to where θ_d turns back.
-                    None if matches!(m.lens, LensModel::KannalaBrandt { theta_max, .. } if theta_max < std::f64::consts::PI) => {
+                    None if matches!(m.lens, LensModel::KannalaBrandt { theta_max, .. } if theta_max < std::f64::consts::PI) =>
+                    {
                         return Err(fold(u, v, "turns back (θ_d stops growing with θ)"));
                     }
                     None => gone = true,

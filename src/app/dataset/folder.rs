@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use super::{DatasetError, INDEX_CSV, INDEX_HEADER, SCENE_TOML};
 use crate::app::AppError;
+use crate::calib::CalibFormat;
 use crate::labels::FrameLabels;
 use crate::render::FrameSpec;
 use crate::scene::Scene;
@@ -30,8 +31,10 @@ pub struct DatasetLabels {
     pub image: String,
     /// Object-id mask (file name in the folder).
     pub mask: String,
-    /// OpenCV calibration at `focal_mm` (file name in the folder); none for
-    /// a camera that eq. 1 does not describe (docs/design.md §10).
+    /// The calibration at `focal_mm` (file name in the folder): OpenCV's
+    /// of a mirror camera with an exact unified model, a calibrated
+    /// camera's in its own file's format; none for the others
+    /// (docs/design.md §10, §11).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub calib: Option<String>,
     /// Name of each mask value: pixel value `v` is object `object_ids[v]`.
@@ -70,20 +73,31 @@ pub struct FrameFiles {
     pub image: String,
     pub mask: String,
     pub labels: String,
-    /// The calibration file, where the camera has one (eq. 1's).
+    /// The calibration file, where the camera has an exact central model.
     pub calib: Option<String>,
 }
 
+/// A calibration file's extension in a dataset, by its format.
+pub fn calib_extension(format: CalibFormat) -> &'static str {
+    if format == CalibFormat::OcamCalib { "txt" } else { "yaml" }
+}
+
 impl FrameFiles {
-    /// The names of frame `k`, with a calibration file when `calib`.
-    pub fn new(k: u32, calib: bool) -> Self {
+    /// The names of frame `k`, with a calibration file of extension `calib`
+    /// (`yaml`, `txt`) where there is one.
+    pub fn new(k: u32, calib: Option<&str>) -> Self {
         let stem = format!("frame_{k:06}");
         Self {
             image: format!("{stem}.png"),
             mask: format!("{stem}_mask.png"),
             labels: format!("{stem}.json"),
-            calib: calib.then(|| format!("{stem}_calib.yaml")),
+            calib: calib.map(|ext| format!("{stem}_calib.{ext}")),
         }
+    }
+
+    /// The names of frame `k` as its labels recorded them.
+    pub fn recorded(k: u32, l: &DatasetLabels) -> Self {
+        Self::new(k, l.calib.as_deref().and_then(|n| n.rsplit_once('.')).map(|(_, ext)| ext))
     }
 
     /// Whether all its files exist in `dir` as regular files, not links
@@ -125,7 +139,7 @@ impl FrameFiles {
 /// its labels `l` recorded: same names, lengths and CRC-32s. A file that
 /// cannot be read counts as damaged.
 pub fn intact(dir: &Path, k: u32, l: &DatasetLabels) -> bool {
-    let names = FrameFiles::new(k, l.calib.is_some());
+    let names = FrameFiles::recorded(k, l);
     let names = names.data();
     l.files.len() == names.len()
         && l.files

@@ -47,7 +47,7 @@ use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 
 use crate::app::{AppError, CameraArgs, scene_with_camera};
-use crate::calib::{CalibFormat, write_calibration};
+use crate::calib::write_calibration;
 use crate::gpu::{AdapterSummary, GpuContext};
 use crate::labels::{frame_labels, frame_labels_with};
 use crate::oracle::Oracle;
@@ -154,7 +154,7 @@ pub fn frame_spec(field: &Field, scene: &Scene, seed: u64, k: u32) -> Result<Fra
 /// as an uninterrupted one; they print as in the labels (shortest round-trip
 /// decimals of the same `f64`).
 fn index_row(k: u32, spec: &FrameSpec, l: &DatasetLabels) -> String {
-    let f = FrameFiles::new(k, l.calib.is_some());
+    let f = FrameFiles::recorded(k, l);
     format!(
         "{k},{},{},{},{},{},{},{},{},{},{},{},{},{}",
         spec.focal_mm,
@@ -223,7 +223,8 @@ fn write_frame(
     spec: &FrameSpec,
     frame: &RenderedFrame,
 ) -> Result<DatasetLabels, AppError> {
-    let files = FrameFiles::new(k, crate::calib::has_central_model(scene));
+    let format = crate::calib::dataset_format(scene);
+    let files = FrameFiles::new(k, format.map(folder::calib_extension));
     let json = dir.join(&files.labels);
     // A labels file must never stand beside half-replaced images.
     match std::fs::remove_file(&json) {
@@ -242,8 +243,8 @@ fn write_frame(
     };
     crate::io::save_png(&dir.join(&files.image), &frame.rgb)?;
     crate::io::save_png(&dir.join(&files.mask), &frame.ids)?;
-    if let Some(calib) = &files.calib {
-        write_calibration(scene, spec.focal_mm, CalibFormat::OpenCv, &dir.join(calib), true)?;
+    if let (Some(calib), Some(format)) = (&files.calib, format) {
+        write_calibration(scene, spec.focal_mm, format, &dir.join(calib), true)?;
     }
     // Digests of the files as they stand on disk (read back from the cache).
     let digests = files.data().into_iter().map(|name| {
@@ -339,7 +340,7 @@ pub fn dataset(
     let mut rows: Vec<Option<String>> = vec![None; args.n as usize];
     let (mut todo, mut damaged) = (Vec::new(), Vec::new());
     for (k, spec) in (0..args.n).zip(&specs) {
-        let files = FrameFiles::new(k, crate::calib::has_central_model(&scene));
+        let files = FrameFiles::new(k, crate::calib::dataset_format(&scene).map(folder::calib_extension));
         if !files.complete(dir) {
             files.unlink(dir)?;
             todo.push(k);
