@@ -275,7 +275,7 @@ impl VecEnv {
     /// focal length of its environment's next frame.
     pub fn observe(&mut self) -> Result<&[Observation], EnvError> {
         self.next_specs();
-        let centre = self.scene.sensor().centre();
+        let centre = self.scene.image_centre();
         match self.mode {
             ObsMode::Oracle | ObsMode::OracleMask => {
                 for (o, s) in self.obs.iter_mut().zip(&self.specs) {
@@ -329,7 +329,7 @@ impl VecEnv {
             }
         } else {
             let moments = r.render_rgb_with_moments(&self.specs, rgb)?;
-            let centre = self.scene.sensor().centre();
+            let centre = self.scene.image_centre();
             observe_moments(&mut self.obs, &self.specs, moments, centre, self.scene.perception.min_area_px);
         }
         self.feed_zooms();
@@ -356,8 +356,9 @@ impl VecEnv {
     /// (`image-cpu`).
     fn segment(&mut self) -> Result<(), EnvError> {
         let seg = self.segmenter.as_mut().expect("image-cpu mode has a segmenter");
+        let centre = self.scene.principal_point(self.scene.camera.width_px);
         for ((o, s), f) in self.obs.iter_mut().zip(&self.specs).zip(&self.frames) {
-            let feats = seg.segment((&f.rgb).into(), None)?;
+            let feats = seg.segment((&f.rgb).into(), centre)?;
             *o = Observation { features: features_from_segmenter(&feats), focal_mm: s.focal_mm };
         }
         Ok(())

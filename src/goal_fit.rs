@@ -354,6 +354,8 @@ pub fn perceive_image(
         None => None,
     };
     let mut seg = Segmenter::new(&scene.perception)?;
+    // A calibrated camera's principal point, at the image's width.
+    let centre = centre.or_else(|| scene.principal_point(img.width()));
     let features = seg.segment(img, centre)?;
     if let Some(m) = mask {
         seg.write_mask(m)?;

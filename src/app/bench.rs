@@ -478,8 +478,13 @@ pub fn bench(ctx: &GpuContext, args: &BenchArgs) -> Result<BenchReport, AppError
         let batch = at_start(&small);
         let px = mirror_px(&mut r, &batch[0])?;
         let per_run = (8 * work).max(2);
+        let mut cameras = vec![];
         for (name, text) in crate::scene::EXAMPLE_SCENES {
-            let mut shaped = Scene::from_toml(text, name)?.resized(160, 120)?;
+            cameras.push((name, Scene::from_toml(text, name)?));
+        }
+        cameras.push(("calibrated OpenCV fisheye", Scene::example_calibrated()?));
+        for (name, scene) in cameras {
+            let mut shaped = scene.resized(160, 120)?;
             shaped.camera.supersampling = 1;
             let mut other = Renderer::new(ctx, &shaped)?;
             let other_batch = at_start(&shaped);

@@ -6,7 +6,7 @@ use std::path::Path;
 use std::sync::Arc;
 
 use super::{MirrorConfig, Scene, SceneError, invalid};
-use crate::optics::{CalibratedCamera, LensModel, Looking, read_camera_file};
+use crate::optics::{CalibratedCamera, CameraModel, LensModel, Looking, parse_camera, read_camera_file};
 
 impl Scene {
     /// Whether the camera is a calibration file's (docs/design.md §11).
@@ -24,8 +24,14 @@ impl Scene {
             _ => Path::new(&given).to_path_buf(),
         };
         let path = std::fs::canonicalize(&path).or_else(|_| std::path::absolute(&path)).unwrap_or(path);
-        let mut model = read_camera_file(&path)?;
-        model.focal_mm = self.camera.focal_mm;
+        let model = read_camera_file(&path)?;
+        self.set_camera_model(model)
+    }
+
+    /// Makes `model` the scene's camera, as `camera.calibration` naming its
+    /// file does (the file's intrinsics hold at the scene's `focal_mm`);
+    /// its resolution must be the scene's. [`Scene::validate`] checks the rest.
+    pub fn set_camera_model(&mut self, mut model: CameraModel) -> Result<(), SceneError> {
         let c = &self.camera;
         if (model.width, model.height) != (c.width_px, c.height_px) {
             return Err(invalid(
@@ -34,15 +40,42 @@ impl Scene {
                 format!(
                     "the calibration file {} is for {}x{} px images; set camera.width_px and camera.height_px to its \
                      size (--size renders other sizes)",
-                    path.display(),
-                    model.width,
-                    model.height
+                    model.path, model.width, model.height
                 ),
             ));
         }
-        self.camera.calibration = Some(path.display().to_string());
+        model.focal_mm = c.focal_mm;
+        self.camera.calibration = Some(model.path.clone());
         self.camera.model = Some(Arc::new(model));
         Ok(())
+    }
+
+    /// The shipped example of a calibrated camera
+    /// (`assets/scenes/camera-opencv-fisheye.toml`), its file embedded.
+    pub fn example_calibrated() -> Result<Scene, SceneError> {
+        let text = include_str!("../../assets/scenes/camera-opencv-fisheye.toml");
+        let origin = "assets/scenes/camera-opencv-fisheye.toml";
+        let mut scene: Scene = toml::from_str(text)
+            .map_err(|e| SceneError::Parse { path: origin.into(), message: e.message().to_string() })?;
+        let file = "assets/cameras/opencv-fisheye.yaml";
+        scene.set_camera_model(parse_camera(include_bytes!("../../assets/cameras/opencv-fisheye.yaml"), file)?)?;
+        scene.validate()?;
+        Ok(scene)
+    }
+
+    /// A calibrated camera's principal point (px, docs/design.md §3
+    /// continuous coordinates) in an image `width` px wide; `None` for a
+    /// mirror camera, whose principal point is the image centre.
+    pub fn principal_point(&self, width: u32) -> Option<(f64, f64)> {
+        let m = self.camera.model.as_ref()?;
+        let (u, v) = m.lens.principal_point();
+        let k = f64::from(width) / f64::from(m.width);
+        Some(((u + 0.5) * k, (v + 0.5) * k))
+    }
+
+    /// The image centre for polar features (px): the principal point.
+    pub fn image_centre(&self) -> (f64, f64) {
+        self.principal_point(self.camera.width_px).unwrap_or_else(|| self.sensor().centre())
     }
 
     /// The calibrated camera at focal length `focal` (mm, checked).
