@@ -137,3 +137,23 @@ def test_the_rendered_ball_is_where_opencv_sees_it(cli, gpu, tmp_path, name):
         assert off < 0.7, f"{name} frame {k}: centroid {off:.3f} px from cv2's projection of the centre"
         assert off_mask < 0.05, f"{name} frame {k}: centroid {off_mask:.3f} px from that of cv2's mask"
     print(f"{name}: worst centroid offset {worst:.3f} px")
+
+
+@pytest.mark.parametrize("name", ["camera-kalibr-ds", "camera-ocamcalib", "camera-fisheye-up"])
+def test_the_python_front_serves_a_calibrated_camera(cli, gpu, tmp_path, name):
+    """The package's renderer gives `omnikeeper render`'s bytes and labels for
+    a calibrated camera, and its environment steps through one."""
+    scene = REPO / "assets" / "scenes" / f"{name}.toml"
+    out = tmp_path / "f.png"
+    cli.ok("render", "--scene", scene, "--robot=0,500,90", "--ball=600,1800", "--size", "320x240", "-o", out)
+    r = ok.Renderer(scene, size=(320, 240))
+    rgb, ids, labels = r.render((0.0, 500.0, 90.0), (600.0, 1800.0), ids=True, labels=True)
+    assert np.array_equal(rgb, ok.load_image(out)), name
+    assert labels["ball"]["in_frame"] and (ids == BALL_ID).sum() == labels["ball_mask"]["area_px"]
+    env = ok.OmniKeeperEnv(scene=scene, size=(160, 120), obs="features")
+    env.reset(seed=3)
+    for _ in range(5):
+        _, _, done, trunc, info = env.step(0)
+        assert info["focal_mm"] > 0
+        if done or trunc:
+            break
