@@ -47,7 +47,7 @@ fn contents(dir: &Path) -> BTreeMap<String, Vec<u8>> {
 }
 
 fn labels(dir: &Path, k: u32) -> DatasetLabels {
-    serde_json::from_str(&std::fs::read_to_string(dir.join(FrameFiles::new(k, true).labels)).unwrap()).unwrap()
+    serde_json::from_str(&std::fs::read_to_string(dir.join(FrameFiles::new(k, Some("yaml")).labels)).unwrap()).unwrap()
 }
 
 fn tmp() -> (tempfile::TempDir, PathBuf) {
@@ -71,7 +71,7 @@ fn dataset_is_complete_indexed_and_resumes() {
     // temporary file left.
     let mut want: Vec<String> = (0..n)
         .flat_map(|k| {
-            let f = FrameFiles::new(k, true);
+            let f = FrameFiles::new(k, Some("yaml"));
             [f.image, f.mask, f.labels, f.calib.unwrap()]
         })
         .collect();
@@ -88,7 +88,7 @@ fn dataset_is_complete_indexed_and_resumes() {
     assert_eq!(rows.len(), n as usize, "{csv}");
     for (k, row) in (0..n).zip(&rows) {
         let l = labels(&dir, k);
-        let f = FrameFiles::new(k, true);
+        let f = FrameFiles::new(k, Some("yaml"));
         assert_eq!(row.len(), INDEX_HEADER.split(',').count());
         assert_eq!(row[0], k.to_string());
         assert_eq!(&row[10..], [f.image.as_str(), &f.mask, &f.labels, f.calib.as_deref().unwrap()]);
@@ -144,13 +144,13 @@ fn dataset_is_complete_indexed_and_resumes() {
 
     // Without frame 3's labels, frame 3 (only) is rendered again, byte for byte,
     // whatever the batch size.
-    std::fs::remove_file(dir.join(FrameFiles::new(3, true).labels)).unwrap();
+    std::fs::remove_file(dir.join(FrameFiles::new(3, Some("yaml")).labels)).unwrap();
     let again = run(&ctx, &args(&dir, n, 11, 1));
     assert_eq!(again.rendered, vec![3]);
     assert_eq!(again.skipped, n - 1);
     let after = snapshot(&dir);
     assert_eq!(after.keys().collect::<Vec<_>>(), before.keys().collect::<Vec<_>>());
-    let f3 = FrameFiles::new(3, true);
+    let f3 = FrameFiles::new(3, Some("yaml"));
     for (name, (bytes, mtime)) in &before {
         assert_eq!(&after[name].0, bytes, "{name} differs after recreating frame 3");
         let of_frame_3 = [&f3.image, &f3.mask, &f3.labels, f3.calib.as_ref().unwrap()].contains(&name);
@@ -301,7 +301,7 @@ fn damaged_frames_are_rendered_again_on_resume() {
     let a = args(&dir, n, 9, 5);
     run(&ctx, &a);
     let before = snapshot(&dir);
-    let f = |k: u32| FrameFiles::new(k, true);
+    let f = |k: u32| FrameFiles::new(k, Some("yaml"));
     let path = |name: &str| dir.join(name);
     // 0: the image cut to half its length (a full disk, a copy stopped short).
     let img = std::fs::read(path(&f(0).image)).unwrap();
@@ -349,7 +349,7 @@ fn stop_in_mid_run_leaves_an_index_of_exactly_the_complete_frames() {
     let (_keep, dir) = tmp();
     let n = 400;
     let stop = AtomicBool::new(false);
-    let first = dir.join(FrameFiles::new(0, true).labels);
+    let first = dir.join(FrameFiles::new(0, Some("yaml")).labels);
     let err = std::thread::scope(|sc| {
         sc.spawn(|| {
             while !first.exists() {
@@ -362,7 +362,7 @@ fn stop_in_mid_run_leaves_an_index_of_exactly_the_complete_frames() {
     let AppError::Dataset(DatasetError::Interrupted { done, total, .. }) = err else { panic!("{err}") };
     assert_eq!(total, n);
     assert!(done > 0 && done < n, "stopped after {done} of {n} frames");
-    let complete: Vec<u32> = (0..n).filter(|&k| FrameFiles::new(k, true).complete(&dir)).collect();
+    let complete: Vec<u32> = (0..n).filter(|&k| FrameFiles::new(k, Some("yaml")).complete(&dir)).collect();
     assert_eq!(complete.len() as u32, done);
     let csv = std::fs::read_to_string(dir.join(INDEX_CSV)).unwrap();
     let mut lines = csv.lines();
@@ -399,7 +399,7 @@ fn a_failed_frame_leaves_the_others_indexed_and_says_what_was_kept() {
     let (_keep, dir) = tmp();
     std::fs::create_dir_all(&dir).unwrap();
     // Frame 3's image path is a folder: its write fails.
-    std::fs::create_dir(dir.join(FrameFiles::new(3, true).image)).unwrap();
+    std::fs::create_dir(dir.join(FrameFiles::new(3, Some("yaml")).image)).unwrap();
     let e = dataset(&ctx, &args(&dir, 6, 1, 2), &AtomicBool::new(false), false).unwrap_err().to_string();
     assert!(e.contains("5 of 6 frames are complete, listed in") && e.contains("rerun"), "{e}");
     let csv = std::fs::read_to_string(dir.join(INDEX_CSV)).unwrap();
@@ -418,7 +418,7 @@ fn a_frame_file_that_is_a_link_is_replaced_not_written_through() {
     let (_keep, dir) = tmp();
     run(&ctx, &args(&dir, 8, 1, 4));
     let before = contents(&dir);
-    let (six, seven) = (FrameFiles::new(6, true).image, FrameFiles::new(7, true).image);
+    let (six, seven) = (FrameFiles::new(6, Some("yaml")).image, FrameFiles::new(7, Some("yaml")).image);
     std::fs::remove_file(dir.join(&six)).unwrap();
     std::os::unix::fs::symlink(&seven, dir.join(&six)).unwrap();
     let again = run(&ctx, &args(&dir, 8, 1, 4));
