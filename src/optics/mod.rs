@@ -571,6 +571,13 @@ pub trait Optics {
     /// Where world point `p` (mm) is seen by a robot at `pose`, and from
     /// which point of the mirror (world mm) its line of sight leaves.
     fn project_world(&self, pose: &Pose, p: Vector3<f64>) -> Option<(ImagePoint, Vector3<f64>)>;
+    /// Whether the image is radial about the principal point, an image
+    /// angle there being the bearing (a coaxial camera). `false` unless a
+    /// camera says so: then its users read bearings from its rays, which
+    /// serves any camera.
+    fn radial(&self) -> bool {
+        false
+    }
 }
 
 impl Optics for OmniCamera {
@@ -588,6 +595,10 @@ impl Optics for OmniCamera {
 
     fn project_world(&self, pose: &Pose, p: Vector3<f64>) -> Option<(ImagePoint, Vector3<f64>)> {
         Some((OmniCamera::project_world(self, pose, p)?, self.focus_world(pose)))
+    }
+
+    fn radial(&self) -> bool {
+        true
     }
 }
 
@@ -611,6 +622,10 @@ impl Optics for MirrorCamera {
         let from = self.pixel_ray(u, v)?.origin;
         Some((ImagePoint { u, v, r_px, theta, within_rim: true }, pose.robot_to_world(from)))
     }
+
+    fn radial(&self) -> bool {
+        self.aligned()
+    }
 }
 
 /// A scene's camera at one focal length: eq. 1 where it holds, the traced
@@ -620,6 +635,18 @@ impl Optics for MirrorCamera {
 pub enum SceneCamera {
     Eq1(OmniCamera),
     Traced(MirrorCamera),
+}
+
+impl SceneCamera {
+    /// The same camera at focal length `focal` (mm, not checked against the
+    /// zoom range): a copy with the focal length replaced, cheap enough per
+    /// frame.
+    pub fn at_focal(&self, focal: f64) -> SceneCamera {
+        match self {
+            SceneCamera::Eq1(c) => SceneCamera::Eq1(OmniCamera { focal, ..*c }),
+            SceneCamera::Traced(c) => SceneCamera::Traced(MirrorCamera { focal, ..*c }),
+        }
+    }
 }
 
 impl Optics for SceneCamera {
@@ -648,6 +675,13 @@ impl Optics for SceneCamera {
         match self {
             SceneCamera::Eq1(c) => Optics::project_world(c, pose, p),
             SceneCamera::Traced(c) => Optics::project_world(c, pose, p),
+        }
+    }
+
+    fn radial(&self) -> bool {
+        match self {
+            SceneCamera::Eq1(c) => c.radial(),
+            SceneCamera::Traced(c) => c.radial(),
         }
     }
 }
