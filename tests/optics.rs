@@ -176,11 +176,10 @@ fn stages_that_rest_on_eq_1_refuse_other_cameras_by_name() {
     a.reset(0, &mut rng.clone()).unwrap();
     b.reset(0, &mut rng).unwrap();
     assert_eq!(a.observe().unwrap()[0], b.observe().unwrap()[0]);
-    // The tiles cues read any coaxial mirror; a tilted one is refused.
+    // The tiles cues read any mirror, a tilted one included.
     assert!(omni_keeper::learn::new_learner(omni_keeper::learn::LearnerKind::Tiles, 1, &scene).is_ok());
     let tilted = shipped("hyperbolic-tilted");
-    let e = omni_keeper::learn::new_learner(omni_keeper::learn::LearnerKind::Tiles, 1, &tilted).err().unwrap();
-    assert!(e.to_string().contains("tiles learner") && e.to_string().contains("coaxial"), "{e}");
+    assert!(omni_keeper::learn::new_learner(omni_keeper::learn::LearnerKind::Tiles, 1, &tilted).is_ok());
     let e = tilted.camera_at(10.0).unwrap_err().to_string();
     assert!(e.contains("offset or tilted"), "{e}");
 }
@@ -207,6 +206,44 @@ fn the_tiles_cues_read_ground_distances_through_every_coaxial_mirror() {
         }
         assert!(checked >= 4, "{name}: {checked} distances in view");
     }
+}
+
+#[test]
+fn the_tiles_cues_read_floor_positions_through_a_misaligned_mirror() {
+    use omni_keeper::geometry::{image_polar, wrap_pi};
+    use omni_keeper::learn::tiles::cues::CueReader;
+    let scene = shipped("hyperbolic-tilted").resized(160, 120).unwrap();
+    let cues = CueReader::new(&scene).unwrap();
+    let (mut checked, mut skew, mut worst_d, mut worst_b): (usize, f64, f64, f64) = (0, 0.0, 0.0, 0.0);
+    for f in [scene.camera.focal_mm, 2.0 * scene.camera.focal_mm] {
+        let cam = scene.mirror_camera(f).unwrap();
+        let (cx, cy) = cam.centre();
+        for k in 0..16 {
+            let psi = wrap_pi(k as f64 * std::f64::consts::TAU / 16.0);
+            for d in [400.0, 900.0, 1500.0, 2500.0, 3500.0] {
+                // Ball centres and floor points: the pixel the forward map sees
+                // each at, read back as a floor position.
+                for z in [scene.ball.radius_mm, 0.0] {
+                    let Some((u, v)) = cam.project(Vector3::new(d * psi.cos(), d * psi.sin(), z)) else { continue };
+                    let (r, theta) = image_polar(u - cx, v - cy);
+                    let s = cues.sighting(r, theta, f, z);
+                    let (dd, db) = ((s.distance_mm - d) / d, wrap_pi(s.bearing_rad - psi));
+                    assert!(dd.abs() < 1e-6, "f {f}, ψ {psi:.3}, z {z}: {d} mm read as {} mm", s.distance_mm);
+                    assert!(db.abs() < 1e-6, "f {f}, ψ {psi:.3}, z {z}: bearing off by {db:e} rad");
+                    (worst_d, worst_b) = (worst_d.max(dd.abs()), worst_b.max(db.abs()));
+                    skew = skew.max(wrap_pi(theta - psi).abs());
+                    checked += 1;
+                }
+            }
+        }
+    }
+    eprintln!(
+        "{checked} points; worst distance {worst_d:.1e} (relative), bearing {worst_b:.1e} rad; image angle vs bearing up to {:.2}°",
+        skew.to_degrees()
+    );
+    assert!(checked >= 200, "{checked} points in view");
+    // The image angle alone would be off: the test sees the misalignment.
+    assert!(skew.to_degrees() > 0.5, "image angles within {:.2}° of the bearings", skew.to_degrees());
 }
 
 #[test]

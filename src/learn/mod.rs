@@ -171,17 +171,8 @@ crate::names::named_setting!(LearnerKind, "learner");
 pub fn new_learner(kind: LearnerKind, n_states: usize, scene: &Scene) -> Result<Box<dyn Learner>, LearnError> {
     match kind {
         LearnerKind::Paper => Ok(Box::new(QLearner::new(n_states, scene.learning.clone())?)),
-        LearnerKind::Tiles => {
-            tiles_camera(scene)?;
-            Ok(Box::new(tiles::TileKeeper::new(tiles::TileConfig::default(), scene)?))
-        }
+        LearnerKind::Tiles => Ok(Box::new(tiles::TileKeeper::new(tiles::TileConfig::default(), scene)?)),
     }
-}
-
-/// Refuses a camera the tiles learner's cues cannot read: a misaligned
-/// mirror (their radial table needs a coaxial one).
-fn tiles_camera(scene: &Scene) -> Result<(), crate::scene::SceneError> {
-    scene.require_coaxial("the tiles learner's ground-distance cues")
 }
 
 /// A learner continuing from `state` (written by [`Learner::snapshot`])
@@ -189,10 +180,7 @@ fn tiles_camera(scene: &Scene) -> Result<(), crate::scene::SceneError> {
 pub fn restore_learner(state: &LearnerSnapshot, scene: &Scene) -> Result<Box<dyn Learner>, LearnError> {
     match state.name.parse::<LearnerKind>() {
         Ok(LearnerKind::Paper) => Ok(Box::new(QLearner::restore(state, scene.learning.clone())?)),
-        Ok(LearnerKind::Tiles) => {
-            tiles_camera(scene)?;
-            Ok(Box::new(tiles::TileKeeper::restore(state, scene)?))
-        }
+        Ok(LearnerKind::Tiles) => Ok(Box::new(tiles::TileKeeper::restore(state, scene)?)),
         Err(_) => Err(LearnError::UnknownLearner { name: state.name.clone() }),
     }
 }

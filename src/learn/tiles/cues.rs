@@ -13,19 +13,28 @@
 //! used: only a frame's [`ImageFeatures`], its focal length and camera
 //! constants of the scene.
 //!
-//! For a mirror that eq. 1 does not describe (docs/design.md §10; coaxial
-//! only) the same reading comes from a radial table of the traced camera:
+//! For a coaxial mirror that eq. 1 does not describe (docs/design.md §10)
+//! the same reading comes from a radial table of the traced camera:
 //! the scene ray of the image radius `r` at focal length `f` depends on
 //! `r / f` alone (the pinhole's ray scales with `f`, a telecentric lens's
 //! magnification too), so one table of rays over `r / f`, interpolated
 //! linearly, meets the height `z` wherever the ray leaves the mirror.
+//!
+//! Any other camera (a mirror offset or tilted against the camera: its
+//! image is not radial about the image centre, and image angles are not
+//! bearings) is read in two dimensions: the feature's polar position about
+//! the image centre is its pixel `u = c_x − r sin θ`, `v = c_y − r cos θ`
+//! (docs/design.md §3), the camera at the frame's focal length gives that
+//! pixel's robot-frame ray ([`Optics::robot_ray`]), and the ray meets the
+//! height `z` at a floor point whose polar coordinates in the robot frame
+//! are both the distance and the bearing.
 
 use std::collections::VecDeque;
 
 use serde::{Deserialize, Serialize};
 
 use crate::geometry::{Mirror, wrap_pi};
-use crate::optics::Optics;
+use crate::optics::{Optics, SceneCamera};
 use crate::quantize::ImageFeatures;
 use crate::scene::{Scene, SceneError};
 
@@ -75,8 +84,8 @@ pub struct Cue {
 #[derive(Debug, Clone, PartialEq)]
 pub struct CueReader {
     mirror: Mirror,
-    /// The traced camera's rays where eq. 1 does not hold.
-    table: Option<RadialTable>,
+    /// How image positions become floor positions.
+    inverse: Inverse,
     /// Pixel pitch at the training resolution (mm).
     pitch_mm: f64,
     /// Height of the ball's centre (mm): the ball radius.
@@ -86,6 +95,18 @@ pub struct CueReader {
     max_mm: f64,
     /// Seconds per frame.
     dt_s: f64,
+}
+
+/// How a [`CueReader`] inverts the camera (module doc).
+#[derive(Debug, Clone, PartialEq)]
+enum Inverse {
+    /// Eq. 1 inverted: the default camera.
+    Eq1,
+    /// The radial table of a coaxial traced mirror.
+    Radial(RadialTable),
+    /// Each pixel's own ray, of this camera at another focal length: a
+    /// misaligned mirror, or any camera not radial about the image centre.
+    Rays(Box<SceneCamera>),
 }
 
 /// Scene rays of a coaxial traced camera by image radius per mm of focal
@@ -126,11 +147,20 @@ impl RadialTable {
 }
 
 impl CueReader {
-    /// The reader of `scene`'s camera; a coaxial mirror where eq. 1 does not hold.
+    /// The reader of `scene`'s camera, at `scene`'s image size: eq. 1, a
+    /// coaxial mirror's radial table, or any other camera's rays.
     pub fn new(scene: &Scene) -> Result<Self, SceneError> {
-        let table = if scene.is_eq1() { None } else { Some(RadialTable::of(scene)?) };
+        let inverse = if scene.is_eq1() {
+            Inverse::Eq1
+        } else {
+            match scene.optics(scene.camera.focal_mm)? {
+                SceneCamera::Traced(c) if c.aligned() => Inverse::Radial(RadialTable::of(scene)?),
+                SceneCamera::Eq1(_) => Inverse::Eq1,
+                cam => Inverse::Rays(Box::new(cam)),
+            }
+        };
         Ok(Self {
-            table,
+            inverse,
             mirror: scene.mirror(),
             pitch_mm: scene.camera.pixel_pitch_mm,
             ball_z_mm: scene.ball.radius_mm,
@@ -145,12 +175,17 @@ impl CueReader {
     }
 
     /// Ground distance (mm) of a point at height `z_mm` seen at image radius
-    /// `r_px` with focal length `focal_mm` (module doc), in `[0, max]`.
+    /// `r_px` with focal length `focal_mm` (module doc), in `[0, max]`. A
+    /// camera read by its rays ([`CueReader::sighting`]) is read here along
+    /// image-up (`θ = 0`).
     pub fn ground_distance(&self, r_px: f64, focal_mm: f64, z_mm: f64) -> f64 {
+        if let Inverse::Rays(cam) = &self.inverse {
+            return self.by_ray(cam, r_px, 0.0, focal_mm, z_mm).distance_mm;
+        }
         if r_px.is_nan() || r_px <= 0.0 {
             return 0.0;
         }
-        if let Some(t) = &self.table {
+        if let Inverse::Radial(t) = &self.inverse {
             let d = t.ground_distance(r_px / focal_mm, z_mm).unwrap_or(self.max_mm);
             return d.clamp(0.0, self.max_mm);
         }
@@ -163,18 +198,52 @@ impl CueReader {
         ((z_mm - z_focus) / tan_a).clamp(0.0, self.max_mm)
     }
 
+    /// Where a point at height `z_mm` (mm) lies on the floor, seen at image
+    /// position `(r_px, theta_rad)` (px, rad; about the image centre, CCW
+    /// from image-up) with focal length `focal_mm` (mm): the image angle as
+    /// the bearing and [`CueReader::ground_distance`] for a radial camera
+    /// (eq. 1, a coaxial mirror), the pixel's ray for any other.
+    pub fn sighting(&self, r_px: f64, theta_rad: f64, focal_mm: f64, z_mm: f64) -> Sighting {
+        match &self.inverse {
+            Inverse::Rays(cam) => self.by_ray(cam, r_px, theta_rad, focal_mm, z_mm),
+            Inverse::Eq1 | Inverse::Radial(_) => {
+                Sighting { bearing_rad: theta_rad, distance_mm: self.ground_distance(r_px, focal_mm, z_mm) }
+            }
+        }
+    }
+
+    /// [`CueReader::sighting`] through the ray of the pixel at `(r_px,
+    /// theta_rad)` of `base` at focal length `focal_mm`. A ray at or above
+    /// the horizon reads as the cap along its own bearing; a pixel with no
+    /// ray (the holder) as the cap along the image angle; a position that is
+    /// not a number as distance 0, as the other paths read it.
+    fn by_ray(&self, base: &SceneCamera, r_px: f64, theta_rad: f64, focal_mm: f64, z_mm: f64) -> Sighting {
+        if r_px.is_nan() || r_px < 0.0 || !theta_rad.is_finite() {
+            return Sighting { bearing_rad: theta_rad, distance_mm: 0.0 };
+        }
+        let cam = base.at_focal(focal_mm);
+        // Features are about the image centre, whatever the principal point.
+        let (w, h) = cam.size();
+        let (s, c) = theta_rad.sin_cos();
+        let (u, v) = (f64::from(w) / 2.0 - r_px * s, f64::from(h) / 2.0 - r_px * c);
+        let Some((o, d)) = cam.robot_ray(u, v) else {
+            return Sighting { bearing_rad: theta_rad, distance_mm: self.max_mm };
+        };
+        if d.z >= 0.0 || z_mm >= o.z {
+            return Sighting { bearing_rad: wrap_pi(d.y.atan2(d.x)), distance_mm: self.max_mm };
+        }
+        let t = (z_mm - o.z) / d.z;
+        let (x, y) = (o.x + t * d.x, o.y + t * d.y);
+        Sighting { bearing_rad: wrap_pi(y.atan2(x)), distance_mm: x.hypot(y).min(self.max_mm) }
+    }
+
     /// The ball and goal positions of a frame with `features`, taken at
     /// focal length `focal_mm`.
     pub fn read(&self, features: &ImageFeatures, focal_mm: f64) -> Cue {
         let f = focal_mm;
         Cue {
-            ball: features.ball.map(|b| Sighting {
-                bearing_rad: b.theta_rad,
-                distance_mm: self.ground_distance(b.r_px, f, self.ball_z_mm),
-            }),
-            goal: features
-                .goal
-                .map(|g| Sighting { bearing_rad: g.theta_rad, distance_mm: self.ground_distance(g.r_px, f, 0.0) }),
+            ball: features.ball.map(|b| self.sighting(b.r_px, b.theta_rad, f, self.ball_z_mm)),
+            goal: features.goal.map(|g| self.sighting(g.r_px, g.theta_rad, f, 0.0)),
         }
     }
 }
