@@ -23,6 +23,11 @@
 //! frame. Where the frame cuts the goal at one end of its extent, the post
 //! there is searched for beyond the frame (up to 60° further); the mirror's
 //! rim, which cuts the top of a near goal, is part of the masks.
+//!
+//! Image angles are bearings only for a radial camera (a coaxial mirror).
+//! For any other (a misaligned mirror) the posts' first bearings are read
+//! from the rays of the region's end pixels, and the search runs on
+//! bearings; the masks compared are the camera's own ([`Optics`]) either way.
 
 use std::f64::consts::{PI, TAU};
 use std::path::Path;
@@ -64,7 +69,9 @@ pub enum GoalFitError {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct GoalFit {
     /// Direction of the goal-mouth centre about the image centre,
-    /// counter-clockwise from image-up, in (−180, 180] (deg).
+    /// counter-clockwise from image-up, in (−180, 180] (deg): for a camera
+    /// that is not radial, where the mouth's centre at half the goal's
+    /// height is seen.
     pub centre_theta_deg: f64,
     /// Ground distance robot centre → goal-mouth centre (mm).
     pub centre_distance_mm: f64,
@@ -96,9 +103,10 @@ const ROUNDS: usize = 4;
 const HIDDEN: f64 = 8.0 * PI / 180.0;
 const CUT: f64 = 60.0 * PI / 180.0;
 
-/// One candidate: the image angles of the posts at x = +w/2 (`theta_a`) and
-/// x = −w/2 (`theta_b`, rad, `theta_a > theta_b`), and the place `t` (rad)
-/// on the arc where the posts are that far apart (0: on the goal's axis).
+/// One candidate: the bearings (robot frame; the image angles for a radial
+/// camera) of the posts at x = +w/2 (`theta_a`) and x = −w/2 (`theta_b`,
+/// rad, `theta_a > theta_b`), and the place `t` (rad) on the arc where the
+/// posts are that far apart (0: on the goal's axis).
 #[derive(Debug, Clone, Copy)]
 struct Params {
     t: f64,
@@ -127,7 +135,7 @@ fn pose_at(gw: f64, p: Params) -> Option<Pose> {
     if y.is_nan() || y <= 0.0 {
         return None; // behind the goal line (the posts' order would flip), or a NaN size
     }
-    // Heading: world azimuth of each post minus its image angle.
+    // Heading: world azimuth of each post minus its bearing.
     let ha = (-y).atan2(gw - x) - p.theta_a;
     let hb = (-y).atan2(-gw - x) - p.theta_b;
     Some(Pose::new(x, y, wrap(hb + wrap(ha - hb) / 2.0)))
@@ -176,6 +184,18 @@ pub fn fit_goal(
     let Some(ends) = extent(&mut polar) else {
         return Ok(None);
     };
+    // Where the frame cuts the blue region at one of its ends, the post there
+    // may be anywhere beyond, out of the frame: up to `CUT` further.
+    let cut = |end: f64, slack: f64| on_border.iter().any(|&(t, _): &(f64, f64)| wrap(t - end).abs() <= 2.0 * slack);
+    let (out_a, out_b) = (
+        if cut(ends.theta_a, ends.slack_a) { CUT } else { HIDDEN },
+        if cut(ends.theta_b, ends.slack_b) { CUT } else { HIDDEN },
+    );
+    let radial = cam.radial();
+    let ends = if radial { Some(ends) } else { to_bearings(cam, ends) };
+    let Some(ends) = ends else {
+        return Ok(None);
+    };
 
     // The window compared: the blue box grown by a third of its size, where
     // a wrong pose's goal would spill over.
@@ -222,14 +242,8 @@ pub fn fit_goal(
     // Then in turn, in rounds of shrinking steps: each post angle, and the
     // place on the arc. A post may lie up to `HIDDEN` beyond the blue
     // region's end (a side wall seen edge-on leaves a sliver thinner than a
-    // pixel), never more than 1.5 px inside it.
-    // Where the frame cuts the blue region at one of its ends, the post there
-    // may be anywhere beyond, out of the frame: up to `CUT` further.
-    let cut = |end: f64, slack: f64| on_border.iter().any(|&(t, _): &(f64, f64)| wrap(t - end).abs() <= 2.0 * slack);
-    let (out_a, out_b) = (
-        if cut(ends.theta_a, ends.slack_a) { CUT } else { HIDDEN },
-        if cut(ends.theta_b, ends.slack_b) { CUT } else { HIDDEN },
-    );
+    // pixel), never more than 1.5 px inside it; where the frame cuts it, up
+    // to `CUT` beyond (above).
     let a_range = (ends.theta_a - ends.slack_a, ends.theta_a + out_a);
     let b_range = (ends.theta_b - out_b, ends.theta_b + ends.slack_b);
     let mut half = [out_a, out_b, step];
@@ -258,7 +272,13 @@ pub fn fit_goal(
         return Ok(None);
     }
     let (mx, my) = (-pose.x, -pose.y); // robot → mouth centre (0, 0), world
-    let centre = wrap(my.atan2(mx) - pose.heading);
+    let mut centre = wrap(my.atan2(mx) - pose.heading);
+    if !radial {
+        let mid = nalgebra::Vector3::new(0.0, 0.0, scene.goal.height_mm / 2.0);
+        if let Some((ip, _)) = cam.project_world(&pose, mid) {
+            centre = image_polar(ip.u - cx, ip.v - cy).1;
+        }
+    }
     Ok(Some(GoalFit {
         centre_theta_deg: centre.to_degrees(),
         centre_distance_mm: mx.hypot(my),
@@ -297,6 +317,29 @@ struct Ends {
     /// The angle of 1.5 px at each end's radius (rad).
     slack_a: f64,
     slack_b: f64,
+    /// The outermost pixel centre at each end, `(θ, r)` (rad, px).
+    pixel_a: (f64, f64),
+    pixel_b: (f64, f64),
+}
+
+/// `ends` as the posts' bearings (robot frame, rad) through `cam`: each end
+/// pixel's ray's horizontal direction (its mirror point lies millimetres
+/// from the axis, a post decimetres away), moved out by the same half pixel
+/// as the image angle; the slacks stay (the image is near radial over a few
+/// pixels). `None` where an end pixel has no ray, or the posts are half a
+/// turn apart or more.
+fn to_bearings(cam: &impl Optics, ends: Ends) -> Option<Ends> {
+    let (cx, cy) = cam.centre();
+    let at = |(theta, r): (f64, f64)| -> Option<f64> {
+        let (s, c) = theta.sin_cos();
+        let (_, d) = cam.robot_ray(cx - r * s, cy - r * c)?;
+        Some(d.y.atan2(d.x))
+    };
+    let theta_b = at(ends.pixel_b)? + wrap(ends.theta_b - ends.pixel_b.0);
+    let a = at(ends.pixel_a)? + wrap(ends.theta_a - ends.pixel_a.0);
+    // Unwrapped above the clockwise end, as the extent's angles are.
+    let theta_a = theta_b + (a - theta_b).rem_euclid(TAU);
+    (theta_a - theta_b < PI).then_some(Ends { theta_a, theta_b, ..ends })
 }
 
 /// The blue region's angular extent as the complement of the largest empty
@@ -324,6 +367,8 @@ fn extent(polar: &mut [(f64, f64)]) -> Option<Ends> {
         theta_b: start_t,
         slack_a: 3.0 * half(end.1),
         slack_b: 3.0 * half(start.1),
+        pixel_a: end,
+        pixel_b: start,
     })
 }
 
@@ -360,9 +405,6 @@ pub fn perceive_image(
     }
     let goal_fit = match camera {
         Some(f) => {
-            // The fit's first guesses take image angles for world bearings,
-            // as a coaxial mirror keeps them.
-            scene.require_coaxial("the goal-mouth fit")?;
             let cam = scene.resized(features.width_px, features.height_px)?.optics(f)?;
             fit_segmented(scene, &cam, &seg, &features)?
         }
@@ -420,6 +462,45 @@ mod tests {
             let dh = wrap((h - hd).to_radians()).to_degrees();
             assert!(dh.abs() < 2.0 && (fit.robot[0] - x).hypot(fit.robot[1] - y) < 0.1 * dist, "{:?}", fit.robot);
         }
+    }
+
+    /// The shipped tilted mirror (1 mm off the axis, 2° tilt): its own
+    /// analytic masks give back the poses they were made from, and the image
+    /// angle at which the mouth's centre is seen, though its image angles
+    /// are not its bearings.
+    #[test]
+    fn recovers_the_pose_through_a_misaligned_mirror() {
+        let text = crate::scene::EXAMPLE_SCENES.iter().find(|(n, _)| *n == "hyperbolic-tilted").unwrap().1;
+        let scene = Scene::from_toml(text, "hyperbolic-tilted").unwrap().resized(320, 240).unwrap();
+        let cam = scene.optics(10.0).unwrap();
+        assert!(!cam.radial());
+        let none = vec![false; 320 * 240];
+        let mut skew: f64 = 0.0;
+        for (x, y, hd) in [(0.0, 1500.0, 90.0), (-600.0, 700.0, 30.0), (500.0, 300.0, -20.0), (1800.0, 1200.0, 200.0)] {
+            let pose = Pose::new(x, y, f64::to_radians(hd));
+            let mask = goal_mask(&scene, &cam, &pose, None);
+            let fit = fit_goal(&scene, &cam, &mask, &none).unwrap().expect("goal in view");
+            let mid = Vector3::new(0.0, 0.0, scene.goal.height_mm / 2.0);
+            let want = point_label(&scene, &cam, &pose, mid).unwrap().theta_deg;
+            // How far the image angle is from the bearing here.
+            let bearing = wrap((-y).atan2(-x) - pose.heading).to_degrees();
+            skew = skew.max(wrap((want - bearing).to_radians()).to_degrees().abs());
+            let d = wrap((fit.centre_theta_deg - want).to_radians()).to_degrees();
+            let dist = x.hypot(y);
+            let dh = wrap((fit.robot[2] - hd).to_radians()).to_degrees();
+            let off = (fit.robot[0] - x).hypot(fit.robot[1] - y);
+            eprintln!(
+                "({x}, {y}): θ {d:+.2}°, heading {dh:+.2}°, place off {off:.0} mm, misfit {:.3}, bearing vs image {:.2}°",
+                fit.misfit,
+                wrap((want - bearing).to_radians()).to_degrees()
+            );
+            // The coaxial test's bounds (`recovers_the_pose_of_an_analytic_mask`).
+            assert!(d.abs() < 2.0, "({x}, {y}): centre direction off by {d:.2}°");
+            assert!(dh.abs() < 2.0 && off < 0.1 * dist, "({x}, {y}): {:?}", fit.robot);
+            assert!((fit.centre_distance_mm - dist).abs() < 0.1 * dist, "({x}, {y}): {}", fit.centre_distance_mm);
+        }
+        // The mirror's misalignment is seen: image angles are not bearings.
+        assert!(skew > 0.5, "largest image-angle skew {skew:.2}°");
     }
 
     /// Zoomed in, the frame cuts the goal: the post beyond the frame is

@@ -281,7 +281,7 @@ fn a_dataset_of_every_camera_has_labels_and_a_calibration_where_one_is_exact() {
 }
 
 #[test]
-fn the_goal_mouth_fit_finds_the_pose_through_every_coaxial_mirror() {
+fn the_goal_mouth_fit_finds_the_pose_through_every_mirror() {
     let Some(ctx) = common::gpu() else { return };
     use omni_keeper::goal_fit::perceive_image;
     use omni_keeper::render::{FrameSpec, Renderer};
@@ -305,8 +305,12 @@ fn the_goal_mouth_fit_finds_the_pose_through_every_coaxial_mirror() {
         .unwrap()
         .render_one(&FrameSpec { pose, ball: [600.0, 1800.0], focal_mm: 10.0, noise_seed: 0 })
         .unwrap();
-    let e = perceive_image(&tilted, (&frame.rgb).into(), None, Some(10.0), None).err().unwrap();
-    assert!(e.to_string().contains("coaxial"), "{e}");
+    let p = perceive_image(&tilted, (&frame.rgb).into(), None, Some(10.0), None).unwrap();
+    let fit = p.goal_fit.expect("hyperbolic-tilted: no fit");
+    let [x, y, heading] = fit.robot;
+    let off = (x - pose.x).hypot(y - pose.y);
+    eprintln!("hyperbolic-tilted: fit {:?}, off by {off:.0} mm", fit.robot);
+    assert!(off < 60.0 && (heading - 100.0).abs() < 2.5, "hyperbolic-tilted: fit {:?}, off by {off:.0} mm", fit.robot);
 }
 
 #[test]
