@@ -336,6 +336,36 @@ fn the_central_fit_recovers_a_central_camera_and_measures_a_non_central_one() {
 }
 
 #[test]
+fn the_central_fit_of_a_misaligned_mirror_fits_its_principal_point() {
+    use omni_keeper::calib::{CalibFormat, write_calibration};
+    let scene = shipped("hyperbolic-tilted");
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("tilted.yaml");
+    let report = write_calibration(&scene, 10.0, CalibFormat::OpenCv, &out, false).unwrap();
+    let fit = report.central_fit.expect("a best central fit");
+    eprintln!("{fit:?}");
+    assert!(fit.principal_fitted && fit.points > 500, "{fit:?}");
+    // A few px against the 124 px horizon radius (the sphere's bound above).
+    assert!(fit.rms_px > 1e-3 && fit.rms_px < 5.0 && fit.max_px < 10.0, "{fit:?}");
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert!(text.contains(&format!("RMS {:.3} px", fit.rms_px)), "{text}");
+    // The principal point moves with the mirror's image: the centroid of the
+    // pixels that see the mirror, against the image centre.
+    let cam = scene.mirror_camera(10.0).unwrap();
+    let (cx, cy) = cam.centre();
+    let px = pixels(&cam, 1);
+    let (su, sv) = px.iter().fold((0.0, 0.0), |(a, b), &(u, v)| (a + u - cx, b + v - cy));
+    let shift = (su / px.len() as f64, sv / px.len() as f64);
+    let moved = (fit.principal_px.0 - cx, fit.principal_px.1 - cy);
+    eprintln!("mirror image moved {shift:?} px, principal point {moved:?} px");
+    let cos = (shift.0 * moved.0 + shift.1 * moved.1) / (shift.0.hypot(shift.1) * moved.0.hypot(moved.1));
+    assert!(shift.0.hypot(shift.1) > 1.0 && moved.0.hypot(moved.1) > 1.0 && cos > 0.9, "{shift:?} vs {moved:?}");
+    // The file holds that principal point (integer-centre convention).
+    let (fu, fv) = omni_keeper::calib::spec_to_file_px(fit.principal_px.0, fit.principal_px.1);
+    assert!((report.mei.cx - fu).abs() < 1e-12 && (report.mei.cy - fv).abs() < 1e-12, "{:?}", report.mei);
+}
+
+#[test]
 fn a_profile_sampled_from_a_sphere_traces_as_the_sphere() {
     // The shipped sphere, and the same mirror as 43 points of its profile.
     let sphere = shipped("spherical");

@@ -46,6 +46,14 @@ pub fn calib(args: &CalibArgs) -> Result<CalibReport, AppError> {
 pub fn summary(r: &CalibReport) -> String {
     let m = &r.mei;
     let head = format!("wrote {} ({}, f = {} mm, {}x{} px)", r.path.display(), r.format, r.focal_mm, m.width, m.height);
+    if let Some(c) = r.central_fit.as_ref().filter(|c| c.principal_fitted) {
+        return format!(
+            "{head}: unified (Mei) model, best central fit to a non-central camera, principal point fitted: \
+             xi = {:.6}, fx = fy = {:.4} px, cx = {:.3} px, cy = {:.3} px, viewpoint {:.2} mm above the floor; \
+             image residual RMS {:.3} px, max {:.3} px over {} points",
+            m.xi, m.fx, m.cx, m.cy, c.viewpoint_height_mm, c.rms_px, c.max_px, c.points
+        );
+    }
     if let Some(c) = &r.central_fit {
         return format!(
             "{head}: unified (Mei) model, best central fit to a non-central camera: xi = {:.6}, fx = fy = {:.4} px, \

@@ -8,7 +8,7 @@ use super::{
     source_description,
 };
 use super::{CentralFit, fit_central, spec_to_file_px};
-use crate::optics::Lens;
+use crate::optics::{Lens, MirrorCamera};
 use crate::scene::{LensKind, MirrorShape, Scene};
 
 /// What [`write_calibration`] wrote.
@@ -116,10 +116,14 @@ fn central_model(scene: &Scene, focal: f64) -> Result<Central, CalibError> {
         height: cam.height,
     };
     if !is_para_catadioptric(scene) {
-        scene.require_coaxial("calib's central fit")?;
         let Some(fit) = fit_central(&cam) else {
             return Err(CalibError::NoCentralFit { shape: scene.mirror.shape.name() });
         };
+        let mut mei = model(fit.xi, fit.gamma_px);
+        (mei.cx, mei.cy) = spec_to_file_px(fit.principal_px.0, fit.principal_px.1);
+        if !cam.aligned() {
+            return Ok(misaligned_fit(scene, &cam, focal, mei, fit));
+        }
         let source = format!(
             "omni-keeper scene: {} mirror (non-central), best central fit; sensor {}x{} px, pitch {} mm; \
              focal length f = {focal} mm",
@@ -139,7 +143,7 @@ fn central_model(scene: &Scene, focal: f64) -> Result<Central, CalibError> {
              {} points 0.3-6 m away, 0-0.9 m high)",
             fit.rms_px, fit.max_px, fit.points
         );
-        return Ok(Central { mei: model(fit.xi, fit.gamma_px), source, what, frame, fit: Some(fit) });
+        return Ok(Central { mei, source, what, frame, fit: Some(fit) });
     }
     // Both present: the scene validated them for this shape and lens.
     let k = match cam.lens {
@@ -155,6 +159,34 @@ fn central_model(scene: &Scene, focal: f64) -> Result<Central, CalibError> {
         scene.mirror.rim_radius_mm, cam.width, cam.height, cam.pitch
     );
     Ok(Central { mei, source, what: PARA.into(), frame: PARA_FRAME.into(), fit: None })
+}
+
+/// The header of a misaligned mirror's best central fit `fit` (its model
+/// `mei`, principal point fitted) of `cam` at focal length `focal` (mm).
+fn misaligned_fit(scene: &Scene, cam: &MirrorCamera, focal: f64, mei: MeiModel, fit: CentralFit) -> Central {
+    let m = &scene.mirror;
+    let source = format!(
+        "omni-keeper scene: {} mirror offset {:?} mm, tilted {:?} deg (non-central), best central fit with its \
+         principal point; sensor {}x{} px, pitch {} mm; focal length f = {focal} mm",
+        m.shape.name(),
+        m.offset_mm,
+        m.tilt_deg,
+        cam.width,
+        cam.height,
+        cam.pitch
+    );
+    let frame = format!(
+        "# Camera frame: origin at the fitted viewpoint on the camera's axis, {:.3} mm above the floor\n\
+         # (robot frame X forward, Y left, Z up); x = -Y, y = -X, z = -(Z - z_view): x image right,\n\
+         # y image down, z straight down (seen at the fitted principal point).\n",
+        fit.viewpoint_height_mm
+    );
+    let what = format!(
+        "the best central fit to a non-central camera, principal point fitted (image residual RMS {:.3} px, \
+         max {:.3} px over {} points at 12 azimuths, 0.3-6 m away, 0-0.9 m high)",
+        fit.rms_px, fit.max_px, fit.points
+    );
+    Central { mei, source, what, frame, fit: Some(fit) }
 }
 
 /// The unified model a calibration file holds, the description its header
