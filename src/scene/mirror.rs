@@ -445,16 +445,6 @@ impl Scene {
         Err(SceneError::NeedsEq1 { what, camera })
     }
 
-    /// Refuses an offset or tilted mirror for `what` (a stage that reads
-    /// image angles as bearings).
-    pub fn require_coaxial(&self, what: &'static str) -> Result<(), SceneError> {
-        let m = &self.mirror;
-        if m.offset_mm == [0.0; 2] && m.tilt_deg == [0.0; 2] {
-            return Ok(());
-        }
-        Err(SceneError::NeedsCoaxial { what, offset_mm: m.offset_mm, tilt_deg: m.tilt_deg })
-    }
-
     /// The ray-traced camera of this scene at focal length `focal` (mm,
     /// checked): any mirror and lens ([`crate::optics`]).
     pub fn mirror_camera(&self, focal: f64) -> Result<MirrorCamera, SceneError> {

@@ -58,12 +58,6 @@ pub enum SceneError {
          lower focus; this scene's camera is {camera} (docs/design.md §10 lists what serves it)"
     )]
     NeedsEq1 { what: &'static str, camera: String },
-    /// A stage that needs a coaxial mirror asked of an offset or tilted one.
-    #[error(
-        "{what} needs a coaxial mirror (no offset_mm, no tilt_deg): it takes image angles for bearings; this \
-         scene's mirror is offset by {offset_mm:?} mm and tilted by {tilt_deg:?}° (docs/design.md §10)"
-    )]
-    NeedsCoaxial { what: &'static str, offset_mm: [f64; 2], tilt_deg: [f64; 2] },
     /// A setting of one command (a command-line flag, a Python argument)
     /// that the scene cannot take: named as the user gave it.
     #[error("{setting}: {reason}")]
