@@ -348,7 +348,7 @@ fn the_central_fit_of_a_misaligned_mirror_fits_its_principal_point() {
     // A few px against the 124 px horizon radius (the sphere's bound above).
     assert!(fit.rms_px > 1e-3 && fit.rms_px < 5.0 && fit.max_px < 10.0, "{fit:?}");
     let text = std::fs::read_to_string(&out).unwrap();
-    assert!(text.contains(&format!("RMS {:.3} px", fit.rms_px)), "{text}");
+    assert!(text.contains(&format!("RMS {:.3} px", fit.rms_px)) && text.contains("cx, cy fitted"), "{text}");
     // The principal point moves with the mirror's image: the centroid of the
     // pixels that see the mirror, against the image centre.
     let cam = scene.mirror_camera(10.0).unwrap();

@@ -96,7 +96,7 @@ pub fn opencv_yaml_of(m: &MeiModel, source: &str, what: &str, frame: &str) -> St
 # Units: camera_matrix [fx, s, cx; 0, fy, cy; 0, 0, 1] in px; xi unitless;\n\
 # distortion_coefficients [k1, k2, p1, p2] unitless ({zero});\n\
 # image_width, image_height in px. Pixel centres at integer coordinates (OpenCV):\n\
-# cx = width/2 - 0.5, cy = height/2 - 0.5.\n\
+# {centre}\n\
 {frame}\
 image_width: {w}\n\
 image_height: {h}\n\
@@ -109,7 +109,19 @@ xi: {xi}\n",
         dd = join(&m.distortion()),
         xi = real(m.xi),
         zero = zero_note(what),
+        centre = centre_note(m, "cx", "cy"),
     )
+}
+
+/// The header's line on the principal point `(cx, cy)` named `u`, `v`: the
+/// image centre in integer-centre pixels, or a fitted point.
+fn centre_note(m: &MeiModel, u: &str, v: &str) -> String {
+    let (cu, cv) = super::spec_to_file_px(f64::from(m.width) / 2.0, f64::from(m.height) / 2.0);
+    if m.cx == cu && m.cy == cv {
+        format!("{u} = width/2 - 0.5, {v} = height/2 - 0.5.")
+    } else {
+        format!("{u}, {v} fitted (the image centre is at width/2 - 0.5, height/2 - 0.5).")
+    }
 }
 
 /// Why the distortion terms are zero, as the header says it.
@@ -135,7 +147,7 @@ pub fn kalibr_yaml_of(m: &MeiModel, source: &str, what: &str, frame: &str) -> St
         "# Units: intrinsics [xi (unitless), fu (px), fv (px), pu (px), pv (px)];".into(),
         format!("# distortion_coeffs [k1, k2, r1, r2] unitless ({});", zero_note(what)),
         "# resolution [width, height] in px. Pixel centres at integer coordinates:".into(),
-        "# pu = width/2 - 0.5, pv = height/2 - 0.5.".into(),
+        format!("# {}", centre_note(m, "pu", "pv")),
         frame.trim_end().into(),
         "cam0:".into(),
         "  camera_model: omni".into(),
