@@ -176,11 +176,10 @@ fn stages_that_rest_on_eq_1_refuse_other_cameras_by_name() {
     a.reset(0, &mut rng.clone()).unwrap();
     b.reset(0, &mut rng).unwrap();
     assert_eq!(a.observe().unwrap()[0], b.observe().unwrap()[0]);
-    // The tiles cues read any coaxial mirror; a tilted one is refused.
+    // The tiles cues read any mirror, a tilted one included.
     assert!(omni_keeper::learn::new_learner(omni_keeper::learn::LearnerKind::Tiles, 1, &scene).is_ok());
     let tilted = shipped("hyperbolic-tilted");
-    let e = omni_keeper::learn::new_learner(omni_keeper::learn::LearnerKind::Tiles, 1, &tilted).err().unwrap();
-    assert!(e.to_string().contains("tiles learner") && e.to_string().contains("coaxial"), "{e}");
+    assert!(omni_keeper::learn::new_learner(omni_keeper::learn::LearnerKind::Tiles, 1, &tilted).is_ok());
     let e = tilted.camera_at(10.0).unwrap_err().to_string();
     assert!(e.contains("offset or tilted"), "{e}");
 }
@@ -207,6 +206,44 @@ fn the_tiles_cues_read_ground_distances_through_every_coaxial_mirror() {
         }
         assert!(checked >= 4, "{name}: {checked} distances in view");
     }
+}
+
+#[test]
+fn the_tiles_cues_read_floor_positions_through_a_misaligned_mirror() {
+    use omni_keeper::geometry::{image_polar, wrap_pi};
+    use omni_keeper::learn::tiles::cues::CueReader;
+    let scene = shipped("hyperbolic-tilted").resized(160, 120).unwrap();
+    let cues = CueReader::new(&scene).unwrap();
+    let (mut checked, mut skew, mut worst_d, mut worst_b): (usize, f64, f64, f64) = (0, 0.0, 0.0, 0.0);
+    for f in [scene.camera.focal_mm, 2.0 * scene.camera.focal_mm] {
+        let cam = scene.mirror_camera(f).unwrap();
+        let (cx, cy) = cam.centre();
+        for k in 0..16 {
+            let psi = wrap_pi(k as f64 * std::f64::consts::TAU / 16.0);
+            for d in [400.0, 900.0, 1500.0, 2500.0, 3500.0] {
+                // Ball centres and floor points: the pixel the forward map sees
+                // each at, read back as a floor position.
+                for z in [scene.ball.radius_mm, 0.0] {
+                    let Some((u, v)) = cam.project(Vector3::new(d * psi.cos(), d * psi.sin(), z)) else { continue };
+                    let (r, theta) = image_polar(u - cx, v - cy);
+                    let s = cues.sighting(r, theta, f, z);
+                    let (dd, db) = ((s.distance_mm - d) / d, wrap_pi(s.bearing_rad - psi));
+                    assert!(dd.abs() < 1e-6, "f {f}, ψ {psi:.3}, z {z}: {d} mm read as {} mm", s.distance_mm);
+                    assert!(db.abs() < 1e-6, "f {f}, ψ {psi:.3}, z {z}: bearing off by {db:e} rad");
+                    (worst_d, worst_b) = (worst_d.max(dd.abs()), worst_b.max(db.abs()));
+                    skew = skew.max(wrap_pi(theta - psi).abs());
+                    checked += 1;
+                }
+            }
+        }
+    }
+    eprintln!(
+        "{checked} points; worst distance {worst_d:.1e} (relative), bearing {worst_b:.1e} rad; image angle vs bearing up to {:.2}°",
+        skew.to_degrees()
+    );
+    assert!(checked >= 200, "{checked} points in view");
+    // The image angle alone would be off: the test sees the misalignment.
+    assert!(skew.to_degrees() > 0.5, "image angles within {:.2}° of the bearings", skew.to_degrees());
 }
 
 #[test]
@@ -244,7 +281,7 @@ fn a_dataset_of_every_camera_has_labels_and_a_calibration_where_one_is_exact() {
 }
 
 #[test]
-fn the_goal_mouth_fit_finds_the_pose_through_every_coaxial_mirror() {
+fn the_goal_mouth_fit_finds_the_pose_through_every_mirror() {
     let Some(ctx) = common::gpu() else { return };
     use omni_keeper::goal_fit::perceive_image;
     use omni_keeper::render::{FrameSpec, Renderer};
@@ -268,8 +305,12 @@ fn the_goal_mouth_fit_finds_the_pose_through_every_coaxial_mirror() {
         .unwrap()
         .render_one(&FrameSpec { pose, ball: [600.0, 1800.0], focal_mm: 10.0, noise_seed: 0 })
         .unwrap();
-    let e = perceive_image(&tilted, (&frame.rgb).into(), None, Some(10.0), None).err().unwrap();
-    assert!(e.to_string().contains("coaxial"), "{e}");
+    let p = perceive_image(&tilted, (&frame.rgb).into(), None, Some(10.0), None).unwrap();
+    let fit = p.goal_fit.expect("hyperbolic-tilted: no fit");
+    let [x, y, heading] = fit.robot;
+    let off = (x - pose.x).hypot(y - pose.y);
+    eprintln!("hyperbolic-tilted: fit {:?}, off by {off:.0} mm", fit.robot);
+    assert!(off < 60.0 && (heading - 100.0).abs() < 2.5, "hyperbolic-tilted: fit {:?}, off by {off:.0} mm", fit.robot);
 }
 
 #[test]
@@ -292,6 +333,36 @@ fn the_central_fit_recovers_a_central_camera_and_measures_a_non_central_one() {
     // The sphere has no single viewpoint: a residual, reported.
     let fit = fit_central(&shipped("spherical").mirror_camera(8.5).unwrap()).unwrap();
     assert!(fit.rms_px > 1e-3 && fit.rms_px < 5.0 && fit.points > 200, "{fit:?}");
+}
+
+#[test]
+fn the_central_fit_of_a_misaligned_mirror_fits_its_principal_point() {
+    use omni_keeper::calib::{CalibFormat, write_calibration};
+    let scene = shipped("hyperbolic-tilted");
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("tilted.yaml");
+    let report = write_calibration(&scene, 10.0, CalibFormat::OpenCv, &out, false).unwrap();
+    let fit = report.central_fit.expect("a best central fit");
+    eprintln!("{fit:?}");
+    assert!(fit.principal_fitted && fit.points > 500, "{fit:?}");
+    // A few px against the 124 px horizon radius (the sphere's bound above).
+    assert!(fit.rms_px > 1e-3 && fit.rms_px < 5.0 && fit.max_px < 10.0, "{fit:?}");
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert!(text.contains(&format!("RMS {:.3} px", fit.rms_px)) && text.contains("cx, cy fitted"), "{text}");
+    // The principal point moves with the mirror's image: the centroid of the
+    // pixels that see the mirror, against the image centre.
+    let cam = scene.mirror_camera(10.0).unwrap();
+    let (cx, cy) = cam.centre();
+    let px = pixels(&cam, 1);
+    let (su, sv) = px.iter().fold((0.0, 0.0), |(a, b), &(u, v)| (a + u - cx, b + v - cy));
+    let shift = (su / px.len() as f64, sv / px.len() as f64);
+    let moved = (fit.principal_px.0 - cx, fit.principal_px.1 - cy);
+    eprintln!("mirror image moved {shift:?} px, principal point {moved:?} px");
+    let cos = (shift.0 * moved.0 + shift.1 * moved.1) / (shift.0.hypot(shift.1) * moved.0.hypot(moved.1));
+    assert!(shift.0.hypot(shift.1) > 1.0 && moved.0.hypot(moved.1) > 1.0 && cos > 0.9, "{shift:?} vs {moved:?}");
+    // The file holds that principal point (integer-centre convention).
+    let (fu, fv) = omni_keeper::calib::spec_to_file_px(fit.principal_px.0, fit.principal_px.1);
+    assert!((report.mei.cx - fu).abs() < 1e-12 && (report.mei.cy - fv).abs() < 1e-12, "{:?}", report.mei);
 }
 
 #[test]

@@ -61,16 +61,10 @@ pub enum SceneError {
          lower focus; this scene's camera is {camera} (docs/design.md §10 lists what serves it)"
     )]
     NeedsEq1 { what: &'static str, camera: String },
-    /// A stage that needs a coaxial mirror asked of an offset or tilted one.
-    #[error(
-        "{what} needs a coaxial mirror (no offset_mm, no tilt_deg): it takes image angles for bearings; this \
-         scene's mirror is offset by {offset_mm:?} mm and tilted by {tilt_deg:?}° (docs/design.md §10)"
-    )]
-    NeedsCoaxial { what: &'static str, offset_mm: [f64; 2], tilt_deg: [f64; 2] },
     /// A stage that rests on a mirror asked of a calibrated camera.
     #[error(
         "{what} needs a mirror camera; this scene's camera is the calibrated {model} camera of {path} \
-         (docs/design.md §11 lists what serves it)"
+         (docs/design.md §10.1 lists what serves it)"
     )]
     NeedsMirror { what: &'static str, model: String, path: String },
     /// The calibration file (`camera.calibration`) could not be read or is refused.
