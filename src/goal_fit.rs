@@ -187,15 +187,18 @@ pub fn fit_goal(
     // Where the frame cuts the blue region at one of its ends, the post there
     // may be anywhere beyond, out of the frame: up to `CUT` further.
     let cut = |end: f64, slack: f64| on_border.iter().any(|&(t, _): &(f64, f64)| wrap(t - end).abs() <= 2.0 * slack);
-    let (out_a, out_b) = (
+    let (mut out_a, mut out_b) = (
         if cut(ends.theta_a, ends.slack_a) { CUT } else { HIDDEN },
         if cut(ends.theta_b, ends.slack_b) { CUT } else { HIDDEN },
     );
     let radial = cam.radial();
-    let ends = if radial { Some(ends) } else { to_bearings(cam, ends) };
-    let Some(ends) = ends else {
+    let ends = if radial { Some((ends, false)) } else { to_bearings(cam, ends) };
+    let Some((ends, mirrored)) = ends else {
         return Ok(None);
     };
+    if mirrored {
+        (out_a, out_b) = (out_b, out_a);
+    }
 
     // The window compared: the blue box grown by a third of its size, where
     // a wrong pose's goal would spill over.
@@ -326,20 +329,32 @@ struct Ends {
 /// pixel's ray's horizontal direction (its mirror point lies millimetres
 /// from the axis, a post decimetres away), moved out by the same half pixel
 /// as the image angle; the slacks stay (the image is near radial over a few
-/// pixels). `None` where an end pixel has no ray, or the posts are half a
-/// turn apart or more.
-fn to_bearings(cam: &impl Optics, ends: Ends) -> Option<Ends> {
+/// pixels). With whether the image is the bearings' mirror image (a camera
+/// looking up): its ends then swap. `None` where an end pixel has no ray,
+/// or the posts are half a turn apart or more.
+fn to_bearings(cam: &impl Optics, ends: Ends) -> Option<(Ends, bool)> {
     let (cx, cy) = cam.centre();
     let at = |(theta, r): (f64, f64)| -> Option<f64> {
         let (s, c) = theta.sin_cos();
         let (_, d) = cam.robot_ray(cx - r * s, cy - r * c)?;
         Some(d.y.atan2(d.x))
     };
-    let theta_b = at(ends.pixel_b)? + wrap(ends.theta_b - ends.pixel_b.0);
-    let a = at(ends.pixel_a)? + wrap(ends.theta_a - ends.pixel_a.0);
+    let (ba, bb) = (at(ends.pixel_a)?, at(ends.pixel_b)?);
+    // Each end's half pixel beyond its outermost centre, outwards.
+    let (ea, eb) = (wrap(ends.theta_a - ends.pixel_a.0), wrap(ends.theta_b - ends.pixel_b.0));
+    // A camera whose image is the mirror image of the bearings (one looking
+    // up) turns the image's counter-clockwise end into the clockwise one.
+    let mirrored = wrap(ba - bb) < 0.0;
+    let (a, theta_b, ends) = if mirrored {
+        let swapped =
+            Ends { slack_a: ends.slack_b, slack_b: ends.slack_a, pixel_a: ends.pixel_b, pixel_b: ends.pixel_a, ..ends };
+        (bb - eb, ba - ea, swapped)
+    } else {
+        (ba + ea, bb + eb, ends)
+    };
     // Unwrapped above the clockwise end, as the extent's angles are.
     let theta_a = theta_b + (a - theta_b).rem_euclid(TAU);
-    (theta_a - theta_b < PI).then_some(Ends { theta_a, theta_b, ..ends })
+    (theta_a - theta_b < PI).then_some((Ends { theta_a, theta_b, ..ends }, mirrored))
 }
 
 /// The blue region's angular extent as the complement of the largest empty

@@ -381,3 +381,85 @@ fn the_mirror_and_its_export_render_the_same_ids_inside_the_rim() {
         assert!(n > 10_000 && wrong <= n / 500, "{wrong} of {n} pixels differ at {spec:?}");
     }
 }
+
+/// The tiles learner's cues through a calibrated camera: ball centres and
+/// floor points placed by the model's forward map, read back from their
+/// polar position about the principal point, give their distance and
+/// bearing (the image angle alone would not: the equidistant lens's
+/// principal point is off the centre, the looking-up camera's image is the
+/// mirror image of the floor's bearings).
+#[test]
+fn the_tiles_cues_read_floor_positions_through_a_calibrated_camera() {
+    use omni_keeper::geometry::{image_polar, wrap_pi};
+    use omni_keeper::learn::tiles::cues::CueReader;
+    for name in ["camera-kalibr-equidistant", "camera-fisheye-up", "camera-opencv-omnidir", "camera-kalibr-eucm"] {
+        let s = scene(name).resized(160, 120).unwrap();
+        let cues = CueReader::new(&s).unwrap();
+        let (mut checked, mut skew) = (0, 0.0f64);
+        for f in [s.camera.focal_mm, 6.0, 14.0] {
+            let cam = s.optics(f).unwrap();
+            let (cx, cy) = cam.centre();
+            let home = Pose::new(0.0, 0.0, 0.0);
+            for k in 0..16 {
+                let psi = wrap_pi(k as f64 * std::f64::consts::TAU / 16.0 + 0.1);
+                for d in [400.0, 900.0, 1500.0, 2500.0] {
+                    for z in [s.ball.radius_mm, 0.0] {
+                        let Some((p, _)) = cam.project_world(&home, Vector3::new(d * psi.cos(), d * psi.sin(), z))
+                        else {
+                            continue;
+                        };
+                        if !(0.0..160.0).contains(&p.u) || !(0.0..120.0).contains(&p.v) {
+                            continue;
+                        }
+                        let (r, theta) = image_polar(p.u - cx, p.v - cy);
+                        let got = cues.sighting(r, theta, f, z);
+                        assert!(
+                            (got.distance_mm - d).abs() < 1e-6 * d,
+                            "{name} f {f}: {d} mm read {}",
+                            got.distance_mm
+                        );
+                        assert!(wrap_pi(got.bearing_rad - psi).abs() < 1e-6, "{name} f {f}: bearing at ψ {psi}");
+                        skew = skew.max(wrap_pi(theta - psi).abs());
+                        checked += 1;
+                    }
+                }
+            }
+        }
+        assert!(checked >= 60, "{name}: {checked} points in view");
+        if name == "camera-fisheye-up" {
+            assert!(skew > 1.0, "{name}: image angles are the bearings' mirror image, skew {skew}");
+        }
+    }
+}
+
+/// The goal-mouth fit through calibrated cameras: analytic goal masks give
+/// back the pose they were made from, within the coaxial mirrors' bounds.
+#[test]
+fn the_goal_mouth_fit_finds_the_pose_through_a_calibrated_camera() {
+    use omni_keeper::goal_fit::fit_goal;
+    use omni_keeper::labels::point_label;
+    let wrap = omni_keeper::geometry::wrap_pi;
+    for name in ["camera-kalibr-equidistant", "camera-opencv-omnidir", "camera-fisheye-up"] {
+        let s = scene(name).resized(320, 240).unwrap();
+        let cam = s.optics(10.0).unwrap();
+        let none = vec![false; 320 * 240];
+        for (x, y, hd) in [(0.0, 1500.0, 90.0), (-600.0, 700.0, 30.0), (500.0, 900.0, -20.0)] {
+            let pose = Pose::new(x, y, f64::to_radians(hd));
+            let mask = goal_mask(&s, &cam, &pose, None);
+            let fit = fit_goal(&s, &cam, &mask, &none).unwrap().unwrap_or_else(|| panic!("{name}: ({x}, {y}) no fit"));
+            let mid = Vector3::new(0.0, 0.0, s.goal.height_mm / 2.0);
+            let want = point_label(&s, &cam, &pose, mid).unwrap().theta_deg;
+            let d = wrap((fit.centre_theta_deg - want).to_radians()).to_degrees();
+            let dist = x.hypot(y);
+            let dh = wrap((fit.robot[2] - hd).to_radians()).to_degrees();
+            let off = (fit.robot[0] - x).hypot(fit.robot[1] - y);
+            assert!(d.abs() < 2.0, "{name} ({x}, {y}): centre direction off by {d:.2}°");
+            assert!(dh.abs() < 2.0 && off < 0.1 * dist, "{name} ({x}, {y}): {:?}", fit.robot);
+            assert!(
+                (fit.centre_distance_mm - dist).abs() < 0.1 * dist,
+                "{name} ({x}, {y}): {}",
+                fit.centre_distance_mm
+            );
+        }
+    }
+}
