@@ -362,7 +362,8 @@ fn the_central_fit_of_a_misaligned_mirror_fits_its_principal_point() {
     assert!(shift.0.hypot(shift.1) > 1.0 && moved.0.hypot(moved.1) > 1.0 && cos > 0.9, "{shift:?} vs {moved:?}");
     // The file holds that principal point (integer-centre convention).
     let (fu, fv) = omni_keeper::calib::spec_to_file_px(fit.principal_px.0, fit.principal_px.1);
-    assert!((report.mei.cx - fu).abs() < 1e-12 && (report.mei.cy - fv).abs() < 1e-12, "{:?}", report.mei);
+    let mei = report.mei.expect("a mirror camera's unified model");
+    assert!((mei.cx - fu).abs() < 1e-12 && (mei.cy - fv).abs() < 1e-12, "{mei:?}");
 }
 
 #[test]
