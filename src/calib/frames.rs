@@ -4,21 +4,6 @@ use nalgebra::Vector3;
 
 use crate::geometry::Mirror;
 
-/// Offset (px) between docs/design.md §3 continuous pixel coordinates and the
-/// integer-centre coordinates of OpenCV, Kalibr and OCamCalib:
-/// `u_spec = u_file + 0.5`.
-pub const PIXEL_CENTRE_OFFSET_PX: f64 = 0.5;
-
-/// docs/design.md §3 continuous pixel coordinates (px) → integer-centre (file) ones.
-pub fn spec_to_file_px(u: f64, v: f64) -> (f64, f64) {
-    (u - PIXEL_CENTRE_OFFSET_PX, v - PIXEL_CENTRE_OFFSET_PX)
-}
-
-/// Integer-centre (file) pixel coordinates (px) → docs/design.md §3 continuous ones.
-pub fn file_to_spec_px(u: f64, v: f64) -> (f64, f64) {
-    (u + PIXEL_CENTRE_OFFSET_PX, v + PIXEL_CENTRE_OFFSET_PX)
-}
-
 /// A mirror-frame point (mm) in the Mei/OpenCV/Kalibr camera frame (mm,
 /// origin at `F_m`): `(x, y, z) = (−Y, −X, −(Z − c))`.
 pub fn mirror_to_camera(mirror: &Mirror, p: Vector3<f64>) -> Vector3<f64> {

@@ -2,79 +2,8 @@
 
 use nalgebra::{DMatrix, DVector, Vector3};
 
-use super::{CalibError, file_to_spec_px, ocam_to_mirror, spec_to_file_px};
+use super::{CalibError, OcamModel, file_to_spec_px, ocam_to_mirror, spec_to_file_px};
 use crate::geometry::OmniCamera;
-
-/// Scaramuzza's OCamCalib model as its C code (`ocam_functions.cpp`) reads it
-/// from `calib_results.txt`.
-///
-/// Conventions (those of the C code): `point2D = [row, column]`, 0-based with
-/// pixel centres at integers (the Matlab toolbox is 1-based; its export subtracts
-/// 1); `xc` is the centre **row**, `yc` the centre **column**. `cam2world` lifts
-/// a pixel to `(x, y, F(ρ))` normalised, `F(ρ) = Σ pol[i]·ρ^i`, ρ in px from the
-/// centre; `world2cam` maps `θ = atan(z/√(x² + y²))` to `ρ = Σ invpol[i]·θ^i`.
-/// Directions are in the OCamCalib frame of [`mirror_to_ocam`], so here `θ` is
-/// the scene elevation α seen from `F_m`, and `F(ρ) = ρ·tan α < 0` below the horizon.
-#[derive(Debug, Clone, PartialEq)]
-pub struct OcamModel {
-    /// `ss` coefficients of `F(ρ)`, ascending powers (px^(1−i)); `pol[1] = 0`.
-    pub pol: Vec<f64>,
-    /// Coefficients of `ρ(θ)` (px per rad^i), ascending powers.
-    pub invpol: Vec<f64>,
-    /// Centre row (px, 0-based, integer centres): `H/2 − 0.5`.
-    pub xc: f64,
-    /// Centre column (px, 0-based, integer centres): `W/2 − 0.5`.
-    pub yc: f64,
-    /// Affine parameter `c` (unitless); 1 (square pixels, no misalignment).
-    pub c: f64,
-    /// Affine parameter `d` (unitless); 0.
-    pub d: f64,
-    /// Affine parameter `e` (unitless); 0.
-    pub e: f64,
-    /// Image width (px).
-    pub width: u32,
-    /// Image height (px).
-    pub height: u32,
-}
-
-impl OcamModel {
-    /// `cam2world` of the OCamCalib C code: the unit OCamCalib-frame direction
-    /// of `point2d = [row, column]` (px, 0-based).
-    pub fn cam2world(&self, point2d: [f64; 2]) -> [f64; 3] {
-        let invdet = 1.0 / (self.c - self.d * self.e);
-        let xp = invdet * ((point2d[0] - self.xc) - self.d * (point2d[1] - self.yc));
-        let yp = invdet * (-self.e * (point2d[0] - self.xc) + self.c * (point2d[1] - self.yc));
-        let r = (xp * xp + yp * yp).sqrt();
-        let mut zp = self.pol[0];
-        let mut r_i = 1.0;
-        for &a in &self.pol[1..] {
-            r_i *= r;
-            zp += r_i * a;
-        }
-        let invnorm = 1.0 / (xp * xp + yp * yp + zp * zp).sqrt();
-        [invnorm * xp, invnorm * yp, invnorm * zp]
-    }
-
-    /// `world2cam` of the OCamCalib C code: `[row, column]` (px, 0-based) of an
-    /// OCamCalib-frame point.
-    pub fn world2cam(&self, point3d: [f64; 3]) -> [f64; 2] {
-        let norm = (point3d[0] * point3d[0] + point3d[1] * point3d[1]).sqrt();
-        if norm == 0.0 {
-            return [self.xc, self.yc];
-        }
-        let theta = (point3d[2] / norm).atan();
-        let invnorm = 1.0 / norm;
-        let mut rho = self.invpol[0];
-        let mut t_i = 1.0;
-        for &a in &self.invpol[1..] {
-            t_i *= theta;
-            rho += t_i * a;
-        }
-        let x = point3d[0] * invnorm * rho;
-        let y = point3d[1] * invnorm * rho;
-        [x * self.c + y * self.d + self.xc, x * self.e + y + self.yc]
-    }
-}
 
 /// Degree of the OCamCalib direct polynomial `pol` (OCamCalib's default: 4,
 /// i.e. 5 coefficients with `a1 = 0`).

@@ -24,7 +24,7 @@ use std::sync::Arc;
 use nalgebra::Vector3;
 
 use super::Optics;
-use crate::calib::{MeiModel, OcamModel, file_to_spec_px};
+use super::{MeiModel, OcamModel, file_to_spec_px};
 use crate::geometry::{ImagePoint, Pose, image_polar};
 
 /// Pinhole intrinsics (px, integer pixel centres): `u = fx·x + skew·y + cx`,

@@ -8,7 +8,7 @@ use std::path::Path;
 use yaml_rust2::{Yaml, YamlLoader};
 
 use super::calibrated::{CameraModel, FileFormat, Intrinsics, LensModel, kb_theta_max};
-use crate::calib::{MeiModel, OcamModel};
+use super::{MeiModel, OcamModel};
 
 /// What can go wrong reading a calibration file.
 #[derive(Debug, thiserror::Error)]
