@@ -4,6 +4,7 @@ use std::fmt;
 
 use super::{MeiModel, OcamFit, OcamModel};
 use crate::geometry::OmniCamera;
+use crate::optics::FileFormat;
 
 /// Which calibration file to write.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -26,6 +27,17 @@ impl CalibFormat {
             CalibFormat::OpenCv => "opencv",
             CalibFormat::Kalibr => "kalibr",
             CalibFormat::OcamCalib => "ocamcalib",
+        }
+    }
+}
+
+/// The format `calib` names a calibration file's format by.
+impl From<FileFormat> for CalibFormat {
+    fn from(f: FileFormat) -> Self {
+        match f {
+            FileFormat::Kalibr => CalibFormat::Kalibr,
+            FileFormat::OpenCv => CalibFormat::OpenCv,
+            FileFormat::OcamCalib => CalibFormat::OcamCalib,
         }
     }
 }

@@ -4,59 +4,25 @@
 //! (the zoom and `--size` scale the image about the principal point), in
 //! any format that holds the model exactly.
 
-use std::path::Path;
-
 use super::formats::{kalibr_camchain, ocamcalib_txt_of, opencv_fisheye_yaml, opencv_yaml_of};
-use super::{CalibError, CalibFormat, CalibReport, MeiModel};
-use crate::optics::{CalibratedCamera, FileFormat, Intrinsics, LensModel, Looking};
+use super::{CalibError, CalibFormat, MeiModel};
+use crate::optics::{CalibratedCamera, Intrinsics, LensModel, Looking};
 use crate::scene::Scene;
 
-/// The format `calib` names a calibration file's format by.
-pub fn calib_format(f: FileFormat) -> CalibFormat {
-    match f {
-        FileFormat::Kalibr => CalibFormat::Kalibr,
-        FileFormat::OpenCv => CalibFormat::OpenCv,
-        FileFormat::OcamCalib => CalibFormat::OcamCalib,
-    }
-}
-
-/// Writes `scene`'s calibrated camera at focal length `focal` (mm) in `format`.
-pub(super) fn write_imported(
-    scene: &Scene,
-    focal: f64,
-    format: CalibFormat,
-    out: &Path,
-    force: bool,
-) -> Result<CalibReport, CalibError> {
+/// The bytes of `scene`'s calibrated camera at focal length `focal` (mm)
+/// in `format`, and what they are.
+pub(super) fn imported_file(scene: &Scene, focal: f64, format: CalibFormat) -> Result<(Vec<u8>, String), CalibError> {
     let cam = scene.calibrated_camera(focal)?;
     let m = &cam.model;
+    let native = CalibFormat::from(m.format);
     // Image offsets from the principal point grow by s: zoom × size.
     let s = 1.0 / cam.file_per_px;
-    if calib_format(m.format) == format && s == 1.0 && (cam.width, cam.height) == (m.width, m.height) {
-        crate::io::check_overwrite(out, force)?;
-        crate::io::write_atomic(out, &m.bytes)?;
-        return Ok(report(format, out, focal, format!("the file {} unchanged", m.path)));
+    if native == format && s == 1.0 && (cam.width, cam.height) == (m.width, m.height) {
+        return Ok((m.bytes.clone(), format!("the file {} unchanged", m.path)));
     }
-    let text = rescaled(&cam, s, format).ok_or_else(|| CalibError::NotExact {
-        model: m.name.clone(),
-        format,
-        native: calib_format(m.format),
-    })?;
-    crate::io::check_overwrite(out, force)?;
-    crate::io::write_atomic(out, text.as_bytes())?;
-    Ok(report(format, out, focal, format!("the {} model of {}, its image scaled by {s}", m.name, m.path)))
-}
-
-fn report(format: CalibFormat, out: &Path, focal_mm: f64, imported: String) -> CalibReport {
-    CalibReport {
-        format,
-        path: out.to_path_buf(),
-        focal_mm,
-        mei: None,
-        ocam: None,
-        central_fit: None,
-        imported: Some(imported),
-    }
+    let text =
+        rescaled(&cam, s, format).ok_or_else(|| CalibError::NotExact { model: m.name.clone(), format, native })?;
+    Ok((text.into_bytes(), format!("the {} model of {}, its image scaled by {s}", m.name, m.path)))
 }
 
 /// The model's file in `format` with its image scaled by `s` about the

@@ -75,7 +75,6 @@ pub use formats::{
     CalibFormat, kalibr_yaml, kalibr_yaml_of, ocamcalib_txt, opencv_yaml, opencv_yaml_of, source_description,
 };
 pub use frames::{camera_to_mirror, mirror_to_camera, mirror_to_ocam, ocam_to_mirror};
-pub use imported::calib_format;
 pub use ocam::{OCAM_INVPOL_MAX_DEGREE, OCAM_INVPOL_TARGET_PX, OCAM_MAX_ERROR_PX, OCAM_POL_DEGREE, OcamFit, fit_ocam};
 // The models themselves are the optics' (a calibrated camera reads them too).
 pub use crate::optics::{MeiModel, OcamModel, PIXEL_CENTRE_OFFSET_PX, file_to_spec_px, spec_to_file_px};

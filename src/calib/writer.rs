@@ -47,7 +47,18 @@ pub fn write_calibration(
     scene.validate()?;
     scene.check_focal(focal_mm)?;
     if scene.is_calibrated() {
-        return super::imported::write_imported(scene, focal_mm, format, out, force);
+        let (bytes, what) = super::imported::imported_file(scene, focal_mm, format)?;
+        crate::io::check_overwrite(out, force)?;
+        crate::io::write_atomic(out, &bytes)?;
+        return Ok(CalibReport {
+            format,
+            path: out.to_path_buf(),
+            focal_mm,
+            mei: None,
+            ocam: None,
+            central_fit: None,
+            imported: Some(what),
+        });
     }
     let model = central_model(scene, focal_mm)?;
     if format == CalibFormat::OcamCalib {
@@ -85,7 +96,7 @@ pub fn has_central_model(scene: &Scene) -> bool {
 /// camera's own file's; `None` where there is no exact central model.
 pub fn dataset_format(scene: &Scene) -> Option<CalibFormat> {
     if let Some(m) = &scene.camera.model {
-        return Some(super::imported::calib_format(m.format));
+        return Some(m.format.into());
     }
     has_central_model(scene).then_some(CalibFormat::OpenCv)
 }
