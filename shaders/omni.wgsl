@@ -487,7 +487,11 @@ fn trace_grid(xs: f32, ys: f32, v: View) -> Sample {
     let d = mix(mix(a.xyz, b.xyz, w.x), mix(c.xyz, e.xyz, w.x), w.y);
     let len = length(d);
     let none = !inside || min(min(a.w, b.w), min(c.w, e.w)) < 0.0 || d.z * P.cam.y < P.cam.z * len;
-    return leave_mirror(vec3<f32>(0.0, 0.0, P.cam.x), d / max(len, 1e-30), v, none);
+    // Nothing to trace outside the field of view (the lens is black there).
+    if none {
+        return Sample(vec3<f32>(0.0), ID_HOLDER);
+    }
+    return leave_mirror(vec3<f32>(0.0, 0.0, P.cam.x), d / len, v, false);
 }
 
 // Traces one sensor point (px, continuous).

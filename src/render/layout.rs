@@ -101,6 +101,8 @@ pub const RAY_GRID: usize = 513;
 pub struct RayGrid {
     pub n: usize,
     pub q_max: f64,
+    /// The largest `|q|` at which a ray within the field of view is seen.
+    pub q_reach: f64,
     pub entries: Vec<[f32; 4]>,
 }
 
@@ -141,7 +143,24 @@ impl RayGrid {
                 });
             }
         }
-        RayGrid { n, q_max, entries }
+        // How far from the centre rays are seen (the fov mask included),
+        // a cell's diagonal further: the rows' culling bound.
+        let cell = 2.0 * q_max / (n - 1) as f64;
+        let mut q_reach: f64 = 0.0;
+        for j in 0..n {
+            for i in 0..n {
+                let e = entries[j * n + i];
+                let axis = match cam.looking {
+                    crate::optics::Looking::Down => -e[2],
+                    crate::optics::Looking::Up => e[2],
+                };
+                if e[3] > 0.0 && f64::from(axis) >= cam.cos_half_fov - 1e-6 {
+                    let (qx, qy) = (-q_max + cell * i as f64, -q_max + cell * j as f64);
+                    q_reach = q_reach.max(qx.hypot(qy));
+                }
+            }
+        }
+        RayGrid { n, q_max, q_reach: q_reach + 1.5 * cell, entries }
     }
 
     /// The shader's reading of the grid at `q` (the twin of `grid_ray` in
@@ -277,8 +296,9 @@ impl Params {
             p.cy = cy as f32;
             p.cam = [cam.camera_height as f32, axis, cam.cos_half_fov as f32, grid.q_max as f32];
             p.quad = [grid.n as f32, 0.0, 0.0, 0.0];
-            // No rim: every column of a row may see the scene.
-            p.tan_g_rim = 1e-6;
+            // The rows' culling takes the image of the rays seen as the rim's:
+            // f / tan γ_rim = f · q_reach (sensor mm).
+            p.tan_g_rim = (1.0 / grid.q_reach) as f32;
             return Ok((p, table, grid.entries));
         }
         let mut table = table;
