@@ -78,7 +78,7 @@ pub use frames::{camera_to_mirror, mirror_to_camera, mirror_to_ocam, ocam_to_mir
 pub use ocam::{OCAM_INVPOL_MAX_DEGREE, OCAM_INVPOL_TARGET_PX, OCAM_MAX_ERROR_PX, OCAM_POL_DEGREE, OcamFit, fit_ocam};
 // The models themselves are the optics' (a calibrated camera reads them too).
 pub use crate::optics::{MeiModel, OcamModel, PIXEL_CENTRE_OFFSET_PX, file_to_spec_px, spec_to_file_px};
-pub use writer::{CalibReport, dataset_format, has_central_model, write_calibration};
+pub use writer::{CalibReport, dataset_format, has_central_model, write_calibration, write_validated_calibration};
 
 use crate::scene::SceneError;
 

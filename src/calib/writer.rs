@@ -45,6 +45,19 @@ pub fn write_calibration(
     force: bool,
 ) -> Result<CalibReport, CalibError> {
     scene.validate()?;
+    write_validated_calibration(scene, focal_mm, format, out, force)
+}
+
+/// [`write_calibration`] of a scene that has passed [`Scene::validate`]
+/// already (`dataset` writes one file a frame; checking a calibrated
+/// camera's file again each frame would cost tens of milliseconds).
+pub fn write_validated_calibration(
+    scene: &Scene,
+    focal_mm: f64,
+    format: CalibFormat,
+    out: &Path,
+    force: bool,
+) -> Result<CalibReport, CalibError> {
     scene.check_focal(focal_mm)?;
     if scene.is_calibrated() {
         let (bytes, what) = super::imported::imported_file(scene, focal_mm, format)?;

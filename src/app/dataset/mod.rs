@@ -47,7 +47,7 @@ use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 
 use crate::app::{AppError, CameraArgs, scene_with_camera};
-use crate::calib::write_calibration;
+use crate::calib::write_validated_calibration;
 use crate::gpu::{AdapterSummary, GpuContext};
 use crate::labels::{frame_labels, frame_labels_with};
 use crate::oracle::Oracle;
@@ -244,7 +244,7 @@ fn write_frame(
     crate::io::save_png(&dir.join(&files.image), &frame.rgb)?;
     crate::io::save_png(&dir.join(&files.mask), &frame.ids)?;
     if let (Some(calib), Some(format)) = (&files.calib, format) {
-        write_calibration(scene, spec.focal_mm, format, &dir.join(calib), true)?;
+        write_validated_calibration(scene, spec.focal_mm, format, &dir.join(calib), true)?;
     }
     // Digests of the files as they stand on disk (read back from the cache).
     let digests = files.data().into_iter().map(|name| {
