@@ -20,15 +20,18 @@ pub(super) fn imported_file(scene: &Scene, focal: f64, format: CalibFormat) -> R
     if native == format && s == 1.0 && (cam.width, cam.height) == (m.width, m.height) {
         return Ok((m.bytes.clone(), format!("the file {} unchanged", m.path)));
     }
-    let text =
-        rescaled(&cam, s, format).ok_or_else(|| CalibError::NotExact { model: m.name.clone(), format, native })?;
+    let text = rescaled(&cam, (focal, s), format).ok_or_else(|| CalibError::NotExact {
+        model: m.name.clone(),
+        format,
+        native,
+    })?;
     Ok((text.into_bytes(), format!("the {} model of {}, its image scaled by {s}", m.name, m.path)))
 }
 
-/// The model's file in `format` with its image scaled by `s` about the
-/// principal point, at the scene's size; `None` where `format` cannot hold
-/// the model exactly.
-fn rescaled(cam: &CalibratedCamera, s: f64, format: CalibFormat) -> Option<String> {
+/// The model's file in `format` at focal length `focal` (mm), its image
+/// scaled by `s` about the principal point, at the scene's size; `None`
+/// where `format` cannot hold the model exactly.
+fn rescaled(cam: &CalibratedCamera, (focal, s): (f64, f64), format: CalibFormat) -> Option<String> {
     let m = &cam.model;
     let k = cam.k;
     // Integer-centre pixels: the principal point scales with the size in
@@ -49,10 +52,8 @@ fn rescaled(cam: &CalibratedCamera, s: f64, format: CalibFormat) -> Option<Strin
     let header = vec![
         format!("{} camera model, as read from {}.", m.name, m.path),
         format!(
-            "Its image scaled by {s} about the principal point (focal length {} mm, {}x{} px).",
-            cam.model.focal_mm / cam.file_per_px / k,
-            cam.width,
-            cam.height
+            "Its image scaled by {s} about the principal point (focal length {focal} mm, {}x{} px).",
+            cam.width, cam.height
         ),
         format!(
             "Camera frame: viewpoint {} mm above the floor on the robot axis (X forward, Y left, Z up), looking {looking}.",

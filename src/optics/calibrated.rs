@@ -118,6 +118,17 @@ pub struct CameraModel {
     pub focal_mm: f64,
 }
 
+impl CameraModel {
+    /// The principal point (px, docs/design.md §3 continuous coordinates)
+    /// in an image `width` px wide: the model scaled to that width.
+    pub fn centre_at(&self, width: u32) -> (f64, f64) {
+        let (pu, pv) = self.lens.principal_point();
+        let (u, v) = file_to_spec_px(pu, pv);
+        let k = f64::from(width) / f64::from(self.width);
+        (u * k, v * k)
+    }
+}
+
 impl LensModel {
     /// Pixel (px, integer centres) of a camera-frame direction; `None`
     /// where the model has no image of it.
@@ -350,9 +361,7 @@ impl CalibratedCamera {
 
     /// Principal point (px, docs/design.md §3 continuous coordinates, this resolution).
     pub fn centre(&self) -> (f64, f64) {
-        let (pu, pv) = self.model.lens.principal_point();
-        let (u, v) = file_to_spec_px(pu, pv);
-        (u * self.k, v * self.k)
+        self.model.centre_at(self.width)
     }
 
     /// Scene pixel (continuous) → file pixel (integer centres) of the model:

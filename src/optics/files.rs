@@ -216,9 +216,10 @@ fn read_kalibr(f: &Fields<'_>, bytes: &[u8]) -> Result<CameraModel> {
             LensModel::KannalaBrandt { k: pin(&intr)?, coeffs: radtan, theta_max: kb_theta_max(&radtan) }
         }
         ("omni", "none" | "radtan") => {
-            let xi =
-                f.positive("intrinsics", intr[0]).map_err(|_| f.invalid("intrinsics", intr[0], "ξ must be > 0"))?;
-            LensModel::Unified(mei(xi, pin(&intr[1..])?, radtan, size))
+            if intr[0] <= 0.0 {
+                return Err(f.invalid("intrinsics", intr[0], "ξ must be > 0"));
+            }
+            LensModel::Unified(mei(intr[0], pin(&intr[1..])?, radtan, size))
         }
         ("ds", "none") => {
             let alpha = intr[1];

@@ -128,36 +128,26 @@ impl RayGrid {
             })
             .fold(0.0, f64::max);
         let q_max = q_image.min(reach * pitch / focal * 1.05);
+        let cell = 2.0 * q_max / (n - 1) as f64;
+        // With how far from the centre rays within the field of view are
+        // seen: the rows' culling bound, a cell's diagonal further.
+        let mut q_reach: f64 = 0.0;
         let mut entries = Vec::with_capacity(n * n);
         for j in 0..n {
-            let qy = -q_max + 2.0 * q_max * j as f64 / (n - 1) as f64;
+            let qy = -q_max + cell * j as f64;
             for i in 0..n {
-                let qx = -q_max + 2.0 * q_max * i as f64 / (n - 1) as f64;
+                let qx = -q_max + cell * i as f64;
                 let (u, v) = (cx + qx * focal / pitch, cy - qy * focal / pitch);
                 entries.push(match cam.unmasked_ray(u, v) {
                     Some(q) => {
+                        if q.z >= cam.cos_half_fov - 1e-6 {
+                            q_reach = q_reach.max(qx.hypot(qy));
+                        }
                         let d = cam.camera_to_robot(q);
                         [d.x as f32, d.y as f32, d.z as f32, 1.0]
                     }
                     None => [0.0, 0.0, 0.0, -1.0],
                 });
-            }
-        }
-        // How far from the centre rays are seen (the fov mask included),
-        // a cell's diagonal further: the rows' culling bound.
-        let cell = 2.0 * q_max / (n - 1) as f64;
-        let mut q_reach: f64 = 0.0;
-        for j in 0..n {
-            for i in 0..n {
-                let e = entries[j * n + i];
-                let axis = match cam.looking {
-                    crate::optics::Looking::Down => -e[2],
-                    crate::optics::Looking::Up => e[2],
-                };
-                if e[3] > 0.0 && f64::from(axis) >= cam.cos_half_fov - 1e-6 {
-                    let (qx, qy) = (-q_max + cell * i as f64, -q_max + cell * j as f64);
-                    q_reach = q_reach.max(qx.hypot(qy));
-                }
             }
         }
         RayGrid { n, q_max, q_reach: q_reach + 1.5 * cell, entries }
@@ -287,10 +277,8 @@ impl Params {
             let cam = scene.calibrated_camera(c.focal_mm)?;
             let grid = RayGrid::of(&cam, c.pixel_pitch_mm, c.focal_mm, c.zoom_min_mm);
             let (cx, cy) = cam.centre();
-            let axis = match cam.looking {
-                crate::optics::Looking::Down => -1.0,
-                crate::optics::Looking::Up => 1.0,
-            };
+            // The optical axis's height component in the robot frame: −1 down, 1 up.
+            let axis = cam.camera_to_robot(nalgebra::Vector3::z()).z as f32;
             p.general = 3;
             p.cx = cx as f32;
             p.cy = cy as f32;

@@ -54,9 +54,7 @@ impl Scene {
     /// (`assets/scenes/camera-opencv-fisheye.toml`), its file embedded.
     pub fn example_calibrated() -> Result<Scene, SceneError> {
         let text = include_str!("../../assets/scenes/camera-opencv-fisheye.toml");
-        let origin = "assets/scenes/camera-opencv-fisheye.toml";
-        let mut scene: Scene = toml::from_str(text)
-            .map_err(|e| SceneError::Parse { path: origin.into(), message: e.message().to_string() })?;
+        let mut scene = Scene::parse(text, "assets/scenes/camera-opencv-fisheye.toml")?;
         let file = "assets/cameras/opencv-fisheye.yaml";
         scene.set_camera_model(parse_camera(include_bytes!("../../assets/cameras/opencv-fisheye.yaml"), file)?)?;
         scene.validate()?;
@@ -67,10 +65,7 @@ impl Scene {
     /// continuous coordinates) in an image `width` px wide; `None` for a
     /// mirror camera, whose principal point is the image centre.
     pub fn principal_point(&self, width: u32) -> Option<(f64, f64)> {
-        let m = self.camera.model.as_ref()?;
-        let (u, v) = m.lens.principal_point();
-        let k = f64::from(width) / f64::from(m.width);
-        Some(((u + 0.5) * k, (v + 0.5) * k))
+        Some(self.camera.model.as_ref()?.centre_at(width))
     }
 
     /// The image centre for polar features (px): the principal point.

@@ -338,13 +338,18 @@ impl Scene {
     /// [`Scene::from_toml`] of a file in `dir`: relative paths in it
     /// (`camera.calibration`) are taken from there.
     pub fn from_toml_in(text: &str, origin: &str, dir: Option<&Path>) -> Result<Self, SceneError> {
-        let mut scene: Scene = toml::from_str(text).map_err(|e| SceneError::Parse {
-            path: origin.to_string(),
-            message: e.message().to_string() + &span_hint(text, e.span()),
-        })?;
+        let mut scene = Self::parse(text, origin)?;
         scene.load_calibration(dir)?;
         scene.validate()?;
         Ok(scene)
+    }
+
+    /// Scene TOML as written, not yet checked nor its files read.
+    fn parse(text: &str, origin: &str) -> Result<Self, SceneError> {
+        toml::from_str(text).map_err(|e| SceneError::Parse {
+            path: origin.to_string(),
+            message: e.message().to_string() + &span_hint(text, e.span()),
+        })
     }
 
     /// The mirror geometry of this scene.
