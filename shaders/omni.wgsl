@@ -42,7 +42,7 @@ override GENERAL: bool = false;
 // over r_sensor / f (= Params.general == 2).
 override RADIAL: bool = false;
 const RADIAL_ENTRIES: u32 = 512u;
-// The grid path: a calibrated camera (docs/design.md §11), its rays from a
+// The grid path: a calibrated camera (docs/design.md §10.1), its rays from a
 // grid over (x_s, y_s) / f (= Params.general == 3).
 override GRID: bool = false;
 

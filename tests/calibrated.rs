@@ -1,4 +1,4 @@
-//! A user's calibration file as the camera (docs/design.md §11): every
+//! A user's calibration file as the camera (docs/design.md §10.1): every
 //! model's round trips, the models against closed forms and against each
 //! other (independent formulas), the mirror's own export read back as the
 //! mirror, the checks by key, and the renderer's ids against the exact model.

@@ -1,4 +1,4 @@
-"""A user's calibration file as the camera (docs/design.md §11), held
+"""A user's calibration file as the camera (docs/design.md §10.1), held
 against OpenCV itself: the files are read with `cv2.FileStorage` (OpenCV
 formats) or as plain YAML numbers (Kalibr), and
 

@@ -253,7 +253,7 @@ pub fn kalibr_camchain(
     lines.join("\n") + "\n"
 }
 
-/// An OpenCV `cv::fisheye` file (`model: fisheye`, docs/design.md §11):
+/// An OpenCV `cv::fisheye` file (`model: fisheye`, docs/design.md §10.1):
 /// `camera_matrix` (`[fx, s, cx; 0, fy, cy; 0, 0, 1]`, px, integer pixel
 /// centres) and `distortion_coefficients` `[k1, k2, k3, k4]`.
 pub fn opencv_fisheye_yaml(

@@ -1,4 +1,4 @@
-//! Re-exporting a calibrated camera (docs/design.md §11): the file it was
+//! Re-exporting a calibrated camera (docs/design.md §10.1): the file it was
 //! read from, unchanged, where the format is that file's and the focal
 //! length and size are those the file holds at; else its model rescaled
 //! (the zoom and `--size` scale the image about the principal point), in

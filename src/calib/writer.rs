@@ -27,7 +27,7 @@ pub struct CalibReport {
     /// For a camera with no exact unified model: the best central fit
     /// written, with its residuals.
     pub central_fit: Option<CentralFit>,
-    /// For a calibrated camera (docs/design.md §11): what was written of its file.
+    /// For a calibrated camera (docs/design.md §10.1): what was written of its file.
     pub imported: Option<String>,
 }
 

@@ -1,4 +1,4 @@
-//! A user's calibrated camera (docs/design.md §11): a Kalibr, OpenCV or
+//! A user's calibrated camera (docs/design.md §10.1): a Kalibr, OpenCV or
 //! OCamCalib model as the scene's camera, seen from one viewpoint on the
 //! robot's axis, looking down or up. The models are central: every pixel's
 //! ray leaves the viewpoint.
@@ -97,7 +97,7 @@ impl FileFormat {
     }
 }
 
-/// A calibrated camera model as read from its file (docs/design.md §11).
+/// A calibrated camera model as read from its file (docs/design.md §10.1).
 #[derive(Debug, Clone, PartialEq)]
 pub struct CameraModel {
     pub lens: LensModel,

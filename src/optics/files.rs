@@ -1,5 +1,5 @@
 //! Readers of the calibration files a user hands in as the camera
-//! (docs/design.md §11): Kalibr camchains, OpenCV `cv::FileStorage` YAML
+//! (docs/design.md §10.1): Kalibr camchains, OpenCV `cv::FileStorage` YAML
 //! (`cv::omnidir`, or `model: fisheye` for `cv::fisheye`) and OCamCalib's
 //! `calib_results.txt`. Each check names the key it refuses.
 

@@ -33,23 +33,23 @@ pub fn file_to_spec_px(u: f64, v: f64) -> (f64, f64) {
 pub struct MeiModel {
     /// Mirror parameter ξ (unitless); `2bc/(b² + c²)` for the hyperbolic mirror.
     pub xi: f64,
-    /// Generalised focal length along `u` (px): `f·a²/((b² + c²)·pitch)`.
+    /// Generalised focal length along `u` (px): `f·a²/((b² + c²)·pitch)` for the mirror.
     pub fx: f64,
-    /// Generalised focal length along `v` (px); equals `fx` (square pixels).
+    /// Generalised focal length along `v` (px); equals `fx` for the mirror (square pixels).
     pub fy: f64,
-    /// Principal point column (px, integer-centre convention): `W/2 − 0.5`.
+    /// Principal point column (px, integer-centre convention): `W/2 − 0.5` for the mirror.
     pub cx: f64,
-    /// Principal point row (px, integer-centre convention): `H/2 − 0.5`.
+    /// Principal point row (px, integer-centre convention): `H/2 − 0.5` for the mirror.
     pub cy: f64,
-    /// Skew `K[0][1]` (px); 0.
+    /// Skew `K[0][1]` (px); 0 for the mirror.
     pub skew: f64,
-    /// Radial distortion (unitless); 0: the model is exact.
+    /// Radial distortion (unitless); 0 for the mirror: the model is exact.
     pub k1: f64,
-    /// Radial distortion (unitless); 0.
+    /// Radial distortion (unitless); 0 for the mirror.
     pub k2: f64,
-    /// Tangential distortion (unitless); 0.
+    /// Tangential distortion (unitless); 0 for the mirror.
     pub p1: f64,
-    /// Tangential distortion (unitless); 0.
+    /// Tangential distortion (unitless); 0 for the mirror.
     pub p2: f64,
     /// Image width (px).
     pub width: u32,
@@ -170,15 +170,15 @@ pub struct OcamModel {
     pub pol: Vec<f64>,
     /// Coefficients of `ρ(θ)` (px per rad^i), ascending powers.
     pub invpol: Vec<f64>,
-    /// Centre row (px, 0-based, integer centres): `H/2 − 0.5`.
+    /// Centre row (px, 0-based, integer centres): `H/2 − 0.5` for the mirror.
     pub xc: f64,
-    /// Centre column (px, 0-based, integer centres): `W/2 − 0.5`.
+    /// Centre column (px, 0-based, integer centres): `W/2 − 0.5` for the mirror.
     pub yc: f64,
-    /// Affine parameter `c` (unitless); 1 (square pixels, no misalignment).
+    /// Affine parameter `c` (unitless); 1 for the mirror (square pixels, no misalignment).
     pub c: f64,
-    /// Affine parameter `d` (unitless); 0.
+    /// Affine parameter `d` (unitless); 0 for the mirror.
     pub d: f64,
-    /// Affine parameter `e` (unitless); 0.
+    /// Affine parameter `e` (unitless); 0 for the mirror.
     pub e: f64,
     /// Image width (px).
     pub width: u32,

@@ -91,7 +91,7 @@ pub struct RadialTable {
 /// Rays per axis of a calibrated camera's grid ([`RayGrid`]).
 pub const RAY_GRID: usize = 513;
 
-/// The calibrated path's rays (`general = 3`, docs/design.md §11): unit
+/// The calibrated path's rays (`general = 3`, docs/design.md §10.1): unit
 /// robot-frame directions from the viewpoint over the zoom-free sensor
 /// coordinates `q = (x_s, y_s) / f` (image right and up, sensor mm per mm
 /// of focal length), `n × n` entries on `[−q_max, q_max]²`, row `j` (up)

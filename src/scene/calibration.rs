@@ -1,4 +1,4 @@
-//! docs/design.md §11: a user's calibration file as the scene's camera
+//! docs/design.md §10.1: a user's calibration file as the scene's camera
 //! (`[camera] calibration`, `looking`, `fov_deg`, `camera_height_mm`),
 //! loaded and checked, and as the [`CalibratedCamera`] of [`crate::optics`].
 
@@ -9,7 +9,7 @@ use super::{MirrorConfig, Scene, SceneError, invalid};
 use crate::optics::{CalibratedCamera, CameraModel, LensModel, Looking, parse_camera, read_camera_file};
 
 impl Scene {
-    /// Whether the camera is a calibration file's (docs/design.md §11).
+    /// Whether the camera is a calibration file's (docs/design.md §10.1).
     pub fn is_calibrated(&self) -> bool {
         self.camera.calibration.is_some()
     }

@@ -130,7 +130,7 @@ pub struct CameraConfig {
     /// the sensor sees the mirror `focal_mm · this` times its size.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub telecentric_magnification_per_mm: Option<f64>,
-    /// A calibration file as the camera (docs/design.md §11): Kalibr,
+    /// A calibration file as the camera (docs/design.md §10.1): Kalibr,
     /// OpenCV or OCamCalib, relative to the scene file; held as the
     /// absolute path once loaded.
     #[serde(skip_serializing_if = "Option::is_none")]
