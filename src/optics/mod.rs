@@ -204,13 +204,19 @@ impl Profile {
     /// The first point of the profile's surface hit by `o + t d`, `t > 0`
     /// (vertex frame), within the rim: marched, then bisected.
     pub fn hit(&self, o: Vector3<f64>, d: Vector3<f64>) -> Option<f64> {
+        self.hit_within(o, d, self.rim)
+    }
+
+    /// [`Profile::hit`] on the surface within radius `limit` (mm; past the
+    /// last knot, its last cubic continued).
+    pub fn hit_within(&self, o: Vector3<f64>, d: Vector3<f64>, limit: f64) -> Option<f64> {
         let gap = |t: f64| -> Option<f64> {
             let p = o + t * d;
-            let rho = p.x.hypot(p.y);
-            (rho <= self.rim).then(|| p.z - self.eval(rho).0)
+            let r2 = p.x * p.x + p.y * p.y;
+            (r2 <= limit * limit).then(|| p.z - self.eval(r2.sqrt()).0)
         };
         // Far enough to pass the rim's height or leave its cylinder.
-        let top = self.eval(self.rim).0 + 1.0;
+        let top = self.eval(limit).0 + 1.0;
         let t_end = if d.z > 0.0 { (top - o.z) / d.z } else { return None };
         // Steps of about 2 mm for the shipped profile: the gap changes sign
         // once per crossing, and a crossing past the rim is caught below.
@@ -226,14 +232,19 @@ impl Profile {
                 Some(_) => lo = t,
                 None => {
                     // Past the rim: the surface may still be met before the
-                    // ray leaves the rim's cylinder.
-                    let (mut a, mut b) = (lo, t);
-                    for _ in 0..80 {
-                        let mid = 0.5 * (a + b);
-                        if gap(mid).is_some() { a = mid } else { b = mid }
+                    // ray leaves the rim's cylinder, where |o + t d|_xy = limit.
+                    let (a, b) = (d.x * d.x + d.y * d.y, o.x * d.x + o.y * d.y);
+                    let c = o.x * o.x + o.y * o.y - limit * limit;
+                    let mut exit = ((-b + (b * b - a * c).max(0.0).sqrt()) / a).clamp(lo, t);
+                    // Rounding may leave the exit a hair outside.
+                    for _ in 0..8 {
+                        if gap(exit).is_some() {
+                            break;
+                        }
+                        exit = lo + (exit - lo) * (1.0 - 1e-12);
                     }
-                    if gap(a).is_some_and(|g| g >= 0.0) {
-                        hi = Some(a);
+                    if gap(exit).is_some_and(|g| g >= 0.0) {
+                        hi = Some(exit);
                         break;
                     }
                     return None;
@@ -241,9 +252,38 @@ impl Profile {
             }
         }
         let mut hi = hi?;
-        for _ in 0..60 {
-            let mid = 0.5 * (lo + hi);
-            if gap(mid).is_some_and(|g| g >= 0.0) { hi = mid } else { lo = mid }
+        // The crossing: Illinois false position on the bracket [lo, hi]
+        // (gap < 0 at lo, ≥ 0 at hi), a bisection where a gap is unknown.
+        let (mut g_lo, mut g_hi) = (gap(lo), gap(hi));
+        let tol = 1e-13 * t_end.max(1.0);
+        let mut last = 0i8;
+        for _ in 0..100 {
+            if hi - lo <= tol {
+                break;
+            }
+            let mid = match (g_lo, g_hi) {
+                (Some(a), Some(b)) if b > a => {
+                    let m = hi - b * (hi - lo) / (b - a);
+                    if m > lo && m < hi { m } else { 0.5 * (lo + hi) }
+                }
+                _ => 0.5 * (lo + hi),
+            };
+            match gap(mid) {
+                Some(g) if g >= 0.0 => {
+                    (hi, g_hi) = (mid, Some(g));
+                    if last == 1 {
+                        g_lo = g_lo.map(|v| 0.5 * v);
+                    }
+                    last = 1;
+                }
+                g => {
+                    (lo, g_lo) = (mid, g);
+                    if last == -1 {
+                        g_hi = g_hi.map(|v| 0.5 * v);
+                    }
+                    last = -1;
+                }
+            }
         }
         Some(hi)
     }
