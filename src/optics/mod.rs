@@ -421,9 +421,11 @@ impl MirrorCamera {
     }
 
     /// The image point `(u, v)` (px) at which a robot-frame point `p` (mm)
-    /// is seen; `None` where no mirror point reflects it into the camera. Aligned mirrors: bisection on the radius along the
-    /// point's azimuth (the reflected ray turns monotonically across the
-    /// mirror); misaligned: Gauss–Newton from the aligned solution.
+    /// is seen; `None` where no mirror point reflects it into the camera.
+    /// Aligned mirrors: bisection on the radius along the point's azimuth
+    /// (the reflected ray turns monotonically across the mirror);
+    /// misaligned: Gauss–Newton from the aligned solution, or through
+    /// steps of the misalignment from there, or from a coarse search.
     pub fn project(&self, p: Vector3<f64>) -> Option<(f64, f64)> {
         if !self.aligned() {
             let aligned =
@@ -431,10 +433,32 @@ impl MirrorCamera {
             // Near the rim the aligned mirror may not see the point, or its
             // pixel may not lead there: then the best pixel of a coarse grid
             // over the rim's image.
-            if let Some(px) = aligned.project(p).and_then(|g| self.refine(p, g)) {
+            let start = aligned.project(p);
+            if let Some(px) = start.and_then(|g| self.refine(p, g)) {
                 return Some(px);
             }
-            return self.refine(p, self.coarse(p)?);
+            // Too far for one step: the misalignment brought in by quarters,
+            // each solution the next one's start.
+            let axis = nalgebra::Rotation3::from_matrix(&self.rot).scaled_axis();
+            let part = |s: f64| MirrorCamera {
+                rot: *nalgebra::Rotation3::new(axis * s).matrix(),
+                shift: Vector3::new(s * self.shift.x, s * self.shift.y, self.shift.z),
+                ..*self
+            };
+            let stepped = start
+                .and_then(|g| [0.25, 0.5, 0.75].into_iter().try_fold(g, |px, s| part(s).refine(p, px)))
+                .and_then(|g| self.refine(p, g));
+            if stepped.is_some() {
+                return stepped;
+            }
+            let (c, r) = (self.centre(), self.rim_radius_px().min(4.0 * (self.width + self.height) as f64));
+            let (start, miss) = self.coarse(p, c, r)?;
+            // A grazing point may need a start closer than a cell: then a
+            // finer grid over the best cell and its neighbours, unless no
+            // ray came near (a cell's rays are hundredths of a radian apart).
+            return self
+                .refine(p, start)
+                .or_else(|| if miss < 0.1 { self.refine(p, self.coarse(p, start, 3.0 * r / 96.0)?.0) } else { None });
         }
         let (cx, cy) = self.centre();
         let psi = p.y.atan2(p.x);
@@ -525,11 +549,10 @@ impl MirrorCamera {
         (e.norm() < 1e-9).then_some((u, v))
     }
 
-    /// The pixel of a 96 × 96 grid over the rim's image whose scene ray
-    /// passes nearest `p`.
-    fn coarse(&self, p: Vector3<f64>) -> Option<(f64, f64)> {
-        let (cx, cy) = self.centre();
-        let r = self.rim_radius_px().min(4.0 * (self.width + self.height) as f64);
+    /// The pixel of a 96 × 96 grid over the square of half side `r` (px)
+    /// about `(cx, cy)` whose scene ray passes nearest `p`, and how near:
+    /// `|unit(p − origin) − dir|`.
+    fn coarse(&self, p: Vector3<f64>, (cx, cy): (f64, f64), r: f64) -> Option<((f64, f64), f64)> {
         let n = 96;
         let mut best: Option<(f64, (f64, f64))> = None;
         for j in 0..n {
@@ -543,7 +566,7 @@ impl MirrorCamera {
                 }
             }
         }
-        best.map(|(_, px)| px)
+        best.map(|(m, px)| (px, m))
     }
 
     /// An upper bound of the rim's image radius (px) about the image centre.
