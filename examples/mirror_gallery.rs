@@ -1,7 +1,8 @@
 //! The same pose through every camera of docs/design.md §10, side by side:
 //! the default hyperboloid, the same mirror offset and tilted, the sphere,
-//! the cone, the paraboloid with its telecentric lens and a turned profile (the scene files
-//! of `assets/scenes/`), each at its own start focal length, with the
+//! the cone, the paraboloid with its telecentric lens, a turned profile and
+//! the same profile offset and tilted (the scene files of `assets/scenes/`),
+//! each at its own start focal length, with the
 //! ball's analytic image size from the labels printed per camera.
 //!
 //! `cargo run --release --example mirror_gallery [OUT.png]`
@@ -18,7 +19,7 @@ fn main() -> anyhow::Result<()> {
     let ctx = GpuContext::new()?;
     let (w, h) = (320u32, 240u32);
     let cameras = std::iter::once(("default", DEFAULT_SCENE_TOML)).chain(EXAMPLE_SCENES);
-    let order = ["default", "hyperbolic-tilted", "spherical", "conic", "parabolic", "profile"];
+    let order = ["default", "hyperbolic-tilted", "spherical", "conic", "parabolic", "profile", "profile-tilted"];
     let mut cameras: Vec<_> = cameras.collect();
     cameras.sort_by_key(|(name, _)| order.iter().position(|o| o == name));
     // Each panel the square about the image centre that holds the mirror.

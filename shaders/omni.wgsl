@@ -45,6 +45,10 @@ const RADIAL_ENTRIES: u32 = 512u;
 // The grid path: a calibrated camera (docs/design.md §10.1), its rays from a
 // grid over (x_s, y_s) / f (= Params.general == 3).
 override GRID: bool = false;
+// With GRID, an offset or tilted turned profile: where the camera ray meets
+// the mirror from a grid over (x_s, y_s) / f, the reflection about the
+// profile's normal there (= Params.general == 4).
+override GRID_ORIGINS: bool = false;
 
 struct Params {
     a2: f32,            // mirror a² (mm²)
@@ -60,7 +64,7 @@ struct Params {
     cx: f32,            // principal point (px, continuous)
     cy: f32,
     noise_sigma: f32,   // 8-bit levels
-    general: u32,       // the optics path: 1 general, 2 radial, 3 grid (the pipeline uses GENERAL, RADIAL, GRID)
+    general: u32,       // the optics path: 1 general, 2 radial, 3 grid, 4 grid with origins (the pipeline constants)
     n_envs: u32,
     _pad0: u32,
     field_hw: f32,      // half field width (mm)
@@ -108,7 +112,8 @@ struct Params {
 // Radial path (a binding of its own, read in place, not copied per
 // invocation): the scene ray at r_sensor / f = k · cam.w: origin's distance
 // from the axis and height (mm), direction's outward and up parts; −1 past
-// the mirror. Keep in sync with `RadialTable` in src/render/layout.rs.
+// the mirror. GRID_ORIGINS: the profile's knots (ρ, z, dz/dρ) instead,
+// quad.y of them. Keep in sync with `RadialTable` in src/render/layout.rs.
 struct RadialTable {
     entries: array<vec4<f32>, RADIAL_ENTRIES>,
 }
@@ -207,8 +212,10 @@ fn derive() {
 @group(0) @binding(3) var<storage, read_write> feats: array<Feature>;
 @group(0) @binding(4) var<storage, read_write> rows: array<RowSums>;
 @group(0) @binding(5) var<uniform> TABLE: RadialTable;
-// Grid path: unit robot-frame directions, w = −1 where the model has no
-// ray. Keep in sync with `RayGrid` in src/render/layout.rs.
+// Grid path: unit robot-frame directions (GRID_ORIGINS: hit points on the
+// mirror, robot frame, mm, w the profile's piece there), w = −1 where there
+// is no ray. Keep in sync with
+// `RayGrid` in src/render/layout.rs.
 @group(0) @binding(6) var<storage, read> RAYS: array<vec4<f32>>;
 
 const ID_NONE: u32 = 0u;
@@ -470,7 +477,7 @@ fn trace_radial(xs: f32, ys: f32, v: View) -> Sample {
     return leave_mirror(pm, rn, v, x >= f32(RADIAL_ENTRIES - 1u) || a.x < 0.0 || b.x < 0.0);
 }
 
-// The grid path of one sensor point (xs, ys) (mm): the ray interpolated
+// The grid path of one sensor point (xs, ys) (mm): the value interpolated
 // bilinearly from the grid at (xs, ys) / f; the twin of `RayGrid::ray`.
 fn trace_grid(xs: f32, ys: f32, v: View) -> Sample {
     let n = u32(P.quad.x);
@@ -485,13 +492,67 @@ fn trace_grid(xs: f32, ys: f32, v: View) -> Sample {
     let c = RAYS[k + n];
     let e = RAYS[k + n + 1u];
     let d = mix(mix(a.xyz, b.xyz, w.x), mix(c.xyz, e.xyz, w.x), w.y);
+    let seen = inside && min(min(a.w, b.w), min(c.w, e.w)) >= 0.0;
+    if GRID_ORIGINS {
+        if !seen {
+            return Sample(vec3<f32>(0.0), ID_HOLDER);
+        }
+        return grid_mirror_ray(xs, ys, d, u32(a.w), v);
+    }
     let len = length(d);
-    let none = !inside || min(min(a.w, b.w), min(c.w, e.w)) < 0.0 || d.z * P.cam.y < P.cam.z * len;
     // Nothing to trace outside the field of view (the lens is black there).
-    if none {
+    if !seen || d.z * P.cam.y < P.cam.z * len {
         return Sample(vec3<f32>(0.0), ID_HOLDER);
     }
     return leave_mirror(vec3<f32>(0.0, 0.0, P.cam.x), d / len, v, false);
+}
+
+// The profile's slope dz/dρ at `rho` (mm): the knots' cubic Hermite, as
+// `Profile::eval` in src/optics/mod.rs, on the piece found from `start`
+// (a grid corner's piece: the sample's, or one across a knot).
+fn profile_slope(rho: f32, start: u32) -> f32 {
+    let last = u32(P.quad.y) - 2u;
+    var i = min(start, last);
+    var a = TABLE.entries[i];
+    var b = TABLE.entries[i + 1u];
+    for (var k = 0u; k < 64u; k++) {
+        if i > 0u && rho < a.x {
+            i -= 1u;
+        } else if i < last && rho >= b.x {
+            i += 1u;
+        } else {
+            break;
+        }
+        a = TABLE.entries[i];
+        b = TABLE.entries[i + 1u];
+    }
+    let h = b.x - a.x;
+    let t = (rho - a.x) / h;
+    let t2 = t * t;
+    return ((6.0 * t2 - 6.0 * t) * (a.y - b.y) + (3.0 * t2 - 4.0 * t + 1.0) * h * a.z
+        + (3.0 * t2 - 2.0 * t) * h * b.z) / h;
+}
+
+// The scene ray of sensor point (xs, ys) (mm) that meets the offset or
+// tilted profile at `pm` (robot frame, mm): the camera ray reflected about
+// the profile's normal there; the twin of `RayGrid::mirror_ray`.
+fn grid_mirror_ray(xs: f32, ys: f32, pm: vec3<f32>, piece: u32, v: View) -> Sample {
+    let d = select(vec3<f32>(ys, -xs, v.f), vec3<f32>(0.0, 0.0, 1.0), P.cam.y > 0.0);
+    // Into the mirror's frame: Rᵀ (pm − shift), Rᵀ d.
+    let w = pm - P.shift.xyz;
+    let pl = P.rot0.xyz * w.x + P.rot1.xyz * w.y + P.rot2.xyz * w.z;
+    let dl = P.rot0.xyz * d.x + P.rot1.xyz * d.y + P.rot2.xyz * d.z;
+    // Past the rim (the grid's points go a little beyond it): the holder.
+    if dot(pl.xy, pl.xy) > P.cam.z {
+        return Sample(vec3<f32>(0.0), ID_HOLDER);
+    }
+    let rho = length(pl.xy);
+    let s = profile_slope(rho, piece) / max(rho, 1e-30);
+    let n = select(vec3<f32>(s * pl.x, s * pl.y, -1.0), vec3<f32>(0.0, 0.0, -1.0), rho <= 0.0);
+    let nn = dot(n, n);
+    let rl = (dl * nn - (2.0 * dot(dl, n)) * n) * (1.0 / (sqrt(dot(dl, dl)) * nn));
+    let rn = vec3<f32>(dot(P.rot0.xyz, rl), dot(P.rot1.xyz, rl), dot(P.rot2.xyz, rl));
+    return leave_mirror(pm, rn, v, false);
 }
 
 // Traces one sensor point (px, continuous).

@@ -33,7 +33,7 @@ fn pixels(cam: &MirrorCamera, step: usize) -> Vec<(f64, f64)> {
 
 #[test]
 fn every_shape_projects_its_rays_back_to_their_pixels() {
-    for name in ["spherical", "conic", "parabolic", "profile", "hyperbolic-tilted"] {
+    for name in ["spherical", "conic", "parabolic", "profile", "hyperbolic-tilted", "profile-tilted"] {
         let scene = shipped(name);
         assert!(!scene.is_eq1(), "{name} takes the traced path");
         for f in [scene.camera.zoom_min_mm, scene.camera.focal_mm, 17.0] {
@@ -52,7 +52,7 @@ fn every_shape_projects_its_rays_back_to_their_pixels() {
                     let seen = cam.pixel_ray(pu, pv).unwrap();
                     let miss = ((p - seen.origin).normalize() - seen.dir).norm();
                     assert!(
-                        name == "profile" && miss < 1e-7,
+                        name.starts_with("profile") && miss < 1e-7,
                         "{name} f {f}: ({u}, {v}) back at ({pu}, {pv}), miss {miss}"
                     );
                     continue;
@@ -396,4 +396,84 @@ fn a_profile_sampled_from_a_sphere_traces_as_the_sphere() {
     // A profile that is not single-valued is refused by name.
     let bad = text.replacen("[0.5, ", "[0.0, ", 1);
     refused(&bad, "mirror.profile_mm", "single-valued");
+}
+
+/// The misaligned profile's grid path (hit points from a grid, the
+/// reflection where the shader makes it) against the f64 tracer, over the
+/// zoom range: rays wherever the tracer has them but within a cell of the rim.
+#[test]
+fn the_misaligned_profiles_ray_grid_gives_its_traced_rays() {
+    use omni_keeper::render::RayGrid;
+    let scene = shipped("profile-tilted");
+    let c = &scene.camera;
+    let grid = RayGrid::of_mirror(&scene.mirror_camera(c.focal_mm).unwrap(), c.zoom_min_mm);
+    let (mut worst_dir, mut worst_origin, mut n): (f64, f64, usize) = (0.0, 0.0, 0);
+    for f in [c.zoom_min_mm, c.focal_mm, 17.3, c.zoom_max_mm] {
+        let cam = scene.mirror_camera(f).unwrap();
+        let (cx, cy) = cam.centre();
+        let cell = 2.0 * grid.q_max / (grid.n - 1) as f64 * f / cam.pitch;
+        for j in (0..cam.height).step_by(7) {
+            for i in (0..cam.width).step_by(7) {
+                let (u, v) = (i as f64 + 0.37, j as f64 + 0.81);
+                let q = ((u - cx) * cam.pitch / f, (cy - v) * cam.pitch / f);
+                let (exact, got) = (cam.pixel_ray(u, v), grid.mirror_ray(&cam, q.0, q.1));
+                let near_rim = [(-1.0, -1.0), (-1.0, 1.0), (1.0, -1.0), (1.0, 1.0)]
+                    .iter()
+                    .any(|(a, b)| cam.pixel_ray(u + a * cell, v + b * cell).is_none());
+                match (exact, got) {
+                    (Some(e), Some(g)) => {
+                        worst_dir = worst_dir.max((g.dir - e.dir).norm());
+                        worst_origin = worst_origin.max((g.origin - e.origin).norm());
+                        n += 1;
+                    }
+                    (None, None) => {}
+                    _ => assert!(near_rim, "f {f}: ({u}, {v}) tracer {exact:?}, grid {got:?}"),
+                }
+            }
+        }
+    }
+    eprintln!("profile-tilted: grid path off by {worst_dir:.2e} rad, {worst_origin:.2e} mm at most ({n} rays)");
+    assert!(
+        n > 5000 && worst_dir < 1e-4 && worst_origin < 1e-3,
+        "{worst_dir:.2e} rad, {worst_origin:.2e} mm, {n} rays"
+    );
+}
+
+/// The renderer's ball and goal ids through every traced mirror against the
+/// labels' masks, which trace the f64 camera.
+#[test]
+fn the_rendered_ids_of_every_traced_mirror_are_its_rays() {
+    use omni_keeper::labels::{ball_mask, goal_mask};
+    use omni_keeper::render::{FrameSpec, Renderer, object_id};
+    let Some(ctx) = common::gpu() else { return };
+    for name in ["spherical", "conic", "parabolic", "profile", "hyperbolic-tilted", "profile-tilted"] {
+        let s = shipped(name).resized(320, 240).unwrap();
+        let mut r = Renderer::new(&ctx, &s).unwrap();
+        let f0 = s.camera.focal_mm;
+        let mut cases = 0;
+        for (k, (pose, ball, f)) in [
+            (Pose::new(0.0, 700.0, 1.2), [300.0, 1800.0], f0),
+            (Pose::new(-400.0, 500.0, 2.0), [-900.0, 1000.0], 0.8 * f0),
+            (Pose::new(600.0, 900.0, -0.4), [900.0, 600.0], 1.6 * f0),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let f = f.clamp(s.camera.zoom_min_mm, s.camera.zoom_max_mm);
+            let frame = r.render_one(&FrameSpec { pose, ball, focal_mm: f, noise_seed: 0 }).unwrap();
+            let cam = s.optics(f).unwrap();
+            for (what, id, mask) in [
+                ("ball", object_id::BALL, ball_mask(&s, &cam, &pose, ball)),
+                ("goal", object_id::GOAL, goal_mask(&s, &cam, &pose, Some(ball))),
+            ] {
+                let got: Vec<bool> = frame.ids.pixels().map(|p| p[0] == id).collect();
+                let n = mask.iter().filter(|m| **m).count();
+                let wrong = got.iter().zip(&mask).filter(|(a, b)| a != b).count();
+                // Pixel centres within rounding (f32) of an outline may differ.
+                assert!(wrong <= 2 + n / 200, "{name} case {k} {what}: {wrong} of {n} pixels differ");
+                cases += usize::from(n > 0);
+            }
+        }
+        assert!(cases >= 3, "{name}: the ball or the goal is seen in only {cases} masks");
+    }
 }

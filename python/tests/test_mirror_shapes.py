@@ -17,7 +17,7 @@ from conftest import REPO
 from test_independent_tracer import OURS
 
 W, H = 160, 120
-SHAPES = ["spherical", "conic", "parabolic", "profile", "hyperbolic-tilted", "default"]
+SHAPES = ["spherical", "conic", "parabolic", "profile", "hyperbolic-tilted", "profile-tilted", "default"]
 POSES = [((0, 500, 90), (600, 1800), None), ((-700, 900, 30), (0, 2000), 1.6), ((400, 300, 150), (-300, 1200), 0.7)]
 
 

@@ -123,7 +123,7 @@ def test_one_renderer_serves_two_threads(gpu):
         assert all(np.array_equal(a, want[k]) for a in got[k]), f"thread {k} got another frame"
 
 
-@pytest.mark.parametrize("name", ["spherical", "conic", "parabolic", "profile", "hyperbolic-tilted"])
+@pytest.mark.parametrize("name", ["spherical", "conic", "parabolic", "profile", "hyperbolic-tilted", "profile-tilted"])
 def test_every_camera_renders_as_the_cli_does(gpu, cli, tmp_path, name):
     from conftest import REPO
 

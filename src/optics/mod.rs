@@ -181,10 +181,21 @@ impl Profile {
         Profile { knots, n, rim }
     }
 
+    /// The knots `(ρ, z, dz/dρ)` (mm, mm above the vertex, unitless).
+    pub fn knots(&self) -> &[[f64; 3]] {
+        &self.knots[..self.n]
+    }
+
+    /// The cubic piece that serves radius `rho` (mm): the one from knot `i`
+    /// to knot `i + 1`, the first or the last beyond the knots.
+    pub fn piece(&self, rho: f64) -> usize {
+        self.knots[..self.n].partition_point(|q| q[0] <= rho).clamp(1, self.n - 1) - 1
+    }
+
     /// Height above the vertex (mm) and slope at radius `rho` (mm, within the profile).
     pub fn eval(&self, rho: f64) -> (f64, f64) {
         let k = &self.knots[..self.n];
-        let i = k.partition_point(|q| q[0] <= rho).clamp(1, self.n - 1) - 1;
+        let i = self.piece(rho);
         let ([x0, y0, m0], [x1, y1, m1]) = (k[i], k[i + 1]);
         let h = x1 - x0;
         let t = (rho - x0) / h;
@@ -413,6 +424,22 @@ impl MirrorCamera {
         let n = self.surface.normal(p);
         let r = dl - (2.0 * dl.dot(&n) / n.norm_squared()) * n;
         Some(SceneRay { origin: self.rot * p + self.shift, dir: (self.rot * r).normalize() })
+    }
+
+    /// Where the camera ray through `(u, v)` (px) meets the mirror's surface
+    /// continued to `reach` times the rim (robot frame, mm), and whether
+    /// that point lies within the rim.
+    pub fn surface_point(&self, u: f64, v: f64, reach: f64) -> Option<(Vector3<f64>, bool)> {
+        let (o, d) = self.camera_ray(u, v);
+        let rt = self.rot.transpose();
+        let (ol, dl) = (rt * (o - self.shift), rt * d);
+        let rim = self.surface.rim();
+        let t = match self.surface {
+            Surface::Quadric(q) => q.hit(ol, dl)?,
+            Surface::Profile(p) => p.hit_within(ol, dl, reach * rim)?,
+        };
+        let p = ol + t * dl;
+        Some((self.rot * p + self.shift, p.x * p.x + p.y * p.y <= rim * rim))
     }
 
     /// Whether the mirror is coaxial with the camera (no offset, no tilt).

@@ -4,8 +4,9 @@
 //! uniforms of a scene.
 
 use bytemuck::{Pod, Zeroable};
+use nalgebra::Vector3;
 
-use crate::optics::{CalibratedCamera, Lens, Surface};
+use crate::optics::{CalibratedCamera, Lens, MirrorCamera, SceneRay, Surface};
 use crate::scene::{Rgb, Scene, SceneError};
 
 use super::BlobMoments;
@@ -30,8 +31,9 @@ pub struct Params {
     pub noise_sigma: f32,
     /// Which optics path the shader takes: 0 eq. 1's, 1 the general
     /// quadric ([`crate::optics`], `quad` … `shift` below), 2 the radial
-    /// table of a turned profile (`table`), 3 the ray grid of a calibrated
-    /// camera ([`RayGrid`]).
+    /// table of a coaxial turned profile (`table`), 3 the ray grid of a
+    /// calibrated camera ([`RayGrid`]), 4 the ray grid of an offset or tilted
+    /// turned profile.
     pub general: u32,
     pub n_envs: u32,
     pub _pad0: u32,
@@ -80,7 +82,9 @@ pub const RADIAL_ENTRIES: usize = 512;
 /// of their own so that the shader's per-invocation copy of [`Params`] stays
 /// small: entry `k` is the scene ray at `r_sensor / f = k · cam[3]`: the
 /// origin's distance from the axis and height (mm), the direction's outward
-/// and up components; distance −1 past the mirror. Keep in sync with
+/// and up components; distance −1 past the mirror. For an offset or tilted
+/// profile (`general = 4`) it holds the profile's knots `(ρ, z, dz/dρ)`
+/// instead (mm, mm, unitless), `quad[1]` of them. Keep in sync with
 /// `struct RadialTable` in the shader.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Pod, Zeroable)]
@@ -88,15 +92,27 @@ pub struct RadialTable {
     pub entries: [[f32; 4]; RADIAL_ENTRIES],
 }
 
-/// Rays per axis of a calibrated camera's grid ([`RayGrid`]).
+/// Entries per axis of the grid paths' grid ([`RayGrid`]).
 pub const RAY_GRID: usize = 513;
 
-/// The calibrated path's rays (`general = 3`, docs/design.md §10.1): unit
-/// robot-frame directions from the viewpoint over the zoom-free sensor
-/// coordinates `q = (x_s, y_s) / f` (image right and up, sensor mm per mm
-/// of focal length), `n × n` entries on `[−q_max, q_max]²`, row `j` (up)
-/// after row `j − 1`; `w = 1` where the model has a ray, `−1` where not.
-/// The field-of-view mask is the shader's, on the interpolated ray.
+/// The grid paths' values over the zoom-free sensor coordinates
+/// `q = (x_s, y_s) / f` (image right and up, sensor mm per mm of focal
+/// length), `n × n` entries on `[−q_max, q_max]²`, row `j` (up) after row
+/// `j − 1`; `w ≥ 0` where there is a ray, `−1` where not.
+///
+/// - A calibrated camera (`general = 3`, docs/design.md §10.1): unit
+///   robot-frame directions from the viewpoint, `w = 1` ([`RayGrid::ray`]). The
+///   field-of-view mask is the shader's, on the interpolated ray.
+/// - An offset or tilted turned profile (`general = 4`, docs/design.md §10):
+///   where the camera ray meets the mirror (robot frame, mm), as the f64
+///   tracer finds it ([`MirrorCamera::surface_point`]), the surface
+///   continued a little past the rim, and in `w` the profile's piece there
+///   ([`crate::optics::Profile::piece`], where the shader's search for the
+///   sample's piece starts); the shader reflects the camera ray there about
+///   the profile's normal, or sees the holder past the rim
+///   ([`RayGrid::mirror_ray`]).
+///   A perspective pinhole's or a telecentric lens's ray depends on `q`
+///   alone, so one grid serves every focal length.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RayGrid {
     pub n: usize,
@@ -153,7 +169,59 @@ impl RayGrid {
         RayGrid { n, q_max, q_reach: q_reach + 1.5 * cell, entries }
     }
 
-    /// The shader's reading of the grid at `q` (the twin of `grid_ray` in
+    /// The grid of a mirror camera (any focal length: its rays depend on `q`
+    /// alone), covering the rim's image or the image at the shortest focal
+    /// length `zoom_min` (mm), whichever is less.
+    pub fn of_mirror(cam: &MirrorCamera, zoom_min: f64) -> Self {
+        let n = RAY_GRID;
+        let (cx, cy) = cam.centre();
+        let corners = cx.max(cy) * std::f64::consts::SQRT_2 + 1.0;
+        let q_image = corners * cam.pitch / zoom_min;
+        let q_max = q_image.min(cam.rim_radius_px() * cam.pitch / cam.focal * 1.05);
+        let cell = 2.0 * q_max / (n - 1) as f64;
+        // One row of entries and its reach; rows in parallel (each point is a
+        // marched trace).
+        let row = |j: usize| -> (Vec<[f32; 4]>, f64) {
+            let qy = -q_max + cell * j as f64;
+            let mut reach: f64 = 0.0;
+            let entries = (0..n)
+                .map(|i| {
+                    let qx = -q_max + cell * i as f64;
+                    let (u, v) = (cx + qx * cam.focal / cam.pitch, cy - qy * cam.focal / cam.pitch);
+                    // Points a little past the rim too, so that the shader
+                    // finds the rim between two entries.
+                    match cam.surface_point(u, v, 1.25) {
+                        Some((o, within)) => {
+                            if within {
+                                reach = reach.max(qx.hypot(qy));
+                            }
+                            let pl = cam.rot.transpose() * (o - cam.shift);
+                            let piece = match cam.surface {
+                                Surface::Profile(p) => p.piece(pl.x.hypot(pl.y)),
+                                Surface::Quadric(_) => 0,
+                            };
+                            [o.x as f32, o.y as f32, o.z as f32, piece as f32]
+                        }
+                        None => [0.0, 0.0, 0.0, -1.0],
+                    }
+                })
+                .collect();
+            (entries, reach)
+        };
+        let threads = std::thread::available_parallelism().map_or(1, |t| t.get()).min(n);
+        let rows: Vec<(Vec<[f32; 4]>, f64)> = std::thread::scope(|s| {
+            let row = &row;
+            let parts: Vec<_> = (0..threads)
+                .map(|t| s.spawn(move || (t * n / threads..(t + 1) * n / threads).map(row).collect::<Vec<_>>()))
+                .collect();
+            parts.into_iter().flat_map(|h| h.join().expect("a ray grid row panicked")).collect()
+        });
+        let q_reach = rows.iter().map(|r| r.1).fold(0.0, f64::max);
+        let entries = rows.into_iter().flat_map(|r| r.0).collect();
+        RayGrid { n, q_max, q_reach: q_reach + 1.5 * cell, entries }
+    }
+
+    /// The shader's reading of the grid at `q` (the twin of `trace_grid` in
     /// `shaders/omni.wgsl`): bilinear, `None` where a corner has no ray.
     pub fn ray(&self, qx: f64, qy: f64) -> Option<[f64; 3]> {
         let last = (self.n - 1) as f64;
@@ -171,6 +239,27 @@ impl RayGrid {
         }
         let wts = [(1.0 - a) * (1.0 - b), a * (1.0 - b), (1.0 - a) * b, a * b];
         Some(std::array::from_fn(|k| (0..4).map(|m| wts[m] * c[m][k] as f64).sum()))
+    }
+
+    /// The scene ray at `q` of a mirror's grid as the shader makes it (the
+    /// twin of `grid_mirror_ray` in `shaders/omni.wgsl`): the camera ray of
+    /// `cam` reflected at the interpolated hit point about the surface's
+    /// normal there.
+    pub fn mirror_ray(&self, cam: &MirrorCamera, qx: f64, qy: f64) -> Option<SceneRay> {
+        let p = Vector3::from(self.ray(qx, qy)?);
+        let d = match cam.lens {
+            Lens::Perspective => Vector3::new(qy, -qx, 1.0),
+            Lens::Telecentric { .. } => Vector3::z(),
+        };
+        let rt = cam.rot.transpose();
+        let (pl, dl) = (rt * (p - cam.shift), rt * d);
+        // Past the rim: the holder.
+        if pl.x * pl.x + pl.y * pl.y > cam.surface.rim().powi(2) {
+            return None;
+        }
+        let n = cam.surface.normal(pl);
+        let r = dl - (2.0 * dl.dot(&n) / n.norm_squared()) * n;
+        Some(SceneRay { origin: p, dir: (cam.rot * r).normalize() })
     }
 }
 
@@ -264,8 +353,9 @@ impl Params {
     }
 
     /// The uniforms of a scene, the radial path's table (zero unless
-    /// the mirror is a turned profile) and the calibrated path's ray grid
-    /// (empty unless the camera is calibrated).
+    /// the mirror is a coaxial turned profile) and the grid paths' ray grid
+    /// (empty unless the camera is calibrated or the mirror a misaligned
+    /// turned profile).
     pub fn with_table(scene: &Scene) -> Result<(Self, RadialTable, Vec<[f32; 4]>), SceneError> {
         let mut p = Self::eq1_part(scene);
         let table = RadialTable::zeroed();
@@ -298,7 +388,23 @@ impl Params {
         let big = |z: f64| z.clamp(-1e30, 1e30) as f32;
         let rim = cam.surface.rim();
         p.cam = [cam.camera_height as f32, k as f32, (rim * rim) as f32, 0.0];
+        p.rot = std::array::from_fn(|i| [cam.rot[(i, 0)] as f32, cam.rot[(i, 1)] as f32, cam.rot[(i, 2)] as f32, 0.0]);
+        p.shift = [cam.shift.x as f32, cam.shift.y as f32, cam.shift.z as f32, 0.0];
         match cam.surface {
+            Surface::Profile(profile) if !cam.aligned() => {
+                // An offset or tilted profile: its traced hit points on a grid
+                // over (x_s, y_s) / f, its knots in the table for the normal.
+                let grid = RayGrid::of_mirror(&cam, scene.camera.zoom_min_mm);
+                p.general = 4;
+                let knots = profile.knots();
+                for (e, k) in table.entries.iter_mut().zip(knots) {
+                    *e = [k[0] as f32, k[1] as f32, k[2] as f32, 0.0];
+                }
+                p.quad = [grid.n as f32, knots.len() as f32, 0.0, 0.0];
+                p.cam[3] = grid.q_max as f32;
+                p.tan_g_rim = (1.0 / grid.q_reach) as f32;
+                return Ok((p, table, grid.entries));
+            }
             Surface::Quadric(q) => {
                 p.general = 1;
                 p.quad = [q.a as f32, q.b as f32, big(q.z_min), big(q.z_max)];
@@ -320,8 +426,6 @@ impl Params {
                 }
             }
         }
-        p.rot = std::array::from_fn(|i| [cam.rot[(i, 0)] as f32, cam.rot[(i, 1)] as f32, cam.rot[(i, 2)] as f32, 0.0]);
-        p.shift = [cam.shift.x as f32, cam.shift.y as f32, cam.shift.z as f32, 0.0];
         // The rows' culling takes the rim's image radius as f / tan γ_rim
         // (sensor mm): a bound here, at every focal length.
         let rim_mm = cam.rim_radius_px() * cam.pitch;

@@ -370,7 +370,8 @@ impl Renderer {
                 ("SHADOWS", if key.shadows { 1.0 } else { 0.0 }),
                 ("GENERAL", if key.general == 1 { 1.0 } else { 0.0 }),
                 ("RADIAL", if key.general == 2 { 1.0 } else { 0.0 }),
-                ("GRID", if key.general == 3 { 1.0 } else { 0.0 }),
+                ("GRID", if key.general >= 3 { 1.0 } else { 0.0 }),
+                ("GRID_ORIGINS", if key.general == 4 { 1.0 } else { 0.0 }),
             ];
             device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
                 label: Some(entry.name()),

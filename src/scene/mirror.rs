@@ -10,13 +10,14 @@ use super::{CameraConfig, Scene, SceneError, invalid};
 use crate::optics::{Lens, MAX_PROFILE_POINTS, MirrorCamera, Profile, Quadric, SceneCamera, Surface, tilt_matrix};
 
 /// The scene files of every other camera (`assets/scenes/`), by name:
-/// one per mirror shape and a misaligned mirror.
-pub const EXAMPLE_SCENES: [(&str, &str); 5] = [
+/// one per mirror shape and two misaligned mirrors.
+pub const EXAMPLE_SCENES: [(&str, &str); 6] = [
     ("spherical", include_str!("../../assets/scenes/spherical.toml")),
     ("conic", include_str!("../../assets/scenes/conic.toml")),
     ("parabolic", include_str!("../../assets/scenes/parabolic.toml")),
     ("profile", include_str!("../../assets/scenes/profile.toml")),
     ("hyperbolic-tilted", include_str!("../../assets/scenes/hyperbolic-tilted.toml")),
+    ("profile-tilted", include_str!("../../assets/scenes/profile-tilted.toml")),
 ];
 
 /// The mirror's shape (`[mirror] shape`).
@@ -237,15 +238,7 @@ impl MirrorConfig {
             }
             MirrorShape::Profile => {
                 let (profile, vertex) = self.profile(rim)?;
-                let g = self.placed(Surface::Profile(profile), vertex, None)?;
-                if self.offset_mm != [0.0; 2] || self.tilt_deg != [0.0; 2] {
-                    return Err(invalid(
-                        "mirror.tilt_deg",
-                        format!("{:?}", self.tilt_deg),
-                        "a profile mirror is coaxial: no offset_mm, no tilt_deg",
-                    ));
-                }
-                return Ok(g);
+                return self.placed(Surface::Profile(profile), vertex, None);
             }
             MirrorShape::Spherical => {
                 let r = self.need("mirror.radius_mm", self.radius_mm)?;
