@@ -9,10 +9,10 @@ use std::path::{Path, PathBuf};
 
 use nalgebra::Vector3;
 use omni_keeper::geometry::Pose;
-use omni_keeper::labels::{ball_mask, goal_mask};
+use omni_keeper::labels::goal_mask;
 use omni_keeper::optics::SceneCamera;
 use omni_keeper::optics::{CameraModel, LensModel, Optics, parse_camera, read_camera_file};
-use omni_keeper::render::{FrameSpec, RayGrid, Renderer, object_id};
+use omni_keeper::render::{RayGrid, Renderer, object_id};
 use omni_keeper::scene::{Scene, SceneError};
 
 fn asset(rel: &str) -> PathBuf {
@@ -333,32 +333,12 @@ fn near_edge(grid: &RayGrid, q: (f64, f64)) -> bool {
 fn the_rendered_ids_are_the_exact_models() {
     let Some(ctx) = common::gpu() else { return };
     for name in SCENES {
-        let s = scene(name).resized(320, 240).unwrap();
-        let mut r = Renderer::new(&ctx, &s).unwrap();
-        let mut cases = 0;
-        for (k, (pose, ball, f)) in [
+        let cases = [
             (Pose::new(0.0, 700.0, 1.2), [300.0, 1800.0], 10.0),
             (Pose::new(-400.0, 500.0, 2.0), [-900.0, 1000.0], 7.0),
             (Pose::new(600.0, 900.0, -0.4), [900.0, 600.0], 14.0),
-        ]
-        .into_iter()
-        .enumerate()
-        {
-            let frame = r.render_one(&FrameSpec { pose, ball, focal_mm: f, noise_seed: 0 }).unwrap();
-            let cam = s.optics(f).unwrap();
-            for (what, id, mask) in [
-                ("ball", object_id::BALL, ball_mask(&s, &cam, &pose, ball)),
-                ("goal", object_id::GOAL, goal_mask(&s, &cam, &pose, Some(ball))),
-            ] {
-                let got: Vec<bool> = frame.ids.pixels().map(|p| p[0] == id).collect();
-                let n = mask.iter().filter(|m| **m).count();
-                let wrong = got.iter().zip(&mask).filter(|(a, b)| a != b).count();
-                // Pixel centres within ~1e-4 rad of an outline may differ (f32).
-                assert!(wrong <= 2 + n / 200, "{name} case {k} {what}: {wrong} of {n} pixels differ");
-                cases += usize::from(n > 0);
-            }
-        }
-        assert!(cases >= 3, "{name}: the ball or the goal is seen in only {cases} masks");
+        ];
+        common::ids_match_labels(&ctx, name, &scene(name).resized(320, 240).unwrap(), &cases);
     }
 }
 

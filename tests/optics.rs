@@ -443,37 +443,16 @@ fn the_misaligned_profiles_ray_grid_gives_its_traced_rays() {
 /// labels' masks, which trace the f64 camera.
 #[test]
 fn the_rendered_ids_of_every_traced_mirror_are_its_rays() {
-    use omni_keeper::labels::{ball_mask, goal_mask};
-    use omni_keeper::render::{FrameSpec, Renderer, object_id};
     let Some(ctx) = common::gpu() else { return };
     for name in ["spherical", "conic", "parabolic", "profile", "hyperbolic-tilted", "profile-tilted"] {
         let s = shipped(name).resized(320, 240).unwrap();
-        let mut r = Renderer::new(&ctx, &s).unwrap();
-        let f0 = s.camera.focal_mm;
-        let mut cases = 0;
-        for (k, (pose, ball, f)) in [
-            (Pose::new(0.0, 700.0, 1.2), [300.0, 1800.0], f0),
-            (Pose::new(-400.0, 500.0, 2.0), [-900.0, 1000.0], 0.8 * f0),
-            (Pose::new(600.0, 900.0, -0.4), [900.0, 600.0], 1.6 * f0),
-        ]
-        .into_iter()
-        .enumerate()
-        {
-            let f = f.clamp(s.camera.zoom_min_mm, s.camera.zoom_max_mm);
-            let frame = r.render_one(&FrameSpec { pose, ball, focal_mm: f, noise_seed: 0 }).unwrap();
-            let cam = s.optics(f).unwrap();
-            for (what, id, mask) in [
-                ("ball", object_id::BALL, ball_mask(&s, &cam, &pose, ball)),
-                ("goal", object_id::GOAL, goal_mask(&s, &cam, &pose, Some(ball))),
-            ] {
-                let got: Vec<bool> = frame.ids.pixels().map(|p| p[0] == id).collect();
-                let n = mask.iter().filter(|m| **m).count();
-                let wrong = got.iter().zip(&mask).filter(|(a, b)| a != b).count();
-                // Pixel centres within rounding (f32) of an outline may differ.
-                assert!(wrong <= 2 + n / 200, "{name} case {k} {what}: {wrong} of {n} pixels differ");
-                cases += usize::from(n > 0);
-            }
-        }
-        assert!(cases >= 3, "{name}: the ball or the goal is seen in only {cases} masks");
+        let (f0, zoom) = (s.camera.focal_mm, s.camera.zoom_min_mm..=s.camera.zoom_max_mm);
+        let at = |k: f64| (k * f0).clamp(*zoom.start(), *zoom.end());
+        let cases = [
+            (Pose::new(0.0, 700.0, 1.2), [300.0, 1800.0], at(1.0)),
+            (Pose::new(-400.0, 500.0, 2.0), [-900.0, 1000.0], at(0.8)),
+            (Pose::new(600.0, 900.0, -0.4), [900.0, 600.0], at(1.6)),
+        ];
+        common::ids_match_labels(&ctx, name, &s, &cases);
     }
 }

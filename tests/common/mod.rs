@@ -4,6 +4,7 @@
 
 use std::process::{Command, Output};
 
+use omni_keeper::geometry::Pose;
 use omni_keeper::gpu::GpuContext;
 use omni_keeper::render::FrameSpec;
 use omni_keeper::scene::Scene;
@@ -75,4 +76,31 @@ pub fn fails(out: &Output) -> String {
     let ours: Vec<&str> = stderr.lines().filter(|l| l.starts_with("omnikeeper: error:")).collect();
     assert_eq!(ours.len(), 1, "want exactly one error line: {stderr}");
     ours[0].to_string()
+}
+
+/// Renders `scene` at each `(pose, ball, focal_mm)` and checks its ball and
+/// goal ids against the labels' masks, which trace the exact camera in f64:
+/// within 2 + n/200 of a mask's n pixels (pixel centres within rounding of
+/// an outline, f32 against f64). Checks that at least three masks are not
+/// empty.
+pub fn ids_match_labels(ctx: &GpuContext, name: &str, scene: &Scene, cases: &[(Pose, [f64; 2], f64)]) {
+    use omni_keeper::labels::{ball_mask, goal_mask};
+    use omni_keeper::render::{Renderer, object_id};
+    let mut r = Renderer::new(ctx, scene).unwrap();
+    let mut seen = 0;
+    for (k, &(pose, ball, f)) in cases.iter().enumerate() {
+        let frame = r.render_one(&FrameSpec { pose, ball, focal_mm: f, noise_seed: 0 }).unwrap();
+        let cam = scene.optics(f).unwrap();
+        for (what, id, mask) in [
+            ("ball", object_id::BALL, ball_mask(scene, &cam, &pose, ball)),
+            ("goal", object_id::GOAL, goal_mask(scene, &cam, &pose, Some(ball))),
+        ] {
+            let got: Vec<bool> = frame.ids.pixels().map(|p| p[0] == id).collect();
+            let n = mask.iter().filter(|m| **m).count();
+            let wrong = got.iter().zip(&mask).filter(|(a, b)| a != b).count();
+            assert!(wrong <= 2 + n / 200, "{name} case {k} {what}: {wrong} of {n} pixels differ");
+            seen += usize::from(n > 0);
+        }
+    }
+    assert!(seen >= 3, "{name}: the ball or the goal is seen in only {seen} masks");
 }
