@@ -300,17 +300,21 @@ fn the_goal_mouth_fit_finds_the_pose_through_every_mirror() {
         let want = pose.x.hypot(pose.y);
         assert!((fit.centre_distance_mm - want).abs() < 0.02 * want, "{name}: {} mm", fit.centre_distance_mm);
     }
-    let tilted = shipped("hyperbolic-tilted").resized(320, 240).unwrap();
-    let frame = Renderer::new(&ctx, &tilted)
-        .unwrap()
-        .render_one(&FrameSpec { pose, ball: [600.0, 1800.0], focal_mm: 10.0, noise_seed: 0 })
-        .unwrap();
-    let p = perceive_image(&tilted, (&frame.rgb).into(), None, Some(10.0), None).unwrap();
-    let fit = p.goal_fit.expect("hyperbolic-tilted: no fit");
-    let [x, y, heading] = fit.robot;
-    let off = (x - pose.x).hypot(y - pose.y);
-    eprintln!("hyperbolic-tilted: fit {:?}, off by {off:.0} mm", fit.robot);
-    assert!(off < 60.0 && (heading - 100.0).abs() < 2.5, "hyperbolic-tilted: fit {:?}, off by {off:.0} mm", fit.robot);
+    // The misaligned mirrors: the posts' bearings from their pixels' rays.
+    for name in ["hyperbolic-tilted", "profile-tilted"] {
+        let tilted = shipped(name).resized(320, 240).unwrap();
+        let f = tilted.camera.focal_mm;
+        let frame = Renderer::new(&ctx, &tilted)
+            .unwrap()
+            .render_one(&FrameSpec { pose, ball: [600.0, 1800.0], focal_mm: f, noise_seed: 0 })
+            .unwrap();
+        let p = perceive_image(&tilted, (&frame.rgb).into(), None, Some(f), None).unwrap();
+        let fit = p.goal_fit.unwrap_or_else(|| panic!("{name}: no fit"));
+        let [x, y, heading] = fit.robot;
+        let off = (x - pose.x).hypot(y - pose.y);
+        eprintln!("{name}: fit {:?}, off by {off:.0} mm", fit.robot);
+        assert!(off < 60.0 && (heading - 100.0).abs() < 2.5, "{name}: fit {:?}, off by {off:.0} mm", fit.robot);
+    }
 }
 
 #[test]
