@@ -246,33 +246,42 @@ impl MirrorCamera {
     /// by the mirror. `None` where the camera sees the holder (outside the
     /// rim, or past the mirror).
     pub fn pixel_ray(&self, u: f64, v: f64) -> Option<SceneRay> {
-        let (o, d) = self.camera_ray(u, v);
-        let rt = self.rot.transpose();
-        let (ol, dl) = (rt * (o - self.shift), rt * d);
-        let t = self.surface.hit(ol, dl)?;
-        let p = ol + t * dl;
+        let (p, dl) = self.meet(u, v, 1.0)?;
         if p.x * p.x + p.y * p.y > self.surface.rim() * self.surface.rim() {
             return None;
         }
-        let n = self.surface.normal(p);
-        let r = dl - (2.0 * dl.dot(&n) / n.norm_squared()) * n;
-        Some(SceneRay { origin: self.rot * p + self.shift, dir: (self.rot * r).normalize() })
+        Some(self.reflect(p, dl))
     }
 
     /// Where the camera ray through `(u, v)` (px) meets the mirror's surface
-    /// continued to `reach` times the rim (robot frame, mm), and whether
-    /// that point lies within the rim.
-    pub fn surface_point(&self, u: f64, v: f64, reach: f64) -> Option<(Vector3<f64>, bool)> {
+    /// continued to `reach` times the rim, and the ray's direction, both in
+    /// the mirror's frame (mm).
+    fn meet(&self, u: f64, v: f64, reach: f64) -> Option<(Vector3<f64>, Vector3<f64>)> {
         let (o, d) = self.camera_ray(u, v);
         let rt = self.rot.transpose();
         let (ol, dl) = (rt * (o - self.shift), rt * d);
-        let rim = self.surface.rim();
         let t = match self.surface {
             Surface::Quadric(q) => q.hit(ol, dl)?,
-            Surface::Profile(p) => p.hit_within(ol, dl, reach * rim)?,
+            Surface::Profile(p) => p.hit_within(ol, dl, reach * p.rim)?,
         };
-        let p = ol + t * dl;
-        Some((self.rot * p + self.shift, p.x * p.x + p.y * p.y <= rim * rim))
+        Some((ol + t * dl, dl))
+    }
+
+    /// The scene ray (robot frame) of a camera ray along `dl` that meets the
+    /// mirror at `p` (both in the mirror's frame): reflected about the
+    /// surface normal there.
+    pub fn reflect(&self, p: Vector3<f64>, dl: Vector3<f64>) -> SceneRay {
+        let n = self.surface.normal(p);
+        let r = dl - (2.0 * dl.dot(&n) / n.norm_squared()) * n;
+        SceneRay { origin: self.rot * p + self.shift, dir: (self.rot * r).normalize() }
+    }
+
+    /// Where the camera ray through `(u, v)` (px) meets the mirror's surface
+    /// continued to `reach` times the rim: in the robot frame and in the
+    /// mirror's (mm).
+    pub fn surface_point(&self, u: f64, v: f64, reach: f64) -> Option<(Vector3<f64>, Vector3<f64>)> {
+        let (p, _) = self.meet(u, v, reach)?;
+        Some((self.rot * p + self.shift, p))
     }
 
     /// Whether the mirror is coaxial with the camera (no offset, no tilt).

@@ -191,13 +191,13 @@ impl RayGrid {
                     // Points a little past the rim too, so that the shader
                     // finds the rim between two entries.
                     match cam.surface_point(u, v, 1.25) {
-                        Some((o, within)) => {
-                            if within {
+                        Some((o, pl)) => {
+                            let rho = pl.x.hypot(pl.y);
+                            if rho <= cam.surface.rim() {
                                 reach = reach.max(qx.hypot(qy));
                             }
-                            let pl = cam.rot.transpose() * (o - cam.shift);
                             let piece = match cam.surface {
-                                Surface::Profile(p) => p.piece(pl.x.hypot(pl.y)),
+                                Surface::Profile(p) => p.piece(rho),
                                 Surface::Quadric(_) => 0,
                             };
                             [o.x as f32, o.y as f32, o.z as f32, piece as f32]
@@ -247,19 +247,17 @@ impl RayGrid {
     /// normal there.
     pub fn mirror_ray(&self, cam: &MirrorCamera, qx: f64, qy: f64) -> Option<SceneRay> {
         let p = Vector3::from(self.ray(qx, qy)?);
-        let d = match cam.lens {
-            Lens::Perspective => Vector3::new(qy, -qx, 1.0),
-            Lens::Telecentric { .. } => Vector3::z(),
-        };
+        let (cx, cy) = cam.centre();
+        let (_, d) = cam.camera_ray(cx + qx * cam.focal / cam.pitch, cy - qy * cam.focal / cam.pitch);
         let rt = cam.rot.transpose();
         let (pl, dl) = (rt * (p - cam.shift), rt * d);
         // Past the rim: the holder.
         if pl.x * pl.x + pl.y * pl.y > cam.surface.rim().powi(2) {
             return None;
         }
-        let n = cam.surface.normal(pl);
-        let r = dl - (2.0 * dl.dot(&n) / n.norm_squared()) * n;
-        Some(SceneRay { origin: p, dir: (cam.rot * r).normalize() })
+        let ray = cam.reflect(pl, dl);
+        // The shader's origin is the interpolated point itself.
+        Some(SceneRay { origin: p, ..ray })
     }
 }
 
